@@ -1,0 +1,128 @@
+//! The sound abstraction of Reissig et al.: successors of `(q, (u, tau))` are the cells that
+//! meet `phi(tau, c, u) +- exp(L(u) tau) r0`, `c` the centre of `q` and `r0` half its size.
+
+use super::{Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress};
+use crate::geometry::Hyperbox;
+use crate::grid::{CellId, Grid};
+use crate::integrate::{Schedule, growth_radius};
+use crate::system::{ControlSystem, State};
+use rayon::prelude::*;
+
+/// Cells per parallel work item: large enough to amortise the task, small enough to balance.
+const CELLS_PER_CHUNK: usize = 512;
+
+/// The growth-bound builder.
+#[derive(Clone, Copy, Debug)]
+pub struct GrowthBound {
+    /// Longest RK4 substep [s].
+    pub max_substep: f64,
+}
+
+/// What a builder needs to know about one action, computed once per action, never per cell.
+struct ActionGeometry<T, const N: usize> {
+    terms: T,
+    /// `exp(L(u) tau) r0` per timestep of this input.
+    radius: Vec<State<N>>,
+}
+
+impl GrowthBound {
+    /// The radius `r(tau) = exp(L(u) tau) r0` of every action, indexed like the action set.
+    /// Computed per (u, tau): a radius is never reused across timesteps.
+    pub fn radii<S, const N: usize, const M: usize>(
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+    ) -> Vec<State<N>>
+    where
+        S: ControlSystem<N, M>,
+    {
+        let r0 = grid.half_cell();
+        let mut out = Vec::with_capacity(actions.len());
+        for u in actions.inputs() {
+            let l = system.growth_bound(u, grid.domain());
+            for &tau in actions.timesteps() {
+                out.push(growth_radius(&l, tau, &r0));
+            }
+        }
+        out
+    }
+}
+
+impl<S, const N: usize, const M: usize> AbstractionBuilder<S, N, M> for GrowthBound
+where
+    S: ControlSystem<N, M>,
+{
+    fn build(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        progress: Progress<'_>,
+    ) -> Result<Abstraction, AbstractionError> {
+        if actions.is_empty() {
+            return Err(AbstractionError::NoActions);
+        }
+        if u32::try_from(actions.len()).is_err() {
+            return Err(AbstractionError::TooManyActions(actions.len()));
+        }
+        let schedule = Schedule::new(actions.timesteps(), self.max_substep)?;
+        let radii = Self::radii(system, grid, actions);
+        let taus = actions.timesteps().len();
+        let per_input: Vec<ActionGeometry<S::InputTerms, N>> = actions
+            .inputs()
+            .iter()
+            .enumerate()
+            .map(|(i, u)| ActionGeometry {
+                terms: system.input_terms(u),
+                radius: radii[i * taus..(i + 1) * taus].to_vec(),
+            })
+            .collect();
+        let cells: Vec<CellId> = grid.cells().collect();
+        let domain = grid.domain();
+        let chunks: Vec<(Vec<u32>, Vec<CellId>)> = cells
+            .par_chunks(CELLS_PER_CHUNK)
+            .map(|chunk| {
+                let mut counts = Vec::with_capacity(chunk.len() * actions.len());
+                let mut succ = Vec::new();
+                let mut snapshots = vec![[0.0; N]; taus];
+                for &cell in chunk {
+                    let centre = grid.centre(cell);
+                    for geometry in &per_input {
+                        schedule.flow(system, &geometry.terms, &centre, &mut snapshots);
+                        for (end, radius) in snapshots.iter().zip(&geometry.radius) {
+                            let reach = Hyperbox::around(end, radius);
+                            // An action whose reachable box leaves X is unavailable here.
+                            if !domain.contains_box(&reach) {
+                                counts.push(0);
+                                continue;
+                            }
+                            let range = grid
+                                .cells_meeting(&reach)
+                                .expect("a box inside the domain meets the grid");
+                            let before = succ.len();
+                            succ.extend(grid.cells_in(&range));
+                            counts.push((succ.len() - before) as u32);
+                        }
+                    }
+                }
+                progress(chunk.len() as u64);
+                (counts, succ)
+            })
+            .collect();
+        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let mut successors = Vec::with_capacity(total);
+        let mut counts = Vec::with_capacity(cells.len() * actions.len());
+        for (c, s) in chunks {
+            counts.extend(c);
+            successors.extend(s);
+        }
+        let action_timestep = actions.ids().map(|a| actions.split(a).1).collect();
+        Ok(Abstraction::from_counts(
+            grid.num_cells(),
+            actions.len(),
+            action_timestep,
+            counts,
+            successors,
+        ))
+    }
+}

@@ -1,0 +1,211 @@
+//! Finite abstractions: for every (cell, action) pair, the set of successor cells.
+
+mod actions;
+pub mod growth_bound;
+
+pub use actions::{ActionId, ActionSet, InputGridError, InputSpacing, input_values};
+pub use growth_bound::GrowthBound;
+
+use crate::grid::{CellId, Grid};
+use crate::integrate::ScheduleError;
+use crate::system::ControlSystem;
+
+/// A (cell, action) pair as one 64-bit index: `cell * actions + action`. Sixty-four bits
+/// because `cells * actions` passes 2^31 on fine grids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct PairId(pub u64);
+
+/// Why an abstraction could not be built.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum AbstractionError {
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
+    #[error("the action set is empty")]
+    NoActions,
+    #[error("{0} actions are more than a 32-bit action id can name")]
+    TooManyActions(usize),
+}
+
+/// A finite abstraction in compressed sparse rows: the successors of pair `p` are
+/// `successors[offsets[p] .. offsets[p + 1]]`, sorted and distinct. A pair with no successor
+/// is an action that is not available in that cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Abstraction {
+    num_cells: usize,
+    num_actions: usize,
+    /// Timestep of each action, for per-timestep statistics.
+    action_timestep: Vec<usize>,
+    num_timesteps: usize,
+    offsets: Vec<u64>,
+    successors: Vec<CellId>,
+}
+
+impl Abstraction {
+    /// Assembles an abstraction from per-pair successor counts (pair order) and the
+    /// concatenated successor lists.
+    pub fn from_counts(
+        num_cells: usize,
+        num_actions: usize,
+        action_timestep: Vec<usize>,
+        counts: impl IntoIterator<Item = u32>,
+        successors: Vec<CellId>,
+    ) -> Self {
+        let mut offsets = Vec::with_capacity(num_cells * num_actions + 1);
+        let mut total = 0u64;
+        offsets.push(0);
+        for c in counts {
+            total += u64::from(c);
+            offsets.push(total);
+        }
+        assert_eq!(offsets.len(), num_cells * num_actions + 1, "one count per pair");
+        assert_eq!(total as usize, successors.len(), "counts add up to successors");
+        let num_timesteps = action_timestep.iter().max().map_or(0, |m| m + 1);
+        Self {
+            num_cells,
+            num_actions,
+            action_timestep,
+            num_timesteps,
+            offsets,
+            successors,
+        }
+    }
+
+    pub fn num_cells(&self) -> usize {
+        self.num_cells
+    }
+
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    pub fn num_pairs(&self) -> u64 {
+        (self.num_cells * self.num_actions) as u64
+    }
+
+    pub fn pair(&self, cell: CellId, action: ActionId) -> PairId {
+        PairId(cell.0 as u64 * self.num_actions as u64 + u64::from(action.0))
+    }
+
+    pub fn split(&self, pair: PairId) -> (CellId, ActionId) {
+        let a = self.num_actions as u64;
+        (CellId((pair.0 / a) as u32), ActionId((pair.0 % a) as u32))
+    }
+
+    /// The successor cells of a pair (empty: the action is unavailable there).
+    pub fn successors(&self, cell: CellId, action: ActionId) -> &[CellId] {
+        self.successors_of(self.pair(cell, action))
+    }
+
+    pub fn successors_of(&self, pair: PairId) -> &[CellId] {
+        let p = pair.0 as usize;
+        &self.successors[self.offsets[p] as usize..self.offsets[p + 1] as usize]
+    }
+
+    pub fn is_available(&self, cell: CellId, action: ActionId) -> bool {
+        !self.successors(cell, action).is_empty()
+    }
+
+    pub fn num_transitions(&self) -> u64 {
+        self.successors.len() as u64
+    }
+
+    pub fn timestep_of(&self, action: ActionId) -> usize {
+        self.action_timestep[action.index()]
+    }
+
+    /// Statistics of the abstraction, overall and per timestep.
+    pub fn stats(&self) -> AbstractionStats {
+        let mut per_timestep = vec![TimestepStats::default(); self.num_timesteps];
+        let mut max_successors = 0usize;
+        for cell in 0..self.num_cells as u32 {
+            for action in 0..self.num_actions as u32 {
+                let succ = self.successors(CellId(cell), ActionId(action));
+                if succ.is_empty() {
+                    continue;
+                }
+                let t = &mut per_timestep[self.action_timestep[action as usize]];
+                t.available_pairs += 1;
+                t.transitions += succ.len() as u64;
+                if succ.binary_search(&CellId(cell)).is_ok() {
+                    t.self_loop_pairs += 1;
+                }
+                max_successors = max_successors.max(succ.len());
+            }
+        }
+        let available_pairs = per_timestep.iter().map(|t| t.available_pairs).sum();
+        let self_loop_pairs = per_timestep.iter().map(|t| t.self_loop_pairs).sum();
+        AbstractionStats {
+            cells: self.num_cells as u64,
+            actions: self.num_actions as u64,
+            available_pairs,
+            transitions: self.num_transitions(),
+            self_loop_pairs,
+            max_successors: max_successors as u64,
+            per_timestep,
+        }
+    }
+
+    /// Bytes held by the transition arrays.
+    pub fn memory_bytes(&self) -> usize {
+        self.offsets.len() * std::mem::size_of::<u64>()
+            + self.successors.len() * std::mem::size_of::<CellId>()
+    }
+}
+
+/// Counts that describe an abstraction.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct AbstractionStats {
+    pub cells: u64,
+    pub actions: u64,
+    /// Pairs whose action is available (its successor box stays in the state box).
+    pub available_pairs: u64,
+    pub transitions: u64,
+    /// Available pairs whose successors include the cell itself (stuttering).
+    pub self_loop_pairs: u64,
+    pub max_successors: u64,
+    pub per_timestep: Vec<TimestepStats>,
+}
+
+impl AbstractionStats {
+    pub fn mean_successors(&self) -> f64 {
+        if self.available_pairs == 0 {
+            0.0
+        } else {
+            self.transitions as f64 / self.available_pairs as f64
+        }
+    }
+
+    /// Share of available pairs that stutter.
+    pub fn self_loop_share(&self) -> f64 {
+        if self.available_pairs == 0 {
+            0.0
+        } else {
+            self.self_loop_pairs as f64 / self.available_pairs as f64
+        }
+    }
+}
+
+/// The statistics of the actions of one timestep.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct TimestepStats {
+    pub available_pairs: u64,
+    pub transitions: u64,
+    pub self_loop_pairs: u64,
+}
+
+/// Reports how many cells a builder has finished; called from worker threads.
+pub type Progress<'a> = &'a (dyn Fn(u64) + Sync);
+
+/// A way of computing an abstraction of a system on a grid for an action set.
+pub trait AbstractionBuilder<S, const N: usize, const M: usize>
+where
+    S: ControlSystem<N, M>,
+{
+    fn build(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        progress: Progress<'_>,
+    ) -> Result<Abstraction, AbstractionError>;
+}

@@ -1,0 +1,182 @@
+//! Soundness checks that do not trust the code they check: sampled Jacobians against the
+//! growth-bound matrix, and sampled trajectories against growth-bound successors.
+
+use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound};
+use crate::geometry::Hyperbox;
+use crate::grid::{CellId, Grid};
+use crate::integrate::Schedule;
+use crate::system::{ControlSystem, Input, State};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+
+/// A uniform sample of a box (a degenerate dimension gives its single value).
+pub fn sample_box<const N: usize>(rng: &mut impl RngExt, b: &Hyperbox<N>) -> [f64; N] {
+    std::array::from_fn(|i| {
+        if b.lower[i] < b.upper[i] {
+            rng.random_range(b.lower[i]..=b.upper[i])
+        } else {
+            b.lower[i]
+        }
+    })
+}
+
+/// The worst disagreement between a sampled Jacobian entry and the growth-bound matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JacobianViolation {
+    pub state: Vec<f64>,
+    pub input: Vec<f64>,
+    pub row: usize,
+    pub col: usize,
+    /// `df_row/dx_col` by central differences (its absolute value off the diagonal).
+    pub sampled: f64,
+    pub bound: f64,
+}
+
+/// Samples `samples` (state, input) pairs uniformly in the boxes, differentiates `f` by
+/// central differences, and returns the entry that exceeds `L(u)` the most, if any does.
+/// Tolerance: `1e-5 (1 + |L_ij|)`, well above the difference quotient's error.
+pub fn jacobian_violation<S, const N: usize, const M: usize>(
+    system: &S,
+    states: &Hyperbox<N>,
+    inputs: &Hyperbox<M>,
+    samples: usize,
+    seed: u64,
+) -> Option<JacobianViolation>
+where
+    S: ControlSystem<N, M>,
+{
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut worst: Option<(f64, JacobianViolation)> = None;
+    for _ in 0..samples {
+        let x = sample_box(&mut rng, states);
+        let u = sample_box(&mut rng, inputs);
+        let l = system.growth_bound(&u, states);
+        for col in 0..N {
+            let h = 1e-6 * (1.0 + x[col].abs());
+            let mut plus = x;
+            let mut minus = x;
+            plus[col] += h;
+            minus[col] -= h;
+            let fp = system.vector_field(&plus, &u);
+            let fm = system.vector_field(&minus, &u);
+            for row in 0..N {
+                let d = (fp[row] - fm[row]) / (2.0 * h);
+                let sampled = if row == col { d } else { d.abs() };
+                let bound = l[(row, col)];
+                let excess = sampled - bound - 1e-5 * (1.0 + bound.abs());
+                if excess > 0.0 && worst.as_ref().is_none_or(|w| excess > w.0) {
+                    worst = Some((
+                        excess,
+                        JacobianViolation {
+                            state: x.to_vec(),
+                            input: u.to_vec(),
+                            row,
+                            col,
+                            sampled,
+                            bound,
+                        },
+                    ));
+                }
+            }
+        }
+    }
+    worst.map(|w| w.1)
+}
+
+/// What sampled trajectories say about a growth-bound abstraction.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct EscapeReport {
+    pub pairs_checked: u64,
+    pub samples: u64,
+    /// Pairs with at least one sampled endpoint outside its successor cells.
+    pub escaping_pairs: u64,
+    pub escaping_samples: u64,
+    /// Largest distance of an endpoint outside the predicted box `phi(tau, c, u) +- r(tau)`,
+    /// per dimension in units of the cell size (0 when none is outside).
+    pub max_excess_cells: f64,
+    /// One escaping sample: (cell, action, start state, end state).
+    pub example: Option<(CellId, ActionId, Vec<f64>, Vec<f64>)>,
+}
+
+/// Picks `pairs` random available (cell, action) pairs of a growth-bound abstraction, samples
+/// `per_pair` states in each cell (corners included), integrates them with RK4 at substep
+/// `fine_substep` (much finer than the builder's), and checks that every endpoint lies in
+/// the domain and in a successor cell.
+#[allow(clippy::too_many_arguments)]
+pub fn growth_bound_escapes<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    abstraction: &Abstraction,
+    pairs: usize,
+    per_pair: usize,
+    fine_substep: f64,
+    seed: u64,
+) -> EscapeReport
+where
+    S: ControlSystem<N, M>,
+{
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let radii = GrowthBound::radii(system, grid, actions);
+    let mut report = EscapeReport::default();
+    let mut attempts = 0;
+    while (report.pairs_checked as usize) < pairs && attempts < 100 * pairs {
+        attempts += 1;
+        let cell = CellId(rng.random_range(0..grid.num_cells() as u32));
+        let action = ActionId(rng.random_range(0..actions.len() as u32));
+        let successors = abstraction.successors(cell, action);
+        if successors.is_empty() {
+            continue;
+        }
+        report.pairs_checked += 1;
+        let (input, t) = actions.split(action);
+        let u: Input<M> = actions.inputs()[input];
+        let tau = actions.timesteps()[t];
+        let schedule = Schedule::new(&[tau], fine_substep).expect("positive timestep");
+        let terms = system.input_terms(&u);
+        let cell_box = grid.cell_box(cell);
+        let centre = grid.centre(cell);
+        let mut predicted_centre = [[0.0; N]];
+        schedule.flow(system, &terms, &centre, &mut predicted_centre);
+        let predicted = Hyperbox::around(&predicted_centre[0], &radii[action.index()]);
+        let mut escaped = false;
+        for k in 0..per_pair {
+            let x0: State<N> = if k < (1 << N) {
+                std::array::from_fn(|i| {
+                    if k >> i & 1 == 1 {
+                        cell_box.upper[i]
+                    } else {
+                        cell_box.lower[i]
+                    }
+                })
+            } else {
+                sample_box(&mut rng, &cell_box)
+            };
+            let mut end = [[0.0; N]];
+            schedule.flow(system, &terms, &x0, &mut end);
+            let end = end[0];
+            report.samples += 1;
+            let inside = grid
+                .cell_of(&end)
+                .is_some_and(|c| successors.binary_search(&c).is_ok());
+            let excess = (0..N)
+                .map(|i| {
+                    let out = (predicted.lower[i] - end[i]).max(end[i] - predicted.upper[i]);
+                    out.max(0.0) / grid.cell_size()[i]
+                })
+                .fold(0.0, f64::max);
+            report.max_excess_cells = report.max_excess_cells.max(excess);
+            if !inside {
+                report.escaping_samples += 1;
+                escaped = true;
+                if report.example.is_none() {
+                    report.example = Some((cell, action, x0.to_vec(), end.to_vec()));
+                }
+            }
+        }
+        if escaped {
+            report.escaping_pairs += 1;
+        }
+    }
+    report
+}

@@ -1,0 +1,232 @@
+//! Experiment files (`experiments/*.toml`): what they may say, and the checks they pass before
+//! any work is done. Every error names the file and the key.
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// An experiment file as written.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Short name, used for the results folder. Defaults to the file stem.
+    pub name: Option<String>,
+    pub title: String,
+    /// Whether `reproduce` runs this experiment (it regenerates a table of the paper).
+    #[serde(default)]
+    pub paper: bool,
+    pub system: SystemConfig,
+    pub state: StateConfig,
+    pub input: InputConfig,
+    pub integration: IntegrationConfig,
+    pub spec: SpecConfig,
+    pub cost: CostConfig,
+    #[serde(default)]
+    pub method: MethodConfig,
+    #[serde(default)]
+    pub quick: QuickConfig,
+    pub rows: Vec<RowConfig>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SystemConfig {
+    Pendulum {
+        g: f64,
+        l: f64,
+        #[serde(default)]
+        jacobian_bound: JacobianBoundConfig,
+    },
+    Vehicle {},
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum JacobianBoundConfig {
+    #[default]
+    Exact,
+    Transposed,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateConfig {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub cell_size: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputConfig {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegrationConfig {
+    /// Longest RK4 substep [s].
+    pub max_substep: f64,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxConfig {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecConfig {
+    /// The state dimensions the boxes below constrain, in order; the others are free (the
+    /// whole state range). Defaults to every dimension.
+    pub constrains: Option<Vec<usize>>,
+    pub initial: BoxConfig,
+    pub targets: Vec<BoxConfig>,
+    #[serde(default)]
+    pub obstacles: Vec<BoxConfig>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum CostConfig {
+    /// `|u|^2 tau + epsilon`.
+    Effort { epsilon: f64 },
+    /// `tau`.
+    Time {},
+}
+
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MethodConfig {
+    #[default]
+    GrowthBound,
+}
+
+/// Overrides for `--quick`: coarser settings that exercise every stage fast.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuickConfig {
+    pub cell_size: Option<Vec<f64>>,
+    pub max_substep: Option<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RowConfig {
+    /// Defaults to the timesteps joined by ", ".
+    pub label: Option<String>,
+    pub timesteps: Vec<f64>,
+    /// Input grid by step (points `centre + k step`), one entry per input dimension.
+    pub input_step: Option<Vec<f64>>,
+    /// Input grid by count (midpoints of `count` equal cells), one entry per input dimension.
+    pub input_count: Option<Vec<u32>>,
+    /// The value the paper prints for this row.
+    pub paper: Option<PaperValue>,
+}
+
+/// A published table entry: a number, or the word "infeasible".
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum PaperValue {
+    Value(f64),
+    Word(String),
+}
+
+impl PaperValue {
+    pub fn render(&self) -> String {
+        match self {
+            PaperValue::Value(v) => format!("{v}"),
+            PaperValue::Word(w) => w.clone(),
+        }
+    }
+}
+
+/// Why an experiment file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Parse { file: PathBuf, message: String },
+    #[error("{file}: key `{key}`: {reason}")]
+    Invalid {
+        file: PathBuf,
+        key: String,
+        reason: String,
+    },
+}
+
+/// A parsed experiment file with where it came from.
+#[derive(Clone, Debug)]
+pub struct Experiment {
+    pub file: PathBuf,
+    pub name: String,
+    pub config: ExperimentConfig,
+    /// FNV-1a hash of the file's bytes, for provenance.
+    pub hash: u64,
+}
+
+impl Experiment {
+    pub fn load(file: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(file).map_err(|source| ConfigError::Read {
+            file: file.to_path_buf(),
+            source,
+        })?;
+        Self::parse(file, &text)
+    }
+
+    pub fn parse(file: &Path, text: &str) -> Result<Self, ConfigError> {
+        let config: ExperimentConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            file: file.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let name = config.name.clone().unwrap_or_else(|| {
+            file.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "experiment".into())
+        });
+        let hash = text
+            .bytes()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+                (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+            });
+        Ok(Self {
+            file: file.to_path_buf(),
+            name,
+            config,
+            hash,
+        })
+    }
+
+    pub fn invalid(&self, key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
+        ConfigError::Invalid {
+            file: self.file.clone(),
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// State and input dimensions of the configured system.
+    pub fn dimensions(&self) -> (usize, usize) {
+        match self.config.system {
+            SystemConfig::Pendulum { .. } => (2, 1),
+            SystemConfig::Vehicle {} => (3, 2),
+        }
+    }
+
+    pub fn row_label(&self, index: usize) -> String {
+        let row = &self.config.rows[index];
+        row.label.clone().unwrap_or_else(|| {
+            row.timesteps
+                .iter()
+                .map(|t| format!("{t}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+    }
+}

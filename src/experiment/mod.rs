@@ -1,0 +1,22 @@
+//! Experiments: files, checks, the runner and its results.
+
+pub mod config;
+pub mod problem;
+pub mod results;
+pub mod runner;
+
+pub use config::{ConfigError, Experiment};
+pub use results::{RowResult, render_table};
+pub use runner::{RunError, RunOptions, run_experiment, validate};
+
+use std::path::{Path, PathBuf};
+
+/// The experiment files of a folder, sorted by name.
+pub fn experiment_files(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    Ok(files)
+}

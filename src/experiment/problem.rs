@@ -1,0 +1,252 @@
+//! From an experiment file to typed, checked settings: every check that can fail runs here,
+//! before any abstraction is built.
+
+use super::config::{ConfigError, Experiment, PaperValue};
+use crate::abstraction::{ActionSet, InputSpacing};
+use crate::geometry::Hyperbox;
+use crate::grid::Grid;
+use crate::integrate::Schedule;
+use crate::spec::ReachAvoid;
+
+/// The settings shared by every row of an experiment.
+#[derive(Clone, Debug)]
+pub struct Problem<const N: usize, const M: usize> {
+    pub domain: Hyperbox<N>,
+    pub cell_size: [f64; N],
+    pub input_box: Hyperbox<M>,
+    pub max_substep: f64,
+    pub spec: ReachAvoid<N>,
+    pub rows: Vec<RowPlan<M>>,
+}
+
+/// One row: an action set.
+#[derive(Clone, Debug)]
+pub struct RowPlan<const M: usize> {
+    pub label: String,
+    pub timesteps: Vec<f64>,
+    pub spacing: [InputSpacing; M],
+    pub paper: Option<PaperValue>,
+}
+
+impl<const N: usize, const M: usize> Problem<N, M> {
+    /// Checks and converts an experiment; `quick` applies its `[quick]` overrides.
+    pub fn new(exp: &Experiment, quick: bool) -> Result<Self, ConfigError> {
+        let c = &exp.config;
+        let system = match c.system {
+            super::config::SystemConfig::Pendulum { g, l, .. } => {
+                positive(exp, "system.g", g)?;
+                positive(exp, "system.l", l)?;
+                "pendulum"
+            }
+            super::config::SystemConfig::Vehicle {} => "vehicle",
+        };
+        let domain = boxed::<N>(exp, "state", &c.state.lower, &c.state.upper, system)?;
+        let mut cell_size = array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?;
+        let mut max_substep = c.integration.max_substep;
+        if quick {
+            if let Some(q) = &c.quick.cell_size {
+                cell_size = array::<N>(exp, "quick.cell_size", q, system)?;
+            }
+            if let Some(q) = c.quick.max_substep {
+                max_substep = q;
+            }
+        }
+        for (i, &s) in cell_size.iter().enumerate() {
+            positive(exp, &format!("state.cell_size[{i}]"), s)?;
+        }
+        positive(exp, "integration.max_substep", max_substep)?;
+        Grid::new(domain, cell_size).map_err(|e| exp.invalid("state.cell_size", e.to_string()))?;
+        let input_box = boxed::<M>(exp, "input", &c.input.lower, &c.input.upper, system)?;
+        let spec = spec::<N>(exp, &domain, system)?;
+        if c.rows.is_empty() {
+            return Err(exp.invalid("rows", "the experiment has no rows"));
+        }
+        let mut rows = Vec::with_capacity(c.rows.len());
+        for (i, row) in c.rows.iter().enumerate() {
+            let key = |k: &str| format!("rows[{i}].{k}");
+            for (j, &t) in row.timesteps.iter().enumerate() {
+                positive(exp, &key(&format!("timesteps[{j}]")), t)?;
+            }
+            Schedule::new(&row.timesteps, max_substep)
+                .map_err(|e| exp.invalid(key("timesteps"), e.to_string()))?;
+            let spacing: [InputSpacing; M] = match (&row.input_step, &row.input_count) {
+                (Some(step), None) => {
+                    array::<M>(exp, &key("input_step"), step, system)?.map(InputSpacing::Step)
+                }
+                (None, Some(count)) => {
+                    let count: Vec<f64> = count.iter().map(|&n| f64::from(n)).collect();
+                    array::<M>(exp, &key("input_count"), &count, system)?
+                        .map(|n| InputSpacing::Count(n as u32))
+                }
+                _ => {
+                    return Err(exp.invalid(
+                        key("input_step"),
+                        "give exactly one of `input_step` and `input_count`",
+                    ));
+                }
+            };
+            let actions = ActionSet::grid(&input_box, &spacing, row.timesteps.clone())
+                .map_err(|e| exp.invalid(key("input"), e.to_string()))?;
+            if u32::try_from(actions.len()).is_err() {
+                return Err(exp.invalid(key("input"), "too many actions"));
+            }
+            if let Some(PaperValue::Word(w)) = &row.paper
+                && !w.eq_ignore_ascii_case("infeasible")
+            {
+                return Err(exp.invalid(
+                    key("paper"),
+                    format!("expected a number or \"infeasible\", found \"{w}\""),
+                ));
+            }
+            rows.push(RowPlan {
+                label: exp.row_label(i),
+                timesteps: row.timesteps.clone(),
+                spacing,
+                paper: row.paper.clone(),
+            });
+        }
+        Ok(Self {
+            domain,
+            cell_size,
+            input_box,
+            max_substep,
+            spec,
+            rows,
+        })
+    }
+
+    pub fn grid(&self) -> Grid<N> {
+        Grid::new(self.domain, self.cell_size).expect("checked in Problem::new")
+    }
+
+    pub fn actions(&self, row: &RowPlan<M>) -> ActionSet<M> {
+        ActionSet::grid(&self.input_box, &row.spacing, row.timesteps.clone())
+            .expect("checked in Problem::new")
+    }
+}
+
+fn positive(exp: &Experiment, key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(exp.invalid(key, format!("must be positive and finite, found {v}")))
+    }
+}
+
+fn array<const K: usize>(
+    exp: &Experiment,
+    key: &str,
+    values: &[f64],
+    system: &str,
+) -> Result<[f64; K], ConfigError> {
+    values.try_into().map_err(|_| {
+        exp.invalid(
+            key,
+            format!(
+                "expected {K} values for the {system}, found {}",
+                values.len()
+            ),
+        )
+    })
+}
+
+fn boxed<const K: usize>(
+    exp: &Experiment,
+    key: &str,
+    lower: &[f64],
+    upper: &[f64],
+    system: &str,
+) -> Result<Hyperbox<K>, ConfigError> {
+    let lo = array::<K>(exp, &format!("{key}.lower"), lower, system)?;
+    let hi = array::<K>(exp, &format!("{key}.upper"), upper, system)?;
+    Hyperbox::new(lo, hi).map_err(|e| exp.invalid(format!("{key}.lower"), e.to_string()))
+}
+
+/// The specification lifted to full boxes: dimensions outside `spec.constrains` span the
+/// whole state range.
+fn spec<const N: usize>(
+    exp: &Experiment,
+    domain: &Hyperbox<N>,
+    system: &str,
+) -> Result<ReachAvoid<N>, ConfigError> {
+    let s = &exp.config.spec;
+    let dims: Vec<usize> = s.constrains.clone().unwrap_or_else(|| (0..N).collect());
+    for (j, &d) in dims.iter().enumerate() {
+        if d >= N {
+            return Err(exp.invalid(
+                "spec.constrains",
+                format!("dimension {d} does not exist: the {system} has {N} state dimensions"),
+            ));
+        }
+        if dims[..j].contains(&d) {
+            return Err(exp.invalid("spec.constrains", format!("dimension {d} is listed twice")));
+        }
+    }
+    let lift = |key: &str, b: &super::config::BoxConfig| -> Result<Hyperbox<N>, ConfigError> {
+        // A box lists either the constrained dimensions or every dimension.
+        let (lower, upper) = (&b.lower, &b.upper);
+        let full_box = lower.len() == N && upper.len() == N;
+        if !full_box && (lower.len() != dims.len() || upper.len() != dims.len()) {
+            let k = if lower.len() != dims.len() && lower.len() != N {
+                "lower"
+            } else {
+                "upper"
+            };
+            let found = if k == "lower" { lower.len() } else { upper.len() };
+            return Err(exp.invalid(
+                format!("{key}.{k}"),
+                format!(
+                    "expected {} values (the constrained dimensions {:?}) or {N} (all of the \
+                     {system}'s dimensions), found {found}",
+                    dims.len(),
+                    dims,
+                ),
+            ));
+        }
+        let mut full = *domain;
+        if full_box {
+            full.lower.copy_from_slice(lower);
+            full.upper.copy_from_slice(upper);
+        } else {
+            for (j, &d) in dims.iter().enumerate() {
+                full.lower[d] = lower[j];
+                full.upper[d] = upper[j];
+            }
+        }
+        Hyperbox::new(full.lower, full.upper)
+            .map_err(|e| exp.invalid(format!("{key}.lower"), e.to_string()))
+    };
+    let initial = lift("spec.initial", &s.initial)?;
+    if !domain.contains_box(&initial) {
+        return Err(exp.invalid(
+            "spec.initial",
+            format!("the initial set {initial} is not inside the state box {domain}"),
+        ));
+    }
+    if s.targets.is_empty() {
+        return Err(exp.invalid("spec.targets", "at least one target box is needed"));
+    }
+    let mut targets = Vec::new();
+    for (i, t) in s.targets.iter().enumerate() {
+        let key = format!("spec.targets[{i}]");
+        let t = lift(&key, t)?;
+        if !domain.contains_box(&t) {
+            return Err(exp.invalid(key, format!("the target {t} is not inside the state box")));
+        }
+        targets.push(t);
+    }
+    let mut obstacles = Vec::new();
+    for (i, o) in s.obstacles.iter().enumerate() {
+        let key = format!("spec.obstacles[{i}]");
+        let o = lift(&key, o)?;
+        if let Some(t) = targets.iter().find(|t| t.meets(&o)) {
+            return Err(exp.invalid(key, format!("the obstacle {o} meets the target {t}")));
+        }
+        obstacles.push(o);
+    }
+    Ok(ReachAvoid {
+        initial,
+        targets,
+        obstacles,
+    })
+}

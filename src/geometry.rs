@@ -1,0 +1,115 @@
+//! Axis-aligned boxes in `R^N`: the shape of state sets, cells, reachable-set bounds and
+//! specification sets.
+
+use std::fmt;
+
+/// A closed axis-aligned box `[lower_0, upper_0] x ... x [lower_{N-1}, upper_{N-1}]`.
+///
+/// A degenerate box (`lower_i == upper_i`) is allowed: it is how a single initial state is
+/// written. An empty box (`lower_i > upper_i`) cannot be constructed through [`Hyperbox::new`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hyperbox<const N: usize> {
+    pub lower: [f64; N],
+    pub upper: [f64; N],
+}
+
+/// Why a box could not be built.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum BoxError {
+    #[error("dimension {dim}: lower bound {lower} is above upper bound {upper}")]
+    Empty { dim: usize, lower: f64, upper: f64 },
+    #[error("dimension {dim}: bound is not a finite number")]
+    NotFinite { dim: usize },
+}
+
+impl<const N: usize> Hyperbox<N> {
+    /// A box, refused when a bound is not finite or a lower bound exceeds its upper bound.
+    pub fn new(lower: [f64; N], upper: [f64; N]) -> Result<Self, BoxError> {
+        for dim in 0..N {
+            if !lower[dim].is_finite() || !upper[dim].is_finite() {
+                return Err(BoxError::NotFinite { dim });
+            }
+            if lower[dim] > upper[dim] {
+                return Err(BoxError::Empty {
+                    dim,
+                    lower: lower[dim],
+                    upper: upper[dim],
+                });
+            }
+        }
+        Ok(Self { lower, upper })
+    }
+
+    /// The box `centre +- radius`.
+    pub fn around(centre: &[f64; N], radius: &[f64; N]) -> Self {
+        Self {
+            lower: std::array::from_fn(|i| centre[i] - radius[i]),
+            upper: std::array::from_fn(|i| centre[i] + radius[i]),
+        }
+    }
+
+    pub fn centre(&self) -> [f64; N] {
+        std::array::from_fn(|i| 0.5 * (self.lower[i] + self.upper[i]))
+    }
+
+    pub fn width(&self, dim: usize) -> f64 {
+        self.upper[dim] - self.lower[dim]
+    }
+
+    /// Whether the closed box contains `x`.
+    pub fn contains_point(&self, x: &[f64; N]) -> bool {
+        (0..N).all(|i| self.lower[i] <= x[i] && x[i] <= self.upper[i])
+    }
+
+    /// Whether `other` lies inside this box (boundaries may touch).
+    pub fn contains_box(&self, other: &Self) -> bool {
+        (0..N).all(|i| self.lower[i] <= other.lower[i] && other.upper[i] <= self.upper[i])
+    }
+
+    /// Whether the two closed boxes share at least one point (touching counts).
+    pub fn meets(&self, other: &Self) -> bool {
+        (0..N).all(|i| self.lower[i] <= other.upper[i] && other.lower[i] <= self.upper[i])
+    }
+}
+
+impl<const N: usize> fmt::Display for Hyperbox<N> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for i in 0..N {
+            if i > 0 {
+                write!(f, " x ")?;
+            }
+            write!(f, "[{}, {}]", self.lower[i], self.upper[i])?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_and_non_finite_boxes_are_refused() {
+        assert_eq!(
+            Hyperbox::new([0.0, 1.0], [1.0, 0.5]),
+            Err(BoxError::Empty {
+                dim: 1,
+                lower: 1.0,
+                upper: 0.5
+            })
+        );
+        assert!(Hyperbox::new([f64::NAN], [1.0]).is_err());
+        assert!(Hyperbox::new([0.0], [0.0]).is_ok(), "a point is a box");
+    }
+
+    #[test]
+    fn touching_boxes_meet_and_disjoint_ones_do_not() {
+        let a = Hyperbox::new([0.0, 0.0], [1.0, 1.0]).unwrap();
+        let b = Hyperbox::new([1.0, 0.5], [2.0, 2.0]).unwrap();
+        let c = Hyperbox::new([1.0 + 1e-12, 0.5], [2.0, 2.0]).unwrap();
+        assert!(a.meets(&b) && b.meets(&a));
+        assert!(!a.meets(&c));
+        assert!(a.contains_box(&Hyperbox::new([0.0, 0.2], [1.0, 0.3]).unwrap()));
+        assert!(!a.contains_box(&b));
+    }
+}

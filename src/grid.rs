@@ -1,0 +1,343 @@
+//! Uniform grid over the state box: cell ids, multi-indices, centres, point -> cell and
+//! box -> range of cells.
+//!
+//! The grid tiles the state box exactly: along dimension `i` it has
+//! `n_i = ceil(width_i / requested_i)` cells of size `width_i / n_i`, so the cell size never
+//! exceeds the requested one and the union of the cells is the state box itself (no overhang
+//! beyond `X`, no uncovered sliver).
+
+use crate::geometry::Hyperbox;
+
+/// How close, in cell widths, an edge must be to a specification bound to count as on it.
+pub const EDGE_TOLERANCE: f64 = 1e-9;
+
+/// An abstract state: the linear index of a cell (dimension 0 varies fastest).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct CellId(pub u32);
+
+impl CellId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// Why a grid could not be built.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum GridError {
+    #[error("dimension {dim}: cell size {size} must be positive and finite")]
+    BadCellSize { dim: usize, size: f64 },
+    #[error("dimension {dim}: the state box has zero width")]
+    FlatDomain { dim: usize },
+    #[error("the grid has {cells} cells, more than the {max} a 32-bit cell id can name")]
+    TooManyCells { cells: u128, max: u64 },
+}
+
+/// A rectangular block of cells, given by inclusive multi-index bounds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CellRange<const N: usize> {
+    pub lo: [u32; N],
+    pub hi: [u32; N],
+}
+
+impl<const N: usize> CellRange<N> {
+    /// Number of cells in the block.
+    pub fn len(&self) -> u64 {
+        (0..N)
+            .map(|i| u64::from(self.hi[i] - self.lo[i] + 1))
+            .product()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    pub fn contains(&self, index: &[u32; N]) -> bool {
+        (0..N).all(|i| self.lo[i] <= index[i] && index[i] <= self.hi[i])
+    }
+}
+
+/// A uniform grid over a box.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid<const N: usize> {
+    domain: Hyperbox<N>,
+    cell_size: [f64; N],
+    counts: [u32; N],
+    strides: [u64; N],
+    num_cells: u32,
+}
+
+impl<const N: usize> Grid<N> {
+    /// The grid over `domain` with cells no larger than `requested` along each dimension.
+    pub fn new(domain: Hyperbox<N>, requested: [f64; N]) -> Result<Self, GridError> {
+        let mut counts = [0u32; N];
+        let mut cell_size = [0.0; N];
+        let mut total: u128 = 1;
+        for dim in 0..N {
+            let size = requested[dim];
+            if !(size.is_finite() && size > 0.0) {
+                return Err(GridError::BadCellSize { dim, size });
+            }
+            let width = domain.width(dim);
+            if width <= 0.0 {
+                return Err(GridError::FlatDomain { dim });
+            }
+            // A relative slack keeps 10.2 / 0.2 at 51 cells rather than 52 through rounding.
+            let n = (width / size * (1.0 - 1e-12)).ceil().max(1.0);
+            if n > f64::from(u32::MAX) {
+                return Err(GridError::TooManyCells {
+                    cells: n as u128,
+                    max: u64::from(u32::MAX),
+                });
+            }
+            counts[dim] = n as u32;
+            cell_size[dim] = width / n;
+            total *= u128::from(counts[dim]);
+        }
+        if total > u128::from(u32::MAX) {
+            return Err(GridError::TooManyCells {
+                cells: total,
+                max: u64::from(u32::MAX),
+            });
+        }
+        let mut strides = [0u64; N];
+        let mut stride = 1u64;
+        for dim in 0..N {
+            strides[dim] = stride;
+            stride *= u64::from(counts[dim]);
+        }
+        Ok(Self {
+            domain,
+            cell_size,
+            counts,
+            strides,
+            num_cells: total as u32,
+        })
+    }
+
+    pub fn domain(&self) -> &Hyperbox<N> {
+        &self.domain
+    }
+
+    /// The actual cell size (at most the requested one).
+    pub fn cell_size(&self) -> &[f64; N] {
+        &self.cell_size
+    }
+
+    pub fn counts(&self) -> &[u32; N] {
+        &self.counts
+    }
+
+    pub fn num_cells(&self) -> usize {
+        self.num_cells as usize
+    }
+
+    pub fn cells(&self) -> impl Iterator<Item = CellId> + use<N> {
+        (0..self.num_cells).map(CellId)
+    }
+
+    pub fn multi_index(&self, cell: CellId) -> [u32; N] {
+        let mut rest = u64::from(cell.0);
+        let mut index = [0u32; N];
+        for dim in 0..N {
+            index[dim] = (rest % u64::from(self.counts[dim])) as u32;
+            rest /= u64::from(self.counts[dim]);
+        }
+        index
+    }
+
+    pub fn cell_at(&self, index: &[u32; N]) -> CellId {
+        let id: u64 = (0..N).map(|d| u64::from(index[d]) * self.strides[d]).sum();
+        CellId(id as u32)
+    }
+
+    /// Lower edge of cell `k` along `dim`; the last edge is the domain's upper bound exactly.
+    fn edge(&self, dim: usize, k: u32) -> f64 {
+        if k == self.counts[dim] {
+            self.domain.upper[dim]
+        } else {
+            self.domain.lower[dim] + f64::from(k) * self.cell_size[dim]
+        }
+    }
+
+    pub fn cell_box(&self, cell: CellId) -> Hyperbox<N> {
+        let index = self.multi_index(cell);
+        Hyperbox {
+            lower: std::array::from_fn(|d| self.edge(d, index[d])),
+            upper: std::array::from_fn(|d| self.edge(d, index[d] + 1)),
+        }
+    }
+
+    pub fn centre(&self, cell: CellId) -> [f64; N] {
+        self.cell_box(cell).centre()
+    }
+
+    /// Half the cell size: the radius `r0` of every cell around its centre.
+    pub fn half_cell(&self) -> [f64; N] {
+        std::array::from_fn(|d| 0.5 * self.cell_size[d])
+    }
+
+    /// The cell containing `x`, or `None` outside the state box. A point on a shared face
+    /// belongs to the upper cell; the domain's upper face belongs to the last cell.
+    pub fn cell_of(&self, x: &[f64; N]) -> Option<CellId> {
+        if !self.domain.contains_point(x) {
+            return None;
+        }
+        let index: [u32; N] = std::array::from_fn(|d| {
+            let k = ((x[d] - self.domain.lower[d]) / self.cell_size[d]).floor();
+            (k.max(0.0) as u32).min(self.counts[d] - 1)
+        });
+        Some(self.cell_at(&index))
+    }
+
+    /// All cells that meet the closed box `b` (a box touching a face includes the neighbour
+    /// behind it), or `None` if `b` does not meet the state box.
+    pub fn cells_meeting(&self, b: &Hyperbox<N>) -> Option<CellRange<N>> {
+        if !self.domain.meets(b) {
+            return None;
+        }
+        let mut lo = [0u32; N];
+        let mut hi = [0u32; N];
+        for d in 0..N {
+            let last = self.counts[d] - 1;
+            let from = (b.lower[d] - self.domain.lower[d]) / self.cell_size[d];
+            let to = (b.upper[d] - self.domain.lower[d]) / self.cell_size[d];
+            // ceil - 1: a lower bound exactly on edge k also meets cell k - 1.
+            lo[d] = clamp_index(from.ceil() - 1.0, last);
+            // floor: an upper bound exactly on edge k also meets cell k.
+            hi[d] = clamp_index(to.floor(), last);
+        }
+        Some(CellRange { lo, hi })
+    }
+
+    /// All cells contained in the closed box `b`, or `None` if there are none.
+    ///
+    /// An edge within [`EDGE_TOLERANCE`] cell widths of a bound of `b` counts as lying on it:
+    /// the decimal bounds of an experiment file (0.3) and the binary edge arithmetic
+    /// (-0.1 + 2 x 0.19999999999999998) cannot meet exactly otherwise, and a target would
+    /// lose a whole row of cells to a rounding error of 1e-17.
+    pub fn cells_inside(&self, b: &Hyperbox<N>) -> Option<CellRange<N>> {
+        let mut lo = [0u32; N];
+        let mut hi = [0u32; N];
+        for d in 0..N {
+            let from = (b.lower[d] - self.domain.lower[d]) / self.cell_size[d];
+            let to = (b.upper[d] - self.domain.lower[d]) / self.cell_size[d];
+            let first = (from - EDGE_TOLERANCE).ceil().max(0.0);
+            let past = (to + EDGE_TOLERANCE)
+                .floor()
+                .min(f64::from(self.counts[d]));
+            if past - first < 1.0 {
+                return None;
+            }
+            lo[d] = first as u32;
+            hi[d] = (past - 1.0) as u32;
+        }
+        Some(CellRange { lo, hi })
+    }
+
+    /// The ids of the cells of a block, in increasing order.
+    pub fn cells_in(&self, range: &CellRange<N>) -> impl Iterator<Item = CellId> + '_ {
+        let range = *range;
+        let mut index = range.lo;
+        let mut done = false;
+        std::iter::from_fn(move || {
+            if done {
+                return None;
+            }
+            let id = self.cell_at(&index);
+            // Odometer over the multi-index, dimension 0 fastest (matches increasing ids).
+            done = true;
+            for d in 0..N {
+                if index[d] < range.hi[d] {
+                    index[d] += 1;
+                    done = false;
+                    break;
+                }
+                index[d] = range.lo[d];
+            }
+            Some(id)
+        })
+    }
+}
+
+fn clamp_index(k: f64, last: u32) -> u32 {
+    if k <= 0.0 {
+        0
+    } else if k >= f64::from(last) {
+        last
+    } else {
+        k as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit_grid() -> Grid<2> {
+        // 4 x 2 cells of size 0.25 x 0.5 over [0, 1] x [0, 1].
+        Grid::new(Hyperbox::new([0.0, 0.0], [1.0, 1.0]).unwrap(), [0.25, 0.5]).unwrap()
+    }
+
+    #[test]
+    fn grid_tiles_the_box_exactly_with_cells_no_larger_than_asked() {
+        let g = Grid::new(
+            Hyperbox::new([-0.1, -std::f64::consts::PI], [10.1, 2.0 * std::f64::consts::PI])
+                .unwrap(),
+            [0.2, 0.1],
+        )
+        .unwrap();
+        assert_eq!(g.counts(), &[51, 95]);
+        assert!(g.cell_size()[1] <= 0.1);
+        let last = g.cell_box(CellId(g.num_cells() as u32 - 1));
+        assert_eq!(last.upper, g.domain().upper);
+    }
+
+    #[test]
+    fn ids_and_multi_indices_round_trip() {
+        let g = unit_grid();
+        for cell in g.cells() {
+            assert_eq!(g.cell_at(&g.multi_index(cell)), cell);
+            assert_eq!(g.cell_of(&g.centre(cell)), Some(cell));
+        }
+        assert_eq!(g.cell_of(&[1.0, 1.0]), Some(CellId(7)));
+        assert_eq!(g.cell_of(&[1.0 + 1e-9, 0.5]), None);
+    }
+
+    #[test]
+    fn closed_box_touching_a_face_includes_the_neighbour() {
+        let g = unit_grid();
+        let b = Hyperbox::new([0.25, 0.1], [0.5, 0.2]).unwrap();
+        let r = g.cells_meeting(&b).unwrap();
+        assert_eq!((r.lo, r.hi), ([0, 0], [2, 0]));
+        let ids: Vec<_> = g.cells_in(&r).collect();
+        assert_eq!(ids, vec![CellId(0), CellId(1), CellId(2)]);
+        assert_eq!(r.len(), 3);
+    }
+
+    #[test]
+    fn cells_inside_a_box_are_whole_cells() {
+        let g = unit_grid();
+        let inside = g
+            .cells_inside(&Hyperbox::new([0.2, 0.0], [0.76, 1.0]).unwrap())
+            .unwrap();
+        assert_eq!((inside.lo, inside.hi), ([1, 0], [2, 1]));
+        assert!(g
+            .cells_inside(&Hyperbox::new([0.3, 0.0], [0.45, 1.0]).unwrap())
+            .is_none());
+        // Decimal bounds on binary edges: [0.3, 0.7] holds the cells [0.3, 0.5], [0.5, 0.7]
+        // of a 0.2 grid starting at -0.1, though -0.1 + 2 x 0.2 rounds below 0.3.
+        let g = Grid::new(Hyperbox::new([-0.1], [10.1]).unwrap(), [0.2]).unwrap();
+        let r = g.cells_inside(&Hyperbox::new([0.3], [0.7]).unwrap()).unwrap();
+        assert_eq!((r.lo, r.hi), ([2], [3]));
+    }
+
+    #[test]
+    fn impossible_grids_are_refused() {
+        let b = Hyperbox::new([0.0], [1.0]).unwrap();
+        assert!(matches!(Grid::new(b, [0.0]), Err(GridError::BadCellSize { .. })));
+        assert!(matches!(Grid::new(b, [-1.0]), Err(GridError::BadCellSize { .. })));
+        assert!(matches!(Grid::new(b, [1e-12]), Err(GridError::TooManyCells { .. })));
+        let flat = Hyperbox::new([0.0], [0.0]).unwrap();
+        assert!(matches!(Grid::new(flat, [0.1]), Err(GridError::FlatDomain { .. })));
+    }
+}

@@ -1,0 +1,210 @@
+//! Fixed-step Runge-Kutta 4 with snapshots at several times, and the growth-bound radius
+//! `exp(L t) r0`.
+
+use crate::system::{ControlSystem, GrowthMatrix, State};
+
+/// Why a set of timesteps or a step bound was refused.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ScheduleError {
+    #[error("no timesteps given")]
+    NoTimesteps,
+    #[error("timestep {0} must be positive and finite")]
+    BadTimestep(f64),
+    #[error("timestep {0} is listed twice")]
+    DuplicateTimestep(f64),
+    #[error("maximal substep {0} must be positive and finite")]
+    BadSubstep(f64),
+}
+
+/// One pass of RK4 from time 0 to the longest timestep that stops exactly at every timestep.
+///
+/// The timesteps need not be multiples of each other: the interval between two consecutive
+/// sorted timesteps is cut into the fewest equal substeps no longer than `max_substep`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
+    /// `(substep length, number of substeps)` per segment, in increasing time.
+    segments: Vec<(f64, u32)>,
+    /// For segment `k`, the index in the caller's timestep list of the time it ends at.
+    snapshot_of_segment: Vec<usize>,
+}
+
+impl Schedule {
+    pub fn new(timesteps: &[f64], max_substep: f64) -> Result<Self, ScheduleError> {
+        if timesteps.is_empty() {
+            return Err(ScheduleError::NoTimesteps);
+        }
+        if !(max_substep.is_finite() && max_substep > 0.0) {
+            return Err(ScheduleError::BadSubstep(max_substep));
+        }
+        if let Some(&bad) = timesteps.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
+            return Err(ScheduleError::BadTimestep(bad));
+        }
+        let mut order: Vec<usize> = (0..timesteps.len()).collect();
+        order.sort_by(|&a, &b| timesteps[a].total_cmp(&timesteps[b]));
+        let mut segments = Vec::with_capacity(order.len());
+        let mut now = 0.0;
+        for &k in &order {
+            let length = timesteps[k] - now;
+            if length <= 0.0 {
+                return Err(ScheduleError::DuplicateTimestep(timesteps[k]));
+            }
+            let steps = (length / max_substep * (1.0 - 1e-12)).ceil().max(1.0) as u32;
+            segments.push((length / f64::from(steps), steps));
+            now = timesteps[k];
+        }
+        Ok(Self {
+            segments,
+            snapshot_of_segment: order,
+        })
+    }
+
+    /// Total number of RK4 steps of one pass.
+    pub fn steps(&self) -> u64 {
+        self.segments.iter().map(|s| u64::from(s.1)).sum()
+    }
+
+    /// Integrates `xdot = f(x, u)` from `x0` with constant input terms, writing the state at
+    /// timestep `k` (in the caller's order) to `out[k]`.
+    pub fn flow<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        x0: &State<N>,
+        out: &mut [State<N>],
+    ) where
+        S: ControlSystem<N, M>,
+    {
+        let mut x = *x0;
+        for (segment, &(h, steps)) in self.segments.iter().enumerate() {
+            for _ in 0..steps {
+                x = rk4_step(system, terms, &x, h);
+            }
+            out[self.snapshot_of_segment[segment]] = x;
+        }
+    }
+}
+
+/// One classical RK4 step of length `h`.
+#[inline]
+pub fn rk4_step<S, const N: usize, const M: usize>(
+    system: &S,
+    terms: &S::InputTerms,
+    x: &State<N>,
+    h: f64,
+) -> State<N>
+where
+    S: ControlSystem<N, M>,
+{
+    let axpy = |a: &State<N>, s: f64, b: &State<N>| -> State<N> {
+        std::array::from_fn(|i| a[i] + s * b[i])
+    };
+    let k1 = system.vector_field_with(x, terms);
+    let k2 = system.vector_field_with(&axpy(x, 0.5 * h, &k1), terms);
+    let k3 = system.vector_field_with(&axpy(x, 0.5 * h, &k2), terms);
+    let k4 = system.vector_field_with(&axpy(x, h, &k3), terms);
+    std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+/// `exp(A)` by scaling and squaring with a Taylor polynomial: `A / 2^s` is scaled to norm at
+/// most 1/2, where 20 Taylor terms are exact to machine precision, then squared `s` times.
+pub fn matrix_exp<const N: usize>(a: &GrowthMatrix<N>) -> GrowthMatrix<N> {
+    let norm = a.abs().row_sum().max();
+    let mut squarings = 0;
+    let mut scale = 1.0;
+    while norm * scale > 0.5 {
+        scale *= 0.5;
+        squarings += 1;
+    }
+    let scaled = a * scale;
+    let mut term = GrowthMatrix::<N>::identity();
+    let mut sum = term;
+    for k in 1..=20 {
+        term = term * scaled / f64::from(k);
+        sum += term;
+    }
+    for _ in 0..squarings {
+        sum = sum * sum;
+    }
+    sum
+}
+
+/// The growth bound `r(t) = exp(L t) r0`: a radius of the reachable set of the box
+/// `c +- r0` around the trajectory of `c`, for a Metzler `L` bounding the Jacobian.
+pub fn growth_radius<const N: usize>(l: &GrowthMatrix<N>, t: f64, r0: &State<N>) -> State<N> {
+    let e = matrix_exp(&(l * t));
+    let r = e * nalgebra::SVector::<f64, N>::from(*r0);
+    std::array::from_fn(|i| r[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::system::Pendulum;
+
+    #[test]
+    fn schedule_stops_at_every_timestep_in_caller_order() {
+        let s = Schedule::new(&[0.5, 0.2, 0.8], 0.04).unwrap();
+        // 0 -> 0.2: 5 steps, 0.2 -> 0.5: 8 steps, 0.5 -> 0.8: 8 steps.
+        assert_eq!(s.steps(), 21);
+        assert_eq!(s.snapshot_of_segment, vec![1, 0, 2]);
+        assert!(matches!(
+            Schedule::new(&[0.2, 0.2], 0.1),
+            Err(ScheduleError::DuplicateTimestep(_))
+        ));
+        assert!(matches!(
+            Schedule::new(&[0.0], 0.1),
+            Err(ScheduleError::BadTimestep(_))
+        ));
+        assert!(matches!(
+            Schedule::new(&[0.1], -1.0),
+            Err(ScheduleError::BadSubstep(_))
+        ));
+    }
+
+    #[test]
+    fn snapshots_equal_separate_integrations_to_each_time() {
+        // Same segment lengths reached two ways agree; different cuts agree to RK4 accuracy.
+        let p = Pendulum::new(9.81, 1.0);
+        let x0 = [0.3, -1.0];
+        let mut multi = [[0.0; 2]; 3];
+        Schedule::new(&[0.15, 0.1, 0.3], 0.01)
+            .unwrap()
+            .flow(&p, &0.7, &x0, &mut multi);
+        for (k, &t) in [0.15, 0.1, 0.3].iter().enumerate() {
+            let mut single = [[0.0; 2]; 1];
+            Schedule::new(&[t], 0.01)
+                .unwrap()
+                .flow(&p, &0.7, &x0, &mut single);
+            for i in 0..2 {
+                assert!((single[0][i] - multi[k][i]).abs() < 1e-9, "t = {t}");
+            }
+        }
+    }
+
+    #[test]
+    fn matrix_exponential_matches_closed_forms() {
+        // exp([[0, 1], [a, 0]] t) = [[cosh, sinh / w], [w sinh, cosh]] with w = sqrt(a).
+        let a: f64 = 9.81;
+        let w = a.sqrt();
+        let t = 0.3;
+        let e = matrix_exp(&(GrowthMatrix::<2>::new(0.0, 1.0, a, 0.0) * t));
+        let expect = [
+            (w * t).cosh(),
+            (w * t).sinh() / w,
+            w * (w * t).sinh(),
+            (w * t).cosh(),
+        ];
+        let got = [e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]];
+        for (g, x) in got.iter().zip(expect) {
+            assert!((g - x).abs() < 1e-13 * x.abs().max(1.0), "{g} vs {x}");
+        }
+        // A nilpotent matrix: exp is I + A exactly.
+        let mut n = GrowthMatrix::<3>::zeros();
+        n[(0, 2)] = 40.0;
+        let e = matrix_exp(&n);
+        assert!((e[(0, 2)] - 40.0).abs() < 1e-12 && (e[(0, 0)] - 1.0).abs() < 1e-12);
+        // Negative diagonals (contraction) are handled too.
+        let e = matrix_exp(&GrowthMatrix::<1>::new(-30.0));
+        assert!((e[(0, 0)] - (-30.0f64).exp()).abs() < 1e-20);
+    }
+}

@@ -1,0 +1,17 @@
+//! tempo: symbolic optimal control with temporal abstractions.
+//!
+//! The pipeline, one module per stage: a [`system`] and its growth bound, a [`grid`] over the
+//! state box, an [`abstraction`] whose actions are (input, timestep) pairs, a reach-avoid
+//! [`spec`] and a [`cost`], the worst-case [`synthesis`], and [`audit`]s that check soundness
+//! by sampling. [`experiment`] runs the rows of an experiment file.
+
+pub mod abstraction;
+pub mod audit;
+pub mod cost;
+pub mod experiment;
+pub mod geometry;
+pub mod grid;
+pub mod integrate;
+pub mod spec;
+pub mod synthesis;
+pub mod system;

@@ -1,0 +1,326 @@
+//! Worst-case optimal synthesis for reach-avoid with positive costs: the value
+//! `v(q) = min_a [ c(q, a) + max_{q+ in F(q, a)} v(q+) ]`, `v = 0` on target cells, computed
+//! exactly by a min-max Dijkstra sweep, and the controller that attains it.
+//!
+//! Usable pairs: an action is usable in a cell that is neither a target nor an obstacle when
+//! it is available there and none of its successors is an obstacle cell.
+
+use crate::abstraction::{Abstraction, ActionId, PairId};
+use crate::grid::CellId;
+use crate::spec::AbstractSpec;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SynthesisOptions {
+    /// Stop as soon as every initial cell is settled. The guarantee is unchanged; the value
+    /// function and controller are then only valid on the cells settled so far, which is why
+    /// it is off by default (a value-function plot needs the whole sweep).
+    pub early_exit: bool,
+}
+
+/// The value function and controller on the abstraction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solution {
+    /// `v(q)`, infinite outside the controller's domain.
+    pub value: Vec<f64>,
+    /// The action attaining the minimum; `None` on target cells and outside the domain.
+    /// Ties are broken towards the smallest action id.
+    pub controller: Vec<Option<ActionId>>,
+}
+
+impl Solution {
+    pub fn value(&self, c: CellId) -> f64 {
+        self.value[c.index()]
+    }
+
+    pub fn action(&self, c: CellId) -> Option<ActionId> {
+        self.controller[c.index()]
+    }
+
+    /// Cells with a finite value (the controller's domain, targets included).
+    pub fn domain_size(&self) -> usize {
+        self.value.iter().filter(|v| v.is_finite()).count()
+    }
+
+    /// `L(C1) = max over initial cells of v`, or `None` when some initial cell has no
+    /// finite value (the problem is infeasible on this abstraction).
+    pub fn guarantee(&self, spec: &AbstractSpec) -> Option<f64> {
+        if spec.initial.is_empty() {
+            return None;
+        }
+        let worst = spec
+            .initial
+            .iter()
+            .map(|&c| self.value(c))
+            .fold(0.0, f64::max);
+        worst.is_finite().then_some(worst)
+    }
+}
+
+/// Whether action `a` may be used in cell `q` by the synthesis.
+pub fn is_usable(abs: &Abstraction, spec: &AbstractSpec, cell: CellId, action: ActionId) -> bool {
+    if spec.is_target(cell) || spec.is_obstacle(cell) {
+        return false;
+    }
+    let succ = abs.successors(cell, action);
+    !succ.is_empty() && !succ.iter().any(|&s| spec.is_obstacle(s))
+}
+
+/// For every cell, the usable pairs that have it as a successor (compressed rows).
+struct Predecessors {
+    offsets: Vec<u64>,
+    pairs: Vec<PairId>,
+}
+
+impl Predecessors {
+    fn new(abs: &Abstraction, usable: &[bool]) -> Self {
+        let mut offsets = vec![0u64; abs.num_cells() + 1];
+        for p in 0..abs.num_pairs() {
+            if usable[p as usize] {
+                for s in abs.successors_of(PairId(p)) {
+                    offsets[s.index() + 1] += 1;
+                }
+            }
+        }
+        for i in 0..abs.num_cells() {
+            offsets[i + 1] += offsets[i];
+        }
+        let mut fill = offsets.clone();
+        let mut pairs = vec![PairId(0); offsets[abs.num_cells()] as usize];
+        for p in 0..abs.num_pairs() {
+            if usable[p as usize] {
+                for s in abs.successors_of(PairId(p)) {
+                    pairs[fill[s.index()] as usize] = PairId(p);
+                    fill[s.index()] += 1;
+                }
+            }
+        }
+        Self { offsets, pairs }
+    }
+
+    fn of(&self, c: CellId) -> &[PairId] {
+        &self.pairs[self.offsets[c.index()] as usize..self.offsets[c.index() + 1] as usize]
+    }
+}
+
+/// A heap entry ordered so that the smallest value (then the smallest cell id) pops first.
+#[derive(PartialEq)]
+struct Entry {
+    value: f64,
+    cell: CellId,
+}
+
+impl Eq for Entry {}
+
+impl Ord for Entry {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .value
+            .total_cmp(&self.value)
+            .then_with(|| other.cell.cmp(&self.cell))
+    }
+}
+
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// The worst-case value function and its controller, by the min-max Dijkstra sweep
+/// (DESIGN.md section 1.7). `cost(q, a)` must be positive on usable pairs.
+///
+/// When a cell `q+` settles, every usable pair `(q, a)` with `q+` among its successors counts
+/// one more settled successor and raises its running max; when the last successor settles,
+/// `(q, a)` offers `c(q, a) + max` to `q`. A pair with a self-loop cannot complete before its
+/// own cell settles, so stuttering actions are never used, as the worst case demands.
+pub fn worst_case_value(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+    options: SynthesisOptions,
+) -> Solution {
+    let n = abs.num_cells();
+    let usable: Vec<bool> = (0..abs.num_pairs())
+        .map(|p| {
+            let (c, a) = abs.split(PairId(p));
+            is_usable(abs, spec, c, a)
+        })
+        .collect();
+    let preds = Predecessors::new(abs, &usable);
+    let mut remaining: Vec<u32> = (0..abs.num_pairs())
+        .map(|p| abs.successors_of(PairId(p)).len() as u32)
+        .collect();
+    let mut worst_successor = vec![0.0f64; abs.num_pairs() as usize];
+    let mut value = vec![f64::INFINITY; n];
+    let mut controller: Vec<Option<ActionId>> = vec![None; n];
+    let mut settled = vec![false; n];
+    let mut heap = BinaryHeap::new();
+    for c in 0..n as u32 {
+        if spec.is_target(CellId(c)) {
+            value[c as usize] = 0.0;
+            heap.push(Entry {
+                value: 0.0,
+                cell: CellId(c),
+            });
+        }
+    }
+    let mut initial_left = spec.initial.len();
+    let mut is_initial = vec![false; n];
+    for c in &spec.initial {
+        is_initial[c.index()] = true;
+    }
+    while let Some(Entry { value: v, cell }) = heap.pop() {
+        if settled[cell.index()] || v > value[cell.index()] {
+            continue; // a stale entry
+        }
+        settled[cell.index()] = true;
+        if is_initial[cell.index()] {
+            initial_left -= 1;
+            if options.early_exit && initial_left == 0 {
+                break;
+            }
+        }
+        for &pair in preds.of(cell) {
+            let (from, action) = abs.split(pair);
+            if settled[from.index()] {
+                continue;
+            }
+            let p = pair.0 as usize;
+            remaining[p] -= 1;
+            worst_successor[p] = worst_successor[p].max(v);
+            if remaining[p] > 0 {
+                continue;
+            }
+            let offer = cost(from, action) + worst_successor[p];
+            let current = value[from.index()];
+            if offer < current {
+                value[from.index()] = offer;
+                controller[from.index()] = Some(action);
+                heap.push(Entry {
+                    value: offer,
+                    cell: from,
+                });
+            } else if offer == current && controller[from.index()].is_some_and(|a| action < a) {
+                controller[from.index()] = Some(action);
+            }
+        }
+    }
+    Solution { value, controller }
+}
+
+/// The reference solver: Bellman value iteration from `v = infinity` (0 on targets) until
+/// nothing changes. Slow (cells x pairs in the worst case), exact on the same arithmetic;
+/// used to check [`worst_case_value`] on small abstractions.
+pub fn value_iteration(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+) -> Solution {
+    let n = abs.num_cells();
+    let mut value: Vec<f64> = (0..n as u32)
+        .map(|c| {
+            if spec.is_target(CellId(c)) {
+                0.0
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    loop {
+        let (next, controller) = bellman_update(abs, spec, &cost, &value);
+        if next == value {
+            return Solution { value, controller };
+        }
+        value = next;
+    }
+}
+
+/// One application of the Bellman operator: the new value of every cell and the argmin
+/// action (smallest action id among ties).
+pub fn bellman_update(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: &impl Fn(CellId, ActionId) -> f64,
+    value: &[f64],
+) -> (Vec<f64>, Vec<Option<ActionId>>) {
+    let n = abs.num_cells();
+    let mut next = vec![f64::INFINITY; n];
+    let mut controller = vec![None; n];
+    for c in 0..n as u32 {
+        let cell = CellId(c);
+        if spec.is_target(cell) {
+            next[c as usize] = 0.0;
+            continue;
+        }
+        for a in 0..abs.num_actions() as u32 {
+            let action = ActionId(a);
+            if !is_usable(abs, spec, cell, action) {
+                continue;
+            }
+            let worst = abs
+                .successors(cell, action)
+                .iter()
+                .map(|s| value[s.index()])
+                .fold(0.0, f64::max);
+            let offer = cost(cell, action) + worst;
+            if offer < next[c as usize] {
+                next[c as usize] = offer;
+                controller[c as usize] = Some(action);
+            }
+        }
+    }
+    (next, controller)
+}
+
+/// How far a solution is from satisfying the Bellman equation and its controller from
+/// decreasing the value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BellmanCheck {
+    /// `max_q |v(q) - [B v](q)|` over cells (infinite when finiteness disagrees).
+    pub max_residual: f64,
+    /// Cells where some successor under the controller's action has value above
+    /// `v(q) - c(q, C(q))`, or where the controller's action is not usable.
+    pub decrease_violations: usize,
+}
+
+pub fn check_bellman(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+    solution: &Solution,
+) -> BellmanCheck {
+    let (next, _) = bellman_update(abs, spec, &cost, &solution.value);
+    let mut max_residual = 0.0f64;
+    for (a, b) in next.iter().zip(&solution.value) {
+        let r = if a.is_infinite() && b.is_infinite() {
+            0.0
+        } else {
+            (a - b).abs()
+        };
+        max_residual = max_residual.max(r);
+    }
+    let mut decrease_violations = 0;
+    for c in 0..abs.num_cells() as u32 {
+        let cell = CellId(c);
+        let Some(action) = solution.action(cell) else {
+            continue;
+        };
+        let bound = solution.value(cell) - cost(cell, action);
+        // Relative slack for the subtraction's rounding only.
+        let slack = 1e-12 * solution.value(cell).abs();
+        if !is_usable(abs, spec, cell, action)
+            || abs
+                .successors(cell, action)
+                .iter()
+                .any(|s| solution.value(*s) > bound + slack)
+        {
+            decrease_violations += 1;
+        }
+    }
+    BellmanCheck {
+        max_residual,
+        decrease_violations,
+    }
+}

@@ -1,0 +1,79 @@
+//! Continuous-time control systems `xdot = f(x, u)` and their growth bounds.
+
+mod pendulum;
+mod vehicle;
+
+pub use pendulum::{JacobianBound, Pendulum};
+pub use vehicle::Vehicle;
+
+use crate::geometry::Hyperbox;
+use nalgebra::SMatrix;
+
+/// A state of an `N`-dimensional system.
+pub type State<const N: usize> = [f64; N];
+/// An input of an `M`-dimensional input space.
+pub type Input<const M: usize> = [f64; M];
+/// A growth-bound matrix `L(u)`.
+pub type GrowthMatrix<const N: usize> = SMatrix<f64, N, N>;
+
+/// A continuous-time system with `N` states and `M` inputs.
+///
+/// The vector field is split in two so that integrators can compute the terms that depend on
+/// the input only (trigonometry of a steering angle, say) once per constant-input segment
+/// rather than in every Runge-Kutta stage.
+pub trait ControlSystem<const N: usize, const M: usize>: Sync {
+    /// Whatever of `f` depends on `u` alone, precomputed.
+    type InputTerms: Copy + Send + Sync;
+
+    fn name(&self) -> &'static str;
+
+    fn input_terms(&self, u: &Input<M>) -> Self::InputTerms;
+
+    /// `f(x, u)` with the input-only terms given.
+    fn vector_field_with(&self, x: &State<N>, terms: &Self::InputTerms) -> State<N>;
+
+    /// `f(x, u)`.
+    fn vector_field(&self, x: &State<N>, u: &Input<M>) -> State<N> {
+        self.vector_field_with(x, &self.input_terms(u))
+    }
+
+    /// A Metzler matrix `L(u)` bounding the Jacobian `df/dx(x, u)` over `states`:
+    /// `L_ii >= sup df_i/dx_i` and `L_ij >= sup |df_i/dx_j|` for `i != j`. It is what makes
+    /// `exp(L(u) t) r0` a growth bound (Reissig et al., Definition VIII.2).
+    fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N>;
+}
+
+/// `sup |cos t|` over `[lo, hi]`.
+pub fn sup_abs_cos(lo: f64, hi: f64) -> f64 {
+    use std::f64::consts::PI;
+    // |cos| reaches 1 at every multiple of pi.
+    if (hi / PI).floor() >= (lo / PI).ceil() {
+        1.0
+    } else {
+        lo.cos().abs().max(hi.cos().abs())
+    }
+}
+
+/// `sup |sin t|` over `[lo, hi]`.
+pub fn sup_abs_sin(lo: f64, hi: f64) -> f64 {
+    use std::f64::consts::FRAC_PI_2;
+    sup_abs_cos(lo - FRAC_PI_2, hi - FRAC_PI_2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sup_of_abs_trig_matches_dense_sampling() {
+        for &(lo, hi) in &[(-0.3, 0.2), (0.4, 1.3), (2.0, 2.5), (-4.0, 7.0), (1.0, 1.0)] {
+            let dense = |f: fn(f64) -> f64| {
+                (0..=10_000)
+                    .map(|k| f(lo + (hi - lo) * f64::from(k) / 10_000.0).abs())
+                    .fold(0.0, f64::max)
+            };
+            assert!((sup_abs_cos(lo, hi) - dense(f64::cos)).abs() < 1e-6, "{lo} {hi}");
+            assert!((sup_abs_sin(lo, hi) - dense(f64::sin)).abs() < 1e-6, "{lo} {hi}");
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! The kinematic vehicle of Reissig, Weber and Rungger (2016), section IX-A, used by the
+//! paper's path-planning example: state `(x, y, theta)`, inputs wheel speed `u1` and
+//! steering angle `u2`,
+//! `x' = u1 cos(alpha + theta) / cos(alpha)`, `y' = u1 sin(alpha + theta) / cos(alpha)`,
+//! `theta' = u1 tan(u2)`, with `alpha = atan(tan(u2) / 2)`.
+//!
+//! The heading is not periodic here: leaving the heading range is leaving the state box.
+
+use super::{ControlSystem, GrowthMatrix, Input, State, sup_abs_cos, sup_abs_sin};
+use crate::geometry::Hyperbox;
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Vehicle;
+
+/// The input-only part of the vehicle's vector field.
+#[derive(Clone, Copy, Debug)]
+pub struct VehicleTerms {
+    /// `alpha = atan(tan(u2) / 2)`.
+    alpha: f64,
+    /// `u1 / cos(alpha)`: the speed of the reference point.
+    speed: f64,
+    /// `u1 tan(u2)`: the turn rate.
+    turn_rate: f64,
+}
+
+impl ControlSystem<3, 2> for Vehicle {
+    type InputTerms = VehicleTerms;
+
+    fn name(&self) -> &'static str {
+        "vehicle"
+    }
+
+    fn input_terms(&self, u: &Input<2>) -> VehicleTerms {
+        let alpha = (u[1].tan() / 2.0).atan();
+        VehicleTerms {
+            alpha,
+            speed: u[0] / alpha.cos(),
+            turn_rate: u[0] * u[1].tan(),
+        }
+    }
+
+    fn vector_field_with(&self, x: &State<3>, t: &VehicleTerms) -> State<3> {
+        let (s, c) = (t.alpha + x[2]).sin_cos();
+        [t.speed * c, t.speed * s, t.turn_rate]
+    }
+
+    fn growth_bound(&self, u: &Input<2>, states: &Hyperbox<3>) -> GrowthMatrix<3> {
+        // Only x' and y' depend on the state, through theta:
+        // dx'/dtheta = -speed sin(alpha + theta), dy'/dtheta = speed cos(alpha + theta).
+        let t = self.input_terms(u);
+        let (lo, hi) = (t.alpha + states.lower[2], t.alpha + states.upper[2]);
+        let speed = t.speed.abs();
+        let mut l = GrowthMatrix::<3>::zeros();
+        l[(0, 2)] = speed * sup_abs_sin(lo, hi);
+        l[(1, 2)] = speed * sup_abs_cos(lo, hi);
+        l
+    }
+}
