@@ -137,12 +137,11 @@ impl<const N: usize> Grid<N> {
 
     pub fn multi_index(&self, cell: CellId) -> [u32; N] {
         let mut rest = u64::from(cell.0);
-        let mut index = [0u32; N];
-        for dim in 0..N {
-            index[dim] = (rest % u64::from(self.counts[dim])) as u32;
+        std::array::from_fn(|dim| {
+            let k = (rest % u64::from(self.counts[dim])) as u32;
             rest /= u64::from(self.counts[dim]);
-        }
-        index
+            k
+        })
     }
 
     pub fn cell_at(&self, index: &[u32; N]) -> CellId {
@@ -222,9 +221,7 @@ impl<const N: usize> Grid<N> {
             let from = (b.lower[d] - self.domain.lower[d]) / self.cell_size[d];
             let to = (b.upper[d] - self.domain.lower[d]) / self.cell_size[d];
             let first = (from - EDGE_TOLERANCE).ceil().max(0.0);
-            let past = (to + EDGE_TOLERANCE)
-                .floor()
-                .min(f64::from(self.counts[d]));
+            let past = (to + EDGE_TOLERANCE).floor().min(f64::from(self.counts[d]));
             if past - first < 1.0 {
                 return None;
             }
@@ -246,13 +243,13 @@ impl<const N: usize> Grid<N> {
             let id = self.cell_at(&index);
             // Odometer over the multi-index, dimension 0 fastest (matches increasing ids).
             done = true;
-            for d in 0..N {
-                if index[d] < range.hi[d] {
-                    index[d] += 1;
+            for (k, (lo, hi)) in index.iter_mut().zip(range.lo.iter().zip(&range.hi)) {
+                if *k < *hi {
+                    *k += 1;
                     done = false;
                     break;
                 }
-                index[d] = range.lo[d];
+                *k = *lo;
             }
             Some(id)
         })
@@ -281,8 +278,11 @@ mod tests {
     #[test]
     fn grid_tiles_the_box_exactly_with_cells_no_larger_than_asked() {
         let g = Grid::new(
-            Hyperbox::new([-0.1, -std::f64::consts::PI], [10.1, 2.0 * std::f64::consts::PI])
-                .unwrap(),
+            Hyperbox::new(
+                [-0.1, -std::f64::consts::PI],
+                [10.1, 2.0 * std::f64::consts::PI],
+            )
+            .unwrap(),
             [0.2, 0.1],
         )
         .unwrap();
@@ -321,23 +321,38 @@ mod tests {
             .cells_inside(&Hyperbox::new([0.2, 0.0], [0.76, 1.0]).unwrap())
             .unwrap();
         assert_eq!((inside.lo, inside.hi), ([1, 0], [2, 1]));
-        assert!(g
-            .cells_inside(&Hyperbox::new([0.3, 0.0], [0.45, 1.0]).unwrap())
-            .is_none());
+        assert!(
+            g.cells_inside(&Hyperbox::new([0.3, 0.0], [0.45, 1.0]).unwrap())
+                .is_none()
+        );
         // Decimal bounds on binary edges: [0.3, 0.7] holds the cells [0.3, 0.5], [0.5, 0.7]
         // of a 0.2 grid starting at -0.1, though -0.1 + 2 x 0.2 rounds below 0.3.
         let g = Grid::new(Hyperbox::new([-0.1], [10.1]).unwrap(), [0.2]).unwrap();
-        let r = g.cells_inside(&Hyperbox::new([0.3], [0.7]).unwrap()).unwrap();
+        let r = g
+            .cells_inside(&Hyperbox::new([0.3], [0.7]).unwrap())
+            .unwrap();
         assert_eq!((r.lo, r.hi), ([2], [3]));
     }
 
     #[test]
     fn impossible_grids_are_refused() {
         let b = Hyperbox::new([0.0], [1.0]).unwrap();
-        assert!(matches!(Grid::new(b, [0.0]), Err(GridError::BadCellSize { .. })));
-        assert!(matches!(Grid::new(b, [-1.0]), Err(GridError::BadCellSize { .. })));
-        assert!(matches!(Grid::new(b, [1e-12]), Err(GridError::TooManyCells { .. })));
+        assert!(matches!(
+            Grid::new(b, [0.0]),
+            Err(GridError::BadCellSize { .. })
+        ));
+        assert!(matches!(
+            Grid::new(b, [-1.0]),
+            Err(GridError::BadCellSize { .. })
+        ));
+        assert!(matches!(
+            Grid::new(b, [1e-12]),
+            Err(GridError::TooManyCells { .. })
+        ));
         let flat = Hyperbox::new([0.0], [0.0]).unwrap();
-        assert!(matches!(Grid::new(flat, [0.1]), Err(GridError::FlatDomain { .. })));
+        assert!(matches!(
+            Grid::new(flat, [0.1]),
+            Err(GridError::FlatDomain { .. })
+        ));
     }
 }

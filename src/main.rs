@@ -9,7 +9,11 @@ use tempo::experiment::{
 };
 
 #[derive(Parser)]
-#[command(name = "tempo", version, about = "Symbolic optimal control with temporal abstractions")]
+#[command(
+    name = "tempo",
+    version,
+    about = "Symbolic optimal control with temporal abstractions"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -55,8 +59,19 @@ struct Common {
     threads: Option<usize>,
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // The whole chain on one line, without a backtrace: these are the user's errors.
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Reproduce {
             quick,
@@ -89,15 +104,18 @@ fn main() -> Result<()> {
 
 fn paper_experiments(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
-    for file in experiment_files(dir)
-        .with_context(|| format!("cannot read folder {}", dir.display()))?
+    for file in
+        experiment_files(dir).with_context(|| format!("cannot read folder {}", dir.display()))?
     {
         if Experiment::load(&file)?.config.paper {
             out.push(file);
         }
     }
     if out.is_empty() {
-        bail!("no experiment in {} is marked `paper = true`", dir.display());
+        bail!(
+            "no experiment in {} is marked `paper = true`",
+            dir.display()
+        );
     }
     Ok(out)
 }

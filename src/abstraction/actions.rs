@@ -104,13 +104,8 @@ impl<const M: usize> ActionSet<M> {
     ) -> Result<Self, InputGridError> {
         let mut axes = Vec::with_capacity(M);
         let mut total: u128 = 1;
-        for dim in 0..M {
-            let values = input_values(
-                dim,
-                input_box.lower[dim],
-                input_box.upper[dim],
-                spacing[dim],
-            )?;
+        for (dim, &spacing) in spacing.iter().enumerate() {
+            let values = input_values(dim, input_box.lower[dim], input_box.upper[dim], spacing)?;
             total *= values.len() as u128;
             axes.push(values);
         }
@@ -210,6 +205,7 @@ mod tests {
         let a = set.action(5, 2);
         assert_eq!(set.split(a), (5, 2));
         assert_eq!(set.timestep(a), 0.8);
-        assert_eq!(set.input(a), &[-0.25, -0.75]);
+        assert_eq!(set.input(a), &[-0.25, -0.25]);
+        assert_eq!(set.input(set.action(2, 0)), &[0.25, -0.75]);
     }
 }

@@ -126,3 +126,38 @@ where
         ))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::abstraction::InputSpacing;
+    use crate::system::Pendulum;
+
+    #[test]
+    fn the_radius_is_computed_for_every_timestep_and_grows_with_it() {
+        let grid = Grid::new(
+            Hyperbox::new([-3.2, -10.0], [6.3, 10.0]).unwrap(),
+            [0.1, 0.1],
+        )
+        .unwrap();
+        let actions = ActionSet::grid(
+            &Hyperbox::new([-6.0], [6.0]).unwrap(),
+            &[InputSpacing::Step(6.0)],
+            vec![0.3, 0.1, 0.2],
+        )
+        .unwrap();
+        let radii = GrowthBound::radii(&Pendulum::new(9.81, 1.0), &grid, &actions);
+        let at = |t: usize| radii[actions.action(0, t).index()];
+        // Timesteps in the caller's order 0.3, 0.1, 0.2: radii must follow them.
+        assert!(at(1)[1] < at(2)[1] && at(2)[1] < at(0)[1]);
+        // The omega radius at 0.3 s: r0 (cosh(w t) + w sinh(w t)), w = sqrt(g / l).
+        let w = 9.81f64.sqrt();
+        let r0 = grid.half_cell();
+        let expect = r0[0] * w * (w * 0.3).sinh() + r0[1] * (w * 0.3).cosh();
+        assert!(
+            (at(0)[1] - expect).abs() < 1e-12,
+            "{} vs {expect}",
+            at(0)[1]
+        );
+    }
+}

@@ -57,8 +57,16 @@ impl Abstraction {
             total += u64::from(c);
             offsets.push(total);
         }
-        assert_eq!(offsets.len(), num_cells * num_actions + 1, "one count per pair");
-        assert_eq!(total as usize, successors.len(), "counts add up to successors");
+        assert_eq!(
+            offsets.len(),
+            num_cells * num_actions + 1,
+            "one count per pair"
+        );
+        assert_eq!(
+            total as usize,
+            successors.len(),
+            "counts add up to successors"
+        );
         let num_timesteps = action_timestep.iter().max().map_or(0, |m| m + 1);
         Self {
             num_cells,

@@ -40,6 +40,14 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             }
             super::config::SystemConfig::Vehicle {} => "vehicle",
         };
+        if let super::config::CostConfig::Effort { epsilon } = c.cost
+            && !(epsilon.is_finite() && epsilon > 0.0)
+        {
+            return Err(exp.invalid(
+                "cost.epsilon",
+                format!("must be positive (costs need a lower bound b > 0), found {epsilon}"),
+            ));
+        }
         let domain = boxed::<N>(exp, "state", &c.state.lower, &c.state.upper, system)?;
         let mut cell_size = array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?;
         let mut max_substep = c.integration.max_substep;
@@ -192,7 +200,11 @@ fn spec<const N: usize>(
             } else {
                 "upper"
             };
-            let found = if k == "lower" { lower.len() } else { upper.len() };
+            let found = if k == "lower" {
+                lower.len()
+            } else {
+                upper.len()
+            };
             return Err(exp.invalid(
                 format!("{key}.{k}"),
                 format!(

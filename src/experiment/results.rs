@@ -89,7 +89,10 @@ impl RowResult {
             format!("{:.6}", self.build_s),
             format!("{:.6}", self.synth_s),
             self.guarantee.map(|g| format!("{g}")).unwrap_or_default(),
-            self.paper.as_ref().map(PaperValue::render).unwrap_or_default(),
+            self.paper
+                .as_ref()
+                .map(PaperValue::render)
+                .unwrap_or_default(),
             self.stats.available_pairs.to_string(),
             format!("{:.6}", self.stats.self_loop_share()),
             format!("{:.6}", self.stats.mean_successors()),

@@ -84,16 +84,6 @@ where
     S: ControlSystem<N, M>,
 {
     let problem = Problem::<N, M>::new(exp, options.quick)?;
-    if let CostConfig::Effort { epsilon } = exp.config.cost
-        && !(epsilon.is_finite() && epsilon > 0.0)
-    {
-        return Err(exp
-            .invalid(
-                "cost.epsilon",
-                format!("must be positive (costs must be bounded below by b > 0), found {epsilon}"),
-            )
-            .into());
-    }
     let cost = cost_model::<N, M>(&exp.config.cost);
     let dir = options.out_dir.join(&exp.name);
     std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {

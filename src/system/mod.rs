@@ -72,8 +72,14 @@ mod tests {
                     .map(|k| f(lo + (hi - lo) * f64::from(k) / 10_000.0).abs())
                     .fold(0.0, f64::max)
             };
-            assert!((sup_abs_cos(lo, hi) - dense(f64::cos)).abs() < 1e-6, "{lo} {hi}");
-            assert!((sup_abs_sin(lo, hi) - dense(f64::sin)).abs() < 1e-6, "{lo} {hi}");
+            assert!(
+                (sup_abs_cos(lo, hi) - dense(f64::cos)).abs() < 1e-6,
+                "{lo} {hi}"
+            );
+            assert!(
+                (sup_abs_sin(lo, hi) - dense(f64::sin)).abs() < 1e-6,
+                "{lo} {hi}"
+            );
         }
     }
 }

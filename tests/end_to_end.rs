@@ -1,0 +1,218 @@
+//! The pipeline from an experiment file to `rows.csv`, through the library and the CLI, and
+//! its independence of the number of threads.
+
+use std::path::PathBuf;
+use std::process::Command;
+use tempo::abstraction::{AbstractionBuilder, ActionSet, GrowthBound, InputSpacing};
+use tempo::experiment::results::CSV_COLUMNS;
+use tempo::experiment::{Experiment, RunOptions, run_experiment};
+use tempo::geometry::Hyperbox;
+use tempo::grid::Grid;
+use tempo::spec::{AbstractSpec, ReachAvoid};
+use tempo::synthesis::{SynthesisOptions, worst_case_value};
+use tempo::system::Vehicle;
+
+const SMALL: &str = r#"
+title = "small pendulum"
+[system]
+kind = "pendulum"
+g = 9.81
+l = 1.0
+[state]
+lower = [-3.141592653589793, -10.0]
+upper = [6.283185307179586, 10.0]
+cell_size = [0.2, 0.2]
+[input]
+lower = [-6.0]
+upper = [6.0]
+[integration]
+max_substep = 0.02
+[spec]
+initial = { lower = [-0.08726646259971647, -0.5], upper = [0.08726646259971647, 0.5] }
+targets = [{ lower = [2.8361600344907854, -1.0], upper = [3.447025272688801, 1.0] }]
+[cost]
+kind = "effort"
+epsilon = 1e-9
+[[rows]]
+timesteps = [0.2]
+input_step = [0.6]
+paper = "infeasible"
+[[rows]]
+label = "two, with a comma"
+timesteps = [0.1, 0.2]
+input_step = [1.5]
+paper = 12.5
+"#;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tempo-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Splits one CSV line, honouring quotes.
+fn split_csv(line: &str) -> Vec<String> {
+    let mut out = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                out.last_mut().unwrap().push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(String::new()),
+            _ => out.last_mut().unwrap().push(c),
+        }
+    }
+    out
+}
+
+#[test]
+fn an_experiment_writes_one_csv_line_per_row_with_the_documented_columns() {
+    let dir = scratch("library");
+    let file = dir.join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let exp = Experiment::load(&file).unwrap();
+    let options = RunOptions {
+        quick: false,
+        out_dir: dir.join("results"),
+        show_progress: false,
+    };
+    let rows = run_experiment(&exp, &options).unwrap();
+    assert_eq!(rows.len(), 2);
+    let csv = std::fs::read_to_string(dir.join("results/small/rows.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 3);
+    let header = split_csv(lines[0]);
+    for required in [
+        "experiment",
+        "row",
+        "method",
+        "timesteps",
+        "inputs",
+        "actions",
+        "cells",
+        "transitions",
+        "self_loop_pairs",
+        "build_s",
+        "synth_s",
+        "guarantee",
+        "paper",
+    ] {
+        assert!(
+            header.iter().any(|h| h == required),
+            "missing column {required}"
+        );
+    }
+    assert_eq!(header.len(), CSV_COLUMNS.len());
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let second = split_csv(lines[2]);
+    assert_eq!(
+        second.len(),
+        header.len(),
+        "the quoted label stays one field"
+    );
+    assert_eq!(second[col("row")], "two, with a comma");
+    assert_eq!(second[col("method")], "growth_bound");
+    assert_eq!(second[col("timesteps")], "0.1;0.2");
+    assert_eq!(second[col("inputs")], "9");
+    assert_eq!(second[col("actions")], "18");
+    assert_eq!(second[col("paper")], "12.5");
+    for (line, row) in lines[1..].iter().zip(&rows) {
+        let fields = split_csv(line);
+        match row.guarantee {
+            Some(g) => assert_eq!(fields[col("guarantee")].parse::<f64>().unwrap(), g),
+            None => assert_eq!(fields[col("guarantee")], ""),
+        }
+        assert_eq!(
+            fields[col("transitions")].parse::<u64>().unwrap(),
+            row.stats.transitions
+        );
+    }
+}
+
+#[test]
+fn the_cli_runs_a_file_and_refuses_a_bad_one() {
+    let dir = scratch("cli");
+    let file = dir.join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tempo"))
+        .args(["run", file.to_str().unwrap(), "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("small pendulum") && stdout.contains("two, with a comma"));
+    assert!(dir.join("out/small/rows.csv").exists());
+
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        SMALL.replace("max_substep = 0.02", "max_substep = -0.02"),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tempo"))
+        .args(["run", bad.to_str().unwrap(), "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("bad.toml") && stderr.contains("integration.max_substep"));
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
+    let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
+    let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
+    let inputs = Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
+    let actions = ActionSet::grid(
+        &inputs,
+        &[InputSpacing::Step(0.3), InputSpacing::Step(0.3)],
+        vec![0.3, 0.7],
+    )
+    .unwrap();
+    let spec = AbstractSpec::new(
+        &grid,
+        &ReachAvoid {
+            initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
+            targets: vec![Hyperbox::new([8.0, 8.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
+            obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.5, 7.0, 3.5]).unwrap()],
+        },
+    );
+    let solve = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let abs = GrowthBound { max_substep: 0.05 }
+                    .build(&Vehicle, &grid, &actions, &|_| {})
+                    .unwrap();
+                let sol = worst_case_value(
+                    &abs,
+                    &spec,
+                    |_, a| actions.timestep(a),
+                    SynthesisOptions::default(),
+                );
+                (abs, sol)
+            })
+    };
+    let (abs1, sol1) = solve(1);
+    let (abs2, sol2) = solve(2);
+    assert!(abs1 == abs2, "abstractions differ between 1 and 2 threads");
+    assert_eq!(sol1, sol2);
+    assert!(
+        sol1.guarantee(&spec).is_some(),
+        "the case must be feasible to mean something"
+    );
+}
