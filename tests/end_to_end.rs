@@ -9,7 +9,7 @@ use tempo::experiment::{Experiment, RunOptions, run_experiment};
 use tempo::geometry::Hyperbox;
 use tempo::grid::Grid;
 use tempo::spec::{AbstractSpec, ReachAvoid};
-use tempo::synthesis::{SynthesisOptions, worst_case_value};
+use tempo::synthesis::{SynthesisOptions, check_bellman, worst_case_value};
 use tempo::system::Vehicle;
 
 const SMALL: &str = r#"
@@ -211,6 +211,10 @@ fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
     let (abs2, sol2) = solve(2);
     assert!(abs1 == abs2, "abstractions differ between 1 and 2 threads");
     assert_eq!(sol1, sol2);
+    // The Bellman equation holds on a real abstraction too, not only on random graphs.
+    let check = check_bellman(&abs1, &spec, |_, a| actions.timestep(a), &sol1);
+    assert_eq!(check.max_residual, 0.0);
+    assert_eq!(check.decrease_violations, 0);
     assert!(
         sol1.guarantee(&spec).is_some(),
         "the case must be feasible to mean something"

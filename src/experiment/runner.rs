@@ -13,6 +13,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
 
+const PROGRESS_TEMPLATE: &str = "{prefix:>24} {msg:<12} [{bar:30}] {pos}/{len} cells ({elapsed})";
+
 #[derive(Clone, Debug)]
 pub struct RunOptions {
     /// Apply the experiment's `[quick]` overrides.
@@ -119,11 +121,9 @@ where
     let bar = if options.show_progress {
         let bar = ProgressBar::new(grid.num_cells() as u64);
         bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix:>24} {msg:<12} [{bar:30}] {pos}/{len} cells ({elapsed})",
-            )
-            .expect("a valid template")
-            .progress_chars("=> "),
+            ProgressStyle::with_template(PROGRESS_TEMPLATE)
+                .expect("a valid template")
+                .progress_chars("=> "),
         );
         bar.set_prefix(format!("{} [{}]", exp.name, plan.label));
         bar.set_message("abstraction");
@@ -179,4 +179,12 @@ where
         paper: plan.paper.clone(),
         quick: options.quick,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_progress_template_is_valid() {
+        assert!(indicatif::ProgressStyle::with_template(super::PROGRESS_TEMPLATE).is_ok());
+    }
 }
