@@ -190,6 +190,11 @@ impl<const N: usize> Grid<N> {
 
     /// All cells that meet the closed box `b` (a box touching a face includes the neighbour
     /// behind it), or `None` if `b` does not meet the state box.
+    ///
+    /// Rounded outward by [`EDGE_TOLERANCE`] cell widths: a bound computed as `centre + r0`
+    /// can land a few ulps short of the edge `lower + (k + 1) eta` that the cell's own corner
+    /// sits on, and the corner's successor would then be missed. Outward rounding makes the
+    /// touching rule hold whatever the last bits of the arithmetic are.
     pub fn cells_meeting(&self, b: &Hyperbox<N>) -> Option<CellRange<N>> {
         if !self.domain.meets(b) {
             return None;
@@ -200,10 +205,11 @@ impl<const N: usize> Grid<N> {
             let last = self.counts[d] - 1;
             let from = (b.lower[d] - self.domain.lower[d]) / self.cell_size[d];
             let to = (b.upper[d] - self.domain.lower[d]) / self.cell_size[d];
-            // ceil - 1: a lower bound exactly on edge k also meets cell k - 1.
-            lo[d] = clamp_index(from.ceil() - 1.0, last);
-            // floor: an upper bound exactly on edge k also meets cell k.
-            hi[d] = clamp_index(to.floor(), last);
+            // ceil - 1: a lower bound on edge k, or within the tolerance above it, also meets
+            // cell k - 1.
+            lo[d] = clamp_index((from - EDGE_TOLERANCE).ceil() - 1.0, last);
+            // floor: an upper bound on edge k, or within the tolerance below it, meets cell k.
+            hi[d] = clamp_index((to + EDGE_TOLERANCE).floor(), last);
         }
         Some(CellRange { lo, hi })
     }
@@ -312,6 +318,26 @@ mod tests {
         let ids: Vec<_> = g.cells_in(&r).collect();
         assert_eq!(ids, vec![CellId(0), CellId(1), CellId(2)]);
         assert_eq!(r.len(), 3);
+    }
+
+    #[test]
+    fn a_bound_a_few_ulps_short_of_an_edge_still_touches_it() {
+        let g = unit_grid();
+        // 0.5 - 2 ulp: the cell [0.5, 0.75] is touched, as the exact bound would.
+        let short = 0.5 - 2.0 * f64::EPSILON * 0.5;
+        let r = g
+            .cells_meeting(&Hyperbox::new([0.3, 0.1], [short, 0.2]).unwrap())
+            .unwrap();
+        assert_eq!((r.lo[0], r.hi[0]), (1, 2));
+        let r = g
+            .cells_meeting(&Hyperbox::new([0.5 + 1e-16, 0.1], [0.6, 0.2]).unwrap())
+            .unwrap();
+        assert_eq!((r.lo[0], r.hi[0]), (1, 2));
+        // Clearly inside a cell: no neighbour.
+        let r = g
+            .cells_meeting(&Hyperbox::new([0.3, 0.1], [0.45, 0.2]).unwrap())
+            .unwrap();
+        assert_eq!((r.lo[0], r.hi[0]), (1, 1));
     }
 
     #[test]

@@ -58,6 +58,15 @@ impl Schedule {
         })
     }
 
+    /// Number of timesteps (snapshots of one pass).
+    pub fn len(&self) -> usize {
+        self.segments.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.segments.is_empty()
+    }
+
     /// Total number of RK4 steps of one pass.
     pub fn steps(&self) -> u64 {
         self.segments.iter().map(|s| u64::from(s.1)).sum()
@@ -81,6 +90,32 @@ impl Schedule {
             }
             out[self.snapshot_of_segment[segment]] = x;
         }
+    }
+}
+
+impl Schedule {
+    /// The state at one timestep (index in the caller's list), by the very same substeps as
+    /// [`Schedule::flow`], so that a single end point reproduces the snapshot bit for bit.
+    pub fn flow_to<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        x0: &State<N>,
+        timestep: usize,
+    ) -> State<N>
+    where
+        S: ControlSystem<N, M>,
+    {
+        let mut x = *x0;
+        for (segment, &(h, steps)) in self.segments.iter().enumerate() {
+            for _ in 0..steps {
+                x = rk4_step(system, terms, &x, h);
+            }
+            if self.snapshot_of_segment[segment] == timestep {
+                return x;
+            }
+        }
+        unreachable!("timestep {timestep} is not in the schedule")
     }
 }
 
@@ -178,6 +213,17 @@ mod tests {
             for i in 0..2 {
                 assert!((single[0][i] - multi[k][i]).abs() < 1e-9, "t = {t}");
             }
+        }
+    }
+
+    #[test]
+    fn flow_to_one_timestep_equals_its_snapshot_exactly() {
+        let p = Pendulum::new(9.81, 1.0);
+        let s = Schedule::new(&[0.7, 0.3, 1.1], 0.04).unwrap();
+        let mut all = [[0.0; 2]; 3];
+        s.flow(&p, &-2.0, &[1.0, 0.5], &mut all);
+        for (k, snapshot) in all.iter().enumerate() {
+            assert_eq!(&s.flow_to(&p, &-2.0, &[1.0, 0.5], k), snapshot);
         }
     }
 

@@ -13,5 +13,6 @@ pub mod geometry;
 pub mod grid;
 pub mod integrate;
 pub mod spec;
+pub mod stats;
 pub mod synthesis;
 pub mod system;

@@ -4,6 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use tempo::experiment::results::render_sampled_table;
 use tempo::experiment::{
     Experiment, RunOptions, experiment_files, render_table, run_experiment, validate,
 };
@@ -150,6 +151,9 @@ fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<()> {
             if quick { " (quick settings)" } else { "" }
         );
         println!("{}", render_table(&title, &rows));
+        if let Some(audit) = render_sampled_table(&rows) {
+            println!("{audit}");
+        }
         println!(
             "rows written to {}\n",
             options.out_dir.join(&exp.name).join("rows.csv").display()

@@ -141,11 +141,40 @@ pub fn worst_case_value(
     cost: impl Fn(CellId, ActionId) -> f64,
     options: SynthesisOptions,
 ) -> Solution {
+    sweep(abs, spec, cost, |_, _| true, options)
+}
+
+/// The worst-case cost of a fixed controller on an abstraction (policy evaluation): the
+/// same sweep with only `controller[q]` allowed in each cell. A finite value at `q` is a
+/// proof, on this abstraction, that the controller reaches the target from `q` within it.
+pub fn evaluate_controller(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+    controller: &[Option<ActionId>],
+) -> Vec<f64> {
+    sweep(
+        abs,
+        spec,
+        cost,
+        |c, a| controller[c.index()] == Some(a),
+        SynthesisOptions::default(),
+    )
+    .value
+}
+
+fn sweep(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+    allowed: impl Fn(CellId, ActionId) -> bool,
+    options: SynthesisOptions,
+) -> Solution {
     let n = abs.num_cells();
     let usable: Vec<bool> = (0..abs.num_pairs())
         .map(|p| {
             let (c, a) = abs.split(PairId(p));
-            is_usable(abs, spec, c, a)
+            allowed(c, a) && is_usable(abs, spec, c, a)
         })
         .collect();
     let preds = Predecessors::new(abs, &usable);

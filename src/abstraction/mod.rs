@@ -2,9 +2,11 @@
 
 mod actions;
 pub mod growth_bound;
+pub mod sampled;
 
 pub use actions::{ActionId, ActionSet, InputGridError, InputSpacing, input_values};
 pub use growth_bound::GrowthBound;
+pub use sampled::{OutOfDomain, SampleStats, Sampled};
 
 use crate::grid::{CellId, Grid};
 use crate::integrate::ScheduleError;
@@ -24,6 +26,8 @@ pub enum AbstractionError {
     NoActions,
     #[error("{0} actions are more than a 32-bit action id can name")]
     TooManyActions(usize),
+    #[error("a sampled abstraction needs at least one sample per cell")]
+    NoSamples,
 }
 
 /// A finite abstraction in compressed sparse rows: the successors of pair `p` are

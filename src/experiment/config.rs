@@ -22,6 +22,8 @@ pub struct ExperimentConfig {
     pub cost: CostConfig,
     #[serde(default)]
     pub method: MethodConfig,
+    /// Settings of sampled rows (required when a row is sampled).
+    pub sampling: Option<SamplingConfig>,
     #[serde(default)]
     pub quick: QuickConfig,
     pub rows: Vec<RowConfig>,
@@ -97,11 +99,68 @@ pub enum CostConfig {
     Time {},
 }
 
+/// The default method of the rows.
 #[derive(Clone, Debug, Default, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum MethodConfig {
+#[serde(deny_unknown_fields)]
+pub struct MethodConfig {
+    pub kind: MethodKind,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodKind {
+    /// The sound abstraction of Reissig et al.
     #[default]
     GrowthBound,
+    /// The data-driven abstraction of the paper, section V-D.
+    Sampled,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyConfig {
+    /// A sample that leaves the state box makes the action unavailable.
+    #[default]
+    Conservative,
+    /// Samples that leave the state box are dropped.
+    Ignore,
+}
+
+/// Settings of sampled rows; a row may override `samples`, `seed` and `policy`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplingConfig {
+    /// `N`: uniform samples per cell and input.
+    pub samples: Option<u32>,
+    pub seed: Option<u64>,
+    #[serde(default)]
+    pub policy: PolicyConfig,
+    /// Also simulate the centre and corners of every cell.
+    #[serde(default)]
+    pub corners: bool,
+    /// `M`: fresh samples per validated pair.
+    #[serde(default = "default_validation_samples")]
+    pub validation_samples: u32,
+    /// Random available pairs validated (the controller's pairs are validated as well).
+    #[serde(default = "default_validation_pairs")]
+    pub validation_pairs: u32,
+    /// Seed of the validation samples; defaults to a value derived from the build seed.
+    pub validation_seed: Option<u64>,
+    /// Counterexamples written per row.
+    #[serde(default = "default_max_witnesses")]
+    pub max_witnesses: usize,
+}
+
+fn default_validation_samples() -> u32 {
+    100
+}
+
+fn default_validation_pairs() -> u32 {
+    20_000
+}
+
+fn default_max_witnesses() -> usize {
+    1_000
 }
 
 /// Overrides for `--quick`: coarser settings that exercise every stage fast.
@@ -110,6 +169,11 @@ pub enum MethodConfig {
 pub struct QuickConfig {
     pub cell_size: Option<Vec<f64>>,
     pub max_substep: Option<f64>,
+    /// Caps `N` of sampled rows.
+    pub max_samples: Option<u32>,
+    /// Caps the validation of sampled rows.
+    pub validation_samples: Option<u32>,
+    pub validation_pairs: Option<u32>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -124,6 +188,14 @@ pub struct RowConfig {
     pub input_count: Option<Vec<u32>>,
     /// The value the paper prints for this row.
     pub paper: Option<PaperValue>,
+    /// Overrides `[method] kind` for this row.
+    pub method: Option<MethodKind>,
+    /// Overrides `[integration] max_substep` for this row.
+    pub max_substep: Option<f64>,
+    /// Sampled rows: override `[sampling]`.
+    pub samples: Option<u32>,
+    pub seed: Option<u64>,
+    pub policy: Option<PolicyConfig>,
 }
 
 /// A published table entry: a number, or the word "infeasible".

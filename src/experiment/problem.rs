@@ -1,8 +1,9 @@
 //! From an experiment file to typed, checked settings: every check that can fail runs here,
 //! before any abstraction is built.
 
-use super::config::{ConfigError, Experiment, PaperValue};
-use crate::abstraction::{ActionSet, InputSpacing};
+use super::config::{ConfigError, Experiment, MethodKind, PaperValue, PolicyConfig};
+use crate::abstraction::{ActionSet, InputSpacing, OutOfDomain, Sampled};
+use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::Schedule;
@@ -19,13 +20,25 @@ pub struct Problem<const N: usize, const M: usize> {
     pub rows: Vec<RowPlan<M>>,
 }
 
-/// One row: an action set.
+/// One row: an action set and a method.
 #[derive(Clone, Debug)]
 pub struct RowPlan<const M: usize> {
     pub label: String,
     pub timesteps: Vec<f64>,
     pub spacing: [InputSpacing; M],
     pub paper: Option<PaperValue>,
+    pub max_substep: f64,
+    pub method: RowMethod,
+}
+
+/// How a row builds its abstraction.
+#[derive(Clone, Debug)]
+pub enum RowMethod {
+    GrowthBound,
+    Sampled {
+        builder: Sampled,
+        validation: ValidationOptions,
+    },
 }
 
 impl<const N: usize, const M: usize> Problem<N, M> {
@@ -75,7 +88,14 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             for (j, &t) in row.timesteps.iter().enumerate() {
                 positive(exp, &key(&format!("timesteps[{j}]")), t)?;
             }
-            Schedule::new(&row.timesteps, max_substep)
+            // `--quick` settings win over a row's own substep: quick is for speed.
+            let row_substep = match (quick, c.quick.max_substep, row.max_substep) {
+                (true, Some(q), _) => q,
+                (_, _, Some(r)) => r,
+                _ => max_substep,
+            };
+            positive(exp, &key("max_substep"), row_substep)?;
+            Schedule::new(&row.timesteps, row_substep)
                 .map_err(|e| exp.invalid(key("timesteps"), e.to_string()))?;
             let spacing: [InputSpacing; M] = match (&row.input_step, &row.input_count) {
                 (Some(step), None) => {
@@ -106,11 +126,17 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                     format!("expected a number or \"infeasible\", found \"{w}\""),
                 ));
             }
+            let method = match row.method.unwrap_or(c.method.kind) {
+                MethodKind::GrowthBound => RowMethod::GrowthBound,
+                MethodKind::Sampled => sampled_method(exp, i, row_substep, quick)?,
+            };
             rows.push(RowPlan {
                 label: exp.row_label(i),
                 timesteps: row.timesteps.clone(),
                 spacing,
                 paper: row.paper.clone(),
+                max_substep: row_substep,
+                method,
             });
         }
         Ok(Self {
@@ -131,6 +157,76 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         ActionSet::grid(&self.input_box, &row.spacing, row.timesteps.clone())
             .expect("checked in Problem::new")
     }
+}
+
+/// The sampled builder and validation of row `i`: row keys override `[sampling]`.
+fn sampled_method(
+    exp: &Experiment,
+    i: usize,
+    max_substep: f64,
+    quick: bool,
+) -> Result<RowMethod, ConfigError> {
+    let c = &exp.config;
+    let row = &c.rows[i];
+    let Some(s) = &c.sampling else {
+        return Err(exp.invalid(
+            "sampling",
+            format!("row {i} is sampled, so the experiment needs a [sampling] section"),
+        ));
+    };
+    let mut samples = row.samples.or(s.samples).ok_or_else(|| {
+        exp.invalid(
+            format!("rows[{i}].samples"),
+            "a sampled row needs `samples` (in the row or in [sampling])",
+        )
+    })?;
+    let seed = row.seed.or(s.seed).ok_or_else(|| {
+        exp.invalid(
+            format!("rows[{i}].seed"),
+            "a sampled row needs `seed` (in the row or in [sampling])",
+        )
+    })?;
+    if samples == 0 && !s.corners {
+        return Err(exp.invalid(
+            format!("rows[{i}].samples"),
+            "must be at least 1 (or set `corners = true`)",
+        ));
+    }
+    let mut validation = ValidationOptions {
+        samples: s.validation_samples,
+        random_pairs: s.validation_pairs,
+        // Independent of the build streams: a different seed through the same mixer.
+        seed: s.validation_seed.unwrap_or(seed ^ 0x9e37_79b9_7f4a_7c15),
+        max_witnesses: s.max_witnesses,
+    };
+    if quick {
+        if let Some(cap) = c.quick.max_samples {
+            samples = samples.min(cap.max(1));
+        }
+        if let Some(m) = c.quick.validation_samples {
+            validation.samples = m;
+        }
+        if let Some(p) = c.quick.validation_pairs {
+            validation.random_pairs = p;
+        }
+    }
+    if validation.samples == 0 {
+        return Err(exp.invalid("sampling.validation_samples", "must be at least 1"));
+    }
+    let policy = match row.policy.unwrap_or(s.policy) {
+        PolicyConfig::Conservative => OutOfDomain::Conservative,
+        PolicyConfig::Ignore => OutOfDomain::Ignore,
+    };
+    Ok(RowMethod::Sampled {
+        builder: Sampled {
+            samples,
+            seed,
+            corners: s.corners,
+            policy,
+            max_substep,
+        },
+        validation,
+    })
 }
 
 fn positive(exp: &Experiment, key: &str, v: f64) -> Result<(), ConfigError> {

@@ -2,6 +2,7 @@
 
 use super::config::PaperValue;
 use crate::abstraction::AbstractionStats;
+use crate::audit::{SampledAudit, Witness};
 use std::io::Write;
 use std::path::Path;
 
@@ -28,6 +29,25 @@ pub struct RowResult {
     pub guarantee: Option<f64>,
     pub paper: Option<PaperValue>,
     pub quick: bool,
+    /// Present on sampled rows.
+    pub sampled: Option<SampledSummary>,
+}
+
+/// What a sampled row adds: its settings, the audit, and the growth-bound abstraction with
+/// the same actions that the audit compared it with.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampledSummary {
+    pub samples: u32,
+    pub seed: u64,
+    pub policy: &'static str,
+    pub corners: bool,
+    pub validation_samples_per_pair: u32,
+    pub audit: SampledAudit,
+    pub gb_build_s: f64,
+    pub gb_transitions: u64,
+    /// The growth-bound abstraction's own guarantee with the same actions.
+    pub gb_guarantee: Option<f64>,
+    pub audit_s: f64,
 }
 
 /// The CSV columns, in order. Later stages add columns; these are never renamed.
@@ -55,6 +75,30 @@ pub const CSV_COLUMNS: &[&str] = &[
     "obstacle_cells",
     "cell_size",
     "quick",
+    "samples",
+    "seed",
+    "policy",
+    "coverage",
+    "inclusion_violations",
+    "validation_miss_share",
+    "missing_mass_upper",
+    "good_turing",
+    "certified_guarantee",
+    "corners",
+    "validation_samples",
+    "validated_pairs",
+    "validation_miss_lo",
+    "validation_miss_hi",
+    "missing_mass",
+    "controller_pairs",
+    "controller_miss_share",
+    "certified_share",
+    "misses_found",
+    "coverage_by_timestep",
+    "gb_transitions",
+    "gb_build_s",
+    "gb_guarantee",
+    "audit_s",
 ];
 
 fn join(values: &[f64]) -> String {
@@ -76,7 +120,7 @@ fn field(s: &str) -> String {
 
 impl RowResult {
     fn csv_fields(&self) -> Vec<String> {
-        vec![
+        let mut fields = vec![
             self.experiment.clone(),
             self.row.clone(),
             self.method.to_string(),
@@ -103,24 +147,117 @@ impl RowResult {
             self.obstacle_cells.to_string(),
             join(&self.cell_size),
             self.quick.to_string(),
-        ]
+        ];
+        let optional = |v: Option<f64>| v.map(|g| format!("{g}")).unwrap_or_default();
+        match &self.sampled {
+            None => fields.extend(std::iter::repeat_n(String::new(), SAMPLED_COLUMNS)),
+            Some(s) => {
+                let a = &s.audit;
+                fields.extend([
+                    s.samples.to_string(),
+                    s.seed.to_string(),
+                    s.policy.to_string(),
+                    format!("{:.6}", a.coverage),
+                    a.inclusion_violations.to_string(),
+                    format!("{:.6}", a.validation_miss_share()),
+                    format!("{:.3e}", a.missing_mass_upper),
+                    format!("{:.3e}", a.good_turing),
+                    optional(a.certified_guarantee),
+                    s.corners.to_string(),
+                    s.validation_samples_per_pair.to_string(),
+                    a.validated_pairs.to_string(),
+                    format!("{:.6}", a.miss_share_interval.0),
+                    format!("{:.6}", a.miss_share_interval.1),
+                    format!("{:.3e}", a.missing_mass()),
+                    a.controller_pairs.to_string(),
+                    format!("{:.6}", a.controller_miss_share()),
+                    format!("{:.6}", a.certified_share),
+                    a.misses_found.to_string(),
+                    a.coverage_per_timestep
+                        .iter()
+                        .map(|c| format!("{c:.4}"))
+                        .collect::<Vec<_>>()
+                        .join(";"),
+                    s.gb_transitions.to_string(),
+                    format!("{:.6}", s.gb_build_s),
+                    optional(s.gb_guarantee),
+                    format!("{:.6}", s.audit_s),
+                ]);
+            }
+        }
+        fields
     }
+}
+
+/// Columns present only on sampled rows (empty on growth-bound rows).
+const SAMPLED_COLUMNS: usize = 24;
+
+/// Writes a file atomically: a temporary file beside it, then a rename.
+fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        write(&mut f)?;
+        f.into_inner()?.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// The counterexamples of one sampled row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RowWitnesses {
+    pub experiment: String,
+    pub row: String,
+    /// Controller pairs first.
+    pub witnesses: Vec<Witness>,
+    /// `(timestep, input)` of every action of the row.
+    pub actions: Vec<(f64, Vec<f64>)>,
+}
+
+/// Writes the counterexamples of every row: controller pairs first within each row.
+pub fn write_witnesses_csv(path: &Path, rows: &[RowWitnesses]) -> std::io::Result<()> {
+    write_atomic(path, |f| {
+        writeln!(
+            f,
+            "experiment,row,cell,action,input,timestep,on_controller,start,end,reached"
+        )?;
+        for r in rows {
+            for w in &r.witnesses {
+                let (tau, input) = &r.actions[w.action.index()];
+                writeln!(
+                    f,
+                    "{},{},{},{},{},{},{},{},{},{}",
+                    field(&r.experiment),
+                    field(&r.row),
+                    w.cell.0,
+                    w.action.0,
+                    join(input),
+                    tau,
+                    w.on_controller,
+                    join(&w.start),
+                    join(&w.end),
+                    w.reached.map(|c| c.0.to_string()).unwrap_or_default()
+                )?;
+            }
+        }
+        Ok(())
+    })
 }
 
 /// Writes all rows to `path` atomically: a temporary file beside it, then a rename, so a crash
 /// never leaves a half-written file and every finished row survives.
 pub fn write_rows_csv(path: &Path, rows: &[RowResult]) -> std::io::Result<()> {
-    let tmp = path.with_extension("csv.tmp");
-    {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+    write_atomic(path, |f| {
         writeln!(f, "{}", CSV_COLUMNS.join(","))?;
         for r in rows {
             let line: Vec<String> = r.csv_fields().iter().map(|s| field(s)).collect();
             writeln!(f, "{}", line.join(","))?;
         }
-        f.into_inner()?.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
+        Ok(())
+    })
 }
 
 /// The guarantee as the paper prints it: two decimals, or "infeasible".
@@ -160,13 +297,73 @@ pub fn render_table(title: &str, rows: &[RowResult]) -> String {
             ]
         })
         .collect();
-    let mut width: Vec<usize> = header.iter().map(|h| h.len()).collect();
-    for line in &body {
+    let head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    let body: Vec<Vec<String>> = body.into_iter().map(|l| l.to_vec()).collect();
+    format!("{title}\n{}", align(&head, &body))
+}
+
+/// The audit of the sampled rows, for the terminal; `None` when there are none.
+pub fn render_sampled_table(rows: &[RowResult]) -> Option<String> {
+    let header = [
+        "row",
+        "N",
+        "seed",
+        "coverage",
+        "inclusion",
+        "miss share",
+        "mass <=",
+        "Good-Turing",
+        "claimed",
+        "certified",
+        "cert. cells",
+        "GB guarantee",
+        "build s",
+        "GB build s",
+    ];
+    let body: Vec<Vec<String>> = rows
+        .iter()
+        .filter_map(|r| r.sampled.as_ref().map(|s| (r, s)))
+        .map(|(r, s)| {
+            let a = &s.audit;
+            vec![
+                r.row.clone(),
+                s.samples.to_string(),
+                s.seed.to_string(),
+                format!("{:.3}", a.coverage),
+                a.inclusion_violations.to_string(),
+                format!("{:.4}", a.validation_miss_share()),
+                format!("{:.1e}", a.missing_mass_upper),
+                format!("{:.1e}", a.good_turing),
+                render_guarantee(r.guarantee),
+                a.certified_guarantee
+                    .map(|g| format!("{g:.2}"))
+                    .unwrap_or_else(|| "not certified".into()),
+                format!("{:.1}%", 100.0 * a.certified_share),
+                render_guarantee(s.gb_guarantee),
+                format!("{:.2}", r.build_s),
+                format!("{:.2}", s.gb_build_s),
+            ]
+        })
+        .collect();
+    if body.is_empty() {
+        return None;
+    }
+    let head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    Some(format!(
+        "Audit of the sampled rows (miss share: pairs with a fresh sample outside the abstraction; \
+         mass: 95% upper bound of the missing probability mass)\n{}",
+        align(&head, &body)
+    ))
+}
+
+/// Left-aligns the first column, right-aligns the others.
+fn align(header: &[String], body: &[Vec<String>]) -> String {
+    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for line in body {
         for (w, cell) in width.iter_mut().zip(line) {
             *w = (*w).max(cell.chars().count());
         }
     }
-    let mut out = format!("{title}\n");
     let render = |cells: &[String]| -> String {
         cells
             .iter()
@@ -182,8 +379,7 @@ pub fn render_table(title: &str, rows: &[RowResult]) -> String {
             .collect::<Vec<_>>()
             .join("  ")
     };
-    let head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
-    out += &render(&head);
+    let mut out = render(header);
     out.push('\n');
     out += &width
         .iter()
@@ -191,7 +387,7 @@ pub fn render_table(title: &str, rows: &[RowResult]) -> String {
         .collect::<Vec<_>>()
         .join("  ");
     out.push('\n');
-    for line in &body {
+    for line in body {
         out += &render(line);
         out.push('\n');
     }

@@ -2,10 +2,16 @@
 //! each written to disk as soon as it is finished.
 
 use super::config::{ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig};
-use super::problem::{Problem, RowPlan};
-use super::results::{RowResult, write_rows_csv};
-use crate::abstraction::{AbstractionBuilder, AbstractionError, GrowthBound};
+use super::problem::{Problem, RowMethod, RowPlan};
+use super::results::{
+    RowResult, RowWitnesses, SampledSummary, write_rows_csv, write_witnesses_csv,
+};
+use crate::abstraction::{
+    Abstraction, AbstractionBuilder, AbstractionError, ActionId, GrowthBound,
+};
+use crate::audit::{Witness, audit_sampled};
 use crate::cost::{CostModel, Effort, Time};
+use crate::grid::CellId;
 use crate::spec::AbstractSpec;
 use crate::synthesis::{SynthesisOptions, worst_case_value};
 use crate::system::{ControlSystem, JacobianBound, Pendulum, Vehicle};
@@ -93,16 +99,53 @@ where
         source,
     })?;
     let csv = dir.join("rows.csv");
+    let witnesses_csv = dir.join("witnesses.csv");
+    let io_error = |path: &std::path::Path| {
+        let path = path.to_path_buf();
+        move |source| RunError::Io { path, source }
+    };
     let mut results = Vec::with_capacity(problem.rows.len());
+    let mut witnesses = Vec::new();
     for plan in &problem.rows {
         let row = run_row(exp, system, &problem, plan, cost.as_ref(), options)?;
-        results.push(row);
-        write_rows_csv(&csv, &results).map_err(|source| RunError::Io {
-            path: csv.clone(),
-            source,
-        })?;
+        let sampled = row.result.sampled.is_some();
+        if sampled {
+            witnesses.push(RowWitnesses {
+                experiment: row.result.experiment.clone(),
+                row: row.result.row.clone(),
+                witnesses: row.witnesses,
+                actions: row.actions,
+            });
+        }
+        results.push(row.result);
+        write_rows_csv(&csv, &results).map_err(io_error(&csv))?;
+        if sampled {
+            write_witnesses_csv(&witnesses_csv, &witnesses).map_err(io_error(&witnesses_csv))?;
+        }
     }
     Ok(results)
+}
+
+/// What one finished row leaves behind: its result and, for sampled rows, counterexamples.
+struct RowOutput {
+    result: RowResult,
+    witnesses: Vec<Witness>,
+    /// `(timestep, input)` of every action, to write the witnesses.
+    actions: Vec<(f64, Vec<f64>)>,
+}
+
+fn progress_bar(exp: &Experiment, plan_label: &str, cells: usize, show: bool) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(cells as u64);
+    bar.set_style(
+        ProgressStyle::with_template(PROGRESS_TEMPLATE)
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("{} [{}]", exp.name, plan_label));
+    bar
 }
 
 fn run_row<S, const N: usize, const M: usize>(
@@ -112,58 +155,106 @@ fn run_row<S, const N: usize, const M: usize>(
     plan: &RowPlan<M>,
     cost: &dyn CostModel<N, M>,
     options: &RunOptions,
-) -> Result<RowResult, RunError>
+) -> Result<RowOutput, RunError>
 where
     S: ControlSystem<N, M>,
 {
     let grid = problem.grid();
     let actions = problem.actions(plan);
-    let bar = if options.show_progress {
-        let bar = ProgressBar::new(grid.num_cells() as u64);
-        bar.set_style(
-            ProgressStyle::with_template(PROGRESS_TEMPLATE)
-                .expect("a valid template")
-                .progress_chars("=> "),
-        );
-        bar.set_prefix(format!("{} [{}]", exp.name, plan.label));
-        bar.set_message("abstraction");
-        bar
-    } else {
-        ProgressBar::hidden()
-    };
-    let builder = GrowthBound {
-        max_substep: problem.max_substep,
-    };
-    let started = Instant::now();
-    let abstraction = builder
-        .build(system, &grid, &actions, &|n| bar.inc(n))
-        .map_err(|source| RunError::Abstraction {
-            experiment: exp.name.clone(),
-            row: plan.label.clone(),
-            source,
-        })?;
-    let build_s = started.elapsed().as_secs_f64();
-    bar.set_message("synthesis");
     let spec = AbstractSpec::new(&grid, &problem.spec);
-    let started = Instant::now();
-    let solution = worst_case_value(
-        &abstraction,
-        &spec,
-        |cell, action| {
-            cost.abstract_cost(
-                &grid.cell_box(cell),
-                actions.input(action),
-                actions.timestep(action),
-            )
-        },
-        SynthesisOptions::default(),
-    );
-    let synth_s = started.elapsed().as_secs_f64();
-    bar.finish_and_clear();
-    Ok(RowResult {
+    let bar = progress_bar(exp, &plan.label, grid.num_cells(), options.show_progress);
+    let failed = |source| RunError::Abstraction {
         experiment: exp.name.clone(),
         row: plan.label.clone(),
-        method: "growth_bound",
+        source,
+    };
+    let transition_cost = |cell: CellId, action: ActionId| {
+        cost.abstract_cost(
+            &grid.cell_box(cell),
+            actions.input(action),
+            actions.timestep(action),
+        )
+    };
+    let growth_bound = GrowthBound {
+        max_substep: plan.max_substep,
+    };
+    let timed_growth_bound = |bar: &ProgressBar| {
+        bar.set_message("abstraction");
+        bar.set_position(0);
+        let started = Instant::now();
+        growth_bound
+            .build(system, &grid, &actions, &|n| bar.inc(n))
+            .map(|a| (a, started.elapsed().as_secs_f64()))
+            .map_err(failed)
+    };
+    let synthesize = |abs: &Abstraction, bar: &ProgressBar| {
+        bar.set_message("synthesis");
+        let started = Instant::now();
+        let solution = worst_case_value(abs, &spec, transition_cost, SynthesisOptions::default());
+        (solution, started.elapsed().as_secs_f64())
+    };
+
+    let (abstraction, build_s, solution, synth_s, sampled, witnesses) = match &plan.method {
+        RowMethod::GrowthBound => {
+            let (abs, build_s) = timed_growth_bound(&bar)?;
+            let (solution, synth_s) = synthesize(&abs, &bar);
+            (abs, build_s, solution, synth_s, None, Vec::new())
+        }
+        RowMethod::Sampled {
+            builder,
+            validation,
+        } => {
+            bar.set_message("sampling");
+            let started = Instant::now();
+            let (abs, stats) = builder
+                .build_with_stats(system, &grid, &actions, &|n| bar.inc(n))
+                .map_err(failed)?;
+            let build_s = started.elapsed().as_secs_f64();
+            let (solution, synth_s) = synthesize(&abs, &bar);
+            // The sound abstraction with the same actions, for the audit.
+            let (growth, gb_build_s) = timed_growth_bound(&bar)?;
+            let (gb_solution, _) = synthesize(&growth, &bar);
+            bar.set_message("audit");
+            let started = Instant::now();
+            let mut audit = audit_sampled(
+                system,
+                &grid,
+                &actions,
+                builder,
+                &abs,
+                &stats,
+                &growth,
+                &spec,
+                &transition_cost,
+                &solution,
+                validation,
+            );
+            let audit_s = started.elapsed().as_secs_f64();
+            let witnesses = std::mem::take(&mut audit.witnesses);
+            let summary = SampledSummary {
+                samples: builder.samples,
+                seed: builder.seed,
+                policy: builder.policy.name(),
+                corners: builder.corners,
+                validation_samples_per_pair: validation.samples,
+                audit,
+                gb_build_s,
+                gb_transitions: growth.num_transitions(),
+                gb_guarantee: gb_solution.guarantee(&spec),
+                audit_s,
+            };
+            (abs, build_s, solution, synth_s, Some(summary), witnesses)
+        }
+    };
+    bar.finish_and_clear();
+    let result = RowResult {
+        experiment: exp.name.clone(),
+        row: plan.label.clone(),
+        method: if sampled.is_some() {
+            "sampled"
+        } else {
+            "growth_bound"
+        },
         timesteps: plan.timesteps.clone(),
         inputs: actions.inputs().len(),
         actions: actions.len(),
@@ -178,13 +269,14 @@ where
         guarantee: solution.guarantee(&spec),
         paper: plan.paper.clone(),
         quick: options.quick,
+        sampled,
+    };
+    Ok(RowOutput {
+        result,
+        witnesses,
+        actions: actions
+            .ids()
+            .map(|a| (actions.timestep(a), actions.input(a).to_vec()))
+            .collect(),
     })
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn the_progress_template_is_valid() {
-        assert!(indicatif::ProgressStyle::with_template(super::PROGRESS_TEMPLATE).is_ok());
-    }
 }

@@ -1,5 +1,5 @@
-//! Soundness checks that do not trust the code they check: sampled Jacobians against the
-//! growth-bound matrix, and sampled trajectories against growth-bound successors.
+//! Growth-bound soundness: sampled Jacobians against the growth-bound matrix, and sampled
+//! trajectories against growth-bound successors.
 
 use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound};
 use crate::geometry::Hyperbox;

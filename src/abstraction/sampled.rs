@@ -1,0 +1,312 @@
+//! The data-driven abstraction of the paper (section V-D): sample points in each cell,
+//! simulate them, and add the cells they reach. An under-approximation with no guarantee:
+//! whatever the samples miss is missing from the abstraction.
+
+use super::{Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress};
+use crate::geometry::Hyperbox;
+use crate::grid::{CellId, Grid};
+use crate::integrate::Schedule;
+use crate::system::{ControlSystem, State};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
+
+const CELLS_PER_CHUNK: usize = 256;
+
+/// What to do with a sample that leaves the state box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutOfDomain {
+    /// The action becomes unavailable in that cell (the default).
+    Conservative,
+    /// The sample is dropped; only samples that land in a cell add transitions (the paper's
+    /// literal reading).
+    Ignore,
+}
+
+impl OutOfDomain {
+    pub fn name(self) -> &'static str {
+        match self {
+            OutOfDomain::Conservative => "conservative",
+            OutOfDomain::Ignore => "ignore",
+        }
+    }
+}
+
+/// The sampled builder.
+#[derive(Clone, Copy, Debug)]
+pub struct Sampled {
+    /// Uniform samples per cell and input.
+    pub samples: u32,
+    pub seed: u64,
+    /// Also simulate the centre and the `2^N` corners of every cell.
+    pub corners: bool,
+    pub policy: OutOfDomain,
+    /// Longest RK4 substep [s].
+    pub max_substep: f64,
+}
+
+/// SplitMix64's finaliser: a bijective mix of 64 bits.
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The seed of the sample stream of one (cell, input): a function of `(seed, cell, input)`
+/// only, so the samples (and the abstraction) do not depend on the number of threads or the
+/// order of work.
+pub fn stream_seed(seed: u64, cell: CellId, input: usize) -> u64 {
+    mix(mix(mix(seed) ^ u64::from(cell.0)) ^ input as u64)
+}
+
+/// A uniform point of a box.
+pub fn uniform_in<const N: usize>(rng: &mut Xoshiro256PlusPlus, b: &Hyperbox<N>) -> State<N> {
+    std::array::from_fn(|i| {
+        let t: f64 = rng.random();
+        b.lower[i] + t * (b.upper[i] - b.lower[i])
+    })
+}
+
+/// What the samples of one (cell, input) reached.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InputSamples {
+    /// Per timestep, the cell reached by each sample that stayed in the state box.
+    pub hits: Vec<Vec<CellId>>,
+    /// Per timestep, the number of samples that left the state box.
+    pub left: Vec<u32>,
+}
+
+/// Side products of a sampled build, for the audit.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SampleStats {
+    /// Points simulated per (cell, input): `samples`, plus the centre and corners if asked.
+    pub points_per_pair: u32,
+    /// Per timestep: sum over available pairs of the number of cells hit exactly once.
+    pub singletons: Vec<u64>,
+    /// Per timestep: available pairs.
+    pub available: Vec<u64>,
+    /// Per timestep: samples that left the state box.
+    pub left: Vec<u64>,
+}
+
+impl SampleStats {
+    /// Good-Turing estimate of the missing mass (cells hit once / samples), averaged over the
+    /// available pairs.
+    pub fn good_turing(&self) -> f64 {
+        let available: u64 = self.available.iter().sum();
+        if available == 0 {
+            return 0.0;
+        }
+        self.singletons.iter().sum::<u64>() as f64
+            / (available as f64 * f64::from(self.points_per_pair))
+    }
+}
+
+impl Sampled {
+    pub fn points_per_pair<const N: usize>(&self) -> u32 {
+        self.samples + if self.corners { 1 + (1 << N) } else { 0 }
+    }
+
+    /// The start points of one (cell, input): centre and corners first if asked, then the
+    /// uniform samples of its stream.
+    pub fn start_points<const N: usize>(
+        &self,
+        grid: &Grid<N>,
+        cell: CellId,
+        input: usize,
+    ) -> Vec<State<N>> {
+        let b = grid.cell_box(cell);
+        let mut points = Vec::with_capacity(self.points_per_pair::<N>() as usize);
+        if self.corners {
+            points.push(b.centre());
+            for k in 0..(1usize << N) {
+                points.push(std::array::from_fn(|i| {
+                    if k >> i & 1 == 1 {
+                        b.upper[i]
+                    } else {
+                        b.lower[i]
+                    }
+                }));
+            }
+        }
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(self.seed, cell, input));
+        points.extend((0..self.samples).map(|_| uniform_in(&mut rng, &b)));
+        points
+    }
+
+    /// Simulates the points of one (cell, input) to every timestep.
+    pub fn sample_input<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        schedule: &Schedule,
+        terms: &S::InputTerms,
+        cell: CellId,
+        input: usize,
+    ) -> InputSamples
+    where
+        S: ControlSystem<N, M>,
+    {
+        let timesteps = schedule.len();
+        let mut out = InputSamples {
+            hits: vec![Vec::new(); timesteps],
+            left: vec![0; timesteps],
+        };
+        let mut snapshots = vec![[0.0; N]; timesteps];
+        for x0 in self.start_points(grid, cell, input) {
+            schedule.flow(system, terms, &x0, &mut snapshots);
+            for (t, end) in snapshots.iter().enumerate() {
+                match grid.cell_of(end) {
+                    Some(c) => out.hits[t].push(c),
+                    None => out.left[t] += 1,
+                }
+            }
+        }
+        out
+    }
+
+    /// Builds the abstraction and the statistics the audit needs.
+    pub fn build_with_stats<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        progress: Progress<'_>,
+    ) -> Result<(Abstraction, SampleStats), AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        if actions.is_empty() {
+            return Err(AbstractionError::NoActions);
+        }
+        if u32::try_from(actions.len()).is_err() {
+            return Err(AbstractionError::TooManyActions(actions.len()));
+        }
+        if self.samples == 0 && !self.corners {
+            return Err(AbstractionError::NoSamples);
+        }
+        let schedule = Schedule::new(actions.timesteps(), self.max_substep)?;
+        let taus = actions.timesteps().len();
+        let terms: Vec<S::InputTerms> = actions
+            .inputs()
+            .iter()
+            .map(|u| system.input_terms(u))
+            .collect();
+        let cells: Vec<CellId> = grid.cells().collect();
+        let chunks: Vec<(Vec<u32>, Vec<CellId>, SampleStats)> = cells
+            .par_chunks(CELLS_PER_CHUNK)
+            .map(|chunk| {
+                let mut counts = Vec::with_capacity(chunk.len() * actions.len());
+                let mut succ = Vec::new();
+                let mut stats = SampleStats {
+                    points_per_pair: 0,
+                    singletons: vec![0; taus],
+                    available: vec![0; taus],
+                    left: vec![0; taus],
+                };
+                for &cell in chunk {
+                    for (input, terms) in terms.iter().enumerate() {
+                        let samples =
+                            self.sample_input(system, grid, &schedule, terms, cell, input);
+                        for (t, mut hits) in samples.hits.into_iter().enumerate() {
+                            stats.left[t] += u64::from(samples.left[t]);
+                            if hits.is_empty()
+                                || (samples.left[t] > 0 && self.policy == OutOfDomain::Conservative)
+                            {
+                                counts.push(0);
+                                continue;
+                            }
+                            hits.sort_unstable();
+                            stats.singletons[t] += singletons(&hits);
+                            stats.available[t] += 1;
+                            hits.dedup();
+                            counts.push(hits.len() as u32);
+                            succ.extend(hits);
+                        }
+                    }
+                }
+                progress(chunk.len() as u64);
+                (counts, succ, stats)
+            })
+            .collect();
+        let mut stats = SampleStats {
+            points_per_pair: self.points_per_pair::<N>(),
+            singletons: vec![0; taus],
+            available: vec![0; taus],
+            left: vec![0; taus],
+        };
+        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let mut successors = Vec::with_capacity(total);
+        let mut counts = Vec::with_capacity(cells.len() * actions.len());
+        for (c, s, st) in chunks {
+            counts.extend(c);
+            successors.extend(s);
+            for t in 0..taus {
+                stats.singletons[t] += st.singletons[t];
+                stats.available[t] += st.available[t];
+                stats.left[t] += st.left[t];
+            }
+        }
+        let action_timestep = actions.ids().map(|a| actions.split(a).1).collect();
+        let abstraction = Abstraction::from_counts(
+            grid.num_cells(),
+            actions.len(),
+            action_timestep,
+            counts,
+            successors,
+        );
+        Ok((abstraction, stats))
+    }
+}
+
+/// Number of values that occur exactly once in a sorted slice.
+fn singletons(sorted: &[CellId]) -> u64 {
+    let mut count = 0;
+    let mut i = 0;
+    while i < sorted.len() {
+        let mut j = i + 1;
+        while j < sorted.len() && sorted[j] == sorted[i] {
+            j += 1;
+        }
+        count += u64::from(j - i == 1);
+        i = j;
+    }
+    count
+}
+
+impl<S, const N: usize, const M: usize> AbstractionBuilder<S, N, M> for Sampled
+where
+    S: ControlSystem<N, M>,
+{
+    fn build(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        progress: Progress<'_>,
+    ) -> Result<Abstraction, AbstractionError> {
+        self.build_with_stats(system, grid, actions, progress)
+            .map(|(a, _)| a)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn singletons_count_values_seen_once() {
+        let s = [1, 1, 2, 3, 3, 3, 4].map(CellId);
+        assert_eq!(singletons(&s), 2);
+        assert_eq!(singletons(&[]), 0);
+    }
+
+    #[test]
+    fn streams_differ_by_cell_input_and_seed() {
+        let a = stream_seed(1, CellId(5), 2);
+        assert_ne!(a, stream_seed(1, CellId(5), 3));
+        assert_ne!(a, stream_seed(1, CellId(6), 2));
+        assert_ne!(a, stream_seed(2, CellId(5), 2));
+        assert_eq!(a, stream_seed(1, CellId(5), 2));
+    }
+}

@@ -1,0 +1,10 @@
+//! Checks that do not trust the code they check: sampled Jacobians and trajectories against
+//! growth bounds, and sampled abstractions against growth-bound ones and fresh samples.
+
+mod growth;
+pub mod sampled;
+
+pub use growth::{
+    EscapeReport, JacobianViolation, growth_bound_escapes, jacobian_violation, sample_box,
+};
+pub use sampled::{SampledAudit, ValidationOptions, Witness, audit_sampled};

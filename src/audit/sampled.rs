@@ -1,0 +1,352 @@
+//! How wrong a sampled abstraction is: inclusion in the growth-bound abstraction, coverage,
+//! held-out validation with fresh samples, concrete counterexamples, and whether its
+//! controller can be certified on the sound abstraction after all.
+
+use crate::abstraction::sampled::{stream_seed, uniform_in};
+use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound, SampleStats, Sampled};
+use crate::geometry::Hyperbox;
+use crate::grid::{CellId, Grid};
+use crate::integrate::Schedule;
+use crate::spec::AbstractSpec;
+use crate::stats::{clopper_pearson, clopper_pearson_upper};
+use crate::synthesis::{Solution, evaluate_controller};
+use crate::system::{ControlSystem, State};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
+
+/// Settings of the held-out validation.
+#[derive(Clone, Copy, Debug)]
+pub struct ValidationOptions {
+    /// `M`: fresh samples per validated pair.
+    pub samples: u32,
+    /// Pairs drawn uniformly (with replacement) among the available pairs.
+    pub random_pairs: u32,
+    /// Seed of the validation streams, independent of the build seed.
+    pub seed: u64,
+    /// At most this many counterexamples are kept (controller pairs first).
+    pub max_witnesses: usize,
+}
+
+/// A concrete counterexample: a state of the cell whose successor under the action is not
+/// in the abstraction (or is outside the state box).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Witness {
+    pub cell: CellId,
+    pub action: ActionId,
+    /// Whether `action` is the controller's choice in `cell`.
+    pub on_controller: bool,
+    pub start: Vec<f64>,
+    pub end: Vec<f64>,
+    /// The cell reached, `None` outside the state box.
+    pub reached: Option<CellId>,
+}
+
+/// Everything the audit measured.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct SampledAudit {
+    /// Pairs with a sampled successor outside the growth-bound successors. Must be 0.
+    pub inclusion_violations: u64,
+    /// Sampled transitions / growth-bound transitions.
+    pub coverage: f64,
+    pub coverage_per_timestep: Vec<f64>,
+    /// Random available pairs validated with `M` fresh samples each.
+    pub validated_pairs: u64,
+    pub validated_pairs_missed: u64,
+    /// 95% Clopper-Pearson interval of the share of pairs with a miss.
+    pub miss_share_interval: (f64, f64),
+    /// The missing mass (probability that a uniform start point of a uniformly drawn
+    /// available pair reaches a cell outside the abstraction): the first fresh sample of each
+    /// random pair is one independent draw of that event, so `mass_misses` of
+    /// `validated_pairs` draws missed, with a one-sided 95% Clopper-Pearson upper bound.
+    pub mass_misses: u64,
+    pub missing_mass_upper: f64,
+    /// All fresh samples of the random pairs, and how many missed.
+    pub validation_samples: u64,
+    pub validation_misses: u64,
+    /// The controller's own pairs `(q, C(q))`, each with `M` fresh samples.
+    pub controller_pairs: u64,
+    pub controller_pairs_missed: u64,
+    pub controller_samples: u64,
+    pub controller_misses: u64,
+    /// Good-Turing estimate of the missing mass from the build samples alone.
+    pub good_turing: f64,
+    /// `max over initial cells` of the sampled controller's worst case on the growth-bound
+    /// abstraction, when finite: a sound bound for the sampled controller.
+    pub certified_guarantee: Option<f64>,
+    /// Share of the controller's cells where that worst case is finite.
+    pub certified_share: f64,
+    /// All misses found, and the first `max_witnesses` of them, controller pairs first.
+    pub misses_found: u64,
+    pub witnesses: Vec<Witness>,
+}
+
+impl SampledAudit {
+    pub fn validation_miss_share(&self) -> f64 {
+        ratio(self.validated_pairs_missed, self.validated_pairs)
+    }
+
+    pub fn missing_mass(&self) -> f64 {
+        ratio(self.mass_misses, self.validated_pairs)
+    }
+
+    pub fn controller_miss_share(&self) -> f64 {
+        ratio(self.controller_pairs_missed, self.controller_pairs)
+    }
+}
+
+fn ratio(a: u64, b: u64) -> f64 {
+    if b == 0 { 0.0 } else { a as f64 / b as f64 }
+}
+
+/// The fresh samples of one pair: misses and the first few witnesses.
+struct PairValidation {
+    misses: u32,
+    /// Whether the first fresh sample missed: one independent draw per validated pair.
+    first_missed: bool,
+    witnesses: Vec<Witness>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn validate_pair<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    schedule: &Schedule,
+    sampled: &Abstraction,
+    cell: CellId,
+    action: ActionId,
+    on_controller: bool,
+    samples: u32,
+    stream: u64,
+    keep: usize,
+) -> PairValidation
+where
+    S: ControlSystem<N, M>,
+{
+    let (input, t) = actions.split(action);
+    let terms = system.input_terms(&actions.inputs()[input]);
+    let successors = sampled.successors(cell, action);
+    let b = grid.cell_box(cell);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream);
+    let mut out = PairValidation {
+        misses: 0,
+        first_missed: false,
+        witnesses: Vec::new(),
+    };
+    for k in 0..samples {
+        let x0: State<N> = uniform_in(&mut rng, &b);
+        let end = schedule.flow_to(system, &terms, &x0, t);
+        let reached = grid.cell_of(&end);
+        let hit = reached.is_some_and(|c| successors.binary_search(&c).is_ok());
+        if !hit {
+            out.misses += 1;
+            out.first_missed |= k == 0;
+            if out.witnesses.len() < keep {
+                out.witnesses.push(Witness {
+                    cell,
+                    action,
+                    on_controller,
+                    start: x0.to_vec(),
+                    end: end.to_vec(),
+                    reached,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Audits a sampled abstraction against the growth-bound abstraction `growth` with the same
+/// grid and actions, and against fresh samples.
+#[allow(clippy::too_many_arguments)]
+pub fn audit_sampled<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    builder: &Sampled,
+    sampled: &Abstraction,
+    stats: &SampleStats,
+    growth: &Abstraction,
+    spec: &AbstractSpec,
+    cost: &(dyn Fn(CellId, ActionId) -> f64 + Sync),
+    solution: &Solution,
+    options: &ValidationOptions,
+) -> SampledAudit
+where
+    S: ControlSystem<N, M>,
+{
+    let schedule = Schedule::new(actions.timesteps(), builder.max_substep)
+        .expect("the builder accepted these timesteps");
+    let taus = actions.timesteps().len();
+
+    // Inclusion: every sampled successor meets the growth-bound box of its pair. The box is
+    // recomputed (centre flow and radius) so that pairs the growth bound declares
+    // unavailable are checked too.
+    let radii = GrowthBound::radii(system, grid, actions);
+    let inclusion_violations: u64 = (0..grid.num_cells() as u32)
+        .into_par_iter()
+        .map(|c| {
+            let cell = CellId(c);
+            let centre = grid.centre(cell);
+            let mut ends = vec![[0.0; N]; taus];
+            let mut violations = 0u64;
+            for (input, u) in actions.inputs().iter().enumerate() {
+                let terms = system.input_terms(u);
+                let mut integrated = false;
+                for t in 0..taus {
+                    let action = actions.action(input, t);
+                    let succ = sampled.successors(cell, action);
+                    if succ.is_empty() {
+                        continue;
+                    }
+                    if !integrated {
+                        schedule.flow(system, &terms, &centre, &mut ends);
+                        integrated = true;
+                    }
+                    let reach = Hyperbox::around(&ends[t], &radii[action.index()]);
+                    let range = grid.cells_meeting(&reach);
+                    let inside =
+                        |s: &CellId| range.is_some_and(|r| r.contains(&grid.multi_index(*s)));
+                    if !succ.iter().all(inside) {
+                        violations += 1;
+                    }
+                }
+            }
+            violations
+        })
+        .sum();
+
+    // Coverage, overall and per timestep.
+    let sampled_stats = sampled.stats();
+    let growth_stats = growth.stats();
+    let coverage = ratio(sampled_stats.transitions, growth_stats.transitions);
+    let coverage_per_timestep = (0..taus)
+        .map(|t| {
+            ratio(
+                sampled_stats.per_timestep[t].transitions,
+                growth_stats.per_timestep[t].transitions,
+            )
+        })
+        .collect();
+
+    // Held-out validation on the controller's own pairs.
+    let validation_base = stream_seed(options.seed, CellId(u32::MAX), usize::MAX);
+    let pair_stream =
+        |cell: CellId, action: ActionId| stream_seed(validation_base, cell, action.index());
+    let controller_cells: Vec<(CellId, ActionId)> = (0..grid.num_cells() as u32)
+        .filter_map(|c| solution.action(CellId(c)).map(|a| (CellId(c), a)))
+        .collect();
+    let keep = options.max_witnesses;
+    let controller_results: Vec<PairValidation> = controller_cells
+        .par_iter()
+        .map(|&(cell, action)| {
+            validate_pair(
+                system,
+                grid,
+                actions,
+                &schedule,
+                sampled,
+                cell,
+                action,
+                true,
+                options.samples,
+                pair_stream(cell, action),
+                keep,
+            )
+        })
+        .collect();
+
+    // Held-out validation on random available pairs, drawn with replacement.
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix_seed(options.seed));
+    let mut random_pairs = Vec::with_capacity(options.random_pairs as usize);
+    let mut attempts = 0u64;
+    while random_pairs.len() < options.random_pairs as usize
+        && attempts < 1000 * u64::from(options.random_pairs)
+    {
+        attempts += 1;
+        let cell = CellId(rng.random_range(0..grid.num_cells() as u32));
+        let action = ActionId(rng.random_range(0..actions.len() as u32));
+        if sampled.is_available(cell, action) {
+            random_pairs.push((cell, action, random_pairs.len()));
+        }
+    }
+    let random_results: Vec<PairValidation> = random_pairs
+        .par_iter()
+        .map(|&(cell, action, k)| {
+            let on_controller = solution.action(cell) == Some(action);
+            // A stream per draw: the same pair drawn twice gets fresh samples.
+            let stream = stream_seed(mix_seed(options.seed ^ 0xa5a5), cell, k);
+            validate_pair(
+                system,
+                grid,
+                actions,
+                &schedule,
+                sampled,
+                cell,
+                action,
+                on_controller,
+                options.samples,
+                stream,
+                keep,
+            )
+        })
+        .collect();
+
+    let m = u64::from(options.samples);
+    let validated_pairs = random_results.len() as u64;
+    let validated_pairs_missed = random_results.iter().filter(|r| r.misses > 0).count() as u64;
+    let validation_misses: u64 = random_results.iter().map(|r| u64::from(r.misses)).sum();
+    let mass_misses = random_results.iter().filter(|r| r.first_missed).count() as u64;
+    let controller_misses: u64 = controller_results.iter().map(|r| u64::from(r.misses)).sum();
+    let mut witnesses: Vec<Witness> = controller_results
+        .iter()
+        .chain(&random_results)
+        .flat_map(|r| r.witnesses.iter().cloned())
+        .take(keep)
+        .collect();
+    witnesses.truncate(keep);
+
+    // Certification: the sampled controller's worst case on the sound abstraction.
+    let certified = evaluate_controller(growth, spec, cost, &solution.controller);
+    let certified_cells = controller_cells
+        .iter()
+        .filter(|(c, _)| certified[c.index()].is_finite())
+        .count();
+    let certified_guarantee = if spec.initial.is_empty() {
+        None
+    } else {
+        let worst = spec
+            .initial
+            .iter()
+            .map(|c| certified[c.index()])
+            .fold(0.0, f64::max);
+        worst.is_finite().then_some(worst)
+    };
+
+    SampledAudit {
+        inclusion_violations,
+        coverage,
+        coverage_per_timestep,
+        validated_pairs,
+        validated_pairs_missed,
+        miss_share_interval: clopper_pearson(validated_pairs_missed, validated_pairs, 0.95),
+        mass_misses,
+        missing_mass_upper: clopper_pearson_upper(mass_misses, validated_pairs, 0.95),
+        validation_samples: validated_pairs * m,
+        validation_misses,
+        controller_pairs: controller_cells.len() as u64,
+        controller_pairs_missed: controller_results.iter().filter(|r| r.misses > 0).count() as u64,
+        controller_samples: controller_cells.len() as u64 * m,
+        controller_misses,
+        good_turing: stats.good_turing(),
+        certified_guarantee,
+        certified_share: ratio(certified_cells as u64, controller_cells.len() as u64),
+        misses_found: validation_misses + controller_misses,
+        witnesses,
+    }
+}
+
+fn mix_seed(seed: u64) -> u64 {
+    stream_seed(seed, CellId(0x7465_6d70), 0x6f)
+}
