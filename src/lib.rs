@@ -12,6 +12,7 @@ pub mod experiment;
 pub mod geometry;
 pub mod grid;
 pub mod integrate;
+pub mod simulate;
 pub mod spec;
 pub mod stats;
 pub mod synthesis;

@@ -4,7 +4,8 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use tempo::experiment::results::render_sampled_table;
+use tempo::experiment::results::{render_closed_loop_table, render_sampled_table};
+use tempo::experiment::simulate_controller_file;
 use tempo::experiment::{
     Experiment, RunOptions, experiment_files, render_table, run_experiment, validate,
 };
@@ -42,6 +43,20 @@ enum Command {
         quick: bool,
         #[command(flatten)]
         common: Common,
+    },
+    /// Load an exported controller and run one closed loop, printing the trajectory.
+    Simulate {
+        /// The controller's JSON header (results/<experiment>/controllers/rowNN.json).
+        #[arg(long)]
+        controller: PathBuf,
+        /// Start state, comma-separated (e.g. 0.4,0.4,0).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        from: Vec<f64>,
+        /// RK4 substep of the simulation [s].
+        #[arg(long, default_value_t = 0.001)]
+        substep: f64,
+        #[arg(long, default_value_t = 100_000)]
+        max_steps: u32,
     },
     /// List the experiments of a folder and their rows.
     List {
@@ -87,6 +102,24 @@ fn run(cli: Cli) -> Result<()> {
             quick,
             common,
         } => run_files(&files, quick, &common),
+        Command::Simulate {
+            controller,
+            from,
+            substep,
+            max_steps,
+        } => {
+            if !(substep.is_finite() && substep > 0.0) {
+                bail!("--substep must be positive, found {substep}");
+            }
+            if max_steps == 0 {
+                bail!("--max-steps must be at least 1");
+            }
+            print!(
+                "{}",
+                simulate_controller_file(&controller, &from, substep, max_steps)?
+            );
+            Ok(())
+        }
         Command::List { experiments } => {
             for file in experiment_files(&experiments)
                 .with_context(|| format!("cannot read folder {}", experiments.display()))?
@@ -153,6 +186,9 @@ fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<()> {
         println!("{}", render_table(&title, &rows));
         if let Some(audit) = render_sampled_table(&rows) {
             println!("{audit}");
+        }
+        if let Some(closed_loop) = render_closed_loop_table(&rows) {
+            println!("{closed_loop}");
         }
         println!(
             "rows written to {}\n",

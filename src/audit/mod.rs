@@ -7,4 +7,4 @@ pub mod sampled;
 pub use growth::{
     EscapeReport, JacobianViolation, growth_bound_escapes, jacobian_violation, sample_box,
 };
-pub use sampled::{SampledAudit, ValidationOptions, Witness, audit_sampled};
+pub use sampled::{SampledAudit, ValidationOptions, Witness, WitnessSource, audit_sampled};

@@ -28,10 +28,29 @@ pub struct ValidationOptions {
     pub max_witnesses: usize,
 }
 
+/// Where a counterexample was found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WitnessSource {
+    /// Fresh samples of the held-out validation.
+    Validation,
+    /// A closed-loop run of the concretized controller.
+    ClosedLoop,
+}
+
+impl WitnessSource {
+    pub fn name(self) -> &'static str {
+        match self {
+            WitnessSource::Validation => "validation",
+            WitnessSource::ClosedLoop => "closed_loop",
+        }
+    }
+}
+
 /// A concrete counterexample: a state of the cell whose successor under the action is not
 /// in the abstraction (or is outside the state box).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Witness {
+    pub source: WitnessSource,
     pub cell: CellId,
     pub action: ActionId,
     /// Whether `action` is the controller's choice in `cell`.
@@ -144,6 +163,7 @@ where
             out.first_missed |= k == 0;
             if out.witnesses.len() < keep {
                 out.witnesses.push(Witness {
+                    source: WitnessSource::Validation,
                     cell,
                     action,
                     on_controller,

@@ -24,12 +24,18 @@ pub struct ExperimentConfig {
     pub method: MethodConfig,
     /// Settings of sampled rows (required when a row is sampled).
     pub sampling: Option<SamplingConfig>,
+    /// Closed-loop Monte Carlo of every row's controller.
+    #[serde(default)]
+    pub simulation: SimulationConfig,
+    /// The growth-bound soundness check run on every growth-bound row.
+    #[serde(default)]
+    pub audit: AuditConfig,
     #[serde(default)]
     pub quick: QuickConfig,
     pub rows: Vec<RowConfig>,
 }
 
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SystemConfig {
     Pendulum {
@@ -41,7 +47,7 @@ pub enum SystemConfig {
     Vehicle {},
 }
 
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, serde::Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum JacobianBoundConfig {
     #[default]
@@ -90,7 +96,7 @@ pub struct SpecConfig {
     pub obstacles: Vec<BoxConfig>,
 }
 
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum CostConfig {
     /// `|u|^2 tau + epsilon`.
@@ -163,6 +169,82 @@ fn default_max_witnesses() -> usize {
     1_000
 }
 
+/// Sampled trajectories against the successors of growth-bound rows.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuditConfig {
+    /// Random available (cell, action) pairs checked.
+    #[serde(default = "default_escape_pairs")]
+    pub escape_pairs: usize,
+    /// Start states per pair (the cell's corners first).
+    #[serde(default = "default_escape_samples")]
+    pub escape_samples: usize,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+impl Default for AuditConfig {
+    fn default() -> Self {
+        Self {
+            escape_pairs: default_escape_pairs(),
+            escape_samples: default_escape_samples(),
+            seed: default_seed(),
+        }
+    }
+}
+
+fn default_escape_pairs() -> usize {
+    2_000
+}
+
+fn default_escape_samples() -> usize {
+    40
+}
+
+/// Closed-loop Monte Carlo settings.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationConfig {
+    /// Runs from the initial set (feasible rows).
+    #[serde(default = "default_runs")]
+    pub runs: u64,
+    /// Runs from the whole controller domain.
+    #[serde(default = "default_runs")]
+    pub stress_runs: u64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// RK4 substep of the concrete simulation [s]; defaults to a tenth of the row's
+    /// abstraction substep.
+    pub substep: Option<f64>,
+    /// Sampling instants after which a run counts as a step-limit failure.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u32,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            runs: default_runs(),
+            stress_runs: default_runs(),
+            seed: default_seed(),
+            substep: None,
+            max_steps: default_max_steps(),
+        }
+    }
+}
+
+fn default_runs() -> u64 {
+    10_000
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+fn default_max_steps() -> u32 {
+    100_000
+}
+
 /// Overrides for `--quick`: coarser settings that exercise every stage fast.
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -174,6 +256,8 @@ pub struct QuickConfig {
     /// Caps the validation of sampled rows.
     pub validation_samples: Option<u32>,
     pub validation_pairs: Option<u32>,
+    /// Monte Carlo runs (from the initial set and over the domain).
+    pub runs: Option<u64>,
 }
 
 #[derive(Clone, Debug, Deserialize)]

@@ -1,11 +1,13 @@
 //! Experiments: files, checks, the runner and its results.
 
 pub mod config;
+pub mod controller_file;
 pub mod problem;
 pub mod results;
 pub mod runner;
 
 pub use config::{ConfigError, Experiment};
+pub use controller_file::simulate_controller_file;
 pub use results::{RowResult, render_table};
 pub use runner::{RunError, RunOptions, run_experiment, validate};
 

@@ -18,6 +18,24 @@ pub struct Problem<const N: usize, const M: usize> {
     pub max_substep: f64,
     pub spec: ReachAvoid<N>,
     pub rows: Vec<RowPlan<M>>,
+    pub simulation: SimulationPlan,
+}
+
+/// Closed-loop Monte Carlo settings, checked.
+#[derive(Clone, Copy, Debug)]
+pub struct SimulationPlan {
+    pub runs: u64,
+    pub stress_runs: u64,
+    pub seed: u64,
+    /// Explicit RK4 substep; `None`: a tenth of each row's abstraction substep.
+    pub substep: Option<f64>,
+    pub max_steps: u32,
+}
+
+impl SimulationPlan {
+    pub fn substep_for(&self, abstraction_substep: f64) -> f64 {
+        self.substep.unwrap_or(abstraction_substep / 10.0)
+    }
 }
 
 /// One row: an action set and a method.
@@ -139,6 +157,24 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                 method,
             });
         }
+        let sim = &c.simulation;
+        if let Some(h) = sim.substep {
+            positive(exp, "simulation.substep", h)?;
+        }
+        if sim.max_steps == 0 {
+            return Err(exp.invalid("simulation.max_steps", "must be at least 1"));
+        }
+        let mut simulation = SimulationPlan {
+            runs: sim.runs,
+            stress_runs: sim.stress_runs,
+            seed: sim.seed,
+            substep: sim.substep,
+            max_steps: sim.max_steps,
+        };
+        if quick && let Some(cap) = c.quick.runs {
+            simulation.runs = simulation.runs.min(cap);
+            simulation.stress_runs = simulation.stress_runs.min(cap);
+        }
         Ok(Self {
             domain,
             cell_size,
@@ -146,6 +182,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             max_substep,
             spec,
             rows,
+            simulation,
         })
     }
 

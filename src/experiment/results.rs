@@ -2,7 +2,8 @@
 
 use super::config::PaperValue;
 use crate::abstraction::AbstractionStats;
-use crate::audit::{SampledAudit, Witness};
+use crate::audit::{EscapeReport, SampledAudit, Witness};
+use crate::simulate::MonteCarlo;
 use std::io::Write;
 use std::path::Path;
 
@@ -31,6 +32,15 @@ pub struct RowResult {
     pub quick: bool,
     /// Present on sampled rows.
     pub sampled: Option<SampledSummary>,
+    /// Growth-bound rows: sampled trajectories against the predicted successors.
+    pub escapes: Option<EscapeReport>,
+    /// Closed-loop Monte Carlo from the initial set (feasible rows).
+    pub mc: Option<MonteCarlo>,
+    /// Closed-loop Monte Carlo over the controller's domain (rows with a domain).
+    pub stress: Option<MonteCarlo>,
+    pub sim_s: f64,
+    /// The exported controller, relative to the experiment's results folder.
+    pub controller_file: Option<String>,
 }
 
 /// What a sampled row adds: its settings, the audit, and the growth-bound abstraction with
@@ -99,7 +109,67 @@ pub const CSV_COLUMNS: &[&str] = &[
     "gb_build_s",
     "gb_guarantee",
     "audit_s",
+    "mc_runs",
+    "mc_success",
+    "mc_success_lo",
+    "mc_success_hi",
+    "mc_obstacle",
+    "mc_left_domain",
+    "mc_undefined",
+    "mc_unpredicted",
+    "mc_over_bound",
+    "mc_step_limit",
+    "mc_intersample",
+    "mc_mean_cost",
+    "mc_max_cost",
+    "mc_max_ratio",
+    "stress_runs",
+    "stress_success",
+    "stress_success_lo",
+    "stress_success_hi",
+    "stress_obstacle",
+    "stress_left_domain",
+    "stress_undefined",
+    "stress_unpredicted",
+    "stress_over_bound",
+    "stress_step_limit",
+    "stress_intersample",
+    "stress_mean_cost",
+    "stress_max_cost",
+    "stress_max_ratio",
+    "sim_s",
+    "controller",
+    "escape_pairs",
+    "escape_samples",
+    "escaping_pairs",
+    "escaping_samples",
+    "escape_max_excess",
 ];
+
+/// Columns of one Monte Carlo batch.
+const MC_COLUMNS: usize = 14;
+
+fn mc_fields(mc: Option<&MonteCarlo>) -> Vec<String> {
+    let Some(m) = mc else {
+        return vec![String::new(); MC_COLUMNS];
+    };
+    vec![
+        m.runs.to_string(),
+        format!("{:.6}", m.success()),
+        format!("{:.6}", m.success_interval.0),
+        format!("{:.6}", m.success_interval.1),
+        m.obstacle.to_string(),
+        m.left_domain.to_string(),
+        m.undefined.to_string(),
+        m.unpredicted.to_string(),
+        m.over_bound.to_string(),
+        m.step_limit.to_string(),
+        m.intersample.to_string(),
+        format!("{:.6}", m.mean_cost),
+        format!("{:.6}", m.max_cost),
+        format!("{:.6}", m.max_ratio),
+    ]
+}
 
 fn join(values: &[f64]) -> String {
     values
@@ -185,6 +255,20 @@ impl RowResult {
                 ]);
             }
         }
+        fields.extend(mc_fields(self.mc.as_ref()));
+        fields.extend(mc_fields(self.stress.as_ref()));
+        fields.push(format!("{:.6}", self.sim_s));
+        fields.push(self.controller_file.clone().unwrap_or_default());
+        match &self.escapes {
+            None => fields.extend(std::iter::repeat_n(String::new(), 5)),
+            Some(e) => fields.extend([
+                e.pairs_checked.to_string(),
+                e.samples.to_string(),
+                e.escaping_pairs.to_string(),
+                e.escaping_samples.to_string(),
+                format!("{:.6}", e.max_excess_cells),
+            ]),
+        }
         fields
     }
 }
@@ -229,9 +313,10 @@ pub fn write_witnesses_csv(path: &Path, rows: &[RowWitnesses]) -> std::io::Resul
                 let (tau, input) = &r.actions[w.action.index()];
                 writeln!(
                     f,
-                    "{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{},{},{}",
                     field(&r.experiment),
                     field(&r.row),
+                    w.source.name(),
                     w.cell.0,
                     w.action.0,
                     join(input),
@@ -352,6 +437,88 @@ pub fn render_sampled_table(rows: &[RowResult]) -> Option<String> {
     Some(format!(
         "Audit of the sampled rows (miss share: pairs with a fresh sample outside the abstraction; \
          mass: 95% upper bound of the missing probability mass)\n{}",
+        align(&head, &body)
+    ))
+}
+
+/// The closed-loop Monte Carlo of every row, for the terminal; `None` when no row has one.
+pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
+    let header = [
+        "row",
+        "guarantee",
+        "escaping pairs",
+        "runs",
+        "success [95% CI]",
+        "obst",
+        "left",
+        "undef",
+        "unpred",
+        "over",
+        "limit",
+        "inter",
+        "mean cost",
+        "max cost",
+        "max ratio",
+        "stress runs",
+        "stress fail",
+        "stress inter",
+        "stress max ratio",
+    ];
+    let failures = |m: &MonteCarlo| m.failures().to_string();
+    let body: Vec<Vec<String>> = rows
+        .iter()
+        .filter(|r| r.mc.is_some() || r.stress.is_some())
+        .map(|r| {
+            let escaping = r.escapes.as_ref().map_or("-".to_string(), |e| {
+                format!(
+                    "{}/{} (by {:.2} cells)",
+                    e.escaping_pairs, e.pairs_checked, e.max_excess_cells
+                )
+            });
+            let mut line = vec![r.row.clone(), render_guarantee(r.guarantee), escaping];
+            match &r.mc {
+                Some(m) => line.extend([
+                    m.runs.to_string(),
+                    format!(
+                        "{:.4} [{:.4}, {:.4}]",
+                        m.success(),
+                        m.success_interval.0,
+                        m.success_interval.1
+                    ),
+                    m.obstacle.to_string(),
+                    m.left_domain.to_string(),
+                    m.undefined.to_string(),
+                    m.unpredicted.to_string(),
+                    m.over_bound.to_string(),
+                    m.step_limit.to_string(),
+                    m.intersample.to_string(),
+                    format!("{:.2}", m.mean_cost),
+                    format!("{:.2}", m.max_cost),
+                    format!("{:.3}", m.max_ratio),
+                ]),
+                None => line.extend(std::iter::repeat_n("-".to_string(), 12)),
+            }
+            match &r.stress {
+                Some(m) => line.extend([
+                    m.runs.to_string(),
+                    failures(m),
+                    m.intersample.to_string(),
+                    format!("{:.3}", m.max_ratio),
+                ]),
+                None => line.extend(std::iter::repeat_n("-".to_string(), 4)),
+            }
+            line
+        })
+        .collect();
+    if body.is_empty() {
+        return None;
+    }
+    let head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    Some(format!(
+        "Soundness and closed loop: sampled trajectories escaping the growth-bound successors \
+         (pairs, and how far outside the predicted box); runs of the concrete ODE from I, failures by class (obstacle, left the box, \
+         undefined, unpredicted transition, over the bound, step limit), runs crossing an \
+         obstacle between samples (inter); stress: runs from the whole domain\n{}",
         align(&head, &body)
     ))
 }

@@ -2,6 +2,7 @@
 //! each written to disk as soon as it is finished.
 
 use super::config::{ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig};
+use super::controller_file::write_controller;
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::results::{
     RowResult, RowWitnesses, SampledSummary, write_rows_csv, write_witnesses_csv,
@@ -9,9 +10,10 @@ use super::results::{
 use crate::abstraction::{
     Abstraction, AbstractionBuilder, AbstractionError, ActionId, GrowthBound,
 };
-use crate::audit::{Witness, audit_sampled};
+use crate::audit::{Witness, audit_sampled, growth_bound_escapes};
 use crate::cost::{CostModel, Effort, Time};
 use crate::grid::CellId;
+use crate::simulate::{ClosedLoop, SimulationOptions, Starts};
 use crate::spec::AbstractSpec;
 use crate::synthesis::{SynthesisOptions, worst_case_value};
 use crate::system::{ControlSystem, JacobianBound, Pendulum, Vehicle};
@@ -64,19 +66,24 @@ pub fn run_experiment(exp: &Experiment, options: &RunOptions) -> Result<Vec<RowR
             g,
             l,
             jacobian_bound,
-        } => {
-            let mut p = Pendulum::new(*g, *l);
-            p.bound = match jacobian_bound {
-                JacobianBoundConfig::Exact => JacobianBound::Exact,
-                JacobianBoundConfig::Transposed => JacobianBound::Transposed,
-            };
-            run_typed::<_, 2, 1>(exp, &p, options)
-        }
+        } => run_typed::<_, 2, 1>(exp, &pendulum(*g, *l, *jacobian_bound), options),
         SystemConfig::Vehicle {} => run_typed::<_, 3, 2>(exp, &Vehicle, options),
     }
 }
 
-fn cost_model<const N: usize, const M: usize>(c: &CostConfig) -> Box<dyn CostModel<N, M>> {
+/// The pendulum an experiment or controller file describes.
+pub(crate) fn pendulum(g: f64, l: f64, bound: JacobianBoundConfig) -> Pendulum {
+    let mut p = Pendulum::new(g, l);
+    p.bound = match bound {
+        JacobianBoundConfig::Exact => JacobianBound::Exact,
+        JacobianBoundConfig::Transposed => JacobianBound::Transposed,
+    };
+    p
+}
+
+pub(crate) fn cost_model<const N: usize, const M: usize>(
+    c: &CostConfig,
+) -> Box<dyn CostModel<N, M>> {
     match *c {
         CostConfig::Effort { epsilon } => Box::new(Effort { epsilon }),
         CostConfig::Time {} => Box::new(Time),
@@ -106,10 +113,10 @@ where
     };
     let mut results = Vec::with_capacity(problem.rows.len());
     let mut witnesses = Vec::new();
-    for plan in &problem.rows {
-        let row = run_row(exp, system, &problem, plan, cost.as_ref(), options)?;
-        let sampled = row.result.sampled.is_some();
-        if sampled {
+    for (index, plan) in problem.rows.iter().enumerate() {
+        let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
+        let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
+        if has_witnesses {
             witnesses.push(RowWitnesses {
                 experiment: row.result.experiment.clone(),
                 row: row.result.row.clone(),
@@ -119,7 +126,7 @@ where
         }
         results.push(row.result);
         write_rows_csv(&csv, &results).map_err(io_error(&csv))?;
-        if sampled {
+        if has_witnesses {
             write_witnesses_csv(&witnesses_csv, &witnesses).map_err(io_error(&witnesses_csv))?;
         }
     }
@@ -152,6 +159,7 @@ fn run_row<S, const N: usize, const M: usize>(
     exp: &Experiment,
     system: &S,
     problem: &Problem<N, M>,
+    index: usize,
     plan: &RowPlan<M>,
     cost: &dyn CostModel<N, M>,
     options: &RunOptions,
@@ -246,6 +254,81 @@ where
             (abs, build_s, solution, synth_s, Some(summary), witnesses)
         }
     };
+    // Growth-bound rows: do sampled trajectories (integrated 10x finer) stay inside the
+    // successors? A sound bound gives 0; a wrong one (the transposed pendulum) does not.
+    let escapes = matches!(plan.method, RowMethod::GrowthBound).then(|| {
+        bar.set_message("soundness");
+        let a = &exp.config.audit;
+        growth_bound_escapes(
+            system,
+            &grid,
+            &actions,
+            &abstraction,
+            a.escape_pairs,
+            a.escape_samples,
+            plan.max_substep / 10.0,
+            a.seed,
+        )
+    });
+    // Closed-loop Monte Carlo against the concrete ODE, transitions checked against the
+    // abstraction the controller was synthesized on.
+    bar.set_message("simulation");
+    let started = Instant::now();
+    let guarantee = solution.guarantee(&spec);
+    let sim = &problem.simulation;
+    let closed_loop = ClosedLoop {
+        system,
+        grid: &grid,
+        actions: &actions,
+        controller: &solution.controller,
+        value: &solution.value,
+        spec: &problem.spec,
+        cost,
+        abstraction: Some(&abstraction),
+        options: SimulationOptions {
+            substep: sim.substep_for(plan.max_substep),
+            max_steps: sim.max_steps,
+        },
+    };
+    let mc = guarantee.map(|_| closed_loop.monte_carlo(Starts::Initial, sim.runs, sim.seed));
+    let has_domain = solution.controller.iter().any(Option::is_some);
+    let stress =
+        has_domain.then(|| closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed));
+    let sim_s = started.elapsed().as_secs_f64();
+    // Unpredicted transitions of the closed loop come first: they happened.
+    let witnesses: Vec<Witness> = mc
+        .iter()
+        .chain(stress.iter())
+        .flat_map(|m| m.unpredicted_witnesses.iter().cloned())
+        .chain(witnesses)
+        .collect();
+    let controller_file = if guarantee.is_some() {
+        let dir = options.out_dir.join(&exp.name).join("controllers");
+        let stem = format!("row{:02}", index + 1);
+        let path = write_controller(
+            &dir,
+            &stem,
+            &exp.name,
+            &plan.label,
+            &exp.config.system,
+            &exp.config.cost,
+            &grid,
+            &actions,
+            &problem.spec,
+            &solution,
+            guarantee,
+        )
+        .map_err(|source| RunError::Io {
+            path: dir.join(&stem),
+            source,
+        })?;
+        Some(format!(
+            "controllers/{}",
+            path.file_name().unwrap_or_default().to_string_lossy()
+        ))
+    } else {
+        None
+    };
     bar.finish_and_clear();
     let result = RowResult {
         experiment: exp.name.clone(),
@@ -270,6 +353,11 @@ where
         paper: plan.paper.clone(),
         quick: options.quick,
         sampled,
+        escapes,
+        mc,
+        stress,
+        sim_s,
+        controller_file,
     };
     Ok(RowOutput {
         result,

@@ -1,0 +1,329 @@
+//! Closed-loop Monte Carlo: the concretized controller `C1 = C2 o R` applied to the real ODE,
+//! every way the worst-case claim can fail counted.
+//!
+//! Integrator: classical RK4 at a fixed substep much finer than the abstraction's (the
+//! experiment's `simulation.substep`, by default a tenth of the abstraction's). RK4's global
+//! error scales with `h^4`, so a tenth of the step is 10^4 times more accurate than the
+//! trajectories the abstraction was built from; `tests/closed_loop.rs` checks that halving
+//! it again moves end states by far less than a cell. The fine steps double as the dense
+//! time grid on which crossings of obstacles between sampling instants are detected.
+
+use crate::abstraction::sampled::stream_seed;
+use crate::abstraction::{Abstraction, ActionId, ActionSet};
+use crate::audit::{Witness, WitnessSource};
+use crate::cost::CostModel;
+use crate::grid::{CellId, Grid};
+use crate::integrate::rk4_step;
+use crate::spec::ReachAvoid;
+use crate::stats::clopper_pearson;
+use crate::system::{ControlSystem, State};
+use rand::SeedableRng;
+use rand::rngs::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+
+/// How one closed-loop run ended. Runs stop at the first failure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// In the concrete target, with a realized cost within `v1(x0)`.
+    Reached,
+    /// In an obstacle at a sampling instant.
+    Obstacle,
+    /// Out of the state box at a sampling instant.
+    LeftDomain,
+    /// In a cell where the controller has no action.
+    Undefined,
+    /// Reached a cell the abstraction does not list as a successor of (cell, action).
+    Unpredicted,
+    /// Reached the target with a cost above `v1(x0)`.
+    OverBound,
+    /// Still running after the step limit.
+    StepLimit,
+}
+
+/// One sampling instant of a run: the state, then the input and timestep applied from it
+/// and the cost accumulated once the step is done.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    pub state: Vec<f64>,
+    pub input: Vec<f64>,
+    pub timestep: f64,
+    pub cost: f64,
+}
+
+/// One closed-loop run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    pub start: Vec<f64>,
+    pub outcome: Outcome,
+    pub cost: f64,
+    /// `v1(x0)`, infinite where the controller is undefined.
+    pub bound: f64,
+    pub steps: u32,
+    /// Whether the trajectory entered an obstacle between sampling instants.
+    pub intersample: bool,
+    /// The sampling instants (only when recorded), ending with the final state.
+    pub trajectory: Vec<Step>,
+    /// The unpredicted transition, if that is how the run ended.
+    pub unpredicted: Option<Witness>,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct SimulationOptions {
+    /// RK4 substep of the concrete simulation [s].
+    pub substep: f64,
+    pub max_steps: u32,
+}
+
+/// A concretized controller and everything needed to run it against the concrete system.
+pub struct ClosedLoop<'a, S, const N: usize, const M: usize> {
+    pub system: &'a S,
+    pub grid: &'a Grid<N>,
+    pub actions: &'a ActionSet<M>,
+    pub controller: &'a [Option<ActionId>],
+    pub value: &'a [f64],
+    pub spec: &'a ReachAvoid<N>,
+    pub cost: &'a dyn CostModel<N, M>,
+    /// When given, every transition is checked against the abstraction's successors.
+    pub abstraction: Option<&'a Abstraction>,
+    pub options: SimulationOptions,
+}
+
+/// Where Monte Carlo runs start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Starts {
+    /// Uniformly in the initial set (exactly it when it is a point).
+    Initial,
+    /// Uniformly in the cells of the controller's domain, round-robin over the cells, so
+    /// every cell is visited once the runs outnumber them.
+    Domain,
+}
+
+/// Counts and costs of a batch of runs.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct MonteCarlo {
+    pub runs: u64,
+    pub reached: u64,
+    /// 95% Clopper-Pearson interval of the success share.
+    pub success_interval: (f64, f64),
+    pub obstacle: u64,
+    pub left_domain: u64,
+    pub undefined: u64,
+    pub unpredicted: u64,
+    pub over_bound: u64,
+    pub step_limit: u64,
+    /// Runs that entered an obstacle between sampling instants (counted apart: the
+    /// specification constrains sampling instants only).
+    pub intersample: u64,
+    /// Over the runs that reached the target (within the bound or not).
+    pub mean_cost: f64,
+    pub max_cost: f64,
+    /// Largest realized cost / `v1(x0)` over the runs that reached the target.
+    pub max_ratio: f64,
+    /// The first unpredicted transitions found, in run order.
+    pub unpredicted_witnesses: Vec<Witness>,
+}
+
+impl MonteCarlo {
+    pub fn success(&self) -> f64 {
+        if self.runs == 0 {
+            0.0
+        } else {
+            self.reached as f64 / self.runs as f64
+        }
+    }
+
+    /// Runs that failed in any class (inter-sample crossings apart).
+    pub fn failures(&self) -> u64 {
+        self.runs - self.reached
+    }
+}
+
+impl<S, const N: usize, const M: usize> ClosedLoop<'_, S, N, M>
+where
+    S: ControlSystem<N, M>,
+{
+    fn in_obstacle(&self, x: &State<N>) -> bool {
+        self.spec.in_obstacle(x)
+    }
+
+    /// Runs the closed loop from `x0`; `record` keeps the trajectory.
+    pub fn run(&self, x0: &State<N>, record: bool) -> Run {
+        let bound = self
+            .grid
+            .cell_of(x0)
+            .map_or(f64::INFINITY, |c| self.value[c.index()]);
+        let mut run = Run {
+            start: x0.to_vec(),
+            outcome: Outcome::StepLimit,
+            cost: 0.0,
+            bound,
+            steps: 0,
+            intersample: false,
+            trajectory: Vec::new(),
+            unpredicted: None,
+        };
+        let mut x = *x0;
+        loop {
+            let push_final = |run: &mut Run, x: &State<N>| {
+                if record {
+                    run.trajectory.push(Step {
+                        state: x.to_vec(),
+                        input: Vec::new(),
+                        timestep: 0.0,
+                        cost: run.cost,
+                    });
+                }
+            };
+            if self.spec.in_target(&x) {
+                // Relative slack for the summation's rounding only.
+                run.outcome = if run.cost <= run.bound * (1.0 + 1e-12) + 1e-12 {
+                    Outcome::Reached
+                } else {
+                    Outcome::OverBound
+                };
+                push_final(&mut run, &x);
+                return run;
+            }
+            if self.in_obstacle(&x) {
+                run.outcome = Outcome::Obstacle;
+                push_final(&mut run, &x);
+                return run;
+            }
+            let Some(cell) = self.grid.cell_of(&x) else {
+                run.outcome = Outcome::LeftDomain;
+                push_final(&mut run, &x);
+                return run;
+            };
+            let Some(action) = self.controller[cell.index()] else {
+                run.outcome = Outcome::Undefined;
+                push_final(&mut run, &x);
+                return run;
+            };
+            if run.steps >= self.options.max_steps {
+                run.outcome = Outcome::StepLimit;
+                push_final(&mut run, &x);
+                return run;
+            }
+            let u = *self.actions.input(action);
+            let tau = self.actions.timestep(action);
+            let step_cost = self.cost.concrete_cost(&x, &u, tau);
+            let terms = self.system.input_terms(&u);
+            let substeps = (tau / self.options.substep * (1.0 - 1e-12)).ceil().max(1.0) as u32;
+            let h = tau / f64::from(substeps);
+            let start = x;
+            for k in 0..substeps {
+                x = rk4_step(self.system, &terms, &x, h);
+                if k + 1 < substeps && self.in_obstacle(&x) {
+                    run.intersample = true;
+                }
+            }
+            run.cost += step_cost;
+            run.steps += 1;
+            if record {
+                run.trajectory.push(Step {
+                    state: start.to_vec(),
+                    input: u.to_vec(),
+                    timestep: tau,
+                    cost: run.cost,
+                });
+            }
+            if let Some(abs) = self.abstraction {
+                let reached = self.grid.cell_of(&x);
+                if let Some(next) = reached
+                    && abs.successors(cell, action).binary_search(&next).is_err()
+                {
+                    run.outcome = Outcome::Unpredicted;
+                    run.unpredicted = Some(Witness {
+                        source: WitnessSource::ClosedLoop,
+                        cell,
+                        action,
+                        on_controller: true,
+                        start: start.to_vec(),
+                        end: x.to_vec(),
+                        reached,
+                    });
+                    push_final(&mut run, &x);
+                    return run;
+                }
+            }
+        }
+    }
+
+    /// The start state of run `k`.
+    fn start(&self, starts: Starts, domain: &[CellId], k: u64, seed: u64) -> Option<State<N>> {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(
+            seed,
+            CellId((k & 0xffff_ffff) as u32),
+            (k >> 32) as usize * 2 + usize::from(starts == Starts::Domain),
+        ));
+        let b = match starts {
+            Starts::Initial => self.spec.initial,
+            Starts::Domain => {
+                if domain.is_empty() {
+                    return None;
+                }
+                self.grid
+                    .cell_box(domain[(k % domain.len() as u64) as usize])
+            }
+        };
+        Some(crate::audit::sample_box(&mut rng, &b))
+    }
+
+    /// `runs` closed loops from seeded start states; the same result for any thread count.
+    pub fn monte_carlo(&self, starts: Starts, runs: u64, seed: u64) -> MonteCarlo {
+        let domain: Vec<CellId> = (0..self.grid.num_cells() as u32)
+            .map(CellId)
+            .filter(|c| self.controller[c.index()].is_some())
+            .collect();
+        let results: Vec<Run> = (0..runs)
+            .into_par_iter()
+            .filter_map(|k| {
+                self.start(starts, &domain, k, seed)
+                    .map(|x0| self.run(&x0, false))
+            })
+            .collect();
+        summarize(&results)
+    }
+}
+
+/// Folds runs in index order (deterministic floating-point sums).
+pub fn summarize(results: &[Run]) -> MonteCarlo {
+    let mut mc = MonteCarlo {
+        runs: results.len() as u64,
+        ..MonteCarlo::default()
+    };
+    let mut cost_sum = 0.0;
+    let mut finished = 0u64;
+    for r in results {
+        match r.outcome {
+            Outcome::Reached => mc.reached += 1,
+            Outcome::Obstacle => mc.obstacle += 1,
+            Outcome::LeftDomain => mc.left_domain += 1,
+            Outcome::Undefined => mc.undefined += 1,
+            Outcome::Unpredicted => mc.unpredicted += 1,
+            Outcome::OverBound => mc.over_bound += 1,
+            Outcome::StepLimit => mc.step_limit += 1,
+        }
+        mc.intersample += u64::from(r.intersample);
+        if matches!(r.outcome, Outcome::Reached | Outcome::OverBound) {
+            finished += 1;
+            cost_sum += r.cost;
+            mc.max_cost = mc.max_cost.max(r.cost);
+            if r.bound > 0.0 {
+                mc.max_ratio = mc.max_ratio.max(r.cost / r.bound);
+            }
+        }
+        if let Some(w) = &r.unpredicted
+            && mc.unpredicted_witnesses.len() < 1000
+        {
+            mc.unpredicted_witnesses.push(w.clone());
+        }
+    }
+    mc.mean_cost = if finished == 0 {
+        0.0
+    } else {
+        cost_sum / finished as f64
+    };
+    mc.success_interval = clopper_pearson(mc.reached, mc.runs, 0.95);
+    mc
+}
