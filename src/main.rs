@@ -4,6 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use tempo::experiment::report::{ReportSection, write_report};
 use tempo::experiment::results::{render_closed_loop_table, render_sampled_table};
 use tempo::experiment::simulate_controller_file;
 use tempo::experiment::{
@@ -95,13 +96,18 @@ fn run(cli: Cli) -> Result<()> {
             common,
         } => {
             let files = paper_experiments(&experiments)?;
-            run_files(&files, quick, &common)
+            let sections = run_files(&files, quick, &common)?;
+            let report = common.out.join("REPORT.md");
+            write_report(&report, &sections, quick)
+                .with_context(|| format!("cannot write {}", report.display()))?;
+            println!("report written to {}", report.display());
+            Ok(())
         }
         Command::Run {
             files,
             quick,
             common,
-        } => run_files(&files, quick, &common),
+        } => run_files(&files, quick, &common).map(|_| ()),
         Command::Simulate {
             controller,
             from,
@@ -154,7 +160,7 @@ fn paper_experiments(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<()> {
+fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<Vec<ReportSection>> {
     if let Some(n) = common.threads {
         if n == 0 {
             bail!("--threads must be at least 1");
@@ -176,6 +182,7 @@ fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<()> {
         out_dir: common.out.clone(),
         show_progress: std::io::stderr().is_terminal(),
     };
+    let mut sections = Vec::new();
     for exp in &experiments {
         let rows = run_experiment(exp, &options)?;
         let title = format!(
@@ -194,6 +201,13 @@ fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<()> {
             "rows written to {}\n",
             options.out_dir.join(&exp.name).join("rows.csv").display()
         );
+        sections.push(ReportSection {
+            name: exp.name.clone(),
+            title: exp.config.title.clone(),
+            file: exp.file.display().to_string(),
+            notes: exp.config.notes.clone(),
+            rows,
+        });
     }
-    Ok(())
+    Ok(sections)
 }

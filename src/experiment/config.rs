@@ -14,6 +14,8 @@ pub struct ExperimentConfig {
     /// Whether `reproduce` runs this experiment (it regenerates a table of the paper).
     #[serde(default)]
     pub paper: bool,
+    /// Text for the report, after the experiment's tables: what the numbers mean.
+    pub notes: Option<String>,
     pub system: SystemConfig,
     pub state: StateConfig,
     pub input: InputConfig,

@@ -3,6 +3,7 @@
 pub mod config;
 pub mod controller_file;
 pub mod problem;
+pub mod report;
 pub mod results;
 pub mod runner;
 
