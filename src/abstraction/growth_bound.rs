@@ -1,7 +1,9 @@
 //! The sound abstraction of Reissig et al.: successors of `(q, (u, tau))` are the cells that
 //! meet `phi(tau, c, u) +- exp(L(u) tau) r0`, `c` the centre of `q` and `r0` half its size.
 
-use super::{Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress};
+use super::{
+    Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress, check_actions,
+};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::{Schedule, growth_radius};
@@ -59,12 +61,7 @@ where
         actions: &ActionSet<M>,
         progress: Progress<'_>,
     ) -> Result<Abstraction, AbstractionError> {
-        if actions.is_empty() {
-            return Err(AbstractionError::NoActions);
-        }
-        if u32::try_from(actions.len()).is_err() {
-            return Err(AbstractionError::TooManyActions(actions.len()));
-        }
+        check_actions(actions)?;
         let schedule = Schedule::new(actions.timesteps(), self.max_substep)?;
         let radii = Self::radii(system, grid, actions);
         let taus = actions.timesteps().len();
@@ -109,21 +106,7 @@ where
                 (counts, succ)
             })
             .collect();
-        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
-        let mut successors = Vec::with_capacity(total);
-        let mut counts = Vec::with_capacity(cells.len() * actions.len());
-        for (c, s) in chunks {
-            counts.extend(c);
-            successors.extend(s);
-        }
-        let action_timestep = actions.ids().map(|a| actions.split(a).1).collect();
-        Ok(Abstraction::from_counts(
-            grid.num_cells(),
-            actions.len(),
-            action_timestep,
-            counts,
-            successors,
-        ))
+        Ok(Abstraction::from_chunks(grid.num_cells(), actions, chunks))
     }
 }
 

@@ -82,6 +82,30 @@ impl Abstraction {
         }
     }
 
+    /// Assembles an abstraction from per-chunk results of a builder, in cell order: each
+    /// chunk holds the successor counts of its pairs and their concatenated successors.
+    pub fn from_chunks<const M: usize>(
+        num_cells: usize,
+        actions: &ActionSet<M>,
+        chunks: Vec<(Vec<u32>, Vec<CellId>)>,
+    ) -> Self {
+        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+        let mut successors = Vec::with_capacity(total);
+        let mut counts = Vec::with_capacity(num_cells * actions.len());
+        for (c, s) in chunks {
+            counts.extend(c);
+            successors.extend(s);
+        }
+        let action_timestep = actions.ids().map(|a| actions.split(a).1).collect();
+        Self::from_counts(
+            num_cells,
+            actions.len(),
+            action_timestep,
+            counts,
+            successors,
+        )
+    }
+
     pub fn num_cells(&self) -> usize {
         self.num_cells
     }
@@ -203,6 +227,17 @@ pub struct TimestepStats {
     pub available_pairs: u64,
     pub transitions: u64,
     pub self_loop_pairs: u64,
+}
+
+/// Refuses action sets no builder can index: empty, or past 32-bit action ids.
+pub fn check_actions<const M: usize>(actions: &ActionSet<M>) -> Result<(), AbstractionError> {
+    if actions.is_empty() {
+        return Err(AbstractionError::NoActions);
+    }
+    if u32::try_from(actions.len()).is_err() {
+        return Err(AbstractionError::TooManyActions(actions.len()));
+    }
+    Ok(())
 }
 
 /// Reports how many cells a builder has finished; called from worker threads.

@@ -2,7 +2,9 @@
 //! simulate them, and add the cells they reach. An under-approximation with no guarantee:
 //! whatever the samples miss is missing from the abstraction.
 
-use super::{Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress};
+use super::{
+    Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress, check_actions,
+};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
@@ -176,12 +178,7 @@ impl Sampled {
     where
         S: ControlSystem<N, M>,
     {
-        if actions.is_empty() {
-            return Err(AbstractionError::NoActions);
-        }
-        if u32::try_from(actions.len()).is_err() {
-            return Err(AbstractionError::TooManyActions(actions.len()));
-        }
+        check_actions(actions)?;
         if self.samples == 0 && !self.corners {
             return Err(AbstractionError::NoSamples);
         }
@@ -235,26 +232,16 @@ impl Sampled {
             available: vec![0; taus],
             left: vec![0; taus],
         };
-        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
-        let mut successors = Vec::with_capacity(total);
-        let mut counts = Vec::with_capacity(cells.len() * actions.len());
+        let mut parts = Vec::with_capacity(chunks.len());
         for (c, s, st) in chunks {
-            counts.extend(c);
-            successors.extend(s);
+            parts.push((c, s));
             for t in 0..taus {
                 stats.singletons[t] += st.singletons[t];
                 stats.available[t] += st.available[t];
                 stats.left[t] += st.left[t];
             }
         }
-        let action_timestep = actions.ids().map(|a| actions.split(a).1).collect();
-        let abstraction = Abstraction::from_counts(
-            grid.num_cells(),
-            actions.len(),
-            action_timestep,
-            counts,
-            successors,
-        );
+        let abstraction = Abstraction::from_chunks(grid.num_cells(), actions, parts);
         Ok((abstraction, stats))
     }
 }

@@ -349,7 +349,7 @@ where
         initial_cells: spec.initial.len(),
         target_cells: spec.num_targets(),
         obstacle_cells: spec.num_obstacles(),
-        guarantee: solution.guarantee(&spec),
+        guarantee,
         paper: plan.paper.clone(),
         quick: options.quick,
         sampled,
