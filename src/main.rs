@@ -42,6 +42,9 @@ enum Command {
         files: Vec<PathBuf>,
         #[arg(long)]
         quick: bool,
+        /// Run only these rows (1-based, comma-separated); rows.csv then holds only them.
+        #[arg(long, value_delimiter = ',')]
+        rows: Option<Vec<usize>>,
         #[command(flatten)]
         common: Common,
     },
@@ -68,6 +71,9 @@ enum Command {
 
 #[derive(clap::Args)]
 struct Common {
+    /// Run even when a row's estimated memory exceeds what the machine has available.
+    #[arg(long)]
+    force: bool,
     /// Results folder.
     #[arg(long, default_value = "results")]
     out: PathBuf,
@@ -96,7 +102,7 @@ fn run(cli: Cli) -> Result<()> {
             common,
         } => {
             let files = paper_experiments(&experiments)?;
-            let sections = run_files(&files, quick, &common)?;
+            let sections = run_files(&files, quick, None, &common)?;
             let report = common.out.join("REPORT.md");
             write_report(&report, &sections, quick)
                 .with_context(|| format!("cannot write {}", report.display()))?;
@@ -106,8 +112,16 @@ fn run(cli: Cli) -> Result<()> {
         Command::Run {
             files,
             quick,
+            rows,
             common,
-        } => run_files(&files, quick, &common).map(|_| ()),
+        } => {
+            if let Some(r) = &rows
+                && r.contains(&0)
+            {
+                bail!("--rows counts from 1");
+            }
+            run_files(&files, quick, rows, &common).map(|_| ())
+        }
         Command::Simulate {
             controller,
             from,
@@ -160,7 +174,12 @@ fn paper_experiments(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<Vec<ReportSection>> {
+fn run_files(
+    files: &[PathBuf],
+    quick: bool,
+    rows: Option<Vec<usize>>,
+    common: &Common,
+) -> Result<Vec<ReportSection>> {
     if let Some(n) = common.threads {
         if n == 0 {
             bail!("--threads must be at least 1");
@@ -174,13 +193,23 @@ fn run_files(files: &[PathBuf], quick: bool, common: &Common) -> Result<Vec<Repo
     let mut experiments = Vec::new();
     for file in files {
         let exp = Experiment::load(file)?;
-        validate(&exp, quick)?;
+        validate(&exp, quick, common.force)?;
+        if let Some(r) = rows.as_ref().and_then(|r| r.iter().max())
+            && *r > exp.config.rows.len()
+        {
+            bail!(
+                "--rows {r}: {} has {} rows",
+                file.display(),
+                exp.config.rows.len()
+            );
+        }
         experiments.push(exp);
     }
     let options = RunOptions {
         quick,
         out_dir: common.out.clone(),
         show_progress: std::io::stderr().is_terminal(),
+        rows,
     };
     let mut sections = Vec::new();
     for exp in &experiments {

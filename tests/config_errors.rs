@@ -39,7 +39,7 @@ fn error_for(from: &str, to: &str) -> String {
     let file = Path::new("experiments/broken.toml");
     match Experiment::parse(file, &text) {
         Err(e) => e.to_string(),
-        Ok(exp) => match validate(&exp, false) {
+        Ok(exp) => match validate(&exp, false, false) {
             Err(e) => e.to_string(),
             Ok(()) => panic!("accepted a bad file: {from} -> {to}"),
         },
@@ -59,8 +59,8 @@ fn assert_names(message: &str, words: &[&str]) {
 #[test]
 fn the_good_file_is_accepted() {
     let exp = Experiment::parse(Path::new("good.toml"), GOOD).unwrap();
-    validate(&exp, false).unwrap();
-    validate(&exp, true).unwrap();
+    validate(&exp, false, false).unwrap();
+    validate(&exp, true, false).unwrap();
 }
 
 #[test]
@@ -137,4 +137,18 @@ fn impossible_specifications() {
 fn grid_too_large_is_refused_with_the_number() {
     let m = error_for("cell_size = [0.2, 0.2]", "cell_size = [1e-6, 1e-6]");
     assert_names(&m, &["state.cell_size", "cells"]);
+}
+
+#[test]
+fn a_row_too_large_for_memory_is_refused_with_the_estimate() {
+    // 2.1e9 cells x 9 actions: terabytes, more than any machine this runs on.
+    let text = GOOD.replacen("cell_size = [0.2, 0.2]", "cell_size = [0.0003, 0.0003]", 1);
+    let exp = Experiment::parse(Path::new("experiments/broken.toml"), &text).unwrap();
+    let message = validate(&exp, false, false).unwrap_err().to_string();
+    assert_names(
+        &message,
+        &["needs an estimated", "GiB", "--force", "0.1, 0.2"],
+    );
+    // --force skips the estimate (the run itself is not attempted here).
+    validate(&exp, false, true).unwrap();
 }

@@ -80,6 +80,7 @@ fn an_experiment_writes_one_csv_line_per_row_with_the_documented_columns() {
         quick: false,
         out_dir: dir.join("results"),
         show_progress: false,
+        rows: None,
     };
     let rows = run_experiment(&exp, &options).unwrap();
     assert_eq!(rows.len(), 2);
@@ -219,4 +220,72 @@ fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
         sol1.guarantee(&spec).is_some(),
         "the case must be feasible to mean something"
     );
+}
+
+#[test]
+fn tables_and_provenance_are_written_beside_the_rows() {
+    let dir = scratch("tables");
+    let file = dir.join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let exp = Experiment::load(&file).unwrap();
+    let options = RunOptions {
+        quick: false,
+        out_dir: dir.join("results"),
+        show_progress: false,
+        rows: Some(vec![2]),
+    };
+    let rows = run_experiment(&exp, &options).unwrap();
+    assert_eq!(rows.len(), 1, "--rows keeps only row 2");
+    let out = dir.join("results/small");
+    let md = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(
+        md.contains("| two, with a comma | growth bound | 18 | 12.50 |"),
+        "{md}"
+    );
+    let tex = std::fs::read_to_string(out.join("table.tex")).unwrap();
+    assert!(tex.contains("\\toprule") && tex.contains("\\bottomrule") && tex.contains("12.50"));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["rows_finished"], 1);
+    assert_eq!(run["experiment_hash"], format!("{:016x}", exp.hash));
+    assert!(run["machine"]["cpus"].as_u64().unwrap() >= 1);
+}
+
+#[test]
+fn an_interrupted_run_keeps_every_finished_row() {
+    let dir = scratch("interrupt");
+    let file = dir.join("long.toml");
+    // Eight rows of a few tenths of a second each.
+    let mut text = SMALL.to_string();
+    for k in 0..6 {
+        text += &format!(
+            "[[rows]]\nlabel = \"extra {k}\"\ntimesteps = [0.1, 0.3]\ninput_step = [0.5]\n"
+        );
+    }
+    std::fs::write(&file, text).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tempo"))
+        .args(["run", file.to_str().unwrap(), "--out"])
+        .arg(dir.join("out"))
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let csv = dir.join("out/long/rows.csv");
+    let started = std::time::Instant::now();
+    while !csv.exists() && started.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines.len() >= 2, "at least the first row survives");
+    assert!(lines.len() < 10, "the run was interrupted before the end");
+    let header = split_csv(lines[0]);
+    for line in &lines[1..] {
+        assert_eq!(
+            split_csv(line).len(),
+            header.len(),
+            "a finished row is whole: {line}"
+        );
+    }
 }

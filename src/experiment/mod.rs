@@ -3,9 +3,11 @@
 pub mod config;
 pub mod controller_file;
 pub mod problem;
+pub mod provenance;
 pub mod report;
 pub mod results;
 pub mod runner;
+pub mod tables;
 
 pub use config::{ConfigError, Experiment};
 pub use controller_file::simulate_controller_file;

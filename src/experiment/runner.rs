@@ -4,9 +4,13 @@
 use super::config::{ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig};
 use super::controller_file::write_controller;
 use super::problem::{Problem, RowMethod, RowPlan};
+use super::provenance::{
+    Machine, Provenance, Seeds, git_commit, meminfo, now_utc, write_provenance,
+};
 use super::results::{
     RowResult, RowWitnesses, SampledSummary, write_rows_csv, write_witnesses_csv,
 };
+use super::tables::{table_latex, table_markdown};
 use crate::abstraction::{
     Abstraction, AbstractionBuilder, AbstractionError, ActionId, GrowthBound,
 };
@@ -30,6 +34,15 @@ pub struct RunOptions {
     /// Results go to `<out_dir>/<experiment>/`.
     pub out_dir: PathBuf,
     pub show_progress: bool,
+    /// Run only these rows (1-based); all when `None`.
+    pub rows: Option<Vec<usize>>,
+}
+
+/// Writes a text file atomically (temporary file, then rename).
+fn write_text(path: &std::path::Path, text: &str) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, path)
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -42,6 +55,18 @@ pub enum RunError {
         row: String,
         source: AbstractionError,
     },
+    #[error(
+        "{file}: row `{row}` needs an estimated {:.1} GiB, more than the {:.1} GiB this machine \
+         has available; use a coarser grid or fewer actions, or --force to run anyway",
+        *needed as f64 / 1073741824.0,
+        *available as f64 / 1073741824.0
+    )]
+    Memory {
+        file: PathBuf,
+        row: String,
+        needed: u64,
+        available: u64,
+    },
     #[error("cannot write {path}: {source}")]
     Io {
         path: PathBuf,
@@ -49,13 +74,87 @@ pub enum RunError {
     },
 }
 
-/// Checks an experiment completely (every row) without running it.
-pub fn validate(exp: &Experiment, quick: bool) -> Result<(), ConfigError> {
-    match exp.dimensions() {
-        (2, 1) => Problem::<2, 1>::new(exp, quick).map(|_| ()),
-        (3, 2) => Problem::<3, 2>::new(exp, quick).map(|_| ()),
-        _ => unreachable!("every system has a dimension pair listed here"),
+/// Checks an experiment completely (every row) without running it; unless `force`, also
+/// refuses a row whose estimated memory exceeds what the machine has available.
+pub fn validate(exp: &Experiment, quick: bool, force: bool) -> Result<(), RunError> {
+    match &exp.config.system {
+        SystemConfig::Pendulum {
+            g,
+            l,
+            jacobian_bound,
+        } => {
+            let problem = Problem::<2, 1>::new(exp, quick)?;
+            if !force {
+                check_memory(exp, &pendulum(*g, *l, *jacobian_bound), &problem)?;
+            }
+        }
+        SystemConfig::Vehicle {} => {
+            let problem = Problem::<3, 2>::new(exp, quick)?;
+            if !force {
+                check_memory(exp, &Vehicle, &problem)?;
+            }
+        }
     }
+    Ok(())
+}
+
+/// An upper estimate of a row's peak memory in bytes: per pair the CSR offset and the
+/// synthesis counters (21 bytes), per transition the successor id, its copy while chunks
+/// are merged and the predecessor entry (16 bytes). Successors per pair are bounded by the
+/// cells the growth-bound box of each action can span, which bounds a sampled
+/// abstraction's too; a sampled row also holds the growth-bound abstraction of its audit.
+pub fn estimate_row_bytes<S, const N: usize, const M: usize>(
+    system: &S,
+    problem: &Problem<N, M>,
+    plan: &RowPlan<M>,
+) -> u64
+where
+    S: ControlSystem<N, M>,
+{
+    let grid = problem.grid();
+    let actions = problem.actions(plan);
+    let eta = grid.cell_size();
+    let per_cell: f64 = GrowthBound::radii(system, &grid, &actions)
+        .iter()
+        .map(|r| {
+            (0..N)
+                .map(|i| ((2.0 * r[i] / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i])))
+                .product::<f64>()
+        })
+        .sum();
+    let cells = grid.num_cells() as f64;
+    let pairs = cells * actions.len() as f64;
+    let one = pairs * 21.0 + cells * per_cell * 16.0;
+    let total = match plan.method {
+        RowMethod::GrowthBound => one,
+        RowMethod::Sampled { .. } => 2.0 * one,
+    };
+    total as u64
+}
+
+fn check_memory<S, const N: usize, const M: usize>(
+    exp: &Experiment,
+    system: &S,
+    problem: &Problem<N, M>,
+) -> Result<(), RunError>
+where
+    S: ControlSystem<N, M>,
+{
+    let Some(available) = meminfo("MemAvailable") else {
+        return Ok(()); // not Linux: nothing to compare with
+    };
+    for plan in &problem.rows {
+        let needed = estimate_row_bytes(system, problem, plan);
+        if needed as f64 > 0.9 * available as f64 {
+            return Err(RunError::Memory {
+                file: exp.file.clone(),
+                row: plan.label.clone(),
+                needed,
+                available,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Runs every row of an experiment and returns their results; `rows.csv` is rewritten after
@@ -113,7 +212,32 @@ where
     };
     let mut results = Vec::with_capacity(problem.rows.len());
     let mut witnesses = Vec::new();
+    let started = now_utc();
+    let seeds = Seeds {
+        simulation: problem.simulation.seed,
+        audit: exp.config.audit.seed,
+        sampled_rows: problem
+            .rows
+            .iter()
+            .filter_map(|r| match &r.method {
+                RowMethod::Sampled {
+                    builder,
+                    validation,
+                } => Some((r.label.clone(), builder.seed, validation.seed)),
+                RowMethod::GrowthBound => None,
+            })
+            .collect(),
+    };
+    let machine = Machine::this();
+    let commit = git_commit(exp.file.parent().unwrap_or(std::path::Path::new(".")));
     for (index, plan) in problem.rows.iter().enumerate() {
+        if options
+            .rows
+            .as_ref()
+            .is_some_and(|keep| !keep.contains(&(index + 1)))
+        {
+            continue;
+        }
         let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
         let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
         if has_witnesses {
@@ -126,6 +250,27 @@ where
         }
         results.push(row.result);
         write_rows_csv(&csv, &results).map_err(io_error(&csv))?;
+        let title = &exp.config.title;
+        let md = dir.join("table.md");
+        write_text(&md, &table_markdown(title, &results)).map_err(io_error(&md))?;
+        let tex = dir.join("table.tex");
+        write_text(&tex, &table_latex(title, &results)).map_err(io_error(&tex))?;
+        let run_json = dir.join("run.json");
+        let provenance = Provenance {
+            crate_version: env!("CARGO_PKG_VERSION").into(),
+            git_commit: commit.clone(),
+            experiment: exp.name.clone(),
+            experiment_file: exp.file.display().to_string(),
+            experiment_hash: format!("{:016x}", exp.hash),
+            quick: options.quick,
+            threads: rayon::current_num_threads(),
+            seeds: seeds.clone(),
+            started: started.clone(),
+            finished: now_utc(),
+            rows_finished: results.len(),
+            machine: machine.clone(),
+        };
+        write_provenance(&run_json, &provenance).map_err(io_error(&run_json))?;
         if has_witnesses {
             write_witnesses_csv(&witnesses_csv, &witnesses).map_err(io_error(&witnesses_csv))?;
         }
