@@ -123,9 +123,7 @@ pub struct Provenance {
 
 pub fn write_provenance(path: &Path, p: &Provenance) -> std::io::Result<()> {
     let json = serde_json::to_string_pretty(p).map_err(std::io::Error::other)?;
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, json)?;
-    std::fs::rename(&tmp, path)
+    super::results::write_atomic(path, |f| f.write_all(json.as_bytes()))
 }
 
 #[cfg(test)]

@@ -276,12 +276,16 @@ impl RowResult {
 /// Columns present only on sampled rows (empty on growth-bound rows).
 const SAMPLED_COLUMNS: usize = 24;
 
-/// Writes a file atomically: a temporary file beside it, then a rename.
-fn write_atomic(
+/// Writes a file atomically: a temporary file beside it, then a rename, so that a reader
+/// (or a run interrupted halfway) never sees a half-written file.
+pub(crate) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
+    // `rows.csv` -> `rows.csv.tmp`: distinct for files that share a stem (table.md, table.tex).
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
     {
         let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
         write(&mut f)?;

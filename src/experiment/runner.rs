@@ -8,7 +8,7 @@ use super::provenance::{
     Machine, Provenance, Seeds, git_commit, meminfo, now_utc, write_provenance,
 };
 use super::results::{
-    RowResult, RowWitnesses, SampledSummary, write_rows_csv, write_witnesses_csv,
+    RowResult, RowWitnesses, SampledSummary, write_atomic, write_rows_csv, write_witnesses_csv,
 };
 use super::tables::{table_latex, table_markdown};
 use crate::abstraction::{
@@ -38,11 +38,8 @@ pub struct RunOptions {
     pub rows: Option<Vec<usize>>,
 }
 
-/// Writes a text file atomically (temporary file, then rename).
 fn write_text(path: &std::path::Path, text: &str) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path)
+    write_atomic(path, |f| f.write_all(text.as_bytes()))
 }
 
 #[derive(Debug, thiserror::Error)]
