@@ -12,7 +12,9 @@ use crate::geometry::Hyperbox;
 pub const EDGE_TOLERANCE: f64 = 1e-9;
 
 /// An abstract state: the linear index of a cell (dimension 0 varies fastest).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub struct CellId(pub u32);
 
 impl CellId {

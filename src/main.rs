@@ -74,6 +74,10 @@ struct Common {
     /// Run even when a row's estimated memory exceeds what the machine has available.
     #[arg(long)]
     force: bool,
+    /// Keep the finished rows of a previous run (rows.jsonl) whose settings are unchanged,
+    /// and run only the others.
+    #[arg(long)]
+    resume: bool,
     /// Results folder.
     #[arg(long, default_value = "results")]
     out: PathBuf,
@@ -210,6 +214,7 @@ fn run_files(
         out_dir: common.out.clone(),
         show_progress: std::io::stderr().is_terminal(),
         rows,
+        resume: common.resume,
     };
     let mut sections = Vec::new();
     for exp in &experiments {

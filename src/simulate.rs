@@ -99,7 +99,7 @@ pub enum Starts {
 }
 
 /// Counts and costs of a batch of runs.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct MonteCarlo {
     pub runs: u64,
     pub reached: u64,

@@ -81,6 +81,7 @@ fn an_experiment_writes_one_csv_line_per_row_with_the_documented_columns() {
         out_dir: dir.join("results"),
         show_progress: false,
         rows: None,
+        resume: false,
     };
     let rows = run_experiment(&exp, &options).unwrap();
     assert_eq!(rows.len(), 2);
@@ -233,6 +234,7 @@ fn tables_and_provenance_are_written_beside_the_rows() {
         out_dir: dir.join("results"),
         show_progress: false,
         rows: Some(vec![2]),
+        resume: false,
     };
     let rows = run_experiment(&exp, &options).unwrap();
     assert_eq!(rows.len(), 1, "--rows keeps only row 2");
@@ -288,4 +290,48 @@ fn an_interrupted_run_keeps_every_finished_row() {
             "a finished row is whole: {line}"
         );
     }
+}
+
+#[test]
+fn resume_keeps_finished_rows_and_runs_the_rest_identically() {
+    let dir = scratch("resume");
+    let file = dir.join("small.toml");
+    std::fs::write(&file, SMALL).unwrap();
+    let exp = Experiment::load(&file).unwrap();
+    let options = |out: &str, rows: Option<Vec<usize>>, resume: bool| RunOptions {
+        quick: false,
+        out_dir: dir.join(out),
+        show_progress: false,
+        rows,
+        resume,
+    };
+    let fresh = run_experiment(&exp, &options("fresh", None, false)).unwrap();
+    // A run that finished row 1 only, as if interrupted, then resumed.
+    let first = run_experiment(&exp, &options("partial", Some(vec![1]), false)).unwrap();
+    let resumed = run_experiment(&exp, &options("partial", None, true)).unwrap();
+    assert_eq!(resumed.len(), 2);
+    // Row 1 was reused, not recomputed: even its timings are the first run's.
+    assert_eq!(resumed[0], first[0]);
+    // Every figure but the timings matches a fresh run.
+    for (a, b) in resumed.iter().zip(&fresh) {
+        let strip = |r: &tempo::experiment::RowResult| {
+            let mut r = r.clone();
+            r.build_s = 0.0;
+            r.synth_s = 0.0;
+            r.sim_s = 0.0;
+            r
+        };
+        assert_eq!(strip(a), strip(b));
+    }
+    // A changed row is rerun: its fingerprint no longer matches.
+    let edited = SMALL.replace("input_step = [0.6]", "input_step = [1.2]");
+    std::fs::write(&file, edited).unwrap();
+    let exp = Experiment::load(&file).unwrap();
+    let rerun = run_experiment(&exp, &options("partial", None, true)).unwrap();
+    assert_ne!(rerun[0].inputs, resumed[0].inputs);
+    assert_eq!(rerun[1], resumed[1], "the unchanged row is kept");
+    // A corrupt file is an error that names it, not a panic.
+    std::fs::write(dir.join("partial/small/rows.jsonl"), "{not json\n").unwrap();
+    let err = run_experiment(&exp, &options("partial", None, true)).unwrap_err();
+    assert!(err.to_string().contains("rows.jsonl, line 1"), "{err}");
 }

@@ -4,7 +4,9 @@ use crate::geometry::Hyperbox;
 use crate::system::Input;
 
 /// An abstract input: an index into an [`ActionSet`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub struct ActionId(pub u32);
 
 impl ActionId {

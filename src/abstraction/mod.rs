@@ -189,7 +189,7 @@ impl Abstraction {
 }
 
 /// Counts that describe an abstraction.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct AbstractionStats {
     pub cells: u64,
     pub actions: u64,
@@ -222,7 +222,7 @@ impl AbstractionStats {
 }
 
 /// The statistics of the actions of one timestep.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct TimestepStats {
     pub available_pairs: u64,
     pub transitions: u64,

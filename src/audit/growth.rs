@@ -84,7 +84,7 @@ where
 }
 
 /// What sampled trajectories say about a growth-bound abstraction.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct EscapeReport {
     pub pairs_checked: u64,
     pub samples: u64,

@@ -29,7 +29,7 @@ pub struct ValidationOptions {
 }
 
 /// Where a counterexample was found.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum WitnessSource {
     /// Fresh samples of the held-out validation.
     Validation,
@@ -48,7 +48,7 @@ impl WitnessSource {
 
 /// A concrete counterexample: a state of the cell whose successor under the action is not
 /// in the abstraction (or is outside the state box).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Witness {
     pub source: WitnessSource,
     pub cell: CellId,
@@ -62,7 +62,7 @@ pub struct Witness {
 }
 
 /// Everything the audit measured.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SampledAudit {
     /// Pairs with a sampled successor outside the growth-bound successors. Must be 0.
     pub inclusion_violations: u64,

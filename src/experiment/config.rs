@@ -285,7 +285,7 @@ pub struct RowConfig {
 }
 
 /// A published table entry: a number, or the word "infeasible".
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
 #[serde(untagged)]
 pub enum PaperValue {
     Value(f64),
@@ -319,6 +319,13 @@ pub enum ConfigError {
     },
 }
 
+/// The 64-bit FNV-1a hash: a stable fingerprint of a file or of a row's settings.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
 /// A parsed experiment file with where it came from.
 #[derive(Clone, Debug)]
 pub struct Experiment {
@@ -348,9 +355,7 @@ impl Experiment {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "experiment".into())
         });
-        let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-        });
+        let hash = fnv1a(text.as_bytes());
         Ok(Self {
             file: file.to_path_buf(),
             name,

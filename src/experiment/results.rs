@@ -8,11 +8,11 @@ use std::io::Write;
 use std::path::Path;
 
 /// Everything one row of an experiment measured.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RowResult {
     pub experiment: String,
     pub row: String,
-    pub method: &'static str,
+    pub method: String,
     pub timesteps: Vec<f64>,
     pub inputs: usize,
     pub actions: usize,
@@ -45,11 +45,11 @@ pub struct RowResult {
 
 /// What a sampled row adds: its settings, the audit, and the growth-bound abstraction with
 /// the same actions that the audit compared it with.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SampledSummary {
     pub samples: u32,
     pub seed: u64,
-    pub policy: &'static str,
+    pub policy: String,
     pub corners: bool,
     pub validation_samples_per_pair: u32,
     pub audit: SampledAudit,
@@ -295,7 +295,7 @@ pub(crate) fn write_atomic(
 }
 
 /// The counterexamples of one sampled row.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RowWitnesses {
     pub experiment: String,
     pub row: String,

@@ -1,7 +1,9 @@
 //! Runs the rows of an experiment: abstraction, synthesis, results, one row after the other,
 //! each written to disk as soon as it is finished.
 
-use super::config::{ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig};
+use super::config::{
+    ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig, fnv1a,
+};
 use super::controller_file::write_controller;
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::provenance::{
@@ -36,6 +38,59 @@ pub struct RunOptions {
     pub show_progress: bool,
     /// Run only these rows (1-based); all when `None`.
     pub rows: Option<Vec<usize>>,
+    /// Reuse finished rows of a previous run (`rows.jsonl`) whose settings are unchanged.
+    pub resume: bool,
+}
+
+/// A finished row as `rows.jsonl` keeps it, for `--resume`.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+struct FinishedRow {
+    /// Fingerprint of everything the row's numbers depend on.
+    key: String,
+    result: RowResult,
+    witnesses: Option<RowWitnesses>,
+}
+
+/// The fingerprint of a row: the crate version, the quick flag and every setting the row
+/// uses (system, cost, audit, grid, spec, simulation and the row's own plan), so an edit to
+/// one row reruns that row only and a code version change reruns everything.
+fn row_key<const N: usize, const M: usize>(
+    exp: &Experiment,
+    problem: &Problem<N, M>,
+    plan: &RowPlan<M>,
+    quick: bool,
+) -> String {
+    let settings = format!(
+        "{}|{quick}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        env!("CARGO_PKG_VERSION"),
+        exp.config.system,
+        exp.config.cost,
+        exp.config.audit,
+        problem.domain,
+        problem.cell_size,
+        problem.input_box,
+        problem.spec,
+        problem.simulation,
+        plan,
+    );
+    format!("{:016x}", fnv1a(settings.as_bytes()))
+}
+
+fn load_finished(path: &std::path::Path) -> Result<Vec<FinishedRow>, RunError> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(Vec::new()); // nothing finished yet
+    };
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|e| RunError::Resume {
+                path: path.to_path_buf(),
+                line: i + 1,
+                message: e.to_string(),
+            })
+        })
+        .collect()
 }
 
 fn write_text(path: &std::path::Path, text: &str) -> std::io::Result<()> {
@@ -63,6 +118,12 @@ pub enum RunError {
         row: String,
         needed: u64,
         available: u64,
+    },
+    #[error("{path}, line {line}: cannot resume from this file: {message}")]
+    Resume {
+        path: PathBuf,
+        line: usize,
+        message: String,
     },
     #[error("cannot write {path}: {source}")]
     Io {
@@ -207,8 +268,13 @@ where
         let path = path.to_path_buf();
         move |source| RunError::Io { path, source }
     };
-    let mut results = Vec::with_capacity(problem.rows.len());
-    let mut witnesses = Vec::new();
+    let jsonl = dir.join("rows.jsonl");
+    let previous = if options.resume {
+        load_finished(&jsonl)?
+    } else {
+        Vec::new()
+    };
+    let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
     let started = now_utc();
     let seeds = Seeds {
         simulation: problem.simulation.seed,
@@ -228,25 +294,47 @@ where
     let machine = Machine::this();
     let commit = git_commit(exp.file.parent().unwrap_or(std::path::Path::new(".")));
     for (index, plan) in problem.rows.iter().enumerate() {
-        if options
+        let key = row_key(exp, &problem, plan, options.quick);
+        let row = if let Some(done) = previous.iter().find(|f| f.key == key) {
+            done.clone()
+        } else if options
             .rows
             .as_ref()
             .is_some_and(|keep| !keep.contains(&(index + 1)))
         {
             continue;
-        }
-        let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
-        let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
-        if has_witnesses {
-            witnesses.push(RowWitnesses {
-                experiment: row.result.experiment.clone(),
-                row: row.result.row.clone(),
-                witnesses: row.witnesses,
-                actions: row.actions,
-            });
-        }
-        results.push(row.result);
+        } else {
+            let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
+            let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
+            FinishedRow {
+                key,
+                witnesses: has_witnesses.then(|| RowWitnesses {
+                    experiment: row.result.experiment.clone(),
+                    row: row.result.row.clone(),
+                    witnesses: row.witnesses,
+                    actions: row.actions,
+                }),
+                result: row.result,
+            }
+        };
+        finished.push(row);
+        let results: Vec<RowResult> = finished.iter().map(|f| f.result.clone()).collect();
+        let witnesses: Vec<RowWitnesses> = finished
+            .iter()
+            .filter_map(|f| f.witnesses.clone())
+            .collect();
         write_rows_csv(&csv, &results).map_err(io_error(&csv))?;
+        write_atomic(&jsonl, |f| {
+            for row in &finished {
+                let line = serde_json::to_string(row).map_err(std::io::Error::other)?;
+                writeln!(f, "{line}")?;
+            }
+            Ok(())
+        })
+        .map_err(io_error(&jsonl))?;
+        if !witnesses.is_empty() {
+            write_witnesses_csv(&witnesses_csv, &witnesses).map_err(io_error(&witnesses_csv))?;
+        }
         let title = &exp.config.title;
         let md = dir.join("table.md");
         write_text(&md, &table_markdown(title, &results)).map_err(io_error(&md))?;
@@ -268,11 +356,8 @@ where
             machine: machine.clone(),
         };
         write_provenance(&run_json, &provenance).map_err(io_error(&run_json))?;
-        if has_witnesses {
-            write_witnesses_csv(&witnesses_csv, &witnesses).map_err(io_error(&witnesses_csv))?;
-        }
     }
-    Ok(results)
+    Ok(finished.into_iter().map(|f| f.result).collect())
 }
 
 /// What one finished row leaves behind: its result and, for sampled rows, counterexamples.
@@ -384,7 +469,7 @@ where
             let summary = SampledSummary {
                 samples: builder.samples,
                 seed: builder.seed,
-                policy: builder.policy.name(),
+                policy: builder.policy.name().into(),
                 corners: builder.corners,
                 validation_samples_per_pair: validation.samples,
                 audit,
@@ -479,7 +564,8 @@ where
             "sampled"
         } else {
             "growth_bound"
-        },
+        }
+        .into(),
         timesteps: plan.timesteps.clone(),
         inputs: actions.inputs().len(),
         actions: actions.len(),

@@ -24,7 +24,7 @@ fn capitalize(s: &str) -> String {
 }
 
 fn method_cell(r: &RowResult) -> &str {
-    match r.method {
+    match r.method.as_str() {
         "sampled" => "data-driven",
         _ => "growth bound",
     }
