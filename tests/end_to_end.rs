@@ -246,6 +246,23 @@ fn tables_and_provenance_are_written_beside_the_rows() {
     );
     let tex = std::fs::read_to_string(out.join("table.tex")).unwrap();
     assert!(tex.contains("\\toprule") && tex.contains("\\bottomrule") && tex.contains("12.50"));
+    // rows.parquet holds the same rows, readable by polars.
+    use polars_io::prelude::{ParquetReader, SerReader};
+    let frame = ParquetReader::new(std::fs::File::open(out.join("rows.parquet")).unwrap())
+        .finish()
+        .unwrap();
+    assert_eq!(frame.height(), 1);
+    assert_eq!(frame.width(), CSV_COLUMNS.len());
+    let transitions = frame.column("transitions").unwrap().i64().unwrap().get(0);
+    assert_eq!(transitions, Some(rows[0].stats.transitions as i64));
+    let label = frame
+        .column("row")
+        .unwrap()
+        .str()
+        .unwrap()
+        .get(0)
+        .map(str::to_string);
+    assert_eq!(label.as_deref(), Some("two, with a comma"));
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
     assert_eq!(run["rows_finished"], 1);

@@ -349,6 +349,25 @@ pub fn write_rows_csv(path: &Path, rows: &[RowResult]) -> std::io::Result<()> {
     })
 }
 
+/// `rows.parquet` from `rows.csv`, written atomically: polars reads the CSV (the column
+/// types inferred from every line, empty fields as nulls) and writes Parquet, so the two
+/// files always hold the same rows.
+pub fn write_rows_parquet(csv: &Path, parquet: &Path) -> std::io::Result<()> {
+    use polars_io::prelude::{CsvReadOptions, ParquetWriter, SerReader};
+    let mut frame = CsvReadOptions::default()
+        .with_has_header(true)
+        .with_infer_schema_length(None)
+        .try_into_reader_with_file_path(Some(csv.to_path_buf()))
+        .and_then(|reader| reader.finish())
+        .map_err(std::io::Error::other)?;
+    write_atomic(parquet, |f| {
+        ParquetWriter::new(f)
+            .finish(&mut frame)
+            .map(|_| ())
+            .map_err(std::io::Error::other)
+    })
+}
+
 /// The guarantee as the paper prints it: two decimals, or "infeasible".
 pub fn render_guarantee(g: Option<f64>) -> String {
     g.map(|g| format!("{g:.2}"))

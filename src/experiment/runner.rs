@@ -10,7 +10,8 @@ use super::provenance::{
     Machine, Provenance, Seeds, git_commit, meminfo, now_utc, write_provenance,
 };
 use super::results::{
-    RowResult, RowWitnesses, SampledSummary, write_atomic, write_rows_csv, write_witnesses_csv,
+    RowResult, RowWitnesses, SampledSummary, write_atomic, write_rows_csv, write_rows_parquet,
+    write_witnesses_csv,
 };
 use super::tables::{table_latex, table_markdown};
 use crate::abstraction::{
@@ -324,6 +325,8 @@ where
             .filter_map(|f| f.witnesses.clone())
             .collect();
         write_rows_csv(&csv, &results).map_err(io_error(&csv))?;
+        let parquet = dir.join("rows.parquet");
+        write_rows_parquet(&csv, &parquet).map_err(io_error(&parquet))?;
         write_atomic(&jsonl, |f| {
             for row in &finished {
                 let line = serde_json::to_string(row).map_err(std::io::Error::other)?;
