@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use tempo::experiment::report::{ReportSection, write_report};
-use tempo::experiment::results::{render_closed_loop_table, render_sampled_table};
+use tempo::experiment::results::{render_closed_loop_table, render_sampled_table, render_summary};
 use tempo::experiment::simulate_controller_file;
 use tempo::experiment::{
     Experiment, RunOptions, experiment_files, render_table, run_experiment, validate,
@@ -242,6 +242,13 @@ fn run_files(
             notes: exp.config.notes.clone(),
             rows,
         });
+    }
+    if sections.len() > 1 {
+        let all: Vec<(String, Vec<_>)> = sections
+            .iter()
+            .map(|s| (s.name.clone(), s.rows.clone()))
+            .collect();
+        println!("{}", render_summary(&all));
     }
     Ok(sections)
 }

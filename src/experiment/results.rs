@@ -546,6 +546,42 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
     ))
 }
 
+/// One line per row of every experiment run: the figures a reader looks for first.
+pub fn render_summary(experiments: &[(String, Vec<RowResult>)]) -> String {
+    let header: Vec<String> = [
+        "experiment",
+        "row",
+        "method",
+        "guarantee",
+        "paper",
+        "closed loop from I",
+        "stress failures",
+    ]
+    .map(String::from)
+    .to_vec();
+    let body: Vec<Vec<String>> = experiments
+        .iter()
+        .flat_map(|(name, rows)| {
+            rows.iter().map(move |r| {
+                vec![
+                    name.clone(),
+                    r.row.clone(),
+                    r.method.clone(),
+                    render_guarantee(r.guarantee),
+                    r.paper.as_ref().map(PaperValue::render).unwrap_or_default(),
+                    r.mc.as_ref().map_or("-".into(), |m| {
+                        format!("{:.2}% success", 100.0 * m.success())
+                    }),
+                    r.stress
+                        .as_ref()
+                        .map_or("-".into(), |m| format!("{} / {}", m.failures(), m.runs)),
+                ]
+            })
+        })
+        .collect();
+    format!("Summary\n{}", align(&header, &body))
+}
+
 /// Left-aligns the first column, right-aligns the others.
 fn align(header: &[String], body: &[Vec<String>]) -> String {
     let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
