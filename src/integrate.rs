@@ -83,17 +83,12 @@ impl Schedule {
     ) where
         S: ControlSystem<N, M>,
     {
-        let mut x = *x0;
-        for (segment, &(h, steps)) in self.segments.iter().enumerate() {
-            for _ in 0..steps {
-                x = rk4_step(system, terms, &x, h);
-            }
-            out[self.snapshot_of_segment[segment]] = x;
-        }
+        self.walk(system, terms, x0, |timestep, x| {
+            out[timestep] = *x;
+            true
+        });
     }
-}
 
-impl Schedule {
     /// The state at one timestep (index in the caller's list), by the very same substeps as
     /// [`Schedule::flow`], so that a single end point reproduces the snapshot bit for bit.
     pub fn flow_to<S, const N: usize, const M: usize>(
@@ -106,16 +101,36 @@ impl Schedule {
     where
         S: ControlSystem<N, M>,
     {
+        let mut end = None;
+        self.walk(system, terms, x0, |t, x| {
+            if t == timestep {
+                end = Some(*x);
+            }
+            end.is_none()
+        });
+        end.unwrap_or_else(|| unreachable!("timestep {timestep} is not in the schedule"))
+    }
+
+    /// The one RK4 pass both [`Schedule::flow`] and [`Schedule::flow_to`] take: after each
+    /// segment, `visit(timestep index, state)`; it returns whether to go on.
+    fn walk<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        x0: &State<N>,
+        mut visit: impl FnMut(usize, &State<N>) -> bool,
+    ) where
+        S: ControlSystem<N, M>,
+    {
         let mut x = *x0;
         for (segment, &(h, steps)) in self.segments.iter().enumerate() {
             for _ in 0..steps {
                 x = rk4_step(system, terms, &x, h);
             }
-            if self.snapshot_of_segment[segment] == timestep {
-                return x;
+            if !visit(self.snapshot_of_segment[segment], &x) {
+                return;
             }
         }
-        unreachable!("timestep {timestep} is not in the schedule")
     }
 }
 

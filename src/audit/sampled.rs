@@ -257,24 +257,24 @@ where
     let controller_cells: Vec<(CellId, ActionId)> = (0..grid.num_cells() as u32)
         .filter_map(|c| solution.action(CellId(c)).map(|a| (CellId(c), a)))
         .collect();
-    let keep = options.max_witnesses;
+    let validate = |cell, action, on_controller, stream| {
+        validate_pair(
+            system,
+            grid,
+            actions,
+            &schedule,
+            sampled,
+            cell,
+            action,
+            on_controller,
+            options.samples,
+            stream,
+            options.max_witnesses,
+        )
+    };
     let controller_results: Vec<PairValidation> = controller_cells
         .par_iter()
-        .map(|&(cell, action)| {
-            validate_pair(
-                system,
-                grid,
-                actions,
-                &schedule,
-                sampled,
-                cell,
-                action,
-                true,
-                options.samples,
-                pair_stream(cell, action),
-                keep,
-            )
-        })
+        .map(|&(cell, action)| validate(cell, action, true, pair_stream(cell, action)))
         .collect();
 
     // Held-out validation on random available pairs, drawn with replacement.
@@ -297,19 +297,7 @@ where
             let on_controller = solution.action(cell) == Some(action);
             // A stream per draw: the same pair drawn twice gets fresh samples.
             let stream = stream_seed(mix_seed(options.seed ^ 0xa5a5), cell, k);
-            validate_pair(
-                system,
-                grid,
-                actions,
-                &schedule,
-                sampled,
-                cell,
-                action,
-                on_controller,
-                options.samples,
-                stream,
-                keep,
-            )
+            validate(cell, action, on_controller, stream)
         })
         .collect();
 
@@ -319,13 +307,12 @@ where
     let validation_misses: u64 = random_results.iter().map(|r| u64::from(r.misses)).sum();
     let mass_misses = random_results.iter().filter(|r| r.first_missed).count() as u64;
     let controller_misses: u64 = controller_results.iter().map(|r| u64::from(r.misses)).sum();
-    let mut witnesses: Vec<Witness> = controller_results
+    let witnesses: Vec<Witness> = controller_results
         .iter()
         .chain(&random_results)
         .flat_map(|r| r.witnesses.iter().cloned())
-        .take(keep)
+        .take(options.max_witnesses)
         .collect();
-    witnesses.truncate(keep);
 
     // Certification: the sampled controller's worst case on the sound abstraction.
     let certified = evaluate_controller(growth, spec, cost, &solution.controller);
