@@ -56,6 +56,11 @@ impl<const N: usize> Hyperbox<N> {
         self.upper[dim] - self.lower[dim]
     }
 
+    /// Whether the box is a single point (every width zero).
+    pub fn is_point(&self) -> bool {
+        self.lower == self.upper
+    }
+
     /// Whether the closed box contains `x`.
     pub fn contains_point(&self, x: &[f64; N]) -> bool {
         (0..N).all(|i| self.lower[i] <= x[i] && x[i] <= self.upper[i])

@@ -9,6 +9,7 @@ pub mod abstraction;
 pub mod audit;
 pub mod cost;
 pub mod experiment;
+pub mod figures;
 pub mod geometry;
 pub mod grid;
 pub mod integrate;

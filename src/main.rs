@@ -8,8 +8,10 @@ use tempo::experiment::report::{ReportSection, write_report};
 use tempo::experiment::results::{render_closed_loop_table, render_sampled_table, render_summary};
 use tempo::experiment::simulate_controller_file;
 use tempo::experiment::{
-    Experiment, RunOptions, experiment_files, render_table, run_experiment, validate,
+    Experiment, ExperimentOutput, RunOptions, experiment_files, redraw_figures, render_table,
+    run_experiment, validate,
 };
+use tempo::figures::DrawnFigure;
 
 #[derive(Parser)]
 #[command(
@@ -61,6 +63,18 @@ enum Command {
         substep: f64,
         #[arg(long, default_value_t = 100_000)]
         max_steps: u32,
+    },
+    /// Redraw the figures (and the report) from the rows of a previous run, running nothing.
+    Figures {
+        /// Experiment files; every paper experiment (and REPORT.md) when none is given.
+        files: Vec<PathBuf>,
+        #[arg(long)]
+        quick: bool,
+        #[arg(long, default_value = "experiments")]
+        experiments: PathBuf,
+        /// Results folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
     },
     /// List the experiments of a folder and their rows.
     List {
@@ -144,6 +158,40 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Figures {
+            files,
+            quick,
+            experiments,
+            out,
+        } => {
+            let whole_report = files.is_empty();
+            let files = if whole_report {
+                paper_experiments(&experiments)?
+            } else {
+                files
+            };
+            let options = RunOptions {
+                quick,
+                out_dir: out.clone(),
+                show_progress: false,
+                rows: None,
+                resume: true,
+            };
+            let mut sections = Vec::new();
+            for file in &files {
+                let exp = Experiment::load(file)?;
+                let output = redraw_figures(&exp, &options)?;
+                print_figures(&options.out_dir, &exp, &output.figures);
+                sections.push(section(&exp, output));
+            }
+            if whole_report {
+                let report = out.join("REPORT.md");
+                write_report(&report, &sections, quick)
+                    .with_context(|| format!("cannot write {}", report.display()))?;
+                println!("report written to {}", report.display());
+            }
+            Ok(())
+        }
         Command::List { experiments } => {
             for file in experiment_files(&experiments)
                 .with_context(|| format!("cannot read folder {}", experiments.display()))?
@@ -218,30 +266,27 @@ fn run_files(
     };
     let mut sections = Vec::new();
     for exp in &experiments {
-        let rows = run_experiment(exp, &options)?;
+        let output = run_experiment(exp, &options)?;
+        let rows = &output.rows;
         let title = format!(
             "{}{}",
             exp.config.title,
             if quick { " (quick settings)" } else { "" }
         );
-        println!("{}", render_table(&title, &rows));
-        if let Some(audit) = render_sampled_table(&rows) {
+        println!("{}", render_table(&title, rows));
+        if let Some(audit) = render_sampled_table(rows) {
             println!("{audit}");
         }
-        if let Some(closed_loop) = render_closed_loop_table(&rows) {
+        if let Some(closed_loop) = render_closed_loop_table(rows) {
             println!("{closed_loop}");
         }
         println!(
-            "rows written to {}\n",
+            "rows written to {}",
             options.out_dir.join(&exp.name).join("rows.csv").display()
         );
-        sections.push(ReportSection {
-            name: exp.name.clone(),
-            title: exp.config.title.clone(),
-            file: exp.file.display().to_string(),
-            notes: exp.config.notes.clone(),
-            rows,
-        });
+        print_figures(&options.out_dir, exp, &output.figures);
+        println!();
+        sections.push(section(exp, output));
     }
     if sections.len() > 1 {
         let all: Vec<(String, Vec<_>)> = sections
@@ -251,4 +296,26 @@ fn run_files(
         println!("{}", render_summary(&all));
     }
     Ok(sections)
+}
+
+fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
+    ReportSection {
+        name: exp.name.clone(),
+        title: exp.config.title.clone(),
+        file: exp.file.display().to_string(),
+        notes: exp.config.notes.clone(),
+        rows: output.rows,
+        figures: output.figures,
+    }
+}
+
+/// Where each figure went, or why it was not drawn.
+fn print_figures(out: &Path, exp: &Experiment, figures: &[DrawnFigure]) {
+    for f in figures {
+        let path = out.join(&exp.name).join(&f.file);
+        match &f.skipped {
+            None => println!("figure written to {}", path.display()),
+            Some(reason) => eprintln!("figure {} not drawn: {reason}", path.display()),
+        }
+    }
 }

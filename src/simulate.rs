@@ -22,7 +22,8 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
 /// How one closed-loop run ended. Runs stop at the first failure.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Outcome {
     /// In the concrete target, with a realized cost within `v1(x0)`.
     Reached,
@@ -42,13 +43,24 @@ pub enum Outcome {
 
 /// One sampling instant of a run: the state, then the input and timestep applied from it
 /// and the cost accumulated once the step is done.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Step {
     pub state: Vec<f64>,
     pub input: Vec<f64>,
     pub timestep: f64,
     pub cost: f64,
+    /// States between this sampling instant and the next, at most [`PATH_POINTS_PER_STEP`]
+    /// evenly spaced fine steps (the last one is the next sampling instant), so a figure can
+    /// draw where the system went between samples.
+    #[serde(default)]
+    pub path: Vec<Vec<f64>>,
+    /// The first fine state inside an obstacle between this instant and the next.
+    #[serde(default)]
+    pub crossing: Option<Vec<f64>>,
 }
+
+/// How many fine states of each step a recorded trajectory keeps.
+pub const PATH_POINTS_PER_STEP: u32 = 12;
 
 /// One closed-loop run.
 #[derive(Clone, Debug, PartialEq)]
@@ -65,6 +77,8 @@ pub struct Run {
     pub trajectory: Vec<Step>,
     /// The unpredicted transition, if that is how the run ended.
     pub unpredicted: Option<Witness>,
+    /// Steps taken with each timestep (indexed like the action set's timesteps).
+    pub steps_per_timestep: Vec<u64>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -121,7 +135,17 @@ pub struct MonteCarlo {
     pub max_ratio: f64,
     /// The first unpredicted transitions found, in run order.
     pub unpredicted_witnesses: Vec<Witness>,
+    /// Controller steps taken with each timestep, summed over the runs.
+    #[serde(default)]
+    pub steps_per_timestep: Vec<u64>,
+    /// Indices of the first failed runs (any class), in run order, so they can be rerun
+    /// and drawn.
+    #[serde(default)]
+    pub failing_runs: Vec<u64>,
 }
+
+/// How many failed runs [`MonteCarlo::failing_runs`] keeps.
+pub const FAILING_RUNS_KEPT: usize = 10;
 
 impl MonteCarlo {
     pub fn success(&self) -> f64 {
@@ -161,6 +185,7 @@ where
             intersample: false,
             trajectory: Vec::new(),
             unpredicted: None,
+            steps_per_timestep: vec![0; self.actions.timesteps().len()],
         };
         let mut x = *x0;
         loop {
@@ -171,6 +196,8 @@ where
                         input: Vec::new(),
                         timestep: 0.0,
                         cost: run.cost,
+                        path: Vec::new(),
+                        crossing: None,
                     });
                 }
             };
@@ -211,20 +238,33 @@ where
             let substeps = (tau / self.options.substep * (1.0 - 1e-12)).ceil().max(1.0) as u32;
             let h = tau / f64::from(substeps);
             let start = x;
+            // Every `keep_every`-th fine state is kept for a recorded path.
+            let keep_every = substeps.div_ceil(PATH_POINTS_PER_STEP);
+            let mut path = Vec::new();
+            let mut crossing = None;
             for k in 0..substeps {
                 x = rk4_step(self.system, &terms, &x, h);
                 if k + 1 < substeps && self.in_obstacle(&x) {
                     run.intersample = true;
+                    if record && crossing.is_none() {
+                        crossing = Some(x.to_vec());
+                    }
+                }
+                if record && ((k + 1) % keep_every == 0 || k + 1 == substeps) {
+                    path.push(x.to_vec());
                 }
             }
             run.cost += step_cost;
             run.steps += 1;
+            run.steps_per_timestep[self.actions.split(action).1] += 1;
             if record {
                 run.trajectory.push(Step {
                     state: start.to_vec(),
                     input: u.to_vec(),
                     timestep: tau,
                     cost: run.cost,
+                    path,
+                    crossing,
                 });
             }
             if let Some(abs) = self.abstraction {
@@ -269,12 +309,23 @@ where
         Some(crate::audit::sample_box(&mut rng, &b))
     }
 
-    /// `runs` closed loops from seeded start states; the same result for any thread count.
-    pub fn monte_carlo(&self, starts: Starts, runs: u64, seed: u64) -> MonteCarlo {
-        let domain: Vec<CellId> = (0..self.grid.num_cells() as u32)
+    fn domain(&self) -> Vec<CellId> {
+        (0..self.grid.num_cells() as u32)
             .map(CellId)
             .filter(|c| self.controller[c.index()].is_some())
-            .collect();
+            .collect()
+    }
+
+    /// Run `k` of [`ClosedLoop::monte_carlo`] with the same start state, recorded; `None`
+    /// when there is nowhere to start (`Starts::Domain` with an empty domain).
+    pub fn recorded_run(&self, starts: Starts, k: u64, seed: u64) -> Option<Run> {
+        self.start(starts, &self.domain(), k, seed)
+            .map(|x0| self.run(&x0, true))
+    }
+
+    /// `runs` closed loops from seeded start states; the same result for any thread count.
+    pub fn monte_carlo(&self, starts: Starts, runs: u64, seed: u64) -> MonteCarlo {
+        let domain = self.domain();
         let results: Vec<Run> = (0..runs)
             .into_par_iter()
             .filter_map(|k| {
@@ -294,7 +345,16 @@ pub fn summarize(results: &[Run]) -> MonteCarlo {
     };
     let mut cost_sum = 0.0;
     let mut finished = 0u64;
-    for r in results {
+    for (k, r) in results.iter().enumerate() {
+        if mc.steps_per_timestep.len() < r.steps_per_timestep.len() {
+            mc.steps_per_timestep.resize(r.steps_per_timestep.len(), 0);
+        }
+        for (total, n) in mc.steps_per_timestep.iter_mut().zip(&r.steps_per_timestep) {
+            *total += n;
+        }
+        if r.outcome != Outcome::Reached && mc.failing_runs.len() < FAILING_RUNS_KEPT {
+            mc.failing_runs.push(k as u64);
+        }
         match r.outcome {
             Outcome::Reached => mc.reached += 1,
             Outcome::Obstacle => mc.obstacle += 1,
@@ -326,4 +386,59 @@ pub fn summarize(results: &[Run]) -> MonteCarlo {
     };
     mc.success_interval = clopper_pearson(mc.reached, mc.runs, 0.95);
     mc
+}
+
+/// Why a run was recorded for the figures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunOrigin {
+    /// The first Monte Carlo run from the initial set.
+    Initial,
+    /// A failed Monte Carlo run from the initial set.
+    FailedFromInitial,
+    /// A failed stress run from the controller's domain.
+    FailedFromDomain,
+}
+
+/// A recorded run as the results keep it (for the figures).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RecordedRun {
+    pub origin: RunOrigin,
+    /// Index of the run in its Monte Carlo batch.
+    pub index: u64,
+    pub outcome: Outcome,
+    /// `v1(x0)`; `None` where the controller is undefined (JSON has no infinity).
+    pub bound: Option<f64>,
+    pub cost: f64,
+    pub intersample: bool,
+    pub trajectory: Vec<Step>,
+}
+
+impl RecordedRun {
+    pub fn new(origin: RunOrigin, index: u64, run: Run) -> Self {
+        Self {
+            origin,
+            index,
+            outcome: run.outcome,
+            bound: run.bound.is_finite().then_some(run.bound),
+            cost: run.cost,
+            intersample: run.intersample,
+            trajectory: run.trajectory,
+        }
+    }
+}
+
+impl Outcome {
+    /// How the outcome reads in a legend or a table.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Outcome::Reached => "reached the target",
+            Outcome::Obstacle => "hit an obstacle",
+            Outcome::LeftDomain => "left the state box",
+            Outcome::Undefined => "reached a cell without control",
+            Outcome::Unpredicted => "unpredicted transition",
+            Outcome::OverBound => "reached the target above the bound",
+            Outcome::StepLimit => "step limit",
+        }
+    }
 }

@@ -152,3 +152,67 @@ fn a_row_too_large_for_memory_is_refused_with_the_estimate() {
     // --force skips the estimate (the run itself is not attempted here).
     validate(&exp, false, true).unwrap();
 }
+
+const FIGURE: &str = "[[figures]]\nkind = \"value_map\"\nrow = \"0.1, 0.2\"\ntitle = \"v\"\n";
+
+#[test]
+fn a_figure_of_a_row_that_does_not_exist_is_refused_with_the_labels() {
+    let to = FIGURE.replace("0.1, 0.2", "0.3");
+    let m = error_for("[[rows]]", &format!("{to}\n[[rows]]"));
+    assert_names(
+        &m,
+        &["figures[0].row", "no row is labelled `0.3`", "\"0.1, 0.2\""],
+    );
+}
+
+#[test]
+fn a_figure_kind_that_shows_one_row_must_name_it_and_others_must_not() {
+    let m = error_for(
+        "[[rows]]",
+        &format!("{}\n[[rows]]", FIGURE.replace("row = \"0.1, 0.2\"\n", "")),
+    );
+    assert_names(&m, &["figures[0].row", "shows one row"]);
+    let m = error_for(
+        "[[rows]]",
+        &format!("{}\n[[rows]]", FIGURE.replace("value_map", "sweep")),
+    );
+    assert_names(&m, &["figures[0].row", "shows every row: remove `row`"]);
+}
+
+#[test]
+fn two_figures_in_one_file_and_unknown_kinds_are_refused() {
+    let m = error_for("[[rows]]", &format!("{FIGURE}{FIGURE}\n[[rows]]"));
+    assert_names(&m, &["figures[1].name", "value_map.svg"]);
+    let m = error_for(
+        "[[rows]]",
+        &format!("{}\n[[rows]]", FIGURE.replace("value_map", "pie_chart")),
+    );
+    assert_names(&m, &["pie_chart", "kind"]);
+}
+
+#[test]
+fn a_value_map_of_a_three_dimensional_state_is_refused() {
+    let text = GOOD
+        .replace(
+            "kind = \"pendulum\"\ng = 9.81\nl = 1.0",
+            "kind = \"vehicle\"",
+        )
+        .replace("[-3.2, -10.0]", "[0.0, 0.0, -3.5]")
+        .replace("[6.3, 10.0]", "[10.0, 10.0, 3.5]")
+        .replace("cell_size = [0.2, 0.2]", "cell_size = [0.5, 0.5, 0.5]")
+        .replace("[-6.0]", "[-1.0, -1.0]")
+        .replace("[6.0]", "[1.0, 1.0]")
+        .replace(
+            "lower = [-0.1, -0.5], upper = [0.1, 0.5]",
+            "lower = [1.0, 1.0, 0.0], upper = [1.0, 1.0, 0.0]",
+        )
+        .replace(
+            "lower = [2.8, -1.0], upper = [3.4, 1.0]",
+            "lower = [8.0, 8.0, -3.5], upper = [9.0, 9.0, 3.5]",
+        )
+        .replace("input_step = [1.5]", "input_step = [1.0, 1.0]")
+        + FIGURE;
+    let exp = Experiment::parse(Path::new("experiments/broken.toml"), &text).unwrap();
+    let m = validate(&exp, false, false).unwrap_err().to_string();
+    assert_names(&m, &["figures[0].kind", "2-dimensional state"]);
+}

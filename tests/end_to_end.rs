@@ -83,7 +83,7 @@ fn an_experiment_writes_one_csv_line_per_row_with_the_documented_columns() {
         rows: None,
         resume: false,
     };
-    let rows = run_experiment(&exp, &options).unwrap();
+    let rows = run_experiment(&exp, &options).unwrap().rows;
     assert_eq!(rows.len(), 2);
     let csv = std::fs::read_to_string(dir.join("results/small/rows.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
@@ -236,7 +236,7 @@ fn tables_and_provenance_are_written_beside_the_rows() {
         rows: Some(vec![2]),
         resume: false,
     };
-    let rows = run_experiment(&exp, &options).unwrap();
+    let rows = run_experiment(&exp, &options).unwrap().rows;
     assert_eq!(rows.len(), 1, "--rows keeps only row 2");
     let out = dir.join("results/small");
     let md = std::fs::read_to_string(out.join("table.md")).unwrap();
@@ -322,10 +322,16 @@ fn resume_keeps_finished_rows_and_runs_the_rest_identically() {
         rows,
         resume,
     };
-    let fresh = run_experiment(&exp, &options("fresh", None, false)).unwrap();
+    let fresh = run_experiment(&exp, &options("fresh", None, false))
+        .unwrap()
+        .rows;
     // A run that finished row 1 only, as if interrupted, then resumed.
-    let first = run_experiment(&exp, &options("partial", Some(vec![1]), false)).unwrap();
-    let resumed = run_experiment(&exp, &options("partial", None, true)).unwrap();
+    let first = run_experiment(&exp, &options("partial", Some(vec![1]), false))
+        .unwrap()
+        .rows;
+    let resumed = run_experiment(&exp, &options("partial", None, true))
+        .unwrap()
+        .rows;
     assert_eq!(resumed.len(), 2);
     // Row 1 was reused, not recomputed: even its timings are the first run's.
     assert_eq!(resumed[0], first[0]);
@@ -344,11 +350,81 @@ fn resume_keeps_finished_rows_and_runs_the_rest_identically() {
     let edited = SMALL.replace("input_step = [0.6]", "input_step = [1.2]");
     std::fs::write(&file, edited).unwrap();
     let exp = Experiment::load(&file).unwrap();
-    let rerun = run_experiment(&exp, &options("partial", None, true)).unwrap();
+    let rerun = run_experiment(&exp, &options("partial", None, true))
+        .unwrap()
+        .rows;
     assert_ne!(rerun[0].inputs, resumed[0].inputs);
     assert_eq!(rerun[1], resumed[1], "the unchanged row is kept");
     // A corrupt file is an error that names it, not a panic.
     std::fs::write(dir.join("partial/small/rows.jsonl"), "{not json\n").unwrap();
     let err = run_experiment(&exp, &options("partial", None, true)).unwrap_err();
     assert!(err.to_string().contains("rows.jsonl, line 1"), "{err}");
+}
+
+const SMALL_FIGURES: &str = r#"
+[[figures]]
+kind = "value_map"
+row = "two, with a comma"
+title = "value"
+[[figures]]
+kind = "timestep_usage"
+row = "two, with a comma"
+title = "usage"
+[[figures]]
+kind = "timestep_range"
+title = "range"
+[[figures]]
+kind = "stutter"
+title = "stutter"
+"#;
+
+#[test]
+fn figures_are_drawn_once_the_rows_are_done_and_redrawn_byte_for_byte() {
+    let dir = scratch("figures");
+    let file = dir.join("small.toml");
+    // A grid fine enough for the two-timestep row to have a controller from I.
+    let small = SMALL
+        .replace("cell_size = [0.2, 0.2]", "cell_size = [0.15, 0.15]")
+        .replace("timesteps = [0.1, 0.2]", "timesteps = [0.15, 0.25]");
+    std::fs::write(&file, format!("{small}{SMALL_FIGURES}")).unwrap();
+    let exp = Experiment::load(&file).unwrap();
+    let options = RunOptions {
+        quick: false,
+        out_dir: dir.join("results"),
+        show_progress: false,
+        rows: None,
+        resume: false,
+    };
+    let output = run_experiment(&exp, &options).unwrap();
+    assert!(
+        output.rows[1].guarantee.is_some(),
+        "the figures' row is feasible"
+    );
+    assert_eq!(output.figures.len(), 4);
+    let out = dir.join("results/small");
+    let mut drawn = Vec::new();
+    for f in &output.figures {
+        assert_eq!(f.skipped, None, "{}", f.file);
+        let svg = std::fs::read_to_string(out.join(&f.file)).unwrap();
+        let doc = roxmltree::Document::parse(&svg).expect("valid SVG");
+        assert_eq!(doc.root_element().tag_name().name(), "svg");
+        drawn.push(svg);
+    }
+    // The value map's arrows are the recorded run's steps.
+    let run = &output.rows[1].mc.as_ref().unwrap();
+    assert!(run.reached > 0);
+    let arrows = drawn[0].matches("<polygon").count();
+    assert!(arrows > 0, "the closed loop from I is drawn");
+    // Figures come from files only: redrawing from rows.jsonl and the controller files
+    // gives the same bytes.
+    let again = tempo::experiment::redraw_figures(&exp, &options).unwrap();
+    for (f, before) in again.figures.iter().zip(&drawn) {
+        assert_eq!(&std::fs::read_to_string(out.join(&f.file)).unwrap(), before);
+    }
+    // A figure whose row has no controller is reported, and no stale file is left.
+    std::fs::remove_dir_all(out.join("controllers")).unwrap();
+    let again = tempo::experiment::redraw_figures(&exp, &options).unwrap();
+    let skipped = again.figures[0].skipped.as_deref().unwrap();
+    assert!(skipped.contains("no controller file"), "{skipped}");
+    assert!(!out.join("value_map.svg").exists());
 }

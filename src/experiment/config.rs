@@ -35,6 +35,69 @@ pub struct ExperimentConfig {
     #[serde(default)]
     pub quick: QuickConfig,
     pub rows: Vec<RowConfig>,
+    /// Figures drawn from the finished rows, written beside the tables.
+    #[serde(default)]
+    pub figures: Vec<FigureConfig>,
+}
+
+/// One figure of an experiment.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FigureConfig {
+    pub kind: FigureKind,
+    /// The row the figure shows (its label), for the kinds that show one row.
+    pub row: Option<String>,
+    /// File stem; defaults to the kind.
+    pub name: Option<String>,
+    /// The figure's title and the caption in the report.
+    pub title: String,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FigureKind {
+    /// Heat map of the value function over a 2-D state grid with a closed-loop trajectory.
+    ValueMap,
+    /// The (x, y) plane of a path-planning problem with closed-loop trajectories.
+    Maze,
+    /// Controller domain and guarantee of single-timestep rows against the timestep.
+    TimestepRange,
+    /// Self-loop share and mean successor count per timestep.
+    Stutter,
+    /// Claimed and certified guarantee, validation misses and closed-loop failures
+    /// against the sample count `N`.
+    Sweep,
+    /// How often the controller picks each timestep, over its domain and along runs.
+    TimestepUsage,
+}
+
+impl FigureKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            FigureKind::ValueMap => "value_map",
+            FigureKind::Maze => "maze",
+            FigureKind::TimestepRange => "timestep_range",
+            FigureKind::Stutter => "stutter",
+            FigureKind::Sweep => "sweep",
+            FigureKind::TimestepUsage => "timestep_usage",
+        }
+    }
+
+    /// Whether the figure shows one row (and so needs `row`).
+    pub fn shows_one_row(self) -> bool {
+        matches!(
+            self,
+            FigureKind::ValueMap | FigureKind::Maze | FigureKind::TimestepUsage
+        )
+    }
+}
+
+impl FigureConfig {
+    pub fn stem(&self) -> String {
+        self.name
+            .clone()
+            .unwrap_or_else(|| self.kind.name().to_string())
+    }
 }
 
 #[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]

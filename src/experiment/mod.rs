@@ -12,7 +12,9 @@ pub mod tables;
 pub use config::{ConfigError, Experiment};
 pub use controller_file::simulate_controller_file;
 pub use results::{RowResult, render_table};
-pub use runner::{RunError, RunOptions, run_experiment, validate};
+pub use runner::{
+    ExperimentOutput, RunError, RunOptions, redraw_figures, run_experiment, validate,
+};
 
 use std::path::{Path, PathBuf};
 

@@ -175,6 +175,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             simulation.runs = simulation.runs.min(cap);
             simulation.stress_runs = simulation.stress_runs.min(cap);
         }
+        check_figures(exp, &rows)?;
         Ok(Self {
             domain,
             cell_size,
@@ -194,6 +195,58 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         ActionSet::grid(&self.input_box, &row.spacing, row.timesteps.clone())
             .expect("checked in Problem::new")
     }
+}
+
+/// Each figure names a row that exists when it shows one row, and no two share a file.
+fn check_figures<const M: usize>(exp: &Experiment, rows: &[RowPlan<M>]) -> Result<(), ConfigError> {
+    let mut stems = Vec::new();
+    for (i, f) in exp.config.figures.iter().enumerate() {
+        let key = |k: &str| format!("figures[{i}].{k}");
+        match (&f.row, f.kind.shows_one_row()) {
+            (None, true) => {
+                return Err(exp.invalid(
+                    key("row"),
+                    format!("a `{}` figure shows one row: name it", f.kind.name()),
+                ));
+            }
+            (Some(_), false) => {
+                return Err(exp.invalid(
+                    key("row"),
+                    format!("a `{}` figure shows every row: remove `row`", f.kind.name()),
+                ));
+            }
+            (Some(label), true) if !rows.iter().any(|r| &r.label == label) => {
+                let labels: Vec<&str> = rows.iter().map(|r| r.label.as_str()).collect();
+                return Err(exp.invalid(
+                    key("row"),
+                    format!("no row is labelled `{label}`; the rows are {labels:?}"),
+                ));
+            }
+            _ => {}
+        }
+        if f.kind == super::config::FigureKind::ValueMap && exp.dimensions().0 != 2 {
+            return Err(exp.invalid(key("kind"), "a value map needs a 2-dimensional state"));
+        }
+        let stem = f.stem();
+        if stem.is_empty()
+            || !stem
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(exp.invalid(
+                key("name"),
+                format!("`{stem}` is not a file stem (letters, digits, `_`, `-`)"),
+            ));
+        }
+        if stems.contains(&stem) {
+            return Err(exp.invalid(
+                key("name"),
+                format!("two figures would both be written to `{stem}.svg`; name one of them"),
+            ));
+        }
+        stems.push(stem);
+    }
+    Ok(())
 }
 
 /// The sampled builder and validation of row `i`: row keys override `[sampling]`.

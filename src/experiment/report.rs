@@ -4,6 +4,7 @@
 
 use super::config::PaperValue;
 use super::results::{RowResult, render_guarantee};
+use crate::figures::DrawnFigure;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -14,6 +15,7 @@ pub struct ReportSection {
     pub file: String,
     pub notes: Option<String>,
     pub rows: Vec<RowResult>,
+    pub figures: Vec<DrawnFigure>,
 }
 
 fn paper(r: &RowResult) -> String {
@@ -234,6 +236,17 @@ pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std
         let _ = writeln!(out, "{}\n", measured(&s.rows));
         if let Some(n) = &s.notes {
             let _ = writeln!(out, "{}\n", n.trim());
+        }
+        for f in &s.figures {
+            match &f.skipped {
+                None => {
+                    let _ = writeln!(out, "![{}]({}/{})\n", f.title, s.name, f.file);
+                    let _ = writeln!(out, "*{}* (`{}/{}`)\n", f.title, s.name, f.file);
+                }
+                Some(reason) => {
+                    let _ = writeln!(out, "Figure *{}* was not drawn: {reason}.\n", f.title);
+                }
+            }
         }
     }
     std::fs::write(path, out)

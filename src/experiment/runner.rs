@@ -4,7 +4,7 @@
 use super::config::{
     ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig, fnv1a,
 };
-use super::controller_file::write_controller;
+use super::controller_file::{load_controller, write_controller};
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::provenance::{
     Machine, Provenance, Seeds, git_commit, meminfo, now_utc, write_provenance,
@@ -19,8 +19,13 @@ use crate::abstraction::{
 };
 use crate::audit::{Witness, audit_sampled, growth_bound_escapes};
 use crate::cost::{CostModel, Effort, Time};
+use crate::figures::{
+    ControllerData, DrawnFigure, FigureError, FigureInput, FigureRow, Rect, Scene, ValueGrid,
+    draw_all,
+};
+use crate::geometry::Hyperbox;
 use crate::grid::CellId;
-use crate::simulate::{ClosedLoop, SimulationOptions, Starts};
+use crate::simulate::{ClosedLoop, MonteCarlo, RecordedRun, RunOrigin, SimulationOptions, Starts};
 use crate::spec::AbstractSpec;
 use crate::synthesis::{SynthesisOptions, worst_case_value};
 use crate::system::{ControlSystem, JacobianBound, Pendulum, Vehicle};
@@ -50,6 +55,9 @@ struct FinishedRow {
     key: String,
     result: RowResult,
     witnesses: Option<RowWitnesses>,
+    /// Closed-loop runs recorded for the figures.
+    #[serde(default)]
+    runs: Vec<RecordedRun>,
 }
 
 /// The fingerprint of a row: the crate version, the quick flag and every setting the row
@@ -125,6 +133,11 @@ pub enum RunError {
         path: PathBuf,
         line: usize,
         message: String,
+    },
+    #[error("{experiment}: {source}")]
+    Figure {
+        experiment: String,
+        source: FigureError,
     },
     #[error("cannot write {path}: {source}")]
     Io {
@@ -216,9 +229,19 @@ where
     Ok(())
 }
 
+/// What a run of an experiment produced.
+#[derive(Clone, Debug)]
+pub struct ExperimentOutput {
+    pub rows: Vec<RowResult>,
+    pub figures: Vec<DrawnFigure>,
+}
+
 /// Runs every row of an experiment and returns their results; `rows.csv` is rewritten after
-/// each finished row.
-pub fn run_experiment(exp: &Experiment, options: &RunOptions) -> Result<Vec<RowResult>, RunError> {
+/// each finished row, the figures are drawn once all rows are done.
+pub fn run_experiment(
+    exp: &Experiment,
+    options: &RunOptions,
+) -> Result<ExperimentOutput, RunError> {
     match &exp.config.system {
         SystemConfig::Pendulum {
             g,
@@ -227,6 +250,129 @@ pub fn run_experiment(exp: &Experiment, options: &RunOptions) -> Result<Vec<RowR
         } => run_typed::<_, 2, 1>(exp, &pendulum(*g, *l, *jacobian_bound), options),
         SystemConfig::Vehicle {} => run_typed::<_, 3, 2>(exp, &Vehicle, options),
     }
+}
+
+/// Redraws an experiment's figures from the rows a previous run left in `rows.jsonl` and
+/// its controller files, without running anything.
+pub fn redraw_figures(
+    exp: &Experiment,
+    options: &RunOptions,
+) -> Result<ExperimentOutput, RunError> {
+    let dir = options.out_dir.join(&exp.name);
+    let jsonl = dir.join("rows.jsonl");
+    if !jsonl.exists() {
+        return Err(RunError::Resume {
+            path: jsonl,
+            line: 0,
+            message: "no finished rows: run the experiment first".into(),
+        });
+    }
+    let finished = load_finished(&jsonl)?;
+    let figures = match exp.config.system {
+        SystemConfig::Pendulum { .. } => draw_figures(
+            exp,
+            &Problem::<2, 1>::new(exp, options.quick)?,
+            &dir,
+            &finished,
+            options.quick,
+        )?,
+        SystemConfig::Vehicle {} => draw_figures(
+            exp,
+            &Problem::<3, 2>::new(exp, options.quick)?,
+            &dir,
+            &finished,
+            options.quick,
+        )?,
+    };
+    Ok(ExperimentOutput {
+        rows: finished.into_iter().map(|f| f.result).collect(),
+        figures,
+    })
+}
+
+/// The plane (state dimensions 0 and 1) of a box.
+fn plane<const N: usize>(b: &Hyperbox<N>) -> Rect {
+    Rect {
+        lower: [b.lower[0], b.lower[N.min(2) - 1]],
+        upper: [b.upper[0], b.upper[N.min(2) - 1]],
+    }
+}
+
+/// What the figures need of the problem: its sets in the plane, axis names, the cost unit.
+fn scene<const N: usize, const M: usize>(exp: &Experiment, problem: &Problem<N, M>) -> Scene {
+    let (axes, effort_unit) = match exp.config.system {
+        SystemConfig::Pendulum { .. } => (["θ [rad]", "ω [rad/s]"], "rad²/s³"),
+        SystemConfig::Vehicle {} => (["x [m]", "y [m]"], "(m/s)²·s"),
+    };
+    let cost = match exp.config.cost {
+        CostConfig::Effort { .. } => format!("effort Σ u²τ [{effort_unit}]"),
+        CostConfig::Time {} => "time [s]".to_string(),
+    };
+    Scene {
+        domain: plane(&problem.domain),
+        initial: plane(&problem.spec.initial),
+        targets: problem.spec.targets.iter().map(plane).collect(),
+        obstacles: problem.spec.obstacles.iter().map(plane).collect(),
+        axes: axes.map(String::from),
+        cost,
+    }
+}
+
+/// Reads back what a row's controller file says for the figures; `None` when the row has
+/// no controller or its file is gone (then the figures that need it say so).
+fn controller_data<const N: usize, const M: usize>(
+    dir: &std::path::Path,
+    result: &RowResult,
+) -> Option<ControllerData> {
+    let file = result.controller_file.as_ref()?;
+    let loaded = load_controller::<N, M>(&dir.join(file)).ok()?;
+    let mut cells_per_timestep = vec![0u64; loaded.actions.timesteps().len()];
+    for a in loaded.controller.iter().flatten() {
+        cells_per_timestep[loaded.actions.split(*a).1] += 1;
+    }
+    let value = (N == 2).then(|| {
+        let counts = loaded.grid.counts();
+        let lower = loaded.grid.domain().lower;
+        let size = loaded.grid.cell_size();
+        ValueGrid {
+            counts: [counts[0] as usize, counts[N - 1] as usize],
+            lower: [lower[0], lower[N - 1]],
+            cell_size: [size[0], size[N - 1]],
+            value: loaded.value.clone(),
+        }
+    });
+    Some(ControllerData {
+        cells_per_timestep,
+        value,
+    })
+}
+
+fn draw_figures<const N: usize, const M: usize>(
+    exp: &Experiment,
+    problem: &Problem<N, M>,
+    dir: &std::path::Path,
+    finished: &[FinishedRow],
+    quick: bool,
+) -> Result<Vec<DrawnFigure>, RunError> {
+    if exp.config.figures.is_empty() {
+        return Ok(Vec::new());
+    }
+    let input = FigureInput {
+        scene: scene(exp, problem),
+        rows: finished
+            .iter()
+            .map(|f| FigureRow {
+                result: &f.result,
+                runs: &f.runs,
+                controller: controller_data::<N, M>(dir, &f.result),
+            })
+            .collect(),
+        quick,
+    };
+    draw_all(&input, &exp.config.figures, dir).map_err(|e| RunError::Figure {
+        experiment: exp.name.clone(),
+        source: e,
+    })
 }
 
 /// The pendulum an experiment or controller file describes.
@@ -252,7 +398,7 @@ fn run_typed<S, const N: usize, const M: usize>(
     exp: &Experiment,
     system: &S,
     options: &RunOptions,
-) -> Result<Vec<RowResult>, RunError>
+) -> Result<ExperimentOutput, RunError>
 where
     S: ControlSystem<N, M>,
 {
@@ -309,6 +455,7 @@ where
             let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
             FinishedRow {
                 key,
+                runs: row.runs,
                 witnesses: has_witnesses.then(|| RowWitnesses {
                     experiment: row.result.experiment.clone(),
                     row: row.result.row.clone(),
@@ -360,7 +507,11 @@ where
         };
         write_provenance(&run_json, &provenance).map_err(io_error(&run_json))?;
     }
-    Ok(finished.into_iter().map(|f| f.result).collect())
+    let figures = draw_figures(exp, &problem, &dir, &finished, options.quick)?;
+    Ok(ExperimentOutput {
+        rows: finished.into_iter().map(|f| f.result).collect(),
+        figures,
+    })
 }
 
 /// What one finished row leaves behind: its result and, for sampled rows, counterexamples.
@@ -369,6 +520,7 @@ struct RowOutput {
     witnesses: Vec<Witness>,
     /// `(timestep, input)` of every action, to write the witnesses.
     actions: Vec<(f64, Vec<f64>)>,
+    runs: Vec<RecordedRun>,
 }
 
 fn progress_bar(exp: &Experiment, plan_label: &str, cells: usize, show: bool) -> ProgressBar {
@@ -525,6 +677,7 @@ where
     let stress =
         has_domain.then(|| closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed));
     let sim_s = started.elapsed().as_secs_f64();
+    let runs = recorded_runs(&closed_loop, mc.as_ref(), stress.as_ref(), sim.seed);
     // Unpredicted transitions of the closed loop come first: they happened.
     let witnesses: Vec<Witness> = mc
         .iter()
@@ -597,5 +750,47 @@ where
             .ids()
             .map(|a| (actions.timestep(a), actions.input(a).to_vec()))
             .collect(),
+        runs,
     })
 }
+
+/// Runs rerun with their trajectories kept, for the figures: the first run from the initial
+/// set, then up to [`FAILED_RUNS_DRAWN`] failed runs (from the initial set first, then from
+/// the domain). Each is the Monte Carlo run of the same index, so it shows what was counted.
+fn recorded_runs<S, const N: usize, const M: usize>(
+    closed_loop: &ClosedLoop<'_, S, N, M>,
+    mc: Option<&MonteCarlo>,
+    stress: Option<&MonteCarlo>,
+    seed: u64,
+) -> Vec<RecordedRun>
+where
+    S: ControlSystem<N, M>,
+{
+    let mut runs = Vec::new();
+    let mut record = |origin, starts, k| {
+        if let Some(run) = closed_loop.recorded_run(starts, k, seed) {
+            runs.push(RecordedRun::new(origin, k, run));
+        }
+    };
+    let mut failed = 0;
+    if let Some(m) = mc {
+        record(RunOrigin::Initial, Starts::Initial, 0);
+        // Runs from a point initial set are all the same run: one is enough.
+        for &k in m.failing_runs.iter().filter(|&&k| k != 0) {
+            if failed == FAILED_RUNS_DRAWN || closed_loop.spec.initial.is_point() {
+                break;
+            }
+            record(RunOrigin::FailedFromInitial, Starts::Initial, k);
+            failed += 1;
+        }
+    }
+    if let Some(m) = stress {
+        for &k in m.failing_runs.iter().take(FAILED_RUNS_DRAWN - failed) {
+            record(RunOrigin::FailedFromDomain, Starts::Domain, k);
+        }
+    }
+    runs
+}
+
+/// How many failed runs a row records for its figures.
+const FAILED_RUNS_DRAWN: usize = 3;
