@@ -9,7 +9,7 @@
 //! time grid on which crossings of obstacles between sampling instants are detected.
 
 use crate::abstraction::sampled::stream_seed;
-use crate::abstraction::{Abstraction, ActionId, ActionSet};
+use crate::abstraction::{Abstraction, ActionId, ActionSet, Progress};
 use crate::audit::{Witness, WitnessSource};
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
@@ -325,12 +325,26 @@ where
 
     /// `runs` closed loops from seeded start states; the same result for any thread count.
     pub fn monte_carlo(&self, starts: Starts, runs: u64, seed: u64) -> MonteCarlo {
+        self.monte_carlo_with_progress(starts, runs, seed, &|_| {})
+    }
+
+    /// [`ClosedLoop::monte_carlo`], reporting finished runs to `progress`.
+    pub fn monte_carlo_with_progress(
+        &self,
+        starts: Starts,
+        runs: u64,
+        seed: u64,
+        progress: Progress<'_>,
+    ) -> MonteCarlo {
         let domain = self.domain();
         let results: Vec<Run> = (0..runs)
             .into_par_iter()
             .filter_map(|k| {
-                self.start(starts, &domain, k, seed)
-                    .map(|x0| self.run(&x0, false))
+                let run = self
+                    .start(starts, &domain, k, seed)
+                    .map(|x0| self.run(&x0, false));
+                progress(1);
+                run
             })
             .collect();
         summarize(&results)

@@ -5,7 +5,7 @@
 //! Usable pairs: an action is usable in a cell that is neither a target nor an obstacle when
 //! it is available there and none of its successors is an obstacle cell.
 
-use crate::abstraction::{Abstraction, ActionId, PairId};
+use crate::abstraction::{Abstraction, ActionId, PairId, Progress};
 use crate::grid::CellId;
 use crate::spec::AbstractSpec;
 use std::cmp::Ordering;
@@ -128,6 +128,10 @@ impl PartialOrd for Entry {
     }
 }
 
+/// Settled cells between two progress reports (a report per cell would cost more than the
+/// sweep's own work on it).
+const PROGRESS_EVERY: u64 = 4096;
+
 /// The worst-case value function and its controller, by the min-max Dijkstra sweep
 /// (DESIGN.md section 1.7). `cost(q, a)` must be positive on usable pairs.
 ///
@@ -141,7 +145,18 @@ pub fn worst_case_value(
     cost: impl Fn(CellId, ActionId) -> f64,
     options: SynthesisOptions,
 ) -> Solution {
-    sweep(abs, spec, cost, |_, _| true, options)
+    worst_case_value_with_progress(abs, spec, cost, options, &|_| {})
+}
+
+/// [`worst_case_value`], reporting settled cells to `progress` as the sweep goes.
+pub fn worst_case_value_with_progress(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+    options: SynthesisOptions,
+    progress: Progress<'_>,
+) -> Solution {
+    sweep(abs, spec, cost, |_, _| true, options, progress)
 }
 
 /// The worst-case cost of a fixed controller on an abstraction (policy evaluation): the
@@ -159,6 +174,7 @@ pub fn evaluate_controller(
         cost,
         |c, a| controller[c.index()] == Some(a),
         SynthesisOptions::default(),
+        &|_| {},
     )
     .value
 }
@@ -169,6 +185,7 @@ fn sweep(
     cost: impl Fn(CellId, ActionId) -> f64,
     allowed: impl Fn(CellId, ActionId) -> bool,
     options: SynthesisOptions,
+    progress: Progress<'_>,
 ) -> Solution {
     let n = abs.num_cells();
     let usable: Vec<bool> = (0..abs.num_pairs())
@@ -200,11 +217,16 @@ fn sweep(
     for c in &spec.initial {
         is_initial[c.index()] = true;
     }
+    let mut settled_count = 0u64;
     while let Some(Entry { value: v, cell }) = heap.pop() {
         if settled[cell.index()] || v > value[cell.index()] {
             continue; // a stale entry
         }
         settled[cell.index()] = true;
+        settled_count += 1;
+        if settled_count % PROGRESS_EVERY == 0 {
+            progress(PROGRESS_EVERY);
+        }
         if is_initial[cell.index()] {
             initial_left -= 1;
             if options.early_exit && initial_left == 0 {

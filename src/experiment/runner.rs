@@ -27,13 +27,13 @@ use crate::geometry::Hyperbox;
 use crate::grid::CellId;
 use crate::simulate::{ClosedLoop, MonteCarlo, RecordedRun, RunOrigin, SimulationOptions, Starts};
 use crate::spec::AbstractSpec;
-use crate::synthesis::{SynthesisOptions, worst_case_value};
+use crate::synthesis::{SynthesisOptions, worst_case_value_with_progress};
 use crate::system::{ControlSystem, JacobianBound, Pendulum, Vehicle};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
 
-const PROGRESS_TEMPLATE: &str = "{prefix:>24} {msg:<12} [{bar:30}] {pos}/{len} cells ({elapsed})";
+const PROGRESS_TEMPLATE: &str = "{prefix:>24} {msg:<26} [{bar:30}] {pos}/{len} ({elapsed})";
 
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -523,11 +523,18 @@ struct RowOutput {
     runs: Vec<RecordedRun>,
 }
 
-fn progress_bar(exp: &Experiment, plan_label: &str, cells: usize, show: bool) -> ProgressBar {
+/// Points a row's bar at a new stage: what it counts and how many there are.
+fn stage(bar: &ProgressBar, what: &str, total: u64) {
+    bar.set_message(what.to_string());
+    bar.set_length(total);
+    bar.set_position(0);
+}
+
+fn progress_bar(exp: &Experiment, plan_label: &str, show: bool) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();
     }
-    let bar = ProgressBar::new(cells as u64);
+    let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template(PROGRESS_TEMPLATE)
             .expect("a valid template")
@@ -552,7 +559,8 @@ where
     let grid = problem.grid();
     let actions = problem.actions(plan);
     let spec = AbstractSpec::new(&grid, &problem.spec);
-    let bar = progress_bar(exp, &plan.label, grid.num_cells(), options.show_progress);
+    let bar = progress_bar(exp, &plan.label, options.show_progress);
+    let cells = grid.num_cells() as u64;
     let failed = |source| RunError::Abstraction {
         experiment: exp.name.clone(),
         row: plan.label.clone(),
@@ -569,8 +577,7 @@ where
         max_substep: plan.max_substep,
     };
     let timed_growth_bound = |bar: &ProgressBar| {
-        bar.set_message("abstraction");
-        bar.set_position(0);
+        stage(bar, "abstraction: cells", cells);
         let started = Instant::now();
         growth_bound
             .build(system, &grid, &actions, &|n| bar.inc(n))
@@ -578,9 +585,15 @@ where
             .map_err(failed)
     };
     let synthesize = |abs: &Abstraction, bar: &ProgressBar| {
-        bar.set_message("synthesis");
+        stage(bar, "synthesis: cells settled", cells);
         let started = Instant::now();
-        let solution = worst_case_value(abs, &spec, transition_cost, SynthesisOptions::default());
+        let solution = worst_case_value_with_progress(
+            abs,
+            &spec,
+            transition_cost,
+            SynthesisOptions::default(),
+            &|n| bar.inc(n),
+        );
         (solution, started.elapsed().as_secs_f64())
     };
 
@@ -594,7 +607,7 @@ where
             builder,
             validation,
         } => {
-            bar.set_message("sampling");
+            stage(&bar, "sampling: cells", cells);
             let started = Instant::now();
             let (abs, stats) = builder
                 .build_with_stats(system, &grid, &actions, &|n| bar.inc(n))
@@ -604,7 +617,7 @@ where
             // The sound abstraction with the same actions, for the audit.
             let (growth, gb_build_s) = timed_growth_bound(&bar)?;
             let (gb_solution, _) = synthesize(&growth, &bar);
-            bar.set_message("audit");
+            stage(&bar, "audit", 0);
             let started = Instant::now();
             let mut audit = audit_sampled(
                 system,
@@ -639,7 +652,7 @@ where
     // Growth-bound rows: do sampled trajectories (integrated 10x finer) stay inside the
     // successors? A sound bound gives 0; a wrong one (the transposed pendulum) does not.
     let escapes = matches!(plan.method, RowMethod::GrowthBound).then(|| {
-        bar.set_message("soundness");
+        stage(&bar, "soundness check", 0);
         let a = &exp.config.audit;
         growth_bound_escapes(
             system,
@@ -654,7 +667,6 @@ where
     });
     // Closed-loop Monte Carlo against the concrete ODE, transitions checked against the
     // abstraction the controller was synthesized on.
-    bar.set_message("simulation");
     let started = Instant::now();
     let guarantee = solution.guarantee(&spec);
     let sim = &problem.simulation;
@@ -672,10 +684,16 @@ where
             max_steps: sim.max_steps,
         },
     };
-    let mc = guarantee.map(|_| closed_loop.monte_carlo(Starts::Initial, sim.runs, sim.seed));
+    let mc = guarantee.map(|_| {
+        stage(&bar, "closed loop from I: runs", sim.runs);
+        closed_loop.monte_carlo_with_progress(Starts::Initial, sim.runs, sim.seed, &|n| bar.inc(n))
+    });
     let has_domain = solution.controller.iter().any(Option::is_some);
-    let stress =
-        has_domain.then(|| closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed));
+    let stress = has_domain.then(|| {
+        stage(&bar, "stress runs", sim.stress_runs);
+        closed_loop
+            .monte_carlo_with_progress(Starts::Domain, sim.stress_runs, sim.seed, &|n| bar.inc(n))
+    });
     let sim_s = started.elapsed().as_secs_f64();
     let runs = recorded_runs(&closed_loop, mc.as_ref(), stress.as_ref(), sim.seed);
     // Unpredicted transitions of the closed loop come first: they happened.
