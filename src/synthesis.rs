@@ -224,7 +224,7 @@ fn sweep(
         }
         settled[cell.index()] = true;
         settled_count += 1;
-        if settled_count % PROGRESS_EVERY == 0 {
+        if settled_count.is_multiple_of(PROGRESS_EVERY) {
             progress(PROGRESS_EVERY);
         }
         if is_initial[cell.index()] {
