@@ -239,6 +239,34 @@ impl<const N: usize> Grid<N> {
         Some(CellRange { lo, hi })
     }
 
+    /// Appends the ids of the cells of a block to `out`, in increasing order: the same ids
+    /// as [`Grid::cells_in`], written a run of consecutive ids (dimension 0) at a time.
+    pub fn push_cells_in(&self, range: &CellRange<N>, out: &mut Vec<CellId>) {
+        let run = range.hi[0] - range.lo[0] + 1;
+        let mut index = range.lo;
+        loop {
+            let start = self.cell_at(&index).0;
+            out.extend((start..start + run).map(CellId));
+            // Odometer over dimensions 1.., dimension 1 fastest.
+            let mut next = false;
+            for (k, (lo, hi)) in index
+                .iter_mut()
+                .zip(range.lo.iter().zip(&range.hi))
+                .skip(1)
+            {
+                if *k < *hi {
+                    *k += 1;
+                    next = true;
+                    break;
+                }
+                *k = *lo;
+            }
+            if !next {
+                return;
+            }
+        }
+    }
+
     /// The ids of the cells of a block, in increasing order.
     pub fn cells_in(&self, range: &CellRange<N>) -> impl Iterator<Item = CellId> + '_ {
         let range = *range;
@@ -281,6 +309,40 @@ mod tests {
     fn unit_grid() -> Grid<2> {
         // 4 x 2 cells of size 0.25 x 0.5 over [0, 1] x [0, 1].
         Grid::new(Hyperbox::new([0.0, 0.0], [1.0, 1.0]).unwrap(), [0.25, 0.5]).unwrap()
+    }
+
+    #[test]
+    fn pushing_a_block_gives_the_ids_of_iterating_it() {
+        let g = Grid::new(
+            Hyperbox::new([0.0, 0.0, 0.0], [5.0, 4.0, 3.0]).unwrap(),
+            [1.0, 1.0, 1.0],
+        )
+        .unwrap();
+        for range in [
+            CellRange {
+                lo: [0, 0, 0],
+                hi: [4, 3, 2],
+            },
+            CellRange {
+                lo: [1, 2, 1],
+                hi: [3, 2, 2],
+            },
+            CellRange {
+                lo: [4, 0, 2],
+                hi: [4, 3, 2],
+            },
+            CellRange {
+                lo: [2, 1, 0],
+                hi: [2, 1, 0],
+            },
+        ] {
+            let mut pushed = vec![CellId(99)];
+            g.push_cells_in(&range, &mut pushed);
+            let iterated: Vec<CellId> = std::iter::once(CellId(99))
+                .chain(g.cells_in(&range))
+                .collect();
+            assert_eq!(pushed, iterated, "{range:?}");
+        }
     }
 
     #[test]

@@ -111,6 +111,35 @@ impl Schedule {
         end.unwrap_or_else(|| unreachable!("timestep {timestep} is not in the schedule"))
     }
 
+    /// Records the pass from `x0` for [`Trace::replay`].
+    pub fn trace<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        x0: &State<N>,
+    ) -> Trace<N>
+    where
+        S: ControlSystem<N, M>,
+    {
+        let mut trace = Trace {
+            increments: Vec::with_capacity(self.steps() as usize),
+            segment_ends: Vec::with_capacity(self.len()),
+            snapshots: vec![[0.0; N]; self.len()],
+        };
+        let mut x = *x0;
+        for (segment, &(h, steps)) in self.segments.iter().enumerate() {
+            for _ in 0..steps {
+                let increment = rk4_increment(system, terms, &x, h);
+                x = std::array::from_fn(|i| x[i] + increment[i]);
+                trace.increments.push(increment);
+            }
+            let timestep = self.snapshot_of_segment[segment];
+            trace.segment_ends.push((trace.increments.len(), timestep));
+            trace.snapshots[timestep] = x;
+        }
+        trace
+    }
+
     /// The one RK4 pass both [`Schedule::flow`] and [`Schedule::flow_to`] take: after each
     /// segment, `visit(timestep index, state)`; it returns whether to go on.
     fn walk<S, const N: usize, const M: usize>(
@@ -145,6 +174,22 @@ pub fn rk4_step<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
+    let increment = rk4_increment(system, terms, x, h);
+    std::array::from_fn(|i| x[i] + increment[i])
+}
+
+/// The change of the state over one RK4 step: `rk4_step(x) == x + rk4_increment(x)` bit
+/// for bit, which is what lets a [`Trace`] replay a step by an addition.
+#[inline]
+pub fn rk4_increment<S, const N: usize, const M: usize>(
+    system: &S,
+    terms: &S::InputTerms,
+    x: &State<N>,
+    h: f64,
+) -> State<N>
+where
+    S: ControlSystem<N, M>,
+{
     let axpy = |a: &State<N>, s: f64, b: &State<N>| -> State<N> {
         std::array::from_fn(|i| a[i] + s * b[i])
     };
@@ -152,7 +197,45 @@ where
     let k2 = system.vector_field_with(&axpy(x, 0.5 * h, &k1), terms);
     let k3 = system.vector_field_with(&axpy(x, 0.5 * h, &k2), terms);
     let k4 = system.vector_field_with(&axpy(x, h, &k3), terms);
-    std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    std::array::from_fn(|i| h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+/// One pass of a [`Schedule`] recorded for replay: every substep's increment and the state
+/// at every timestep.
+///
+/// When the vector field ignores some dimensions (`ControlSystem::invariant_dims`), every
+/// RK4 stage, and so every increment, is the same for any start that differs from the
+/// traced one only along them. Replaying the increments from such a start
+/// (`x[i] += increment[i]`, the very additions [`rk4_step`] performs) gives its pass bit
+/// for bit without evaluating the vector field; the other dimensions are the traced ones.
+#[derive(Clone, Debug)]
+pub struct Trace<const N: usize> {
+    increments: Vec<State<N>>,
+    /// `(substeps taken when it is reached, timestep index)` per segment, in time order.
+    segment_ends: Vec<(usize, usize)>,
+    /// The traced state at each timestep (caller's order).
+    snapshots: Vec<State<N>>,
+}
+
+impl<const N: usize> Trace<N> {
+    /// The states at every timestep (caller's order) of the pass from `x0`, which must agree
+    /// with the traced start outside the `invariant` dimensions.
+    pub fn replay(&self, x0: &State<N>, invariant: &[bool; N], out: &mut [State<N>]) {
+        let mut x = *x0;
+        let mut step = 0;
+        for &(end, timestep) in &self.segment_ends {
+            for increment in &self.increments[step..end] {
+                for i in 0..N {
+                    if invariant[i] {
+                        x[i] += increment[i];
+                    }
+                }
+            }
+            step = end;
+            let traced = &self.snapshots[timestep];
+            out[timestep] = std::array::from_fn(|i| if invariant[i] { x[i] } else { traced[i] });
+        }
+    }
 }
 
 /// `exp(A)` by scaling and squaring with a Taylor polynomial: `A / 2^s` is scaled to norm at

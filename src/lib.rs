@@ -7,6 +7,7 @@
 
 pub mod abstraction;
 pub mod audit;
+pub mod bench;
 pub mod cost;
 pub mod experiment;
 pub mod figures;

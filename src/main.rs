@@ -76,6 +76,24 @@ enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
     },
+    /// Measure the performance targets of issue 7, each in a process of its own, and write
+    /// results/bench.md with the scaling figure.
+    Bench {
+        /// Also write the measurements as JSON: a list of
+        /// {"target", "measured", "limit", "unit", "met"}.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Folder for bench.md and scaling.svg (written when every target runs).
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Run only these targets (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        targets: Option<Vec<String>>,
+        /// Run one target in this process and print its report as JSON (what the parent
+        /// process spawns).
+        #[arg(long, hide = true)]
+        child: Option<String>,
+    },
     /// List the experiments of a folder and their rows.
     List {
         #[arg(long, default_value = "experiments")]
@@ -192,6 +210,19 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Bench {
+            json,
+            out,
+            targets,
+            child,
+        } => match child {
+            Some(target) => {
+                let report = tempo::bench::run_target(&target)?;
+                println!("{}", serde_json::to_string(&report)?);
+                Ok(())
+            }
+            None => bench(json, &out, targets),
+        },
         Command::List { experiments } => {
             for file in experiment_files(&experiments)
                 .with_context(|| format!("cannot read folder {}", experiments.display()))?
@@ -318,4 +349,110 @@ fn print_figures(out: &Path, exp: &Experiment, figures: &[DrawnFigure]) {
             Some(reason) => eprintln!("figure {} not drawn: {reason}", path.display()),
         }
     }
+}
+
+/// Runs the benchmark targets, one child process each, and reports them.
+fn bench(json: Option<PathBuf>, out: &Path, targets: Option<Vec<String>>) -> Result<()> {
+    use tempo::bench::{Measurement, TARGETS, TargetReport, render_markdown};
+    let all = targets.is_none();
+    let targets: Vec<String> =
+        targets.unwrap_or_else(|| TARGETS.iter().map(|t| t.to_string()).collect());
+    for t in &targets {
+        if !TARGETS.contains(&t.as_str()) {
+            bail!("unknown benchmark target `{t}`; the targets are {TARGETS:?}");
+        }
+    }
+    let exe = std::env::current_exe().context("cannot find this executable")?;
+    let started = tempo::experiment::provenance::now_utc();
+    let mut measurements: Vec<Measurement> = Vec::new();
+    let mut scaling = Vec::new();
+    for t in &targets {
+        let spinner = if std::io::stderr().is_terminal() {
+            indicatif::ProgressBar::new_spinner()
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        spinner.set_message(format!("bench: {t}"));
+        spinner.enable_steady_tick(std::time::Duration::from_millis(200));
+        let output = std::process::Command::new(&exe)
+            .args(["bench", "--child", t])
+            .output()
+            .with_context(|| format!("cannot start the `{t}` benchmark"))?;
+        spinner.finish_and_clear();
+        if !output.status.success() {
+            bail!(
+                "the `{t}` benchmark failed: {}",
+                String::from_utf8_lossy(&output.stderr).trim()
+            );
+        }
+        let report: TargetReport = serde_json::from_slice(&output.stdout)
+            .with_context(|| format!("the `{t}` benchmark printed no report"))?;
+        for m in &report.measurements {
+            println!(
+                "{:<52} {:>12} {:<12} limit {:>10}  {}",
+                m.target,
+                tempo::bench::number(m.measured),
+                m.unit,
+                tempo::bench::number(m.limit),
+                if m.met { "met" } else { "NOT MET" }
+            );
+        }
+        measurements.extend(report.measurements);
+        scaling.extend(report.scaling);
+    }
+    if let Some(path) = json {
+        let list: Vec<serde_json::Value> = measurements
+            .iter()
+            .map(|m| {
+                serde_json::json!({
+                    "target": m.target,
+                    "measured": m.measured,
+                    "limit": m.limit,
+                    "unit": m.unit,
+                    "met": m.met,
+                })
+            })
+            .collect();
+        std::fs::write(&path, serde_json::to_string_pretty(&list)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if all {
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+        let machine = tempo::experiment::provenance::Machine::this();
+        let mut md = String::from("# tempo: performance targets (issue 7)\n\n");
+        md += &format!(
+            "Generated by `cargo run --release -- bench` ({started}), each target in a process \
+             of its own, on {} ({} threads, {:.1} GiB), crate {} at commit {}.\n\n",
+            machine.cpu_model,
+            rayon::current_num_threads(),
+            machine.memory_bytes as f64 / 1073741824.0,
+            env!("CARGO_PKG_VERSION"),
+            tempo::experiment::provenance::git_commit(Path::new("."))
+                .unwrap_or_else(|| "unknown".into())
+        );
+        md += &render_markdown(&measurements);
+        if !scaling.is_empty() {
+            let svg = tempo::figures::scaling::render(
+                &scaling,
+                "Vehicle, 49 actions at 0.3 s: growth-bound build against grid size",
+            )?;
+            std::fs::write(out.join("scaling.svg"), svg)
+                .with_context(|| format!("cannot write {}", out.join("scaling.svg").display()))?;
+            md += "\n| cells | transitions | build s | peak MB |\n| --- | --- | --- | --- |\n";
+            for p in &scaling {
+                md += &format!(
+                    "| {} | {} | {:.3} | {:.0} |\n",
+                    p.cells,
+                    p.transitions,
+                    p.build_s,
+                    p.peak_bytes as f64 / 1e6
+                );
+            }
+            md += "\n![Scaling](scaling.svg)\n";
+        }
+        let path = out.join("bench.md");
+        std::fs::write(&path, md).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("written to {}", path.display());
+    }
+    Ok(())
 }

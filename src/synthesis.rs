@@ -8,6 +8,7 @@
 use crate::abstraction::{Abstraction, ActionId, PairId, Progress};
 use crate::grid::CellId;
 use crate::spec::AbstractSpec;
+use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -67,13 +68,38 @@ pub fn is_usable(abs: &Abstraction, spec: &AbstractSpec, cell: CellId, action: A
     !succ.is_empty() && !succ.iter().any(|&s| spec.is_obstacle(s))
 }
 
-/// For every cell, the usable pairs that have it as a successor (compressed rows).
-struct Predecessors {
-    offsets: Vec<u64>,
-    pairs: Vec<PairId>,
+/// How a predecessor list stores a pair: 32 bits when every pair id fits (halving the
+/// largest array of the synthesis), 64 otherwise.
+trait PairIndex: Copy + Send + Sync {
+    fn from_pair(p: u64) -> Self;
+    fn pair(self) -> PairId;
 }
 
-impl Predecessors {
+impl PairIndex for u32 {
+    fn from_pair(p: u64) -> Self {
+        p as u32
+    }
+    fn pair(self) -> PairId {
+        PairId(u64::from(self))
+    }
+}
+
+impl PairIndex for u64 {
+    fn from_pair(p: u64) -> Self {
+        p
+    }
+    fn pair(self) -> PairId {
+        PairId(self)
+    }
+}
+
+/// For every cell, the usable pairs that have it as a successor (compressed rows).
+struct Predecessors<P> {
+    offsets: Vec<u64>,
+    pairs: Vec<P>,
+}
+
+impl<P: PairIndex> Predecessors<P> {
     fn new(abs: &Abstraction, usable: &[bool]) -> Self {
         let mut offsets = vec![0u64; abs.num_cells() + 1];
         for p in 0..abs.num_pairs() {
@@ -87,11 +113,11 @@ impl Predecessors {
             offsets[i + 1] += offsets[i];
         }
         let mut fill = offsets.clone();
-        let mut pairs = vec![PairId(0); offsets[abs.num_cells()] as usize];
+        let mut pairs = vec![P::from_pair(0); offsets[abs.num_cells()] as usize];
         for p in 0..abs.num_pairs() {
             if usable[p as usize] {
                 for s in abs.successors_of(PairId(p)) {
-                    pairs[fill[s.index()] as usize] = PairId(p);
+                    pairs[fill[s.index()] as usize] = P::from_pair(p);
                     fill[s.index()] += 1;
                 }
             }
@@ -99,7 +125,7 @@ impl Predecessors {
         Self { offsets, pairs }
     }
 
-    fn of(&self, c: CellId) -> &[PairId] {
+    fn of(&self, c: CellId) -> &[P] {
         &self.pairs[self.offsets[c.index()] as usize..self.offsets[c.index() + 1] as usize]
     }
 }
@@ -183,18 +209,47 @@ fn sweep(
     abs: &Abstraction,
     spec: &AbstractSpec,
     cost: impl Fn(CellId, ActionId) -> f64,
-    allowed: impl Fn(CellId, ActionId) -> bool,
+    allowed: impl Fn(CellId, ActionId) -> bool + Sync,
     options: SynthesisOptions,
     progress: Progress<'_>,
 ) -> Solution {
-    let n = abs.num_cells();
     let usable: Vec<bool> = (0..abs.num_pairs())
+        .into_par_iter()
         .map(|p| {
             let (c, a) = abs.split(PairId(p));
             allowed(c, a) && is_usable(abs, spec, c, a)
         })
         .collect();
-    let preds = Predecessors::new(abs, &usable);
+    if u32::try_from(abs.num_pairs()).is_ok() {
+        sweep_with(
+            abs,
+            spec,
+            cost,
+            Predecessors::<u32>::new(abs, &usable),
+            options,
+            progress,
+        )
+    } else {
+        sweep_with(
+            abs,
+            spec,
+            cost,
+            Predecessors::<u64>::new(abs, &usable),
+            options,
+            progress,
+        )
+    }
+}
+
+fn sweep_with<P: PairIndex>(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+    preds: Predecessors<P>,
+    options: SynthesisOptions,
+    progress: Progress<'_>,
+) -> Solution {
+    let n = abs.num_cells();
     let mut remaining: Vec<u32> = (0..abs.num_pairs())
         .map(|p| abs.successors_of(PairId(p)).len() as u32)
         .collect();
@@ -234,6 +289,7 @@ fn sweep(
             }
         }
         for &pair in preds.of(cell) {
+            let pair = pair.pair();
             let (from, action) = abs.split(pair);
             if settled[from.index()] {
                 continue;

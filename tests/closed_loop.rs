@@ -43,7 +43,7 @@ fn pendulum_case() -> PendulumCase {
         targets: vec![Hyperbox::new([2.8362, -1.0], [3.4470, 1.0]).unwrap()],
         obstacles: vec![],
     };
-    let abs = GrowthBound { max_substep: 0.03 }
+    let abs = GrowthBound::new(0.03)
         .build(&Pendulum::new(9.81, 1.0), &grid, &actions, &|_| {})
         .unwrap();
     let aspec = AbstractSpec::new(&grid, &spec);

@@ -197,7 +197,7 @@ fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
             .build()
             .unwrap()
             .install(|| {
-                let abs = GrowthBound { max_substep: 0.05 }
+                let abs = GrowthBound::new(0.05)
                     .build(&Vehicle, &grid, &actions, &|_| {})
                     .unwrap();
                 let sol = worst_case_value(

@@ -28,7 +28,7 @@ fn pendulum_setup() -> (Grid<2>, ActionSet<1>) {
 fn pendulum_growth_bound_contains_sampled_trajectories() {
     let (grid, actions) = pendulum_setup();
     let p = Pendulum::new(9.81, 1.0);
-    let abs = GrowthBound { max_substep: 0.01 }
+    let abs = GrowthBound::new(0.01)
         .build(&p, &grid, &actions, &|_| {})
         .unwrap();
     let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7);
@@ -44,7 +44,7 @@ fn transposed_pendulum_bound_lets_trajectories_escape() {
     let (grid, actions) = pendulum_setup();
     let mut p = Pendulum::new(9.81, 1.0);
     p.bound = JacobianBound::Transposed;
-    let abs = GrowthBound { max_substep: 0.01 }
+    let abs = GrowthBound::new(0.01)
         .build(&p, &grid, &actions, &|_| {})
         .unwrap();
     let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7);
@@ -67,7 +67,7 @@ fn vehicle_growth_bound_contains_sampled_trajectories() {
         vec![0.2, 0.5, 0.8, 1.9],
     )
     .unwrap();
-    let abs = GrowthBound { max_substep: 0.04 }
+    let abs = GrowthBound::new(0.04)
         .build(&Vehicle, &grid, &actions, &|_| {})
         .unwrap();
     let report = growth_bound_escapes(&Vehicle, &grid, &actions, &abs, 2_000, 40, 0.004, 11);

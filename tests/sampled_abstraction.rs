@@ -78,11 +78,9 @@ where
     let (sampled, stats) = builder
         .build_with_stats(system, grid, actions, &|_| {})
         .unwrap();
-    let growth = GrowthBound {
-        max_substep: builder.max_substep,
-    }
-    .build(system, grid, actions, &|_| {})
-    .unwrap();
+    let growth = GrowthBound::new(builder.max_substep)
+        .build(system, grid, actions, &|_| {})
+        .unwrap();
     let cost = |_: CellId, a| actions.timestep(a);
     let solution = worst_case_value(&sampled, spec, cost, SynthesisOptions::default());
     audit_sampled(
@@ -139,7 +137,7 @@ fn the_inclusion_check_can_fail() {
     let (sampled, stats) = builder
         .build_with_stats(&fast, &grid, &actions, &|_| {})
         .unwrap();
-    let growth = GrowthBound { max_substep: 0.02 }
+    let growth = GrowthBound::new(0.02)
         .build(&p, &grid, &actions, &|_| {})
         .unwrap();
     let cost = |_: CellId, a| actions.timestep(a);
@@ -263,7 +261,7 @@ fn validation_finds_the_misses_of_few_samples_and_fewer_of_many() {
 #[test]
 fn a_growth_bound_controller_certifies_itself() {
     let (p, grid, actions, spec) = pendulum_problem();
-    let growth = GrowthBound { max_substep: 0.02 }
+    let growth = GrowthBound::new(0.02)
         .build(&p, &grid, &actions, &|_| {})
         .unwrap();
     let cost = |_: CellId, a| actions.timestep(a);

@@ -6,7 +6,7 @@ use super::{
 };
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
-use crate::integrate::{Schedule, growth_radius};
+use crate::integrate::{Schedule, Trace, growth_radius};
 use crate::system::{ControlSystem, State};
 use rayon::prelude::*;
 
@@ -18,6 +18,75 @@ const CELLS_PER_CHUNK: usize = 512;
 pub struct GrowthBound {
     /// Longest RK4 substep [s].
     pub max_substep: f64,
+    /// Integrate once per class of cells that differ only along the system's invariant
+    /// dimensions and replay the increments for each cell ([`Trace`]). The abstraction is
+    /// the same bit for bit (tested); off only to compare with the plain path.
+    pub replay_invariant: bool,
+}
+
+/// The traced pass of every (class of cells, input): cells in one class differ only along
+/// the invariant dimensions, so one trace per class serves all of them.
+struct Traces<const N: usize> {
+    invariant: [bool; N],
+    /// Class stride per dimension (0 along invariant dimensions).
+    strides: [usize; N],
+    inputs: usize,
+    traces: Vec<Trace<N>>,
+}
+
+impl<const N: usize> Traces<N> {
+    fn new<S, const M: usize>(
+        system: &S,
+        grid: &Grid<N>,
+        schedule: &Schedule,
+        terms: &[S::InputTerms],
+    ) -> Self
+    where
+        S: ControlSystem<N, M>,
+    {
+        let invariant = system.invariant_dims();
+        let mut strides = [0; N];
+        let mut classes = 1;
+        for d in 0..N {
+            if !invariant[d] {
+                strides[d] = classes;
+                classes *= grid.counts()[d] as usize;
+            }
+        }
+        let traces = (0..classes * terms.len())
+            .into_par_iter()
+            .map(|k| {
+                let (class, input) = (k / terms.len(), k % terms.len());
+                // The class's cell with index 0 along the invariant dimensions.
+                let index: [u32; N] = std::array::from_fn(|d| {
+                    if invariant[d] {
+                        0
+                    } else {
+                        ((class / strides[d]) % grid.counts()[d] as usize) as u32
+                    }
+                });
+                let centre = grid.centre(grid.cell_at(&index));
+                schedule.trace(system, &terms[input], &centre)
+            })
+            .collect();
+        Self {
+            invariant,
+            strides,
+            inputs: terms.len(),
+            traces,
+        }
+    }
+
+    /// The class of a cell: its multi-index outside the invariant dimensions.
+    fn class_of(&self, grid: &Grid<N>, cell: CellId) -> usize {
+        let index = grid.multi_index(cell);
+        (0..N).map(|d| index[d] as usize * self.strides[d]).sum()
+    }
+
+    /// The pass of `input` from `centre`, the centre of a cell of `class`.
+    fn replay(&self, class: usize, input: usize, centre: &State<N>, out: &mut [State<N>]) {
+        self.traces[class * self.inputs + input].replay(centre, &self.invariant, out);
+    }
 }
 
 /// What a builder needs to know about one action, computed once per action, never per cell.
@@ -28,6 +97,14 @@ struct ActionGeometry<T, const N: usize> {
 }
 
 impl GrowthBound {
+    /// The builder, with the invariant-dimension replay on.
+    pub fn new(max_substep: f64) -> Self {
+        Self {
+            max_substep,
+            replay_invariant: true,
+        }
+    }
+
     /// The radius `r(tau) = exp(L(u) tau) r0` of every action, indexed like the action set.
     /// Computed per (u, tau): a radius is never reused across timesteps.
     pub fn radii<S, const N: usize, const M: usize>(
@@ -74,6 +151,11 @@ where
                 radius: radii[i * taus..(i + 1) * taus].to_vec(),
             })
             .collect();
+        let traces =
+            (self.replay_invariant && system.invariant_dims().contains(&true)).then(|| {
+                let terms: Vec<S::InputTerms> = per_input.iter().map(|g| g.terms).collect();
+                Traces::new(system, grid, &schedule, &terms)
+            });
         let cells: Vec<CellId> = grid.cells().collect();
         let domain = grid.domain();
         let chunks: Vec<(Vec<u32>, Vec<CellId>)> = cells
@@ -84,8 +166,12 @@ where
                 let mut snapshots = vec![[0.0; N]; taus];
                 for &cell in chunk {
                     let centre = grid.centre(cell);
-                    for geometry in &per_input {
-                        schedule.flow(system, &geometry.terms, &centre, &mut snapshots);
+                    let class = traces.as_ref().map_or(0, |t| t.class_of(grid, cell));
+                    for (input, geometry) in per_input.iter().enumerate() {
+                        match &traces {
+                            Some(t) => t.replay(class, input, &centre, &mut snapshots),
+                            None => schedule.flow(system, &geometry.terms, &centre, &mut snapshots),
+                        }
                         for (end, radius) in snapshots.iter().zip(&geometry.radius) {
                             let reach = Hyperbox::around(end, radius);
                             // An action whose reachable box leaves X is unavailable here.
@@ -97,7 +183,7 @@ where
                                 .cells_meeting(&reach)
                                 .expect("a box inside the domain meets the grid");
                             let before = succ.len();
-                            succ.extend(grid.cells_in(&range));
+                            grid.push_cells_in(&range, &mut succ);
                             counts.push((succ.len() - before) as u32);
                         }
                     }

@@ -573,9 +573,7 @@ where
             actions.timestep(action),
         )
     };
-    let growth_bound = GrowthBound {
-        max_substep: plan.max_substep,
-    };
+    let growth_bound = GrowthBound::new(plan.max_substep);
     let timed_growth_bound = |bar: &ProgressBar| {
         stage(bar, "abstraction: cells", cells);
         let started = Instant::now();

@@ -5,6 +5,7 @@
 
 mod maze;
 mod panel;
+pub mod scaling;
 mod style;
 mod sweep;
 mod timestep_range;

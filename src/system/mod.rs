@@ -41,6 +41,14 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
     /// `L_ii >= sup df_i/dx_i` and `L_ij >= sup |df_i/dx_j|` for `i != j`. It is what makes
     /// `exp(L(u) t) r0` a growth bound (Reissig et al., Definition VIII.2).
     fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N>;
+
+    /// The dimensions `f` does not depend on: shifting a state along them shifts its whole
+    /// trajectory by the same amount (the vehicle's position). Builders use it to integrate
+    /// once per class of cells instead of once per cell; claiming a dimension that `f` does
+    /// read would be wrong, which `tests/jacobian_bounds.rs` checks. None by default.
+    fn invariant_dims(&self) -> [bool; N] {
+        [false; N]
+    }
 }
 
 /// `sup |cos t|` over `[lo, hi]`.

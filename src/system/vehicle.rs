@@ -55,4 +55,9 @@ impl ControlSystem<3, 2> for Vehicle {
         l[(1, 2)] = speed * sup_abs_cos(lo, hi);
         l
     }
+
+    /// `f` reads the heading only: the position is a translation.
+    fn invariant_dims(&self) -> [bool; 3] {
+        [true, true, false]
+    }
 }

@@ -1,0 +1,481 @@
+//! `tempo bench`: the performance targets of issue 7, each measured on the code path the
+//! experiments run (the same builders, synthesis and Monte Carlo), on problems defined in
+//! `experiments/bench_*.toml`. Each target runs in a process of its own so that its peak
+//! memory (`VmHWM`) is its own.
+
+use crate::abstraction::{Abstraction, AbstractionBuilder, ActionSet, GrowthBound, Sampled};
+use crate::cost::{CostModel, Time};
+use crate::experiment::Experiment;
+use crate::experiment::config::ConfigError;
+use crate::experiment::problem::{Problem, RowMethod};
+use crate::experiment::runner::estimate_row_bytes;
+use crate::grid::{CellId, Grid};
+use crate::integrate::Schedule;
+use crate::simulate::{ClosedLoop, SimulationOptions, Starts};
+use crate::spec::AbstractSpec;
+use crate::synthesis::{Solution, SynthesisOptions, worst_case_value};
+use crate::system::{ControlSystem, Pendulum, Vehicle};
+use rayon::prelude::*;
+use std::path::Path;
+use std::time::Instant;
+
+/// One measured figure beside its target.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Measurement {
+    pub target: String,
+    pub measured: f64,
+    pub limit: f64,
+    pub unit: String,
+    pub met: bool,
+    /// What else the run saw (sizes, the other side of a ratio).
+    #[serde(default)]
+    pub note: String,
+}
+
+impl Measurement {
+    /// A figure that must stay at or below `limit`.
+    fn at_most(target: &str, measured: f64, limit: f64, unit: &str, note: String) -> Self {
+        Self {
+            target: target.into(),
+            measured,
+            limit,
+            unit: unit.into(),
+            met: measured <= limit,
+            note,
+        }
+    }
+
+    /// A figure that must reach at least `limit`.
+    fn at_least(target: &str, measured: f64, limit: f64, unit: &str, note: String) -> Self {
+        Self {
+            met: measured >= limit,
+            ..Self::at_most(target, measured, limit, unit, note)
+        }
+    }
+}
+
+/// The targets, in the order `tempo bench` runs them.
+pub const TARGETS: [&str; 6] = [
+    "reference",
+    "temporal",
+    "sampled",
+    "pendulum",
+    "monte_carlo",
+    "scaling",
+];
+
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("unknown benchmark target `{0}`; the targets are {TARGETS:?}")]
+    UnknownTarget(String),
+    #[error("building the {0} abstraction failed: {1}")]
+    Build(&'static str, String),
+}
+
+const VEHICLE_FILE: &str = "experiments/bench_vehicle.toml";
+const PENDULUM_FILE: &str = "experiments/bench_pendulum.toml";
+
+/// The vehicle reference problem of issue 7 (compiled in, so `tempo bench` runs anywhere).
+pub fn vehicle_problem(quick: bool) -> Result<Problem<3, 2>, BenchError> {
+    let exp = Experiment::parse(
+        Path::new(VEHICLE_FILE),
+        include_str!("../experiments/bench_vehicle.toml"),
+    )?;
+    Ok(Problem::new(&exp, quick)?)
+}
+
+/// The pendulum at cell size 0.02 (target 4).
+pub fn pendulum_problem(quick: bool) -> Result<Problem<2, 1>, BenchError> {
+    let exp = Experiment::parse(
+        Path::new(PENDULUM_FILE),
+        include_str!("../experiments/bench_pendulum.toml"),
+    )?;
+    Ok(Problem::new(&exp, quick)?)
+}
+
+/// Peak resident memory of this process so far, in bytes (Linux; 0 elsewhere).
+pub fn peak_rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?.to_string();
+            line.split_whitespace().nth(1)?.parse::<u64>().ok()
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+fn mb(bytes: u64) -> f64 {
+    bytes as f64 / 1e6
+}
+
+/// Seconds of the fastest of `repeats` runs of `f`, and its last result. The previous
+/// result is dropped before each run, so that peak memory is that of one run.
+fn best_of<T>(repeats: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..repeats {
+        drop(out.take());
+        let started = Instant::now();
+        let value = f();
+        best = best.min(started.elapsed().as_secs_f64());
+        out = Some(value);
+    }
+    (best, out.expect("at least one repeat"))
+}
+
+/// The growth-bound abstraction of a row, as the runner builds it.
+pub fn build_row<S, const N: usize, const M: usize>(
+    system: &S,
+    problem: &Problem<N, M>,
+    row: usize,
+) -> Result<(Grid<N>, ActionSet<M>, Abstraction), BenchError>
+where
+    S: ControlSystem<N, M>,
+{
+    let plan = &problem.rows[row];
+    let grid = problem.grid();
+    let actions = problem.actions(plan);
+    let abs = GrowthBound::new(plan.max_substep)
+        .build(system, &grid, &actions, &|_| {})
+        .map_err(|e| BenchError::Build("growth-bound", e.to_string()))?;
+    Ok((grid, actions, abs))
+}
+
+/// The time-optimal reach-avoid solution on a vehicle abstraction, as the runner solves it.
+pub fn solve_time<const N: usize, const M: usize>(
+    problem: &Problem<N, M>,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    abs: &Abstraction,
+) -> (AbstractSpec, Solution) {
+    let spec = AbstractSpec::new(grid, &problem.spec);
+    let cost = |c: CellId, a| {
+        CostModel::<N, M>::abstract_cost(
+            &Time,
+            &grid.cell_box(c),
+            actions.input(a),
+            actions.timestep(a),
+        )
+    };
+    let solution = worst_case_value(abs, &spec, cost, SynthesisOptions::default());
+    (spec, solution)
+}
+
+/// Target 1 (`row` 0, limits as given) or 2 (`row` 1, limits 1.2 times target 1's).
+fn growth_bound_target(name: &str, row: usize, scale: f64) -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let (build_s, built) = best_of(3, || build_row(&Vehicle, &problem, row));
+    let (grid, actions, abs) = built?;
+    let (solve_s, (spec, solution)) = best_of(3, || solve_time(&problem, &grid, &actions, &abs));
+    let guarantee = solution
+        .guarantee(&spec)
+        .map_or("infeasible".into(), |g| format!("{g:.2}"));
+    let size = format!(
+        "{} cells x {} actions, {} transitions, guarantee {guarantee}",
+        grid.num_cells(),
+        actions.len(),
+        abs.num_transitions()
+    );
+    Ok(vec![
+        Measurement::at_most(
+            &format!("{name}: growth-bound build"),
+            build_s,
+            0.25 * scale,
+            "s",
+            format!("best of 3; {size}"),
+        ),
+        Measurement::at_most(
+            &format!("{name}: solve (Dijkstra)"),
+            solve_s,
+            0.2 * scale,
+            "s",
+            "best of 3".into(),
+        ),
+        Measurement::at_most(
+            &format!("{name}: peak memory, build and solve"),
+            mb(peak_rss_bytes()),
+            150.0 * scale,
+            "MB",
+            format!(
+                "VmHWM of the process; successor lists alone {:.0} MB",
+                mb(abs.memory_bytes() as u64)
+            ),
+        ),
+    ])
+}
+
+fn sampled_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let plan = &problem.rows[2];
+    let RowMethod::Sampled { builder, .. } = &plan.method else {
+        unreachable!("row 3 of bench_vehicle.toml is sampled")
+    };
+    let grid = problem.grid();
+    let actions = problem.actions(plan);
+    let builder: Sampled = *builder;
+    let (build_s, abs) = best_of(1, || builder.build(&Vehicle, &grid, &actions, &|_| {}));
+    let abs = abs.map_err(|e| BenchError::Build("sampled", e.to_string()))?;
+    Ok(vec![Measurement::at_most(
+        "sampled: build, N = 100, 5 timesteps x 9 inputs",
+        build_s,
+        2.0,
+        "s",
+        format!(
+            "one run; {} cells x {} actions x {} samples, {} transitions",
+            grid.num_cells(),
+            actions.len() / actions.timesteps().len(),
+            builder.samples,
+            abs.num_transitions()
+        ),
+    )])
+}
+
+/// (cell, action) pairs per second of integrating every cell centre for every input
+/// (one pass with snapshots, as the builder does), with nothing else.
+fn raw_rk4_pairs_per_s<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    max_substep: f64,
+) -> f64
+where
+    S: ControlSystem<N, M>,
+{
+    let schedule = Schedule::new(actions.timesteps(), max_substep).expect("checked");
+    let terms: Vec<S::InputTerms> = actions
+        .inputs()
+        .iter()
+        .map(|u| system.input_terms(u))
+        .collect();
+    let taus = actions.timesteps().len();
+    let (seconds, checksum) = best_of(3, || {
+        (0..grid.num_cells() as u32)
+            .into_par_iter()
+            .map(|c| {
+                let centre = grid.centre(CellId(c));
+                let mut snapshots = vec![[0.0; N]; taus];
+                let mut sum = 0.0;
+                for t in &terms {
+                    schedule.flow(system, t, &centre, &mut snapshots);
+                    sum += snapshots[0][0];
+                }
+                sum
+            })
+            .sum::<f64>()
+    });
+    // The sum keeps the integration from being optimised away.
+    std::hint::black_box(checksum);
+    (grid.num_cells() * actions.len()) as f64 / seconds
+}
+
+fn pendulum_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = pendulum_problem(false)?;
+    let system = Pendulum::new(9.81, 1.0);
+    let (build_s, built) = best_of(3, || build_row(&system, &problem, 0));
+    let (grid, actions, abs) = built?;
+    let threads = rayon::current_num_threads() as f64;
+    let pairs = (grid.num_cells() * actions.len()) as f64;
+    let build_rate = pairs / build_s / threads;
+    let raw_rate =
+        raw_rk4_pairs_per_s(&system, &grid, &actions, problem.rows[0].max_substep) / threads;
+    Ok(vec![
+        Measurement::at_least(
+            "pendulum: build throughput",
+            build_rate,
+            raw_rate / 2.0,
+            "pairs/s/core",
+            format!(
+                "{} cells x {} actions in {build_s:.2} s (best of 3), {} transitions; limit: half \
+                 the raw RK4 throughput",
+                grid.num_cells(),
+                actions.len(),
+                abs.num_transitions()
+            ),
+        ),
+        Measurement::at_most(
+            "pendulum: raw RK4 / build throughput",
+            raw_rate / build_rate,
+            2.0,
+            "x",
+            format!("raw RK4 of the same pairs: {raw_rate:.3e} pairs/s/core"),
+        ),
+    ])
+}
+
+fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let (grid, actions, abs) = build_row(&Vehicle, &problem, 0)?;
+    let (_, solution) = solve_time(&problem, &grid, &actions, &abs);
+    let sim = &problem.simulation;
+    let plan = &problem.rows[0];
+    let closed_loop = ClosedLoop {
+        system: &Vehicle,
+        grid: &grid,
+        actions: &actions,
+        controller: &solution.controller,
+        value: &solution.value,
+        spec: &problem.spec,
+        cost: &Time,
+        abstraction: Some(&abs),
+        options: SimulationOptions {
+            substep: sim.substep_for(plan.max_substep),
+            max_steps: sim.max_steps,
+        },
+    };
+    let (seconds, mc) = best_of(3, || {
+        closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed)
+    });
+    let steps: u64 = mc.steps_per_timestep.iter().sum();
+    Ok(vec![Measurement::at_least(
+        "Monte Carlo: controller steps",
+        steps as f64 / seconds,
+        1e6,
+        "steps/s",
+        format!(
+            "{} runs from the domain, {steps} steps in {seconds:.2} s (best of 3), RK4 at {} s \
+             ({} substeps per step) with every fine state checked against the obstacles",
+            mc.runs,
+            closed_loop.options.substep,
+            (0.3 / closed_loop.options.substep).round()
+        ),
+    )])
+}
+
+/// Cell sizes of the vehicle grid at about 10^4 ... 10^6 cells.
+pub const SCALING_CELLS: [f64; 5] = [1e4, 3e4, 1e5, 3e5, 1e6];
+
+/// The vehicle reference problem at about `cells` cells.
+pub fn scaled_vehicle(cells: f64) -> Result<Problem<3, 2>, BenchError> {
+    let mut problem = vehicle_problem(false)?;
+    let volume: f64 = (0..3).map(|d| problem.domain.width(d)).product();
+    let size = (volume / cells).cbrt();
+    problem.cell_size = [size; 3];
+    problem.rows.truncate(1);
+    Ok(problem)
+}
+
+/// One point of the scaling curve, as the report and the figure read it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScalingPoint {
+    pub cells: u64,
+    pub transitions: u64,
+    pub build_s: f64,
+    pub peak_bytes: u64,
+}
+
+fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError> {
+    let mut points = Vec::new();
+    for &cells in &SCALING_CELLS {
+        let problem = scaled_vehicle(cells)?;
+        let (build_s, built) = best_of(1, || build_row(&Vehicle, &problem, 0));
+        let (grid, _, abs) = built?;
+        points.push(ScalingPoint {
+            cells: grid.num_cells() as u64,
+            transitions: abs.num_transitions(),
+            build_s,
+            peak_bytes: peak_rss_bytes(),
+        });
+    }
+    // Least-squares slope of log(build time) against log(cells): 1 is linear.
+    let xs: Vec<f64> = points.iter().map(|p| (p.cells as f64).ln()).collect();
+    let ys: Vec<f64> = points.iter().map(|p| p.build_s.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let slope = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    let big = scaled_vehicle(1e7)?;
+    let estimate = estimate_row_bytes(&Vehicle, &big, &big.rows[0]);
+    let last = points.last().expect("five sizes");
+    Ok((
+        vec![
+            Measurement::at_most(
+                "scaling: exponent of build time in cells",
+                slope,
+                1.1,
+                "",
+                format!(
+                    "log-log fit over {} to {} cells; {:.2} s and {:.0} MB at the largest",
+                    points[0].cells,
+                    last.cells,
+                    last.build_s,
+                    mb(last.peak_bytes)
+                ),
+            ),
+            Measurement::at_most(
+                "scaling: memory at 10^7 cells x 49 actions",
+                estimate as f64 / 1073741824.0,
+                24.0,
+                "GiB",
+                format!(
+                    "the runner's upper estimate for {} cells (not built)",
+                    big.grid().num_cells()
+                ),
+            ),
+        ],
+        points,
+    ))
+}
+
+/// What one target process reports.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TargetReport {
+    pub measurements: Vec<Measurement>,
+    #[serde(default)]
+    pub scaling: Vec<ScalingPoint>,
+}
+
+/// Runs one target in this process.
+pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
+    let measurements = match name {
+        "reference" => growth_bound_target("reference", 0, 1.0)?,
+        "temporal" => growth_bound_target("temporal {0.2, 0.5, 0.8} x 16", 1, 1.2)?,
+        "sampled" => sampled_target()?,
+        "pendulum" => pendulum_target()?,
+        "monte_carlo" => monte_carlo_target()?,
+        "scaling" => {
+            let (measurements, scaling) = scaling_target()?;
+            return Ok(TargetReport {
+                measurements,
+                scaling,
+            });
+        }
+        other => return Err(BenchError::UnknownTarget(other.into())),
+    };
+    Ok(TargetReport {
+        measurements,
+        scaling: Vec::new(),
+    })
+}
+
+/// The Markdown table of measurements.
+pub fn render_markdown(measurements: &[Measurement]) -> String {
+    let mut out = String::from("| target | measured | limit | unit | met | notes |\n");
+    out += "| --- | --- | --- | --- | --- | --- |\n";
+    for m in measurements {
+        out += &format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            m.target,
+            number(m.measured),
+            number(m.limit),
+            m.unit,
+            if m.met { "yes" } else { "**no**" },
+            m.note
+        );
+    }
+    out
+}
+
+/// A number with three significant digits.
+pub fn number(v: f64) -> String {
+    if v != 0.0 && (v.abs() >= 1e5 || v.abs() < 1e-2) {
+        format!("{v:.3e}")
+    } else {
+        format!("{}", (v * 1000.0).round() / 1000.0)
+    }
+}

@@ -1,0 +1,71 @@
+//! The scaling figure of `tempo bench`: build time and peak memory per cell against the
+//! number of cells. Linear scaling is a flat line.
+
+use super::FigureError;
+use super::panel::{Panel, Series, draw_panel, upper_range};
+use super::style::{Mark, draw_legend, render_svg, series_colour, with_legend};
+use crate::bench::ScalingPoint;
+use plotters::prelude::*;
+
+pub fn render(points: &[ScalingPoint], title: &str) -> Result<String, FigureError> {
+    if points.is_empty() {
+        return Err(FigureError::NoRows("a scaling point"));
+    }
+    let cells = |p: &ScalingPoint| p.cells as f64;
+    let lo = points.iter().map(cells).fold(f64::INFINITY, f64::min);
+    let hi = points.iter().map(cells).fold(0.0, f64::max);
+    let x = || (lo / 1.5..hi * 1.5).log_scale();
+    let time = vec![Series::new(
+        series_colour(0),
+        points
+            .iter()
+            .map(|p| (cells(p), 1e6 * p.build_s / cells(p)))
+            .collect(),
+    )];
+    let memory = vec![Series::new(
+        series_colour(1),
+        points
+            .iter()
+            .map(|p| (cells(p), p.peak_bytes as f64 / cells(p) / 1e3))
+            .collect(),
+    )];
+    let legend = vec![
+        (
+            Mark::Line(series_colour(0)),
+            "build time per cell".to_string(),
+        ),
+        (
+            Mark::Line(series_colour(1)),
+            "peak memory of the process per cell (VmHWM)".to_string(),
+        ),
+    ];
+    render_svg((900, 860), |root| {
+        let (plot, legend_area) = with_legend(root, &legend);
+        let (upper, lower) = plot.split_vertically(plot.dim_in_pixel().1 / 2);
+        draw_panel(
+            &upper,
+            Panel {
+                title: Some(title),
+                x: x(),
+                y: upper_range(time[0].points.iter().map(|p| p.1)),
+                x_desc: "cells",
+                y_desc: "build time per cell [µs]",
+                series: &time,
+                references: &[],
+            },
+        )?;
+        draw_panel(
+            &lower,
+            Panel {
+                title: None,
+                x: x(),
+                y: upper_range(memory[0].points.iter().map(|p| p.1)),
+                x_desc: "cells",
+                y_desc: "peak memory per cell [kB]",
+                series: &memory,
+                references: &[],
+            },
+        )?;
+        draw_legend(&legend_area, &legend)
+    })
+}
