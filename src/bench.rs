@@ -168,6 +168,7 @@ fn growth_bound_target(name: &str, row: usize, scale: f64) -> Result<Vec<Measure
     let problem = vehicle_problem(false)?;
     let (build_s, built) = best_of(3, || build_row(&Vehicle, &problem, row));
     let (grid, actions, abs) = built?;
+    let build_peak = peak_rss_bytes();
     let (solve_s, (spec, solution)) = best_of(3, || solve_time(&problem, &grid, &actions, &abs));
     let guarantee = solution
         .guarantee(&spec)
@@ -199,7 +200,9 @@ fn growth_bound_target(name: &str, row: usize, scale: f64) -> Result<Vec<Measure
             150.0 * scale,
             "MB",
             format!(
-                "VmHWM of the process; successor lists alone {:.0} MB",
+                "VmHWM of the process; {:.0} MB after the build; the abstraction's arrays \
+                 alone {:.0} MB",
+                mb(build_peak),
                 mb(abs.memory_bytes() as u64)
             ),
         ),
@@ -310,7 +313,7 @@ fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
     let (_, solution) = solve_time(&problem, &grid, &actions, &abs);
     let sim = &problem.simulation;
     let plan = &problem.rows[0];
-    let closed_loop = ClosedLoop {
+    let base = ClosedLoop {
         system: &Vehicle,
         grid: &grid,
         actions: &actions,
@@ -324,23 +327,46 @@ fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
             max_steps: sim.max_steps,
         },
     };
-    let (seconds, mc) = best_of(3, || {
-        closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed)
-    });
-    let steps: u64 = mc.steps_per_timestep.iter().sum();
-    Ok(vec![Measurement::at_least(
-        "Monte Carlo: controller steps",
-        steps as f64 / seconds,
-        1e6,
-        "steps/s",
-        format!(
-            "{} runs from the domain, {steps} steps in {seconds:.2} s (best of 3), RK4 at {} s \
-             ({} substeps per step) with every fine state checked against the obstacles",
-            mc.runs,
-            closed_loop.options.substep,
-            (0.3 / closed_loop.options.substep).round()
+    let mut out = Vec::new();
+    // At the experiments' fidelity (a tenth of the abstraction's substep), then at the
+    // abstraction's own substep: the target is met or missed by the integrator alone.
+    for (label, substep) in [
+        (
+            "Monte Carlo: controller steps",
+            sim.substep_for(plan.max_substep),
         ),
-    )])
+        (
+            "Monte Carlo at the abstraction's substep: controller steps",
+            plan.max_substep,
+        ),
+    ] {
+        let closed_loop = ClosedLoop {
+            options: SimulationOptions {
+                substep,
+                max_steps: sim.max_steps,
+            },
+            ..base
+        };
+        let (seconds, mc) = best_of(3, || {
+            closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed)
+        });
+        let steps: u64 = mc.steps_per_timestep.iter().sum();
+        out.push(Measurement::at_least(
+            label,
+            steps as f64 / seconds,
+            1e6,
+            "steps/s",
+            format!(
+                "{} runs from the domain, {steps} steps in {seconds:.2} s (best of 3), RK4 at \
+                 {substep} s ({} substeps per step), every fine state checked against the \
+                 obstacles; {} of the runs failed",
+                mc.runs,
+                (0.3 / substep).round(),
+                mc.failures()
+            ),
+        ));
+    }
+    Ok(out)
 }
 
 /// Cell sizes of the vehicle grid at about 10^4 ... 10^6 cells.

@@ -249,11 +249,7 @@ impl<const N: usize> Grid<N> {
             out.extend((start..start + run).map(CellId));
             // Odometer over dimensions 1.., dimension 1 fastest.
             let mut next = false;
-            for (k, (lo, hi)) in index
-                .iter_mut()
-                .zip(range.lo.iter().zip(&range.hi))
-                .skip(1)
-            {
+            for (k, (lo, hi)) in index.iter_mut().zip(range.lo.iter().zip(&range.hi)).skip(1) {
                 if *k < *hi {
                     *k += 1;
                     next = true;

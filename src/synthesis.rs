@@ -93,6 +93,28 @@ impl PairIndex for u64 {
     }
 }
 
+/// Calls `f(successor, pair)` for every transition of the usable pairs in `from..to`.
+fn for_each_transition(
+    abs: &Abstraction,
+    usable: &[bool],
+    (from, to): (u64, u64),
+    mut f: impl FnMut(CellId, u64),
+) {
+    for p in from..to {
+        if usable[p as usize] {
+            for &s in abs.successors_of(PairId(p)) {
+                f(s, p);
+            }
+        }
+    }
+}
+
+/// The predecessor array as the fill threads write it.
+struct SharedSlots<P>(*mut P);
+
+// SAFETY: the threads write disjoint slots (see `Predecessors::new`).
+unsafe impl<P: Send> Sync for SharedSlots<P> {}
+
 /// For every cell, the usable pairs that have it as a successor (compressed rows).
 struct Predecessors<P> {
     offsets: Vec<u64>,
@@ -100,29 +122,53 @@ struct Predecessors<P> {
 }
 
 impl<P: PairIndex> Predecessors<P> {
+    /// Built in parallel over blocks of pairs: each block counts its transitions per cell,
+    /// then writes its pairs into its own slots of each cell's row. Blocks are in pair order,
+    /// so every row lists its pairs in increasing order, as a sequential pass would.
     fn new(abs: &Abstraction, usable: &[bool]) -> Self {
-        let mut offsets = vec![0u64; abs.num_cells() + 1];
-        for p in 0..abs.num_pairs() {
-            if usable[p as usize] {
-                for s in abs.successors_of(PairId(p)) {
-                    offsets[s.index() + 1] += 1;
-                }
+        let cells = abs.num_cells();
+        let pairs = abs.num_pairs();
+        let blocks = (2 * rayon::current_num_threads()).clamp(1, 16) as u64;
+        let bounds: Vec<(u64, u64)> = (0..blocks)
+            .map(|k| (pairs * k / blocks, pairs * (k + 1) / blocks))
+            .collect();
+        let counts: Vec<Vec<u64>> = bounds
+            .par_iter()
+            .map(|&b| {
+                let mut count = vec![0u64; cells];
+                for_each_transition(abs, usable, b, |s, _| count[s.index()] += 1);
+                count
+            })
+            .collect();
+        // Row offsets, then each block's first slot in each row (counts become starts).
+        let mut offsets = vec![0u64; cells + 1];
+        let mut starts = counts;
+        for c in 0..cells {
+            let mut at = offsets[c];
+            for block in &mut starts {
+                let n = block[c];
+                block[c] = at;
+                at += n;
             }
+            offsets[c + 1] = at;
         }
-        for i in 0..abs.num_cells() {
-            offsets[i + 1] += offsets[i];
+        let mut list = vec![P::from_pair(0); offsets[cells] as usize];
+        let out = SharedSlots(list.as_mut_ptr());
+        bounds.par_iter().zip(starts).for_each(|(&b, mut next)| {
+            let out = &out;
+            for_each_transition(abs, usable, b, |s, p| {
+                let slot = next[s.index()] as usize;
+                next[s.index()] += 1;
+                // SAFETY: block k owns the slots starts[k][c] .. starts[k+1][c] of every row
+                // c (counted above), so no two blocks write the same slot, and each slot is
+                // below offsets[cells] = list.len().
+                unsafe { out.0.add(slot).write(P::from_pair(p)) };
+            });
+        });
+        Self {
+            offsets,
+            pairs: list,
         }
-        let mut fill = offsets.clone();
-        let mut pairs = vec![P::from_pair(0); offsets[abs.num_cells()] as usize];
-        for p in 0..abs.num_pairs() {
-            if usable[p as usize] {
-                for s in abs.successors_of(PairId(p)) {
-                    pairs[fill[s.index()] as usize] = P::from_pair(p);
-                    fill[s.index()] += 1;
-                }
-            }
-        }
-        Self { offsets, pairs }
     }
 
     fn of(&self, c: CellId) -> &[P] {
@@ -162,8 +208,9 @@ const PROGRESS_EVERY: u64 = 4096;
 /// (DESIGN.md section 1.7). `cost(q, a)` must be positive on usable pairs.
 ///
 /// When a cell `q+` settles, every usable pair `(q, a)` with `q+` among its successors counts
-/// one more settled successor and raises its running max; when the last successor settles,
-/// `(q, a)` offers `c(q, a) + max` to `q`. A pair with a self-loop cannot complete before its
+/// one more settled successor; when the last successor settles, `(q, a)` offers
+/// `c(q, a) + v(q+)` to `q`, and `v(q+)` is the max over its successors because cells
+/// settle in nondecreasing value. A pair with a self-loop cannot complete before its
 /// own cell settles, so stuttering actions are never used, as the worst case demands.
 pub fn worst_case_value(
     abs: &Abstraction,
@@ -253,7 +300,6 @@ fn sweep_with<P: PairIndex>(
     let mut remaining: Vec<u32> = (0..abs.num_pairs())
         .map(|p| abs.successors_of(PairId(p)).len() as u32)
         .collect();
-    let mut worst_successor = vec![0.0f64; abs.num_pairs() as usize];
     let mut value = vec![f64::INFINITY; n];
     let mut controller: Vec<Option<ActionId>> = vec![None; n];
     let mut settled = vec![false; n];
@@ -296,11 +342,13 @@ fn sweep_with<P: PairIndex>(
             }
             let p = pair.0 as usize;
             remaining[p] -= 1;
-            worst_successor[p] = worst_successor[p].max(v);
             if remaining[p] > 0 {
                 continue;
             }
-            let offer = cost(from, action) + worst_successor[p];
+            // Cells settle in nondecreasing value (every offer is a positive cost above a
+            // settled value), so the worst successor of a pair is the one that completes
+            // it: `v` is exactly the max over its successors, with no array to keep it.
+            let offer = cost(from, action) + v;
             let current = value[from.index()];
             if offer < current {
                 value[from.index()] = offer;

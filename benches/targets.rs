@@ -1,0 +1,94 @@
+//! One benchmark per performance target of issue 7 (`cargo bench`), on the problems and code
+//! paths `tempo bench` measures; `tempo bench` adds peak memory and the limits.
+
+use divan::Bencher;
+use tempo::abstraction::{AbstractionBuilder, GrowthBound};
+use tempo::bench::{build_row, pendulum_problem, scaled_vehicle, solve_time, vehicle_problem};
+use tempo::cost::Time;
+use tempo::experiment::problem::RowMethod;
+use tempo::simulate::{ClosedLoop, SimulationOptions, Starts};
+use tempo::system::{Pendulum, Vehicle};
+
+fn main() {
+    divan::main();
+}
+
+/// Target 1: growth-bound build of the reference problem.
+#[divan::bench(sample_count = 5)]
+fn reference_build(b: Bencher) {
+    let problem = vehicle_problem(false).unwrap();
+    b.bench(|| build_row(&Vehicle, &problem, 0).unwrap());
+}
+
+/// Target 1: the Dijkstra solve of the reference problem.
+#[divan::bench(sample_count = 5)]
+fn reference_solve(b: Bencher) {
+    let problem = vehicle_problem(false).unwrap();
+    let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
+    b.bench(|| solve_time(&problem, &grid, &actions, &abs));
+}
+
+/// Target 2: three timesteps, 16 inputs.
+#[divan::bench(sample_count = 5)]
+fn temporal_build(b: Bencher) {
+    let problem = vehicle_problem(false).unwrap();
+    b.bench(|| build_row(&Vehicle, &problem, 1).unwrap());
+}
+
+/// Target 3: the sampled build at N = 100 (one sample: it takes tens of seconds).
+#[divan::bench(sample_count = 1, sample_size = 1)]
+fn sampled_build(b: Bencher) {
+    let problem = vehicle_problem(false).unwrap();
+    let plan = &problem.rows[2];
+    let RowMethod::Sampled { builder, .. } = &plan.method else {
+        unreachable!("row 3 is sampled")
+    };
+    let grid = problem.grid();
+    let actions = problem.actions(plan);
+    b.bench(|| builder.build(&Vehicle, &grid, &actions, &|_| {}).unwrap());
+}
+
+/// Target 4: the pendulum at cell size 0.02, no symmetry to exploit.
+#[divan::bench(sample_count = 3)]
+fn pendulum_build(b: Bencher) {
+    let problem = pendulum_problem(false).unwrap();
+    b.bench(|| build_row(&Pendulum::new(9.81, 1.0), &problem, 0).unwrap());
+}
+
+/// Target 5: closed-loop Monte Carlo on the reference controller, 1000 runs.
+#[divan::bench(sample_count = 5)]
+fn monte_carlo(b: Bencher) {
+    let problem = vehicle_problem(false).unwrap();
+    let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
+    let (_, solution) = solve_time(&problem, &grid, &actions, &abs);
+    let plan = &problem.rows[0];
+    let closed_loop = ClosedLoop {
+        system: &Vehicle,
+        grid: &grid,
+        actions: &actions,
+        controller: &solution.controller,
+        value: &solution.value,
+        spec: &problem.spec,
+        cost: &Time,
+        abstraction: Some(&abs),
+        options: SimulationOptions {
+            substep: problem.simulation.substep_for(plan.max_substep),
+            max_steps: problem.simulation.max_steps,
+        },
+    };
+    b.bench(|| closed_loop.monte_carlo(Starts::Domain, 1000, 1));
+}
+
+/// Target 6: one point of the scaling curve, 10^5 cells.
+#[divan::bench(sample_count = 3)]
+fn scaling_100k(b: Bencher) {
+    let problem = scaled_vehicle(1e5).unwrap();
+    let plan = &problem.rows[0];
+    let grid = problem.grid();
+    let actions = problem.actions(plan);
+    b.bench(|| {
+        GrowthBound::new(plan.max_substep)
+            .build(&Vehicle, &grid, &actions, &|_| {})
+            .unwrap()
+    });
+}
