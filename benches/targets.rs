@@ -3,10 +3,11 @@
 
 use divan::Bencher;
 use tempo::abstraction::{AbstractionBuilder, GrowthBound};
-use tempo::bench::{build_row, pendulum_problem, scaled_vehicle, solve_time, vehicle_problem};
-use tempo::cost::Time;
+use tempo::bench::{
+    build_row, pendulum_problem, scaled_vehicle, solve_time, vehicle_closed_loop, vehicle_problem,
+};
 use tempo::experiment::problem::RowMethod;
-use tempo::simulate::{ClosedLoop, SimulationOptions, Starts};
+use tempo::simulate::Starts;
 use tempo::system::{Pendulum, Vehicle};
 
 fn main() {
@@ -61,21 +62,8 @@ fn monte_carlo(b: Bencher) {
     let problem = vehicle_problem(false).unwrap();
     let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
     let (_, solution) = solve_time(&problem, &grid, &actions, &abs);
-    let plan = &problem.rows[0];
-    let closed_loop = ClosedLoop {
-        system: &Vehicle,
-        grid: &grid,
-        actions: &actions,
-        controller: &solution.controller,
-        value: &solution.value,
-        spec: &problem.spec,
-        cost: &Time,
-        abstraction: Some(&abs),
-        options: SimulationOptions {
-            substep: problem.simulation.substep_for(plan.max_substep),
-            max_steps: problem.simulation.max_steps,
-        },
-    };
+    let substep = problem.simulation.substep_for(problem.rows[0].max_substep);
+    let closed_loop = vehicle_closed_loop(&problem, &grid, &actions, &abs, &solution, substep);
     b.bench(|| closed_loop.monte_carlo(Starts::Domain, 1000, 1));
 }
 

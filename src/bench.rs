@@ -307,26 +307,39 @@ fn pendulum_target() -> Result<Vec<Measurement>, BenchError> {
     ])
 }
 
+/// The concretized controller of a vehicle row on the concrete vehicle, transitions checked
+/// against `abs`, as the runner simulates it (RK4 at `substep`).
+pub fn vehicle_closed_loop<'a>(
+    problem: &'a Problem<3, 2>,
+    grid: &'a Grid<3>,
+    actions: &'a ActionSet<2>,
+    abs: &'a Abstraction,
+    solution: &'a Solution,
+    substep: f64,
+) -> ClosedLoop<'a, Vehicle, 3, 2> {
+    ClosedLoop {
+        system: &Vehicle,
+        grid,
+        actions,
+        controller: &solution.controller,
+        value: &solution.value,
+        spec: &problem.spec,
+        cost: &Time,
+        abstraction: Some(abs),
+        options: SimulationOptions {
+            substep,
+            max_steps: problem.simulation.max_steps,
+        },
+    }
+}
+
 fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
     let problem = vehicle_problem(false)?;
     let (grid, actions, abs) = build_row(&Vehicle, &problem, 0)?;
     let (_, solution) = solve_time(&problem, &grid, &actions, &abs);
     let sim = &problem.simulation;
     let plan = &problem.rows[0];
-    let base = ClosedLoop {
-        system: &Vehicle,
-        grid: &grid,
-        actions: &actions,
-        controller: &solution.controller,
-        value: &solution.value,
-        spec: &problem.spec,
-        cost: &Time,
-        abstraction: Some(&abs),
-        options: SimulationOptions {
-            substep: sim.substep_for(plan.max_substep),
-            max_steps: sim.max_steps,
-        },
-    };
+    let base = vehicle_closed_loop(&problem, &grid, &actions, &abs, &solution, 0.0);
     let mut out = Vec::new();
     // At the experiments' fidelity (a tenth of the abstraction's substep), then at the
     // abstraction's own substep: the target is met or missed by the integrator alone.

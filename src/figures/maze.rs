@@ -3,27 +3,14 @@
 //! coloured by its timestep, where it crossed an obstacle between samples, and a few of the
 //! failed Monte Carlo runs.
 
+use super::plane::{corners, draw_run, plane_chart, plane_path};
 use super::style::{
-    Area, CROSSING, FAILED, FONT, INITIAL, LABEL_SIZE, Mark, PATH, TARGET, TICK_SIZE, TITLE_SIZE,
-    draw_arrow, draw_legend, fail, render_svg, tick, timestep_colour, with_legend,
+    Area, CROSSING, FAILED, INITIAL, Mark, PATH, TARGET, draw_legend, fail, render_svg,
+    timestep_colour, with_legend,
 };
 use super::{FigureError, FigureRow, Rect, Scene};
 use crate::simulate::{RecordedRun, RunOrigin};
 use plotters::prelude::*;
-
-fn rect(r: &Rect) -> [(f64, f64); 2] {
-    [(r.lower[0], r.lower[1]), (r.upper[0], r.upper[1])]
-}
-
-/// The fine path of a run in the plane: every sampling instant and the states kept between.
-fn plane_path(run: &RecordedRun) -> Vec<(f64, f64)> {
-    let mut path = Vec::new();
-    for step in &run.trajectory {
-        path.push((step.state[0], step.state[1]));
-        path.extend(step.path.iter().map(|p| (p[0], p[1])));
-    }
-    path
-}
 
 fn describe(run: &RecordedRun) -> String {
     let from = match run.origin {
@@ -97,32 +84,13 @@ fn draw_plane(
     failed: &[&RecordedRun],
     title: &str,
 ) -> Result<(), FigureError> {
-    let d = &scene.domain;
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, TITLE_SIZE))
-        .margin(12)
-        .x_label_area_size(50)
-        .y_label_area_size(60)
-        .build_cartesian_2d(d.lower[0]..d.upper[0], d.lower[1]..d.upper[1])
-        .map_err(fail)?;
-    chart
-        .configure_mesh()
-        .light_line_style(WHITE)
-        .bold_line_style(RGBColor(230, 230, 230))
-        .x_desc(scene.axes[0].as_str())
-        .y_desc(scene.axes[1].as_str())
-        .label_style((FONT, TICK_SIZE))
-        .axis_desc_style((FONT, LABEL_SIZE))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()
-        .map_err(fail)?;
+    let mut chart = plane_chart(area, scene, title, true)?;
     chart
         .draw_series(
             scene
                 .obstacles
                 .iter()
-                .map(|o| Rectangle::new(rect(o), BLACK.filled())),
+                .map(|o| Rectangle::new(corners(o), BLACK.filled())),
         )
         .map_err(fail)?;
     chart
@@ -130,7 +98,7 @@ fn draw_plane(
             scene
                 .targets
                 .iter()
-                .map(|t| Rectangle::new(rect(t), TARGET.mix(0.85).filled())),
+                .map(|t| Rectangle::new(corners(t), TARGET.mix(0.85).filled())),
         )
         .map_err(fail)?;
     for f in failed {
@@ -161,21 +129,7 @@ fn draw_plane(
     let Some(run) = main else {
         return Ok(());
     };
-    chart
-        .draw_series(std::iter::once(PathElement::new(
-            plane_path(run),
-            PATH.stroke_width(1),
-        )))
-        .map_err(fail)?;
-    for pair in run.trajectory.windows(2) {
-        let (a, b) = (&pair[0], &pair[1]);
-        draw_arrow(
-            area,
-            chart.backend_coord(&(a.state[0], a.state[1])),
-            chart.backend_coord(&(b.state[0], b.state[1])),
-            timestep_colour(row.timestep_index(a.timestep)),
-        )?;
-    }
+    draw_run(area, &mut chart, row, run)?;
     chart
         .draw_series(
             run.trajectory

@@ -5,6 +5,7 @@
 
 mod maze;
 mod panel;
+mod plane;
 pub mod scaling;
 mod style;
 mod sweep;

@@ -2,7 +2,10 @@
 //! that plot numbers against a timestep or a sample count.
 
 use super::FigureError;
-use super::style::{Area, FONT, LABEL_SIZE, TICK_SIZE, TITLE_SIZE, fail, tick};
+use super::style::{
+    Area, FONT, LABEL_SIZE, Mark, TICK_SIZE, TITLE_SIZE, draw_legend, fail, render_svg, tick,
+    with_legend,
+};
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use std::ops::Range;
@@ -166,4 +169,24 @@ pub fn padded(values: impl Iterator<Item = f64>) -> Range<f64> {
     }
     let pad = ((hi - lo) * 0.05).max(0.05);
     (lo - pad)..(hi + pad)
+}
+
+/// A figure of two panels, one above the other, and a legend strip under them.
+pub fn two_panels<X>(
+    size: (u32, u32),
+    legend: &[(Mark, String)],
+    upper: Panel<'_, X>,
+    lower: Panel<'_, X>,
+) -> Result<String, FigureError>
+where
+    X: AsRangedCoord<Value = f64>,
+    X::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    render_svg(size, |root| {
+        let (plot, legend_area) = with_legend(root, legend);
+        let (top, bottom) = plot.split_vertically(plot.dim_in_pixel().1 / 2);
+        draw_panel(&top, upper)?;
+        draw_panel(&bottom, lower)?;
+        draw_legend(&legend_area, legend)
+    })
 }

@@ -2,8 +2,8 @@
 //! number of cells. Linear scaling is a flat line.
 
 use super::FigureError;
-use super::panel::{Panel, Series, draw_panel, upper_range};
-use super::style::{Mark, draw_legend, render_svg, series_colour, with_legend};
+use super::panel::{Panel, Series, two_panels, upper_range};
+use super::style::{Mark, series_colour};
 use crate::bench::ScalingPoint;
 use plotters::prelude::*;
 
@@ -39,33 +39,26 @@ pub fn render(points: &[ScalingPoint], title: &str) -> Result<String, FigureErro
             "peak memory of the process per cell (VmHWM)".to_string(),
         ),
     ];
-    render_svg((900, 860), |root| {
-        let (plot, legend_area) = with_legend(root, &legend);
-        let (upper, lower) = plot.split_vertically(plot.dim_in_pixel().1 / 2);
-        draw_panel(
-            &upper,
-            Panel {
-                title: Some(title),
-                x: x(),
-                y: upper_range(time[0].points.iter().map(|p| p.1)),
-                x_desc: "cells",
-                y_desc: "build time per cell [µs]",
-                series: &time,
-                references: &[],
-            },
-        )?;
-        draw_panel(
-            &lower,
-            Panel {
-                title: None,
-                x: x(),
-                y: upper_range(memory[0].points.iter().map(|p| p.1)),
-                x_desc: "cells",
-                y_desc: "peak memory per cell [kB]",
-                series: &memory,
-                references: &[],
-            },
-        )?;
-        draw_legend(&legend_area, &legend)
-    })
+    two_panels(
+        (900, 860),
+        &legend,
+        Panel {
+            title: Some(title),
+            x: x(),
+            y: upper_range(time[0].points.iter().map(|p| p.1)),
+            x_desc: "cells",
+            y_desc: "build time per cell [µs]",
+            series: &time,
+            references: &[],
+        },
+        Panel {
+            title: None,
+            x: x(),
+            y: upper_range(memory[0].points.iter().map(|p| p.1)),
+            x_desc: "cells",
+            y_desc: "peak memory per cell [kB]",
+            series: &memory,
+            references: &[],
+        },
+    )
 }

@@ -2,8 +2,8 @@
 //! certified of its controller, how often fresh samples find a missed successor, and how
 //! often the closed loop fails, each against `N` on a log axis with its 95% interval.
 
-use super::panel::{Marker, Panel, Reference, Series, draw_panel, upper_range};
-use super::style::{Mark, draw_legend, render_svg, series_colour, with_legend};
+use super::panel::{Marker, Panel, Reference, Series, two_panels, upper_range};
+use super::style::{Mark, series_colour};
 use super::{FigureError, FigureInput, FigureRow};
 use plotters::prelude::*;
 
@@ -178,33 +178,26 @@ pub fn render(input: &FigureInput, title: &str) -> Result<String, FigureError> {
             .chain(reference.iter().map(|r| r.y)),
     );
     let guarantee_desc = format!("v1(x0), {}", input.scene.cost);
-    render_svg((900, 960), |root| {
-        let (plot, legend_area) = with_legend(root, &legend);
-        let (upper, lower) = plot.split_vertically(plot.dim_in_pixel().1 / 2);
-        draw_panel(
-            &upper,
-            Panel {
-                title: Some(title),
-                x: x(),
-                y: y_guarantee.clone(),
-                x_desc: "samples per (cell, input) N",
-                y_desc: &guarantee_desc,
-                series: &guarantees,
-                references: &reference,
-            },
-        )?;
-        draw_panel(
-            &lower,
-            Panel {
-                title: None,
-                x: x(),
-                y: 0.0..105.0,
-                x_desc: "samples per (cell, input) N",
-                y_desc: "share [%]",
-                series: &shares,
-                references: &[],
-            },
-        )?;
-        draw_legend(&legend_area, &legend)
-    })
+    two_panels(
+        (900, 960),
+        &legend,
+        Panel {
+            title: Some(title),
+            x: x(),
+            y: y_guarantee.clone(),
+            x_desc: "samples per (cell, input) N",
+            y_desc: &guarantee_desc,
+            series: &guarantees,
+            references: &reference,
+        },
+        Panel {
+            title: None,
+            x: x(),
+            y: 0.0..105.0,
+            x_desc: "samples per (cell, input) N",
+            y_desc: "share [%]",
+            series: &shares,
+            references: &[],
+        },
+    )
 }

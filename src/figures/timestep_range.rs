@@ -3,8 +3,8 @@
 //! `render_stutter`: per timestep, the share of (cell, action) pairs with a self-loop and the
 //! mean number of successors, the paper's explanation of the trade-off.
 
-use super::panel::{Marker, Panel, Reference, Series, draw_panel, padded, upper_range};
-use super::style::{Mark, TARGET, draw_legend, render_svg, series_colour, with_legend};
+use super::panel::{Marker, Panel, Reference, Series, padded, two_panels, upper_range};
+use super::style::{Mark, TARGET, series_colour};
 use super::{FigureError, FigureInput, FigureRow};
 
 /// A multi-timestep row as a legend reads it.
@@ -104,35 +104,28 @@ pub fn render_range(input: &FigureInput, title: &str) -> Result<String, FigureEr
         "infeasible: no controller from the initial set".into(),
     ));
     let guarantee_desc = format!("guarantee v1(x0), {}", input.scene.cost);
-    render_svg((900, 900), |root| {
-        let (plot, legend_area) = with_legend(root, &legend);
-        let (upper, lower) = plot.split_vertically(plot.dim_in_pixel().1 / 2);
-        draw_panel(
-            &upper,
-            Panel {
-                title: Some(title),
-                x: x.clone(),
-                y: 0.0..105.0,
-                x_desc: "timestep τ [s]",
-                y_desc: "controller domain [% of cells]",
-                series: &domain,
-                references: &domain_refs,
-            },
-        )?;
-        draw_panel(
-            &lower,
-            Panel {
-                title: None,
-                x: x.clone(),
-                y: y_guarantee.clone(),
-                x_desc: "timestep τ [s]",
-                y_desc: &guarantee_desc,
-                series: &guarantee,
-                references: &guarantee_refs,
-            },
-        )?;
-        draw_legend(&legend_area, &legend)
-    })
+    two_panels(
+        (900, 900),
+        &legend,
+        Panel {
+            title: Some(title),
+            x: x.clone(),
+            y: 0.0..105.0,
+            x_desc: "timestep τ [s]",
+            y_desc: "controller domain [% of cells]",
+            series: &domain,
+            references: &domain_refs,
+        },
+        Panel {
+            title: None,
+            x: x.clone(),
+            y: y_guarantee.clone(),
+            x_desc: "timestep τ [s]",
+            y_desc: &guarantee_desc,
+            series: &guarantee,
+            references: &guarantee_refs,
+        },
+    )
 }
 
 /// `(timestep, self-loop share in %, mean successors)` of each timestep of a row, over its
@@ -194,33 +187,26 @@ pub fn render_stutter(input: &FigureInput, title: &str) -> Result<String, Figure
             format!("per timestep of {}", multi_label(row)),
         ));
     }
-    render_svg((900, 900), |root| {
-        let (plot, legend_area) = with_legend(root, &legend);
-        let (upper, lower) = plot.split_vertically(plot.dim_in_pixel().1 / 2);
-        draw_panel(
-            &upper,
-            Panel {
-                title: Some(title),
-                x: x.clone(),
-                y: 0.0..105.0,
-                x_desc: "timestep τ [s]",
-                y_desc: "pairs with a self-loop [%]",
-                series: &loops,
-                references: &[],
-            },
-        )?;
-        draw_panel(
-            &lower,
-            Panel {
-                title: None,
-                x: x.clone(),
-                y: upper_range(all().map(|p| p.2)),
-                x_desc: "timestep τ [s]",
-                y_desc: "mean successors per pair [cells]",
-                series: &spread,
-                references: &[],
-            },
-        )?;
-        draw_legend(&legend_area, &legend)
-    })
+    two_panels(
+        (900, 900),
+        &legend,
+        Panel {
+            title: Some(title),
+            x: x.clone(),
+            y: 0.0..105.0,
+            x_desc: "timestep τ [s]",
+            y_desc: "pairs with a self-loop [%]",
+            series: &loops,
+            references: &[],
+        },
+        Panel {
+            title: None,
+            x: x.clone(),
+            y: upper_range(all().map(|p| p.2)),
+            x_desc: "timestep τ [s]",
+            y_desc: "mean successors per pair [cells]",
+            series: &spread,
+            references: &[],
+        },
+    )
 }

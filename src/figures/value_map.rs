@@ -1,9 +1,10 @@
 //! Paper Fig. 2: the value function over a 2-D state grid, the target and initial sets, and
 //! a closed-loop trajectory with one arrow per step coloured by its timestep.
 
+use super::plane::{corners, draw_run, plane_chart};
 use super::style::{
     Area, FONT, INITIAL, LABEL_SIZE, Mark, NEUTRAL, PATH, TARGET, TICK_SIZE, TITLE_SIZE,
-    draw_arrow, draw_legend, fail, render_svg, tick, timestep_colour, viridis, with_legend,
+    draw_legend, fail, render_svg, tick, timestep_colour, viridis, with_legend,
 };
 use super::{FigureError, FigureRow, Rect, Scene, ValueGrid};
 use plotters::prelude::*;
@@ -99,10 +100,7 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
 }
 
 fn outline(r: &Rect, colour: RGBColor) -> Rectangle<(f64, f64)> {
-    Rectangle::new(
-        [(r.lower[0], r.lower[1]), (r.upper[0], r.upper[1])],
-        colour.stroke_width(3),
-    )
+    Rectangle::new(corners(r), colour.stroke_width(3))
 }
 
 fn draw_map(
@@ -113,25 +111,7 @@ fn draw_map(
     max: f64,
     title: &str,
 ) -> Result<(), FigureError> {
-    let d = &scene.domain;
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, (FONT, TITLE_SIZE))
-        .margin(12)
-        .x_label_area_size(50)
-        .y_label_area_size(60)
-        .build_cartesian_2d(d.lower[0]..d.upper[0], d.lower[1]..d.upper[1])
-        .map_err(fail)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(scene.axes[0].as_str())
-        .y_desc(scene.axes[1].as_str())
-        .label_style((FONT, TICK_SIZE))
-        .axis_desc_style((FONT, LABEL_SIZE))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()
-        .map_err(fail)?;
+    let mut chart = plane_chart(area, scene, title, false)?;
     let x = |i: usize| grid.lower[0] + i as f64 * grid.cell_size[0];
     let y = |j: usize| grid.lower[1] + j as f64 * grid.cell_size[1];
     chart
@@ -146,31 +126,10 @@ fn draw_map(
     chart
         .draw_series(std::iter::once(outline(&scene.initial, INITIAL)))
         .map_err(fail)?;
-    let Some(run) = row.initial_run() else {
-        return Ok(());
-    };
-    // The fine path (where the pendulum went between samples), then one arrow per step.
-    let mut path = Vec::new();
-    for step in &run.trajectory {
-        path.push((step.state[0], step.state[1]));
-        path.extend(step.path.iter().map(|p| (p[0], p[1])));
+    match row.initial_run() {
+        Some(run) => draw_run(area, &mut chart, row, run),
+        None => Ok(()),
     }
-    chart
-        .draw_series(std::iter::once(PathElement::new(
-            path,
-            PATH.stroke_width(1),
-        )))
-        .map_err(fail)?;
-    for pair in run.trajectory.windows(2) {
-        let (a, b) = (&pair[0], &pair[1]);
-        draw_arrow(
-            area,
-            chart.backend_coord(&(a.state[0], a.state[1])),
-            chart.backend_coord(&(b.state[0], b.state[1])),
-            timestep_colour(row.timestep_index(a.timestep)),
-        )?;
-    }
-    Ok(())
 }
 
 fn draw_colour_bar(area: &Area, max: f64, label: &str) -> Result<(), FigureError> {
