@@ -364,6 +364,8 @@ fn bench(json: Option<PathBuf>, out: &Path, targets: Option<Vec<String>>) -> Res
     }
     let exe = std::env::current_exe().context("cannot find this executable")?;
     let started = tempo::experiment::provenance::now_utc();
+    let commit = tempo::experiment::provenance::git_commit(Path::new("."), out)
+        .unwrap_or_else(|| "unknown".into());
     let mut measurements: Vec<Measurement> = Vec::new();
     let mut scaling = Vec::new();
     for t in &targets {
@@ -427,8 +429,7 @@ fn bench(json: Option<PathBuf>, out: &Path, targets: Option<Vec<String>>) -> Res
             rayon::current_num_threads(),
             machine.memory_bytes as f64 / 1073741824.0,
             env!("CARGO_PKG_VERSION"),
-            tempo::experiment::provenance::git_commit(Path::new("."))
-                .unwrap_or_else(|| "unknown".into())
+            commit
         );
         md += &render_markdown(&measurements);
         if !scaling.is_empty() {

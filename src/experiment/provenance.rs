@@ -43,9 +43,10 @@ pub fn meminfo(key: &str) -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// The commit of the working tree, with `-dirty` when it has uncommitted changes; `None`
-/// outside a git checkout.
-pub fn git_commit(dir: &Path) -> Option<String> {
+/// The commit of the working tree, with `-dirty` when it has uncommitted changes outside
+/// `results` (the folder a run writes to, whose tracked files the run itself rewrites);
+/// `None` outside a git checkout.
+pub fn git_commit(dir: &Path, results: &Path) -> Option<String> {
     let run = |args: &[&str]| {
         std::process::Command::new("git")
             .args(args)
@@ -56,8 +57,24 @@ pub fn git_commit(dir: &Path) -> Option<String> {
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
     let commit = run(&["rev-parse", "HEAD"])?;
-    let dirty =
-        run(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    // From the top of the worktree, so that `.` is all of it.
+    let top = run(&["rev-parse", "--show-toplevel"])?;
+    let exclude = std::fs::canonicalize(results)
+        .ok()
+        .filter(|r| r.starts_with(&top))
+        .map(|r| format!(":(exclude){}", r.display()));
+    let mut status = vec!["status", "--porcelain", "--untracked-files=no", "--", "."];
+    if let Some(e) = &exclude {
+        status.push(e);
+    }
+    // A status that cannot be read is not evidence of a clean tree.
+    let dirty = std::process::Command::new("git")
+        .args(&status)
+        .current_dir(&top)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .is_none_or(|o| !o.stdout.is_empty());
     Some(if dirty {
         format!("{commit}-dirty")
     } else {
@@ -135,5 +152,38 @@ mod tests {
         assert_eq!(rfc3339(0), "1970-01-01T00:00:00Z");
         assert_eq!(rfc3339(951_782_400), "2000-02-29T00:00:00Z");
         assert_eq!(rfc3339(1_797_120_000 + 3_723), "2026-12-13T01:02:03Z");
+    }
+
+    #[test]
+    fn a_run_rewriting_its_own_results_does_not_make_the_tree_dirty() {
+        let dir = std::env::temp_dir().join(format!("tempo-git-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("results")).unwrap();
+        std::fs::create_dir_all(dir.join("experiments")).unwrap();
+        let git = |args: &[&str]| {
+            std::process::Command::new("git")
+                .args(["-c", "user.name=t", "-c", "user.email=t@t"])
+                .args(args)
+                .current_dir(&dir)
+                .output()
+                .unwrap()
+        };
+        std::fs::write(dir.join("experiments/a.toml"), "a").unwrap();
+        std::fs::write(dir.join("results/rows.csv"), "1").unwrap();
+        git(&["init", "-q"]);
+        git(&["add", "."]);
+        git(&["commit", "-q", "-m", "x"]);
+        let experiments = dir.join("experiments");
+        let results = dir.join("results");
+        let clean = git_commit(&experiments, &results).unwrap();
+        assert!(!clean.ends_with("-dirty"), "{clean}");
+        std::fs::write(dir.join("results/rows.csv"), "2").unwrap();
+        assert_eq!(git_commit(&experiments, &results).unwrap(), clean);
+        std::fs::write(dir.join("experiments/a.toml"), "b").unwrap();
+        assert_eq!(
+            git_commit(&experiments, &results).unwrap(),
+            format!("{clean}-dirty")
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -439,7 +439,10 @@ where
             .collect(),
     };
     let machine = Machine::this();
-    let commit = git_commit(exp.file.parent().unwrap_or(std::path::Path::new(".")));
+    let commit = git_commit(
+        exp.file.parent().unwrap_or(std::path::Path::new(".")),
+        &options.out_dir,
+    );
     for (index, plan) in problem.rows.iter().enumerate() {
         let key = row_key(exp, &problem, plan, options.quick);
         let row = if let Some(done) = previous.iter().find(|f| f.key == key) {
