@@ -1,0 +1,68 @@
+//! The benchmark harness: its problems load, the measured code paths run,
+//! and the table says met or not met from the numbers, not from anything else.
+
+use tempo::bench::{
+    Measurement, SCALING_CELLS, build_row, render_markdown, run_target, scaled_vehicle, solve_time,
+    vehicle_closed_loop, vehicle_problem,
+};
+use tempo::simulate::Starts;
+use tempo::system::Vehicle;
+
+#[test]
+fn the_reference_problem_is_the_one_issue_7_names() {
+    let problem = vehicle_problem(false).unwrap();
+    let grid = problem.grid();
+    assert_eq!(grid.counts(), &[51, 51, 35]);
+    assert_eq!(grid.num_cells(), 91_035);
+    let actions = problem.actions(&problem.rows[0]);
+    assert_eq!(actions.len(), 49);
+    assert!(actions.inputs()[0].iter().all(|u| (u + 0.9).abs() < 1e-12));
+    assert_eq!(problem.rows[0].timesteps, vec![0.3]);
+    assert_eq!(problem.spec.obstacles.len(), 15);
+    let temporal = problem.actions(&problem.rows[1]);
+    assert_eq!(temporal.len(), 48);
+    // The scaling grids have about the cells they are named for.
+    for cells in SCALING_CELLS {
+        let n = scaled_vehicle(cells).unwrap().grid().num_cells() as f64;
+        assert!((n / cells - 1.0).abs() < 0.1, "{n} for {cells}");
+    }
+}
+
+#[test]
+fn the_measured_paths_run_and_the_reference_controller_reaches_the_target() {
+    let problem = vehicle_problem(false).unwrap();
+    let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
+    assert!(abs.num_transitions() > 0);
+    let (spec, solution) = solve_time(&problem, &grid, &actions, &abs);
+    assert!(
+        solution.guarantee(&spec).is_some(),
+        "the classic problem is feasible"
+    );
+    let closed_loop = vehicle_closed_loop(&problem, &grid, &actions, &abs, &solution, 0.03);
+    let mc = closed_loop.monte_carlo(Starts::Domain, 50, 1);
+    let steps: u64 = mc.steps_per_timestep.iter().sum();
+    assert_eq!(mc.runs, 50);
+    assert!(steps > 0, "runs from the domain take steps");
+    assert_eq!(
+        mc.failures(),
+        0,
+        "a sound controller on its own abstraction"
+    );
+}
+
+#[test]
+fn met_follows_the_numbers_and_unknown_targets_are_refused() {
+    let m = |measured, limit, met| Measurement {
+        target: "t".into(),
+        measured,
+        limit,
+        unit: "s".into(),
+        met,
+        note: String::new(),
+    };
+    let table = render_markdown(&[m(0.3, 0.25, false), m(0.2, 0.25, true)]);
+    assert!(table.contains("| t | 0.3 | 0.25 | s | **no** |"), "{table}");
+    assert!(table.contains("| t | 0.2 | 0.25 | s | yes |"), "{table}");
+    let err = run_target("fastest").unwrap_err().to_string();
+    assert!(err.contains("unknown benchmark target `fastest`"), "{err}");
+}
