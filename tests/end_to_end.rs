@@ -44,6 +44,17 @@ input_step = [1.5]
 paper = 12.5
 "#;
 
+/// A run of every row into `out`, without progress bars.
+fn run_options(out: PathBuf, rows: Option<Vec<usize>>, resume: bool) -> RunOptions {
+    RunOptions {
+        quick: false,
+        out_dir: out,
+        show_progress: false,
+        rows,
+        resume,
+    }
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tempo-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -76,13 +87,7 @@ fn an_experiment_writes_one_csv_line_per_row_with_the_documented_columns() {
     let file = dir.join("small.toml");
     std::fs::write(&file, SMALL).unwrap();
     let exp = Experiment::load(&file).unwrap();
-    let options = RunOptions {
-        quick: false,
-        out_dir: dir.join("results"),
-        show_progress: false,
-        rows: None,
-        resume: false,
-    };
+    let options = run_options(dir.join("results"), None, false);
     let rows = run_experiment(&exp, &options).unwrap().rows;
     assert_eq!(rows.len(), 2);
     let csv = std::fs::read_to_string(dir.join("results/small/rows.csv")).unwrap();
@@ -229,13 +234,7 @@ fn tables_and_provenance_are_written_beside_the_rows() {
     let file = dir.join("small.toml");
     std::fs::write(&file, SMALL).unwrap();
     let exp = Experiment::load(&file).unwrap();
-    let options = RunOptions {
-        quick: false,
-        out_dir: dir.join("results"),
-        show_progress: false,
-        rows: Some(vec![2]),
-        resume: false,
-    };
+    let options = run_options(dir.join("results"), Some(vec![2]), false);
     let rows = run_experiment(&exp, &options).unwrap().rows;
     assert_eq!(rows.len(), 1, "--rows keeps only row 2");
     let out = dir.join("results/small");
@@ -315,12 +314,8 @@ fn resume_keeps_finished_rows_and_runs_the_rest_identically() {
     let file = dir.join("small.toml");
     std::fs::write(&file, SMALL).unwrap();
     let exp = Experiment::load(&file).unwrap();
-    let options = |out: &str, rows: Option<Vec<usize>>, resume: bool| RunOptions {
-        quick: false,
-        out_dir: dir.join(out),
-        show_progress: false,
-        rows,
-        resume,
+    let options = |out: &str, rows: Option<Vec<usize>>, resume: bool| {
+        run_options(dir.join(out), rows, resume)
     };
     let fresh = run_experiment(&exp, &options("fresh", None, false))
         .unwrap()
@@ -388,13 +383,7 @@ fn figures_are_drawn_once_the_rows_are_done_and_redrawn_byte_for_byte() {
         .replace("timesteps = [0.1, 0.2]", "timesteps = [0.15, 0.25]");
     std::fs::write(&file, format!("{small}{SMALL_FIGURES}")).unwrap();
     let exp = Experiment::load(&file).unwrap();
-    let options = RunOptions {
-        quick: false,
-        out_dir: dir.join("results"),
-        show_progress: false,
-        rows: None,
-        resume: false,
-    };
+    let options = run_options(dir.join("results"), None, false);
     let output = run_experiment(&exp, &options).unwrap();
     assert!(
         output.rows[1].guarantee.is_some(),

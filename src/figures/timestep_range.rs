@@ -6,6 +6,27 @@
 use super::panel::{Marker, Panel, Reference, Series, padded, two_panels, upper_range};
 use super::style::{Mark, TARGET, series_colour};
 use super::{FigureError, FigureInput, FigureRow};
+use std::ops::Range;
+
+/// A panel plotted against the timestep.
+fn tau_panel<'a>(
+    title: Option<&'a str>,
+    x: Range<f64>,
+    y: Range<f64>,
+    y_desc: &'a str,
+    series: &'a [Series],
+    references: &'a [Reference],
+) -> Panel<'a, Range<f64>> {
+    Panel {
+        title,
+        x,
+        y,
+        x_desc: "timestep τ [s]",
+        y_desc,
+        series,
+        references,
+    }
+}
 
 /// A multi-timestep row as a legend reads it.
 fn multi_label(row: &FigureRow) -> String {
@@ -107,24 +128,22 @@ pub fn render_range(input: &FigureInput, title: &str) -> Result<String, FigureEr
     two_panels(
         (900, 900),
         &legend,
-        Panel {
-            title: Some(title),
-            x: x.clone(),
-            y: 0.0..105.0,
-            x_desc: "timestep τ [s]",
-            y_desc: "controller domain [% of cells]",
-            series: &domain,
-            references: &domain_refs,
-        },
-        Panel {
-            title: None,
-            x: x.clone(),
-            y: y_guarantee.clone(),
-            x_desc: "timestep τ [s]",
-            y_desc: &guarantee_desc,
-            series: &guarantee,
-            references: &guarantee_refs,
-        },
+        tau_panel(
+            Some(title),
+            x.clone(),
+            0.0..105.0,
+            "controller domain [% of cells]",
+            &domain,
+            &domain_refs,
+        ),
+        tau_panel(
+            None,
+            x.clone(),
+            y_guarantee.clone(),
+            &guarantee_desc,
+            &guarantee,
+            &guarantee_refs,
+        ),
     )
 }
 
@@ -190,23 +209,21 @@ pub fn render_stutter(input: &FigureInput, title: &str) -> Result<String, Figure
     two_panels(
         (900, 900),
         &legend,
-        Panel {
-            title: Some(title),
-            x: x.clone(),
-            y: 0.0..105.0,
-            x_desc: "timestep τ [s]",
-            y_desc: "pairs with a self-loop [%]",
-            series: &loops,
-            references: &[],
-        },
-        Panel {
-            title: None,
-            x: x.clone(),
-            y: upper_range(all().map(|p| p.2)),
-            x_desc: "timestep τ [s]",
-            y_desc: "mean successors per pair [cells]",
-            series: &spread,
-            references: &[],
-        },
+        tau_panel(
+            Some(title),
+            x.clone(),
+            0.0..105.0,
+            "pairs with a self-loop [%]",
+            &loops,
+            &[],
+        ),
+        tau_panel(
+            None,
+            x.clone(),
+            upper_range(all().map(|p| p.2)),
+            "mean successors per pair [cells]",
+            &spread,
+            &[],
+        ),
     )
 }
