@@ -160,6 +160,21 @@ impl MonteCarlo {
     pub fn failures(&self) -> u64 {
         self.runs - self.reached
     }
+
+    /// Runs per failure class, then the inter-sample crossings, in the order every table
+    /// lists them: obstacle, left the box, undefined, unpredicted, over the bound, step
+    /// limit, inter-sample.
+    pub fn class_counts(&self) -> [u64; 7] {
+        [
+            self.obstacle,
+            self.left_domain,
+            self.undefined,
+            self.unpredicted,
+            self.over_bound,
+            self.step_limit,
+            self.intersample,
+        ]
+    }
 }
 
 impl<S, const N: usize, const M: usize> ClosedLoop<'_, S, N, M>

@@ -153,22 +153,19 @@ fn mc_fields(mc: Option<&MonteCarlo>) -> Vec<String> {
     let Some(m) = mc else {
         return vec![String::new(); MC_COLUMNS];
     };
-    vec![
+    let mut fields = vec![
         m.runs.to_string(),
         format!("{:.6}", m.success()),
         format!("{:.6}", m.success_interval.0),
         format!("{:.6}", m.success_interval.1),
-        m.obstacle.to_string(),
-        m.left_domain.to_string(),
-        m.undefined.to_string(),
-        m.unpredicted.to_string(),
-        m.over_bound.to_string(),
-        m.step_limit.to_string(),
-        m.intersample.to_string(),
+    ];
+    fields.extend(m.class_counts().map(|n| n.to_string()));
+    fields.extend([
         format!("{:.6}", m.mean_cost),
         format!("{:.6}", m.max_cost),
         format!("{:.6}", m.max_ratio),
-    ]
+    ]);
+    fields
 }
 
 fn join(values: &[f64]) -> String {
@@ -500,25 +497,23 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
             });
             let mut line = vec![r.row.clone(), render_guarantee(r.guarantee), escaping];
             match &r.mc {
-                Some(m) => line.extend([
-                    m.runs.to_string(),
-                    format!(
-                        "{:.4} [{:.4}, {:.4}]",
-                        m.success(),
-                        m.success_interval.0,
-                        m.success_interval.1
-                    ),
-                    m.obstacle.to_string(),
-                    m.left_domain.to_string(),
-                    m.undefined.to_string(),
-                    m.unpredicted.to_string(),
-                    m.over_bound.to_string(),
-                    m.step_limit.to_string(),
-                    m.intersample.to_string(),
-                    format!("{:.2}", m.mean_cost),
-                    format!("{:.2}", m.max_cost),
-                    format!("{:.3}", m.max_ratio),
-                ]),
+                Some(m) => {
+                    line.extend([
+                        m.runs.to_string(),
+                        format!(
+                            "{:.4} [{:.4}, {:.4}]",
+                            m.success(),
+                            m.success_interval.0,
+                            m.success_interval.1
+                        ),
+                    ]);
+                    line.extend(m.class_counts().map(|n| n.to_string()));
+                    line.extend([
+                        format!("{:.2}", m.mean_cost),
+                        format!("{:.2}", m.max_cost),
+                        format!("{:.3}", m.max_ratio),
+                    ]);
+                }
                 None => line.extend(std::iter::repeat_n("-".to_string(), 12)),
             }
             match &r.stress {
