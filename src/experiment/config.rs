@@ -83,6 +83,11 @@ impl FigureKind {
         }
     }
 
+    /// Whether the figure reads its row's exported controller.
+    pub fn reads_controller(self) -> bool {
+        matches!(self, FigureKind::ValueMap | FigureKind::TimestepUsage)
+    }
+
     /// Whether the figure shows one row (and so needs `row`).
     pub fn shows_one_row(self) -> bool {
         matches!(

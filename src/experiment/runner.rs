@@ -357,6 +357,14 @@ fn draw_figures<const N: usize, const M: usize>(
     if exp.config.figures.is_empty() {
         return Ok(Vec::new());
     }
+    // Controller files are read only for the rows a figure reads them of: a sweep of 17
+    // rows draws from rows.jsonl alone.
+    let reads_controller = |label: &str| {
+        exp.config
+            .figures
+            .iter()
+            .any(|f| f.kind.reads_controller() && f.row.as_deref() == Some(label))
+    };
     let input = FigureInput {
         scene: scene(exp, problem),
         rows: finished
@@ -364,7 +372,9 @@ fn draw_figures<const N: usize, const M: usize>(
             .map(|f| FigureRow {
                 result: &f.result,
                 runs: &f.runs,
-                controller: controller_data::<N, M>(dir, &f.result),
+                controller: reads_controller(&f.result.row)
+                    .then(|| controller_data::<N, M>(dir, &f.result))
+                    .flatten(),
             })
             .collect(),
         quick,
