@@ -47,18 +47,19 @@ pub fn meminfo(key: &str) -> Option<u64> {
 /// `results` (the folder a run writes to, whose tracked files the run itself rewrites);
 /// `None` outside a git checkout.
 pub fn git_commit(dir: &Path, results: &Path) -> Option<String> {
-    let run = |args: &[&str]| {
+    // The trimmed output of a git command run in `cwd`; `None` if it fails.
+    let run = |cwd: &Path, args: &[&str]| {
         std::process::Command::new("git")
             .args(args)
-            .current_dir(dir)
+            .current_dir(cwd)
             .output()
             .ok()
             .filter(|o| o.status.success())
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
     };
-    let commit = run(&["rev-parse", "HEAD"])?;
+    let commit = run(dir, &["rev-parse", "HEAD"])?;
     // From the top of the worktree, so that `.` is all of it.
-    let top = run(&["rev-parse", "--show-toplevel"])?;
+    let top = run(dir, &["rev-parse", "--show-toplevel"])?;
     let exclude = std::fs::canonicalize(results)
         .ok()
         .filter(|r| r.starts_with(&top))
@@ -68,13 +69,7 @@ pub fn git_commit(dir: &Path, results: &Path) -> Option<String> {
         status.push(e);
     }
     // A status that cannot be read is not evidence of a clean tree.
-    let dirty = std::process::Command::new("git")
-        .args(&status)
-        .current_dir(&top)
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .is_none_or(|o| !o.stdout.is_empty());
+    let dirty = run(Path::new(&top), &status).is_none_or(|s| !s.is_empty());
     Some(if dirty {
         format!("{commit}-dirty")
     } else {
