@@ -12,7 +12,7 @@ use crate::experiment::runner::estimate_row_bytes;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
 use crate::simulate::{ClosedLoop, SimulationOptions, Starts};
-use crate::spec::AbstractSpec;
+use crate::spec::{AbstractSpec, BetweenSamples};
 use crate::synthesis::{Solution, SynthesisOptions, worst_case_value};
 use crate::system::{ControlSystem, Pendulum, Vehicle};
 use rayon::prelude::*;
@@ -55,8 +55,9 @@ impl Measurement {
 }
 
 /// The targets, in the order `tempo bench` runs them.
-pub const TARGETS: [&str; 6] = [
+pub const TARGETS: [&str; 7] = [
     "reference",
+    "avoid",
     "temporal",
     "sampled",
     "pendulum",
@@ -134,13 +135,55 @@ pub fn build_row<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
+    build_row_under(system, problem, row, problem.rows[row].between_samples)
+}
+
+/// The growth-bound abstraction of a row under a given between-samples specification, as
+/// the runner builds it.
+pub fn build_row_under<S, const N: usize, const M: usize>(
+    system: &S,
+    problem: &Problem<N, M>,
+    row: usize,
+    between: BetweenSamples,
+) -> Result<(Grid<N>, ActionSet<M>, Abstraction), BenchError>
+where
+    S: ControlSystem<N, M>,
+{
     let plan = &problem.rows[row];
     let grid = problem.grid();
     let actions = problem.actions(plan);
+    let safe = (between == BetweenSamples::Avoid).then(|| problem.spec.safe_set(problem.domain));
     let abs = GrowthBound::new(plan.max_substep)
-        .build(system, &grid, &actions, &|_| {})
+        .build_within(system, &grid, &actions, safe.as_ref(), &|_| {})
         .map_err(|e| BenchError::Build("growth-bound", e.to_string()))?;
     Ok((grid, actions, abs))
+}
+
+/// The growth-bound build under `avoid` (the reach tube checked against the obstacles at
+/// every substep) against the same build under `ignore`, in one process.
+fn avoid_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let (ignore_s, ignore) = best_of(3, || {
+        build_row_under(&Vehicle, &problem, 0, BetweenSamples::Ignore)
+    });
+    let ignore = ignore?.2;
+    let (avoid_s, avoid) = best_of(3, || {
+        build_row_under(&Vehicle, &problem, 0, BetweenSamples::Avoid)
+    });
+    let avoid = avoid?.2;
+    let available = |a: &Abstraction| a.stats().available_pairs;
+    Ok(vec![Measurement::at_most(
+        "reference: growth-bound build under avoid / under ignore",
+        avoid_s / ignore_s,
+        1.5,
+        "x",
+        format!(
+            "best of 3 each: avoid {avoid_s:.3} s, ignore {ignore_s:.3} s; available pairs \
+             {} under avoid, {} under ignore",
+            available(&avoid),
+            available(&ignore)
+        ),
+    )])
 }
 
 /// The time-optimal reach-avoid solution on a vehicle abstraction, as the runner solves it.
@@ -329,6 +372,7 @@ pub fn vehicle_closed_loop<'a>(
         options: SimulationOptions {
             substep,
             max_steps: problem.simulation.max_steps,
+            between_samples: problem.rows[0].between_samples,
         },
     }
 }
@@ -357,6 +401,7 @@ fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
             options: SimulationOptions {
                 substep,
                 max_steps: sim.max_steps,
+                between_samples: plan.between_samples,
             },
             ..base
         };
@@ -490,6 +535,7 @@ pub struct TargetReport {
 pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
     let measurements = match name {
         "reference" => growth_bound_target("reference", 0, 1.0)?,
+        "avoid" => avoid_target()?,
         "temporal" => growth_bound_target("temporal {0.2, 0.5, 0.8} x 16", 1, 1.2)?,
         "sampled" => sampled_target()?,
         "pendulum" => pendulum_target()?,

@@ -72,6 +72,68 @@ impl Schedule {
         self.segments.iter().map(|s| u64::from(s.1)).sum()
     }
 
+    /// The length of every substep of one pass, in time order.
+    pub fn substeps(&self) -> impl Iterator<Item = f64> + '_ {
+        self.segments
+            .iter()
+            .flat_map(|&(h, steps)| std::iter::repeat_n(h, steps as usize))
+    }
+
+    /// The time of every substep's end, in time order: the first segment's `i h` are
+    /// products, not running sums, so each timestep is reached exactly.
+    pub fn substep_times(&self) -> Vec<f64> {
+        let mut times = Vec::with_capacity(self.steps() as usize);
+        let mut start = 0.0;
+        for &(h, steps) in &self.segments {
+            for i in 1..=steps {
+                times.push(if i == steps {
+                    start + h * f64::from(steps)
+                } else {
+                    start + h * f64::from(i)
+                });
+            }
+            start += h * f64::from(steps);
+        }
+        times
+    }
+
+    /// For each timestep (caller's order), the number of substeps of the pass that end at or
+    /// before it.
+    pub fn substeps_to_timestep(&self) -> Vec<usize> {
+        let mut out = vec![0; self.len()];
+        let mut taken = 0;
+        for (segment, &(_, steps)) in self.segments.iter().enumerate() {
+            taken += steps as usize;
+            out[self.snapshot_of_segment[segment]] = taken;
+        }
+        out
+    }
+
+    /// The state after every substep of one pass from `x0`, `x0` first (`steps() + 1`
+    /// states), written to `states`; also the state at every timestep to `snapshots`, bit for
+    /// bit as [`Schedule::flow`] computes it.
+    pub fn flow_dense<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        x0: &State<N>,
+        states: &mut Vec<State<N>>,
+        snapshots: &mut [State<N>],
+    ) where
+        S: ControlSystem<N, M>,
+    {
+        states.clear();
+        states.push(*x0);
+        let mut x = *x0;
+        for (segment, &(h, steps)) in self.segments.iter().enumerate() {
+            for _ in 0..steps {
+                x = rk4_step(system, terms, &x, h);
+                states.push(x);
+            }
+            snapshots[self.snapshot_of_segment[segment]] = x;
+        }
+    }
+
     /// Integrates `xdot = f(x, u)` from `x0` with constant input terms, writing the state at
     /// timestep `k` (in the caller's order) to `out[k]`.
     pub fn flow<S, const N: usize, const M: usize>(
@@ -125,13 +187,16 @@ impl Schedule {
             increments: Vec::with_capacity(self.steps() as usize),
             segment_ends: Vec::with_capacity(self.len()),
             snapshots: vec![[0.0; N]; self.len()],
+            states: Vec::with_capacity(self.steps() as usize + 1),
         };
         let mut x = *x0;
+        trace.states.push(x);
         for (segment, &(h, steps)) in self.segments.iter().enumerate() {
             for _ in 0..steps {
                 let increment = rk4_increment(system, terms, &x, h);
                 x = std::array::from_fn(|i| x[i] + increment[i]);
                 trace.increments.push(increment);
+                trace.states.push(x);
             }
             let timestep = self.snapshot_of_segment[segment];
             trace.segment_ends.push((trace.increments.len(), timestep));
@@ -215,9 +280,16 @@ pub struct Trace<const N: usize> {
     segment_ends: Vec<(usize, usize)>,
     /// The traced state at each timestep (caller's order).
     snapshots: Vec<State<N>>,
+    /// The traced state after every substep, the start first.
+    states: Vec<State<N>>,
 }
 
 impl<const N: usize> Trace<N> {
+    /// The traced pass's state after every substep, its start first.
+    pub fn states(&self) -> &[State<N>] {
+        &self.states
+    }
+
     /// The states at every timestep (caller's order) of the pass from `x0`, which must agree
     /// with the traced start outside the `invariant` dimensions.
     pub fn replay(&self, x0: &State<N>, invariant: &[bool; N], out: &mut [State<N>]) {

@@ -2,7 +2,7 @@
 //!
 //! The pipeline, one module per stage: a [`system`] and its growth bound, a [`grid`] over the
 //! state box, an [`abstraction`] whose actions are (input, timestep) pairs, a reach-avoid
-//! [`spec`] and a [`cost`], the worst-case [`synthesis`], and [`audit`]s that check soundness
+//! [`spec`] (with the [`safe_set`] that trajectories keep to between samples) and a [`cost`], the worst-case [`synthesis`], and [`audit`]s that check soundness
 //! by sampling. [`experiment`] runs the rows of an experiment file.
 
 pub mod abstraction;
@@ -14,6 +14,7 @@ pub mod figures;
 pub mod geometry;
 pub mod grid;
 pub mod integrate;
+pub mod safe_set;
 pub mod simulate;
 pub mod spec;
 pub mod stats;

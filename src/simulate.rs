@@ -14,11 +14,12 @@ use crate::audit::{Witness, WitnessSource};
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::rk4_step;
-use crate::spec::ReachAvoid;
+use crate::spec::{BetweenSamples, ReachAvoid};
 use crate::stats::clopper_pearson;
 use crate::system::{ControlSystem, State};
-use rand::SeedableRng;
 use rand::rngs::Xoshiro256PlusPlus;
+use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 
 /// How one closed-loop run ended. Runs stop at the first failure.
@@ -39,6 +40,9 @@ pub enum Outcome {
     OverBound,
     /// Still running after the step limit.
     StepLimit,
+    /// Under `avoid`: met an obstacle or left the state box between two sampling instants
+    /// (at a fine step of the integrator).
+    BetweenSamples,
 }
 
 /// One sampling instant of a run: the state, then the input and timestep applied from it
@@ -86,6 +90,10 @@ pub struct SimulationOptions {
     /// RK4 substep of the concrete simulation [s].
     pub substep: f64,
     pub max_steps: u32,
+    /// `Avoid`: a fine step in an obstacle or out of the state box ends the run as a
+    /// failure. `Ignore`: obstacle crossings between samples are counted apart
+    /// (`intersample`) and the run goes on.
+    pub between_samples: BetweenSamples,
 }
 
 /// A concretized controller and everything needed to run it against the concrete system.
@@ -107,8 +115,9 @@ pub struct ClosedLoop<'a, S, const N: usize, const M: usize> {
 pub enum Starts {
     /// Uniformly in the initial set (exactly it when it is a point).
     Initial,
-    /// Uniformly in the cells of the controller's domain, round-robin over the cells, so
-    /// every cell is visited once the runs outnumber them.
+    /// Uniformly over the controller's domain: a uniform cell of the domain (drawn by each
+    /// run's own stream) when the runs are fewer than the cells, else the cells in a seeded
+    /// random order, cycled, so that every cell is visited; then a uniform point of the cell.
     Domain,
 }
 
@@ -125,8 +134,13 @@ pub struct MonteCarlo {
     pub unpredicted: u64,
     pub over_bound: u64,
     pub step_limit: u64,
-    /// Runs that entered an obstacle between sampling instants (counted apart: the
-    /// specification constrains sampling instants only).
+    /// Under `avoid`: runs that met an obstacle or left the state box between sampling
+    /// instants (a failure).
+    #[serde(default)]
+    pub between_samples: u64,
+    /// Runs that entered an obstacle between sampling instants: under `ignore` counted apart
+    /// (the specification constrains sampling instants only), under `avoid` included in
+    /// `between_samples`.
     pub intersample: u64,
     /// Over the runs that reached the target (within the bound or not).
     pub mean_cost: f64,
@@ -163,8 +177,8 @@ impl MonteCarlo {
 
     /// Runs per failure class, then the inter-sample crossings, in the order every table
     /// lists them: obstacle, left the box, undefined, unpredicted, over the bound, step
-    /// limit, inter-sample.
-    pub fn class_counts(&self) -> [u64; 7] {
+    /// limit, between samples (a failure under `avoid`), inter-sample.
+    pub fn class_counts(&self) -> [u64; 8] {
         [
             self.obstacle,
             self.left_domain,
@@ -172,6 +186,7 @@ impl MonteCarlo {
             self.unpredicted,
             self.over_bound,
             self.step_limit,
+            self.between_samples,
             self.intersample,
         ]
     }
@@ -257,16 +272,29 @@ where
             let keep_every = substeps.div_ceil(PATH_POINTS_PER_STEP);
             let mut path = Vec::new();
             let mut crossing = None;
+            let avoid = self.options.between_samples == BetweenSamples::Avoid;
+            let mut failed_between = false;
             for k in 0..substeps {
                 x = rk4_step(self.system, &terms, &x, h);
-                if k + 1 < substeps && self.in_obstacle(&x) {
+                let between = k + 1 < substeps;
+                if between && self.in_obstacle(&x) {
                     run.intersample = true;
                     if record && crossing.is_none() {
                         crossing = Some(x.to_vec());
                     }
+                    failed_between |= avoid;
                 }
-                if record && ((k + 1) % keep_every == 0 || k + 1 == substeps) {
+                if between && avoid && !self.grid.domain().contains_point(&x) {
+                    if record && crossing.is_none() {
+                        crossing = Some(x.to_vec());
+                    }
+                    failed_between = true;
+                }
+                if record && ((k + 1) % keep_every == 0 || k + 1 == substeps || failed_between) {
                     path.push(x.to_vec());
+                }
+                if failed_between {
+                    break;
                 }
             }
             run.cost += step_cost;
@@ -282,6 +310,11 @@ where
                     crossing,
                 });
             }
+            if failed_between {
+                run.outcome = Outcome::BetweenSamples;
+                push_final(&mut run, &x);
+                return run;
+            }
             if let Some(abs) = self.abstraction {
                 let reached = self.grid.cell_of(&x);
                 if let Some(next) = reached
@@ -296,6 +329,7 @@ where
                         start: start.to_vec(),
                         end: x.to_vec(),
                         reached,
+                        between_samples: None,
                     });
                     push_final(&mut run, &x);
                     return run;
@@ -304,8 +338,15 @@ where
         }
     }
 
-    /// The start state of run `k`.
-    fn start(&self, starts: Starts, domain: &[CellId], k: u64, seed: u64) -> Option<State<N>> {
+    /// The start state of run `k` of a batch of `runs`.
+    fn start(
+        &self,
+        starts: Starts,
+        domain: &[CellId],
+        runs: u64,
+        k: u64,
+        seed: u64,
+    ) -> Option<State<N>> {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(
             seed,
             CellId((k & 0xffff_ffff) as u32),
@@ -317,25 +358,45 @@ where
                 if domain.is_empty() {
                     return None;
                 }
-                self.grid
-                    .cell_box(domain[(k % domain.len() as u64) as usize])
+                let n = domain.len() as u64;
+                let cell = if runs < n {
+                    domain[rng.random_range(0..n) as usize]
+                } else {
+                    domain[(k % n) as usize]
+                };
+                self.grid.cell_box(cell)
             }
         };
         Some(crate::audit::sample_box(&mut rng, &b))
     }
 
-    fn domain(&self) -> Vec<CellId> {
-        (0..self.grid.num_cells() as u32)
+    /// The controller's domain in the order stress runs visit it: cell-id order, shuffled
+    /// by a stream of `seed` (so that with at least as many runs as cells, run `k` starts in
+    /// the `k mod |domain|`-th cell of a random order, not in the lowest ids).
+    fn domain(&self, seed: u64) -> Vec<CellId> {
+        let mut cells: Vec<CellId> = (0..self.grid.num_cells() as u32)
             .map(CellId)
             .filter(|c| self.controller[c.index()].is_some())
-            .collect()
+            .collect();
+        let mut rng =
+            Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, CellId(u32::MAX), usize::MAX));
+        cells.shuffle(&mut rng);
+        cells
     }
 
     /// Run `k` of [`ClosedLoop::monte_carlo`] with the same start state, recorded; `None`
     /// when there is nowhere to start (`Starts::Domain` with an empty domain).
-    pub fn recorded_run(&self, starts: Starts, k: u64, seed: u64) -> Option<Run> {
-        self.start(starts, &self.domain(), k, seed)
+    pub fn recorded_run(&self, starts: Starts, runs: u64, k: u64, seed: u64) -> Option<Run> {
+        self.start(starts, &self.domain(seed), runs, k, seed)
             .map(|x0| self.run(&x0, true))
+    }
+
+    /// The start states of a batch, for checking where runs start.
+    pub fn starts(&self, starts: Starts, runs: u64, seed: u64) -> Vec<State<N>> {
+        let domain = self.domain(seed);
+        (0..runs)
+            .filter_map(|k| self.start(starts, &domain, runs, k, seed))
+            .collect()
     }
 
     /// `runs` closed loops from seeded start states; the same result for any thread count.
@@ -351,12 +412,12 @@ where
         seed: u64,
         progress: Progress<'_>,
     ) -> MonteCarlo {
-        let domain = self.domain();
+        let domain = self.domain(seed);
         let results: Vec<Run> = (0..runs)
             .into_par_iter()
             .filter_map(|k| {
                 let run = self
-                    .start(starts, &domain, k, seed)
+                    .start(starts, &domain, runs, k, seed)
                     .map(|x0| self.run(&x0, false));
                 progress(1);
                 run
@@ -392,6 +453,7 @@ pub fn summarize(results: &[Run]) -> MonteCarlo {
             Outcome::Unpredicted => mc.unpredicted += 1,
             Outcome::OverBound => mc.over_bound += 1,
             Outcome::StepLimit => mc.step_limit += 1,
+            Outcome::BetweenSamples => mc.between_samples += 1,
         }
         mc.intersample += u64::from(r.intersample);
         if matches!(r.outcome, Outcome::Reached | Outcome::OverBound) {
@@ -468,6 +530,7 @@ impl Outcome {
             Outcome::Unpredicted => "unpredicted transition",
             Outcome::OverBound => "reached the target above the bound",
             Outcome::StepLimit => "step limit",
+            Outcome::BetweenSamples => "met an obstacle or left X between samples",
         }
     }
 }

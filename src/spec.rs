@@ -3,8 +3,31 @@
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 
+/// What the specification constrains between two sampling instants.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BetweenSamples {
+    /// Nothing: obstacles and the state box are checked at sampling instants only (the
+    /// paper's text). A trajectory may cross a wall between two samples.
+    Ignore,
+    /// No trajectory may meet an obstacle or leave the state box at any time in
+    /// `[0, tau]` of any step.
+    #[default]
+    Avoid,
+}
+
+impl BetweenSamples {
+    pub fn name(self) -> &'static str {
+        match self {
+            BetweenSamples::Ignore => "ignore",
+            BetweenSamples::Avoid => "avoid",
+        }
+    }
+}
+
 /// A concrete reach-avoid specification: from every state of `initial`, reach a `target` box
-/// without visiting an `obstacle` box (at sampling instants, as in the paper).
+/// without visiting an `obstacle` box (at sampling instants, or at every time: see
+/// [`BetweenSamples`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReachAvoid<const N: usize> {
     pub initial: Hyperbox<N>,
@@ -13,6 +36,11 @@ pub struct ReachAvoid<const N: usize> {
 }
 
 impl<const N: usize> ReachAvoid<N> {
+    /// Where trajectories must stay under [`BetweenSamples::Avoid`].
+    pub fn safe_set(&self, domain: Hyperbox<N>) -> crate::safe_set::SafeSet<N> {
+        crate::safe_set::SafeSet::new(domain, self.obstacles.clone())
+    }
+
     pub fn in_target(&self, x: &[f64; N]) -> bool {
         self.targets.iter().any(|t| t.contains_point(x))
     }

@@ -7,13 +7,13 @@ use tempo::abstraction::{
 };
 use tempo::cost::{Effort, Time};
 use tempo::experiment::config::{CostConfig, JacobianBoundConfig, SystemConfig};
-use tempo::experiment::controller_file::{load_controller, write_controller};
+use tempo::experiment::controller_file::{SimulationHeader, load_controller, write_controller};
 use tempo::experiment::simulate_controller_file;
 use tempo::geometry::Hyperbox;
 use tempo::grid::Grid;
 use tempo::integrate::rk4_step;
 use tempo::simulate::{ClosedLoop, Outcome, SimulationOptions, Starts};
-use tempo::spec::{AbstractSpec, ReachAvoid};
+use tempo::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use tempo::synthesis::{Solution, SynthesisOptions, worst_case_value};
 use tempo::system::{ControlSystem, Pendulum, Vehicle};
 
@@ -87,6 +87,7 @@ fn loop_of<'a>(
         options: SimulationOptions {
             substep: 0.003,
             max_steps: 10_000,
+            between_samples: BetweenSamples::Ignore,
         },
     }
 }
@@ -233,6 +234,7 @@ fn sampled_controllers_are_caught_failing() {
         options: SimulationOptions {
             substep: 0.01,
             max_steps: 10_000,
+            between_samples: BetweenSamples::Ignore,
         },
     };
     let mc = closed.monte_carlo(Starts::Domain, 2_000, 3);
@@ -268,6 +270,11 @@ fn an_exported_controller_reads_back_with_the_same_actions() {
         &case.grid,
         &case.actions,
         &case.spec,
+        BetweenSamples::Ignore,
+        SimulationHeader {
+            substep: 0.003,
+            max_steps: 10_000,
+        },
         &case.solution,
         Some(1.0),
     )

@@ -28,6 +28,7 @@ upper = [6.0]
 [integration]
 max_substep = 0.02
 [spec]
+between_samples = "ignore"
 initial = { lower = [-0.08726646259971647, -0.5], upper = [0.08726646259971647, 0.5] }
 targets = [{ lower = [2.8361600344907854, -1.0], upper = [3.447025272688801, 1.0] }]
 [cost]

@@ -77,6 +77,9 @@ impl ControlSystem<3, 2> for TransposedVehicle {
     fn growth_bound(&self, u: &Input<2>, states: &Hyperbox<3>) -> GrowthMatrix<3> {
         Vehicle.growth_bound(u, states).transpose()
     }
+    fn field_enclosure(&self, u: &Input<2>, region: &Hyperbox<3>) -> Hyperbox<3> {
+        Vehicle.field_enclosure(u, region)
+    }
 }
 
 #[test]

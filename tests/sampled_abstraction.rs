@@ -95,6 +95,7 @@ where
         &cost,
         &solution,
         &validation(),
+        None,
     )
 }
 
@@ -154,6 +155,7 @@ fn the_inclusion_check_can_fail() {
         &cost,
         &solution,
         &validation(),
+        None,
     );
     assert!(a.inclusion_violations > 0);
 }

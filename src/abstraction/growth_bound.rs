@@ -1,12 +1,14 @@
 //! The sound abstraction of Reissig et al.: successors of `(q, (u, tau))` are the cells that
 //! meet `phi(tau, c, u) +- exp(L(u) tau) r0`, `c` the centre of `q` and `r0` half its size.
 
+use super::tube::{TUBE_MARGIN, Tube, TubeRadii};
 use super::{
     Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress, check_actions,
 };
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::{Schedule, Trace, growth_radius};
+use crate::safe_set::SafeSet;
 use crate::system::{ControlSystem, State};
 use rayon::prelude::*;
 
@@ -87,6 +89,55 @@ impl<const N: usize> Traces<N> {
     fn replay(&self, class: usize, input: usize, centre: &State<N>, out: &mut [State<N>]) {
         self.traces[class * self.inputs + input].replay(centre, &self.invariant, out);
     }
+
+    /// The reach tube of every (class, input) around its traced pass: a cell's tube is its
+    /// class's shifted along the invariant dimensions, as its pass is.
+    fn tubes<S, const M: usize>(
+        &self,
+        system: &S,
+        actions: &ActionSet<M>,
+        radii: &[TubeRadii<N>],
+        margin: &State<N>,
+    ) -> Vec<Tube<N>>
+    where
+        S: ControlSystem<N, M>,
+    {
+        self.traces
+            .par_iter()
+            .enumerate()
+            .map(|(k, trace)| {
+                let input = k % self.inputs;
+                Tube::new(
+                    system,
+                    &actions.inputs()[input],
+                    trace.states(),
+                    &radii[input],
+                    margin,
+                )
+            })
+            .collect()
+    }
+
+    /// How far `centre` (of a cell of `class`) is from its class's traced start.
+    fn shift(&self, class: usize, centre: &State<N>) -> State<N> {
+        let start = self.traces[class * self.inputs].states()[0];
+        std::array::from_fn(|i| {
+            if self.invariant[i] {
+                centre[i] - start[i]
+            } else {
+                0.0
+            }
+        })
+    }
+}
+
+/// What an `avoid` build checks: the safe set, the tube radii of every input, the substeps
+/// to each timestep, and the rounding margin.
+struct TubeCheck<'a, const N: usize> {
+    safe: &'a SafeSet<N>,
+    radii: Vec<TubeRadii<N>>,
+    substeps_to: Vec<usize>,
+    margin: State<N>,
 }
 
 /// What a builder needs to know about one action, computed once per action, never per cell.
@@ -127,17 +178,37 @@ impl GrowthBound {
     }
 }
 
-impl<S, const N: usize, const M: usize> AbstractionBuilder<S, N, M> for GrowthBound
-where
-    S: ControlSystem<N, M>,
-{
-    fn build(
+impl GrowthBound {
+    /// The abstraction under the `avoid` specification: besides the end box at `tau`, the
+    /// whole reach tube over `[0, tau]` ([`Tube`]) must stay in `safe` (inside the state box,
+    /// meeting no obstacle), or the action is unavailable in that cell.
+    pub fn build_avoiding<S, const N: usize, const M: usize>(
         &self,
         system: &S,
         grid: &Grid<N>,
         actions: &ActionSet<M>,
+        safe: &SafeSet<N>,
         progress: Progress<'_>,
-    ) -> Result<Abstraction, AbstractionError> {
+    ) -> Result<Abstraction, AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        self.build_within(system, grid, actions, Some(safe), progress)
+    }
+
+    /// [`GrowthBound::build_avoiding`] when `safe` is given (`avoid`), the plain build
+    /// (`ignore`) when not.
+    pub fn build_within<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        safe: Option<&SafeSet<N>>,
+        progress: Progress<'_>,
+    ) -> Result<Abstraction, AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
         check_actions(actions)?;
         let schedule = Schedule::new(actions.timesteps(), self.max_substep)?;
         let radii = Self::radii(system, grid, actions);
@@ -156,6 +227,20 @@ where
                 let terms: Vec<S::InputTerms> = per_input.iter().map(|g| g.terms).collect();
                 Traces::new(system, grid, &schedule, &terms)
             });
+        let check = safe.map(|safe| TubeCheck {
+            safe,
+            radii: actions
+                .inputs()
+                .iter()
+                .map(|u| TubeRadii::new(system, grid.domain(), u, &grid.half_cell(), &schedule))
+                .collect(),
+            substeps_to: schedule.substeps_to_timestep(),
+            margin: grid.cell_size().map(|e| TUBE_MARGIN * e),
+        });
+        let class_tubes = match (&traces, &check) {
+            (Some(t), Some(c)) => t.tubes(system, actions, &c.radii, &c.margin),
+            _ => Vec::new(),
+        };
         let cells: Vec<CellId> = grid.cells().collect();
         let domain = grid.domain();
         let chunks: Vec<(Vec<u32>, Vec<CellId>)> = cells
@@ -164,15 +249,55 @@ where
                 let mut counts = Vec::with_capacity(chunk.len() * actions.len());
                 let mut succ = Vec::new();
                 let mut snapshots = vec![[0.0; N]; taus];
+                let mut states = Vec::new();
                 for &cell in chunk {
                     let centre = grid.centre(cell);
                     let class = traces.as_ref().map_or(0, |t| t.class_of(grid, cell));
                     for (input, geometry) in per_input.iter().enumerate() {
-                        match &traces {
-                            Some(t) => t.replay(class, input, &centre, &mut snapshots),
-                            None => schedule.flow(system, &geometry.terms, &centre, &mut snapshots),
+                        // Substeps from the start whose tube segments are safe (all of them
+                        // when the specification ignores what happens between samples).
+                        let mut safe_substeps = usize::MAX;
+                        match (&traces, &check) {
+                            (Some(t), None) => t.replay(class, input, &centre, &mut snapshots),
+                            (None, None) => {
+                                schedule.flow(system, &geometry.terms, &centre, &mut snapshots)
+                            }
+                            (Some(t), Some(c)) => {
+                                t.replay(class, input, &centre, &mut snapshots);
+                                let tube = &class_tubes[class * per_input.len() + input];
+                                safe_substeps = tube.safe_segments(&t.shift(class, &centre), |b| {
+                                    c.safe.contains_box(b)
+                                });
+                            }
+                            (None, Some(c)) => {
+                                schedule.flow_dense(
+                                    system,
+                                    &geometry.terms,
+                                    &centre,
+                                    &mut states,
+                                    &mut snapshots,
+                                );
+                                let tube = Tube::new(
+                                    system,
+                                    &actions.inputs()[input],
+                                    &states,
+                                    &c.radii[input],
+                                    &c.margin,
+                                );
+                                safe_substeps =
+                                    tube.safe_segments(&[0.0; N], |b| c.safe.contains_box(b));
+                            }
                         }
-                        for (end, radius) in snapshots.iter().zip(&geometry.radius) {
+                        for (t, (end, radius)) in snapshots.iter().zip(&geometry.radius).enumerate()
+                        {
+                            // Under `avoid`, an action whose tube meets an obstacle or leaves
+                            // X before its timestep is unavailable here.
+                            if let Some(c) = &check
+                                && c.substeps_to[t] > safe_substeps
+                            {
+                                counts.push(0);
+                                continue;
+                            }
                             let reach = Hyperbox::around(end, radius);
                             // An action whose reachable box leaves X is unavailable here.
                             if !domain.contains_box(&reach) {
@@ -193,6 +318,22 @@ where
             })
             .collect();
         Ok(Abstraction::from_chunks(grid.num_cells(), actions, chunks))
+    }
+}
+
+impl<S, const N: usize, const M: usize> AbstractionBuilder<S, N, M> for GrowthBound
+where
+    S: ControlSystem<N, M>,
+{
+    /// The abstraction under the `ignore` specification: only the end box at `tau` counts.
+    fn build(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        progress: Progress<'_>,
+    ) -> Result<Abstraction, AbstractionError> {
+        self.build_within(system, grid, actions, None, progress)
     }
 }
 

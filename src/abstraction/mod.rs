@@ -3,6 +3,7 @@
 mod actions;
 pub mod growth_bound;
 pub mod sampled;
+pub mod tube;
 
 pub use actions::{ActionId, ActionSet, InputGridError, InputSpacing, input_values};
 pub use growth_bound::GrowthBound;

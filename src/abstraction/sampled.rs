@@ -8,6 +8,7 @@ use super::{
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
+use crate::safe_set::SafeSet;
 use crate::system::{ControlSystem, State};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -74,8 +75,39 @@ pub fn uniform_in<const N: usize>(rng: &mut Xoshiro256PlusPlus, b: &Hyperbox<N>)
 pub struct InputSamples {
     /// Per timestep, the cell reached by each sample that stayed in the state box.
     pub hits: Vec<Vec<CellId>>,
-    /// Per timestep, the number of samples that left the state box.
+    /// Per timestep, the number of samples that left the state box (at the timestep, or
+    /// under `avoid` at any substep up to it).
     pub left: Vec<u32>,
+    /// Per timestep, under `avoid`: the samples that met an obstacle at a substep up to it
+    /// and stayed in the state box until then.
+    pub crossed: Vec<u32>,
+}
+
+/// Where a sampled path first failed the `avoid` specification: the substep index (0 the
+/// start) and whether it was in an obstacle (else out of the state box).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PathFailure {
+    pub substep: usize,
+    pub obstacle: bool,
+}
+
+/// The first state of a dense pass (`flow_dense`) outside `safe`, if any.
+pub fn first_unsafe<const N: usize>(safe: &SafeSet<N>, states: &[State<N>]) -> Option<PathFailure> {
+    states.iter().enumerate().find_map(|(k, x)| {
+        if !safe.domain().contains_point(x) {
+            Some(PathFailure {
+                substep: k,
+                obstacle: false,
+            })
+        } else if !safe.contains_point(x) {
+            Some(PathFailure {
+                substep: k,
+                obstacle: true,
+            })
+        } else {
+            None
+        }
+    })
 }
 
 /// Side products of a sampled build, for the audit.
@@ -89,6 +121,8 @@ pub struct SampleStats {
     pub available: Vec<u64>,
     /// Per timestep: samples that left the state box.
     pub left: Vec<u64>,
+    /// Per timestep, under `avoid`: samples that met an obstacle between sampling instants.
+    pub crossed: Vec<u64>,
 }
 
 impl SampleStats {
@@ -136,7 +170,9 @@ impl Sampled {
         points
     }
 
-    /// Simulates the points of one (cell, input) to every timestep.
+    /// Simulates the points of one (cell, input) to every timestep; with a safe set
+    /// (`avoid`), every sample is also checked at every substep up to each timestep.
+    #[allow(clippy::too_many_arguments)]
     pub fn sample_input<S, const N: usize, const M: usize>(
         &self,
         system: &S,
@@ -145,6 +181,7 @@ impl Sampled {
         terms: &S::InputTerms,
         cell: CellId,
         input: usize,
+        safe: Option<&SafeSet<N>>,
     ) -> InputSamples
     where
         S: ControlSystem<N, M>,
@@ -153,11 +190,34 @@ impl Sampled {
         let mut out = InputSamples {
             hits: vec![Vec::new(); timesteps],
             left: vec![0; timesteps],
+            crossed: vec![0; timesteps],
         };
         let mut snapshots = vec![[0.0; N]; timesteps];
+        let mut states = Vec::new();
+        let substeps_to = schedule.substeps_to_timestep();
         for x0 in self.start_points(grid, cell, input) {
-            schedule.flow(system, terms, &x0, &mut snapshots);
+            let failure = match safe {
+                None => {
+                    schedule.flow(system, terms, &x0, &mut snapshots);
+                    None
+                }
+                Some(safe) => {
+                    schedule.flow_dense(system, terms, &x0, &mut states, &mut snapshots);
+                    first_unsafe(safe, &states)
+                }
+            };
             for (t, end) in snapshots.iter().enumerate() {
+                match failure {
+                    Some(f) if f.substep <= substeps_to[t] => {
+                        if f.obstacle {
+                            out.crossed[t] += 1;
+                        } else {
+                            out.left[t] += 1;
+                        }
+                        continue;
+                    }
+                    _ => {}
+                }
                 match grid.cell_of(end) {
                     Some(c) => out.hits[t].push(c),
                     None => out.left[t] += 1,
@@ -167,12 +227,32 @@ impl Sampled {
         out
     }
 
-    /// Builds the abstraction and the statistics the audit needs.
+    /// Builds the abstraction and the statistics the audit needs (`ignore`: samples are
+    /// checked at the timesteps only).
     pub fn build_with_stats<S, const N: usize, const M: usize>(
         &self,
         system: &S,
         grid: &Grid<N>,
         actions: &ActionSet<M>,
+        progress: Progress<'_>,
+    ) -> Result<(Abstraction, SampleStats), AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        self.build_within(system, grid, actions, None, progress)
+    }
+
+    /// [`Sampled::build_with_stats`] with, when `safe` is given (`avoid`), every sample
+    /// checked at every substep: a sample that meets an obstacle before or at `tau` makes
+    /// `(u, tau)` unavailable in the cell; one that leaves the state box counts as leaving it
+    /// (the out-of-domain policy decides). Empirical, not sound: a path between two substeps,
+    /// or a start no sample drew, can still cross.
+    pub fn build_within<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        safe: Option<&SafeSet<N>>,
         progress: Progress<'_>,
     ) -> Result<(Abstraction, SampleStats), AbstractionError>
     where
@@ -200,14 +280,17 @@ impl Sampled {
                     singletons: vec![0; taus],
                     available: vec![0; taus],
                     left: vec![0; taus],
+                    crossed: vec![0; taus],
                 };
                 for &cell in chunk {
                     for (input, terms) in terms.iter().enumerate() {
                         let samples =
-                            self.sample_input(system, grid, &schedule, terms, cell, input);
+                            self.sample_input(system, grid, &schedule, terms, cell, input, safe);
                         for (t, mut hits) in samples.hits.into_iter().enumerate() {
                             stats.left[t] += u64::from(samples.left[t]);
+                            stats.crossed[t] += u64::from(samples.crossed[t]);
                             if hits.is_empty()
+                                || samples.crossed[t] > 0
                                 || (samples.left[t] > 0 && self.policy == OutOfDomain::Conservative)
                             {
                                 counts.push(0);
@@ -231,6 +314,7 @@ impl Sampled {
             singletons: vec![0; taus],
             available: vec![0; taus],
             left: vec![0; taus],
+            crossed: vec![0; taus],
         };
         let mut parts = Vec::with_capacity(chunks.len());
         for (c, s, st) in chunks {
@@ -239,6 +323,7 @@ impl Sampled {
                 stats.singletons[t] += st.singletons[t];
                 stats.available[t] += st.available[t];
                 stats.left[t] += st.left[t];
+                stats.crossed[t] += st.crossed[t];
             }
         }
         let abstraction = Abstraction::from_chunks(grid.num_cells(), actions, parts);

@@ -2,11 +2,12 @@
 //! held-out validation with fresh samples, concrete counterexamples, and whether its
 //! controller can be certified on the sound abstraction after all.
 
-use crate::abstraction::sampled::{stream_seed, uniform_in};
+use crate::abstraction::sampled::{first_unsafe, stream_seed, uniform_in};
 use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound, SampleStats, Sampled};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
+use crate::safe_set::SafeSet;
 use crate::spec::AbstractSpec;
 use crate::stats::{clopper_pearson, clopper_pearson_upper};
 use crate::synthesis::{Solution, evaluate_controller};
@@ -59,6 +60,10 @@ pub struct Witness {
     pub end: Vec<f64>,
     /// The cell reached, `None` outside the state box.
     pub reached: Option<CellId>,
+    /// Under `avoid`: the first state between the sampling instants that met an obstacle or
+    /// left the state box, when that is how the sample missed.
+    #[serde(default)]
+    pub between_samples: Option<Vec<f64>>,
 }
 
 /// Everything the audit measured.
@@ -88,6 +93,13 @@ pub struct SampledAudit {
     pub controller_pairs_missed: u64,
     pub controller_samples: u64,
     pub controller_misses: u64,
+    /// Under `avoid`: fresh samples (random pairs, and controller pairs) that met an obstacle
+    /// or left the state box between sampling instants, a miss class of its own (they are
+    /// counted in the misses above too).
+    #[serde(default)]
+    pub validation_crossings: u64,
+    #[serde(default)]
+    pub controller_crossings: u64,
     /// Good-Turing estimate of the missing mass from the build samples alone.
     pub good_turing: f64,
     /// `max over initial cells` of the sampled controller's worst case on the growth-bound
@@ -121,6 +133,8 @@ fn ratio(a: u64, b: u64) -> f64 {
 /// The fresh samples of one pair: misses and the first few witnesses.
 struct PairValidation {
     misses: u32,
+    /// Misses by a path that met an obstacle or left X between sampling instants.
+    crossings: u32,
     /// Whether the first fresh sample missed: one independent draw per validated pair.
     first_missed: bool,
     witnesses: Vec<Witness>,
@@ -139,26 +153,39 @@ fn validate_pair<S, const N: usize, const M: usize>(
     samples: u32,
     stream: u64,
     keep: usize,
+    safe: Option<&SafeSet<N>>,
 ) -> PairValidation
 where
     S: ControlSystem<N, M>,
 {
     let (input, t) = actions.split(action);
+    let substeps = schedule.substeps_to_timestep()[t];
+    let mut states = Vec::new();
+    let mut snapshots = vec![[0.0; N]; schedule.len()];
     let terms = system.input_terms(&actions.inputs()[input]);
     let successors = sampled.successors(cell, action);
     let b = grid.cell_box(cell);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream);
     let mut out = PairValidation {
         misses: 0,
+        crossings: 0,
         first_missed: false,
         witnesses: Vec::new(),
     };
     for k in 0..samples {
         let x0: State<N> = uniform_in(&mut rng, &b);
-        let end = schedule.flow_to(system, &terms, &x0, t);
+        let (end, between_samples) = match safe {
+            None => (schedule.flow_to(system, &terms, &x0, t), None),
+            Some(safe) => {
+                schedule.flow_dense(system, &terms, &x0, &mut states, &mut snapshots);
+                let failed = first_unsafe(safe, &states[..=substeps]);
+                (snapshots[t], failed.map(|f| states[f.substep].to_vec()))
+            }
+        };
         let reached = grid.cell_of(&end);
         let hit = reached.is_some_and(|c| successors.binary_search(&c).is_ok());
-        if !hit {
+        out.crossings += u32::from(between_samples.is_some());
+        if !hit || between_samples.is_some() {
             out.misses += 1;
             out.first_missed |= k == 0;
             if out.witnesses.len() < keep {
@@ -170,6 +197,7 @@ where
                     start: x0.to_vec(),
                     end: end.to_vec(),
                     reached,
+                    between_samples,
                 });
             }
         }
@@ -192,6 +220,7 @@ pub fn audit_sampled<S, const N: usize, const M: usize>(
     cost: &(dyn Fn(CellId, ActionId) -> f64 + Sync),
     solution: &Solution,
     options: &ValidationOptions,
+    safe: Option<&SafeSet<N>>,
 ) -> SampledAudit
 where
     S: ControlSystem<N, M>,
@@ -270,6 +299,7 @@ where
             options.samples,
             stream,
             options.max_witnesses,
+            safe,
         )
     };
     let controller_results: Vec<PairValidation> = controller_cells
@@ -307,6 +337,7 @@ where
     let validation_misses: u64 = random_results.iter().map(|r| u64::from(r.misses)).sum();
     let mass_misses = random_results.iter().filter(|r| r.first_missed).count() as u64;
     let controller_misses: u64 = controller_results.iter().map(|r| u64::from(r.misses)).sum();
+    let crossings = |r: &[PairValidation]| r.iter().map(|r| u64::from(r.crossings)).sum();
     let witnesses: Vec<Witness> = controller_results
         .iter()
         .chain(&random_results)
@@ -346,6 +377,8 @@ where
         controller_pairs_missed: controller_results.iter().filter(|r| r.misses > 0).count() as u64,
         controller_samples: controller_cells.len() as u64 * m,
         controller_misses,
+        validation_crossings: crossings(&random_results),
+        controller_crossings: crossings(&controller_results),
         good_turing: stats.good_turing(),
         certified_guarantee,
         certified_share: ratio(certified_cells as u64, controller_cells.len() as u64),

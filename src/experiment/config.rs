@@ -164,6 +164,10 @@ pub struct SpecConfig {
     pub targets: Vec<BoxConfig>,
     #[serde(default)]
     pub obstacles: Vec<BoxConfig>,
+    /// What holds between sampling instants: `"avoid"` (the default: no trajectory meets an
+    /// obstacle or leaves X at any time) or `"ignore"` (sampling instants only, the paper's
+    /// text). A row may override it.
+    pub between_samples: Option<crate::spec::BetweenSamples>,
 }
 
 #[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
@@ -350,6 +354,8 @@ pub struct RowConfig {
     pub samples: Option<u32>,
     pub seed: Option<u64>,
     pub policy: Option<PolicyConfig>,
+    /// Overrides `[spec] between_samples` for this row.
+    pub between_samples: Option<crate::spec::BetweenSamples>,
 }
 
 /// A published table entry: a number, or the word "infeasible".

@@ -6,7 +6,7 @@ use super::config::{CostConfig, SystemConfig};
 use crate::abstraction::{ActionId, ActionSet};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
-use crate::spec::ReachAvoid;
+use crate::spec::{BetweenSamples, ReachAvoid};
 use crate::synthesis::Solution;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -48,11 +48,32 @@ pub struct ControllerHeader {
     pub initial: BoxJson,
     pub targets: Vec<BoxJson>,
     pub obstacles: Vec<BoxJson>,
+    /// What the specification required between sampling instants (`avoid`: no trajectory
+    /// meets an obstacle or leaves the state box at any time). Files written before the
+    /// option existed were all `ignore`.
+    #[serde(default = "ignore_between_samples")]
+    pub between_samples: BetweenSamples,
+    /// The closed-loop simulation the row's controller was checked with.
+    #[serde(default)]
+    pub simulation: Option<SimulationHeader>,
     /// `L(C1)` on the abstraction the controller came from.
     pub guarantee: Option<f64>,
     /// The table's file name, beside the header.
     pub table: String,
     pub columns: Vec<String>,
+}
+
+/// The Monte Carlo settings of a row, as its controller file records them.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct SimulationHeader {
+    /// RK4 substep of the concrete simulation [s].
+    pub substep: f64,
+    /// Sampling instants after which a run counts as a step-limit failure.
+    pub max_steps: u32,
+}
+
+fn ignore_between_samples() -> BetweenSamples {
+    BetweenSamples::Ignore
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -88,6 +109,8 @@ pub fn write_controller<const N: usize, const M: usize>(
     grid: &Grid<N>,
     actions: &ActionSet<M>,
     spec: &ReachAvoid<N>,
+    between_samples: BetweenSamples,
+    simulation: SimulationHeader,
     solution: &Solution,
     guarantee: Option<f64>,
 ) -> std::io::Result<PathBuf> {
@@ -112,6 +135,8 @@ pub fn write_controller<const N: usize, const M: usize>(
         initial: (&spec.initial).into(),
         targets: spec.targets.iter().map(BoxJson::from).collect(),
         obstacles: spec.obstacles.iter().map(BoxJson::from).collect(),
+        between_samples,
+        simulation: Some(simulation),
         guarantee,
         table: table.clone(),
         columns: columns.clone(),
@@ -373,7 +398,11 @@ where
         spec: &loaded.spec,
         cost: cost.as_ref(),
         abstraction: None,
-        options: crate::simulate::SimulationOptions { substep, max_steps },
+        options: crate::simulate::SimulationOptions {
+            substep,
+            max_steps,
+            between_samples: loaded.header.between_samples,
+        },
     };
     let run = closed_loop.run(&x0, true);
     let mut out = format!(

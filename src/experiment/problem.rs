@@ -7,7 +7,7 @@ use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::Schedule;
-use crate::spec::ReachAvoid;
+use crate::spec::{BetweenSamples, ReachAvoid};
 
 /// The settings shared by every row of an experiment.
 #[derive(Clone, Debug)]
@@ -47,6 +47,8 @@ pub struct RowPlan<const M: usize> {
     pub paper: Option<PaperValue>,
     pub max_substep: f64,
     pub method: RowMethod,
+    /// What the row's specification says between sampling instants.
+    pub between_samples: BetweenSamples,
 }
 
 /// How a row builds its abstraction.
@@ -155,6 +157,10 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                 paper: row.paper.clone(),
                 max_substep: row_substep,
                 method,
+                between_samples: row
+                    .between_samples
+                    .or(c.spec.between_samples)
+                    .unwrap_or_default(),
             });
         }
         let sim = &c.simulation;

@@ -13,6 +13,9 @@ pub struct RowResult {
     pub experiment: String,
     pub row: String,
     pub method: String,
+    /// The specification between sampling instants: `avoid` or `ignore`.
+    #[serde(default = "ignore_name")]
+    pub between_samples: String,
     pub timesteps: Vec<f64>,
     pub inputs: usize,
     pub actions: usize,
@@ -52,12 +55,20 @@ pub struct SampledSummary {
     pub policy: String,
     pub corners: bool,
     pub validation_samples_per_pair: u32,
+    /// Under `avoid`: build samples that met an obstacle between sampling instants (each
+    /// made its action unavailable).
+    #[serde(default)]
+    pub crossed_samples: u64,
     pub audit: SampledAudit,
     pub gb_build_s: f64,
     pub gb_transitions: u64,
     /// The growth-bound abstraction's own guarantee with the same actions.
     pub gb_guarantee: Option<f64>,
     pub audit_s: f64,
+}
+
+fn ignore_name() -> String {
+    "ignore".into()
 }
 
 /// The CSV columns, in order. Later stages add columns; these are never renamed.
@@ -144,6 +155,12 @@ pub const CSV_COLUMNS: &[&str] = &[
     "escaping_pairs",
     "escaping_samples",
     "escape_max_excess",
+    "between_samples",
+    "mc_between_samples",
+    "stress_between_samples",
+    "crossed_samples",
+    "validation_crossings",
+    "controller_crossings",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -159,7 +176,19 @@ fn mc_fields(mc: Option<&MonteCarlo>) -> Vec<String> {
         format!("{:.6}", m.success_interval.0),
         format!("{:.6}", m.success_interval.1),
     ];
-    fields.extend(m.class_counts().map(|n| n.to_string()));
+    // The classes of the first columns; `between_samples` came later and is at the end.
+    fields.extend(
+        [
+            m.obstacle,
+            m.left_domain,
+            m.undefined,
+            m.unpredicted,
+            m.over_bound,
+            m.step_limit,
+            m.intersample,
+        ]
+        .map(|n| n.to_string()),
+    );
     fields.extend([
         format!("{:.6}", m.mean_cost),
         format!("{:.6}", m.max_cost),
@@ -266,6 +295,22 @@ impl RowResult {
                 format!("{:.6}", e.max_excess_cells),
             ]),
         }
+        fields.push(self.between_samples.clone());
+        for mc in [&self.mc, &self.stress] {
+            fields.push(
+                mc.as_ref()
+                    .map(|m| m.between_samples.to_string())
+                    .unwrap_or_default(),
+            );
+        }
+        match &self.sampled {
+            None => fields.extend(std::iter::repeat_n(String::new(), 3)),
+            Some(s) => fields.extend([
+                s.crossed_samples.to_string(),
+                s.audit.validation_crossings.to_string(),
+                s.audit.controller_crossings.to_string(),
+            ]),
+        }
         fields
     }
 }
@@ -307,14 +352,15 @@ pub fn write_witnesses_csv(path: &Path, rows: &[RowWitnesses]) -> std::io::Resul
     write_atomic(path, |f| {
         writeln!(
             f,
-            "experiment,row,cell,action,input,timestep,on_controller,start,end,reached"
+            "experiment,row,source,cell,action,input,timestep,on_controller,start,end,reached,\
+             between_samples"
         )?;
         for r in rows {
             for w in &r.witnesses {
                 let (tau, input) = &r.actions[w.action.index()];
                 writeln!(
                     f,
-                    "{},{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{},{},{},{}",
                     field(&r.experiment),
                     field(&r.row),
                     w.source.name(),
@@ -325,7 +371,8 @@ pub fn write_witnesses_csv(path: &Path, rows: &[RowWitnesses]) -> std::io::Resul
                     w.on_controller,
                     join(&w.start),
                     join(&w.end),
-                    w.reached.map(|c| c.0.to_string()).unwrap_or_default()
+                    w.reached.map(|c| c.0.to_string()).unwrap_or_default(),
+                    w.between_samples.as_deref().map(join).unwrap_or_default()
                 )?;
             }
         }
@@ -475,6 +522,7 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
         "unpred",
         "over",
         "limit",
+        "between",
         "inter",
         "mean cost",
         "max cost",
@@ -514,7 +562,7 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
                         format!("{:.3}", m.max_ratio),
                     ]);
                 }
-                None => line.extend(std::iter::repeat_n("-".to_string(), 12)),
+                None => line.extend(std::iter::repeat_n("-".to_string(), 13)),
             }
             match &r.stress {
                 Some(m) => line.extend([
@@ -535,8 +583,9 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
     Some(format!(
         "Soundness and closed loop: sampled trajectories escaping the growth-bound successors \
          (pairs, and how far outside the predicted box); runs of the concrete ODE from I, failures by class (obstacle, left the box, \
-         undefined, unpredicted transition, over the bound, step limit), runs crossing an \
-         obstacle between samples (inter); stress: runs from the whole domain\n{}",
+         undefined, unpredicted transition, over the bound, step limit, met an obstacle or left \
+         the box between samples under `avoid`), runs crossing an obstacle between samples \
+         (inter, a failure under `avoid` only); stress: runs from the whole domain\n{}",
         align(&head, &body)
     ))
 }

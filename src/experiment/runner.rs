@@ -4,7 +4,7 @@
 use super::config::{
     ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig, fnv1a,
 };
-use super::controller_file::{load_controller, write_controller};
+use super::controller_file::{SimulationHeader, load_controller, write_controller};
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::provenance::{
     Machine, Provenance, Seeds, git_commit, meminfo, now_utc, write_provenance,
@@ -15,19 +15,20 @@ use super::results::{
 };
 use super::tables::{table_latex, table_markdown};
 use crate::abstraction::{
-    Abstraction, AbstractionBuilder, AbstractionError, ActionId, GrowthBound,
+    Abstraction, AbstractionError, ActionId, ActionSet, GrowthBound, SampleStats, Sampled,
 };
-use crate::audit::{Witness, audit_sampled, growth_bound_escapes};
+use crate::audit::{EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes};
 use crate::cost::{CostModel, Effort, Time};
 use crate::figures::{
     ControllerData, DrawnFigure, FigureError, FigureInput, FigureRow, Rect, Scene, ValueGrid,
     draw_all,
 };
 use crate::geometry::Hyperbox;
-use crate::grid::CellId;
+use crate::grid::{CellId, Grid};
+use crate::safe_set::SafeSet;
 use crate::simulate::{ClosedLoop, MonteCarlo, RecordedRun, RunOrigin, SimulationOptions, Starts};
-use crate::spec::AbstractSpec;
-use crate::synthesis::{SynthesisOptions, worst_case_value_with_progress};
+use crate::spec::{AbstractSpec, BetweenSamples};
+use crate::synthesis::{Solution, SynthesisOptions, worst_case_value_with_progress};
 use crate::system::{ControlSystem, JacobianBound, Pendulum, Vehicle};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -557,6 +558,391 @@ fn progress_bar(exp: &Experiment, plan_label: &str, show: bool) -> ProgressBar {
     bar
 }
 
+/// What every stage of a row reads: the experiment, the row's plan and the objects built
+/// from them once.
+struct RowContext<'a, S, const N: usize, const M: usize> {
+    exp: &'a Experiment,
+    system: &'a S,
+    problem: &'a Problem<N, M>,
+    index: usize,
+    plan: &'a RowPlan<M>,
+    cost: &'a dyn CostModel<N, M>,
+    options: &'a RunOptions,
+    grid: Grid<N>,
+    actions: ActionSet<M>,
+    spec: AbstractSpec,
+    /// Where trajectories must stay at every time: `Some` under `avoid`.
+    safe: Option<SafeSet<N>>,
+    bar: ProgressBar,
+}
+
+/// The abstraction a row's controller is synthesized on, and for sampled rows what the
+/// audit needs of its build.
+struct Built {
+    abstraction: Abstraction,
+    build_s: f64,
+    sampled: Option<(Sampled, ValidationOptions, SampleStats)>,
+}
+
+/// [`Built`] with the worst-case value and controller.
+struct Synthesized {
+    built: Built,
+    solution: Solution,
+    synth_s: f64,
+}
+
+/// [`Synthesized`] with what the checks of the abstraction found: the sampled audit, or
+/// the growth-bound soundness check.
+struct Checked {
+    synthesized: Synthesized,
+    sampled: Option<SampledSummary>,
+    escapes: Option<EscapeReport>,
+    witnesses: Vec<Witness>,
+}
+
+/// [`Checked`] with the closed-loop Monte Carlo.
+struct Simulated {
+    checked: Checked,
+    mc: Option<MonteCarlo>,
+    stress: Option<MonteCarlo>,
+    sim_s: f64,
+    runs: Vec<RecordedRun>,
+}
+
+impl<S, const N: usize, const M: usize> RowContext<'_, S, N, M>
+where
+    S: ControlSystem<N, M>,
+{
+    fn failed(&self, source: AbstractionError) -> RunError {
+        RunError::Abstraction {
+            experiment: self.exp.name.clone(),
+            row: self.plan.label.clone(),
+            source,
+        }
+    }
+
+    fn transition_cost(&self, cell: CellId, action: ActionId) -> f64 {
+        self.cost.abstract_cost(
+            &self.grid.cell_box(cell),
+            self.actions.input(action),
+            self.actions.timestep(action),
+        )
+    }
+
+    /// The growth-bound abstraction of the row under its between-samples specification.
+    fn growth_bound(&self) -> Result<(Abstraction, f64), RunError> {
+        stage(
+            &self.bar,
+            "abstraction: cells",
+            self.grid.num_cells() as u64,
+        );
+        let started = Instant::now();
+        GrowthBound::new(self.plan.max_substep)
+            .build_within(
+                self.system,
+                &self.grid,
+                &self.actions,
+                self.safe.as_ref(),
+                &|n| self.bar.inc(n),
+            )
+            .map(|a| (a, started.elapsed().as_secs_f64()))
+            .map_err(|e| self.failed(e))
+    }
+
+    fn solve(&self, abs: &Abstraction) -> (Solution, f64) {
+        stage(
+            &self.bar,
+            "synthesis: cells settled",
+            self.grid.num_cells() as u64,
+        );
+        let started = Instant::now();
+        let solution = worst_case_value_with_progress(
+            abs,
+            &self.spec,
+            |c, a| self.transition_cost(c, a),
+            SynthesisOptions::default(),
+            &|n| self.bar.inc(n),
+        );
+        (solution, started.elapsed().as_secs_f64())
+    }
+
+    /// Stage 1: the abstraction, by the row's method.
+    fn build(&self) -> Result<Built, RunError> {
+        match &self.plan.method {
+            RowMethod::GrowthBound => {
+                let (abstraction, build_s) = self.growth_bound()?;
+                Ok(Built {
+                    abstraction,
+                    build_s,
+                    sampled: None,
+                })
+            }
+            RowMethod::Sampled {
+                builder,
+                validation,
+            } => {
+                stage(&self.bar, "sampling: cells", self.grid.num_cells() as u64);
+                let started = Instant::now();
+                let (abstraction, stats) = builder
+                    .build_within(
+                        self.system,
+                        &self.grid,
+                        &self.actions,
+                        self.safe.as_ref(),
+                        &|n| self.bar.inc(n),
+                    )
+                    .map_err(|e| self.failed(e))?;
+                Ok(Built {
+                    abstraction,
+                    build_s: started.elapsed().as_secs_f64(),
+                    sampled: Some((*builder, *validation, stats)),
+                })
+            }
+        }
+    }
+
+    /// Stage 2: the worst-case value and controller.
+    fn synthesize(&self, built: Built) -> Synthesized {
+        let (solution, synth_s) = self.solve(&built.abstraction);
+        Synthesized {
+            built,
+            solution,
+            synth_s,
+        }
+    }
+
+    /// Stage 3: sampled rows are audited against the growth-bound abstraction with the same
+    /// actions and specification and against fresh samples; growth-bound rows get the
+    /// soundness check (sampled trajectories, integrated 10x finer, inside the successors).
+    fn check(&self, synthesized: Synthesized) -> Result<Checked, RunError> {
+        let Some((builder, validation, stats)) = &synthesized.built.sampled else {
+            stage(&self.bar, "soundness check", 0);
+            let a = &self.exp.config.audit;
+            let escapes = growth_bound_escapes(
+                self.system,
+                &self.grid,
+                &self.actions,
+                &synthesized.built.abstraction,
+                a.escape_pairs,
+                a.escape_samples,
+                self.plan.max_substep / 10.0,
+                a.seed,
+            );
+            return Ok(Checked {
+                synthesized,
+                sampled: None,
+                escapes: Some(escapes),
+                witnesses: Vec::new(),
+            });
+        };
+        let (growth, gb_build_s) = self.growth_bound()?;
+        let (gb_solution, _) = self.solve(&growth);
+        stage(&self.bar, "audit", 0);
+        let started = Instant::now();
+        let mut audit = audit_sampled(
+            self.system,
+            &self.grid,
+            &self.actions,
+            builder,
+            &synthesized.built.abstraction,
+            stats,
+            &growth,
+            &self.spec,
+            &|c, a| self.transition_cost(c, a),
+            &synthesized.solution,
+            validation,
+            self.safe.as_ref(),
+        );
+        let audit_s = started.elapsed().as_secs_f64();
+        let witnesses = std::mem::take(&mut audit.witnesses);
+        let summary = SampledSummary {
+            samples: builder.samples,
+            seed: builder.seed,
+            policy: builder.policy.name().into(),
+            corners: builder.corners,
+            validation_samples_per_pair: validation.samples,
+            crossed_samples: stats.crossed.iter().sum(),
+            audit,
+            gb_build_s,
+            gb_transitions: growth.num_transitions(),
+            gb_guarantee: gb_solution.guarantee(&self.spec),
+            audit_s,
+        };
+        Ok(Checked {
+            synthesized,
+            sampled: Some(summary),
+            escapes: None,
+            witnesses,
+        })
+    }
+
+    fn simulation_options(&self) -> SimulationOptions {
+        let sim = &self.problem.simulation;
+        SimulationOptions {
+            substep: sim.substep_for(self.plan.max_substep),
+            max_steps: sim.max_steps,
+            between_samples: self.plan.between_samples,
+        }
+    }
+
+    /// Stage 4: closed-loop Monte Carlo against the concrete ODE from I and over the
+    /// controller's domain, transitions checked against the abstraction the controller was
+    /// synthesized on.
+    fn simulate(&self, checked: Checked) -> Simulated {
+        let started = Instant::now();
+        let s = &checked.synthesized;
+        let guarantee = s.solution.guarantee(&self.spec);
+        let sim = &self.problem.simulation;
+        let closed_loop = ClosedLoop {
+            system: self.system,
+            grid: &self.grid,
+            actions: &self.actions,
+            controller: &s.solution.controller,
+            value: &s.solution.value,
+            spec: &self.problem.spec,
+            cost: self.cost,
+            abstraction: Some(&s.built.abstraction),
+            options: self.simulation_options(),
+        };
+        let bar = &self.bar;
+        let mc = guarantee.map(|_| {
+            stage(bar, "closed loop from I: runs", sim.runs);
+            closed_loop
+                .monte_carlo_with_progress(Starts::Initial, sim.runs, sim.seed, &|n| bar.inc(n))
+        });
+        let has_domain = s.solution.controller.iter().any(Option::is_some);
+        let stress = has_domain.then(|| {
+            stage(bar, "stress runs", sim.stress_runs);
+            closed_loop.monte_carlo_with_progress(Starts::Domain, sim.stress_runs, sim.seed, &|n| {
+                bar.inc(n)
+            })
+        });
+        let sim_s = started.elapsed().as_secs_f64();
+        let runs = recorded_runs(
+            &closed_loop,
+            mc.as_ref(),
+            stress.as_ref(),
+            (sim.runs, sim.stress_runs),
+            sim.seed,
+        );
+        Simulated {
+            checked,
+            mc,
+            stress,
+            sim_s,
+            runs,
+        }
+    }
+
+    /// Stage 5: the controller file and the row's result.
+    fn finish(&self, simulated: Simulated) -> Result<RowOutput, RunError> {
+        let Simulated {
+            checked,
+            mc,
+            stress,
+            sim_s,
+            runs,
+        } = simulated;
+        let Checked {
+            synthesized,
+            sampled,
+            escapes,
+            witnesses,
+        } = checked;
+        let Synthesized {
+            built,
+            solution,
+            synth_s,
+        } = synthesized;
+        let guarantee = solution.guarantee(&self.spec);
+        // Unpredicted transitions of the closed loop come first: they happened.
+        let witnesses: Vec<Witness> = mc
+            .iter()
+            .chain(stress.iter())
+            .flat_map(|m| m.unpredicted_witnesses.iter().cloned())
+            .chain(witnesses)
+            .collect();
+        let controller_file = if guarantee.is_some() {
+            let (exp, options) = (self.exp, self.options);
+            let dir = options.out_dir.join(&exp.name).join("controllers");
+            let stem = format!("row{:02}", self.index + 1);
+            let sim = self.simulation_options();
+            let path = write_controller(
+                &dir,
+                &stem,
+                &exp.name,
+                &self.plan.label,
+                &exp.config.system,
+                &exp.config.cost,
+                &self.grid,
+                &self.actions,
+                &self.problem.spec,
+                self.plan.between_samples,
+                SimulationHeader {
+                    substep: sim.substep,
+                    max_steps: sim.max_steps,
+                },
+                &solution,
+                guarantee,
+            )
+            .map_err(|source| RunError::Io {
+                path: dir.join(&stem),
+                source,
+            })?;
+            Some(format!(
+                "controllers/{}",
+                path.file_name().unwrap_or_default().to_string_lossy()
+            ))
+        } else {
+            None
+        };
+        self.bar.finish_and_clear();
+        let result = RowResult {
+            experiment: self.exp.name.clone(),
+            row: self.plan.label.clone(),
+            method: if sampled.is_some() {
+                "sampled"
+            } else {
+                "growth_bound"
+            }
+            .into(),
+            between_samples: self.plan.between_samples.name().into(),
+            timesteps: self.plan.timesteps.clone(),
+            inputs: self.actions.inputs().len(),
+            actions: self.actions.len(),
+            cell_size: self.grid.cell_size().to_vec(),
+            stats: built.abstraction.stats(),
+            build_s: built.build_s,
+            synth_s,
+            domain_cells: solution.domain_size(),
+            initial_cells: self.spec.initial.len(),
+            target_cells: self.spec.num_targets(),
+            obstacle_cells: self.spec.num_obstacles(),
+            guarantee,
+            paper: self.plan.paper.clone(),
+            quick: self.options.quick,
+            sampled,
+            escapes,
+            mc,
+            stress,
+            sim_s,
+            controller_file,
+        };
+        Ok(RowOutput {
+            result,
+            witnesses,
+            actions: self
+                .actions
+                .ids()
+                .map(|a| (self.actions.timestep(a), self.actions.input(a).to_vec()))
+                .collect(),
+            runs,
+        })
+    }
+}
+
+/// One row through the pipeline: build, synthesize, check, simulate, finish; each stage
+/// takes the previous one's value.
 fn run_row<S, const N: usize, const M: usize>(
     exp: &Experiment,
     system: &S,
@@ -570,217 +956,26 @@ where
     S: ControlSystem<N, M>,
 {
     let grid = problem.grid();
-    let actions = problem.actions(plan);
-    let spec = AbstractSpec::new(&grid, &problem.spec);
-    let bar = progress_bar(exp, &plan.label, options.show_progress);
-    let cells = grid.num_cells() as u64;
-    let failed = |source| RunError::Abstraction {
-        experiment: exp.name.clone(),
-        row: plan.label.clone(),
-        source,
-    };
-    let transition_cost = |cell: CellId, action: ActionId| {
-        cost.abstract_cost(
-            &grid.cell_box(cell),
-            actions.input(action),
-            actions.timestep(action),
-        )
-    };
-    let growth_bound = GrowthBound::new(plan.max_substep);
-    let timed_growth_bound = |bar: &ProgressBar| {
-        stage(bar, "abstraction: cells", cells);
-        let started = Instant::now();
-        growth_bound
-            .build(system, &grid, &actions, &|n| bar.inc(n))
-            .map(|a| (a, started.elapsed().as_secs_f64()))
-            .map_err(failed)
-    };
-    let synthesize = |abs: &Abstraction, bar: &ProgressBar| {
-        stage(bar, "synthesis: cells settled", cells);
-        let started = Instant::now();
-        let solution = worst_case_value_with_progress(
-            abs,
-            &spec,
-            transition_cost,
-            SynthesisOptions::default(),
-            &|n| bar.inc(n),
-        );
-        (solution, started.elapsed().as_secs_f64())
-    };
-
-    let (abstraction, build_s, solution, synth_s, sampled, witnesses) = match &plan.method {
-        RowMethod::GrowthBound => {
-            let (abs, build_s) = timed_growth_bound(&bar)?;
-            let (solution, synth_s) = synthesize(&abs, &bar);
-            (abs, build_s, solution, synth_s, None, Vec::new())
-        }
-        RowMethod::Sampled {
-            builder,
-            validation,
-        } => {
-            stage(&bar, "sampling: cells", cells);
-            let started = Instant::now();
-            let (abs, stats) = builder
-                .build_with_stats(system, &grid, &actions, &|n| bar.inc(n))
-                .map_err(failed)?;
-            let build_s = started.elapsed().as_secs_f64();
-            let (solution, synth_s) = synthesize(&abs, &bar);
-            // The sound abstraction with the same actions, for the audit.
-            let (growth, gb_build_s) = timed_growth_bound(&bar)?;
-            let (gb_solution, _) = synthesize(&growth, &bar);
-            stage(&bar, "audit", 0);
-            let started = Instant::now();
-            let mut audit = audit_sampled(
-                system,
-                &grid,
-                &actions,
-                builder,
-                &abs,
-                &stats,
-                &growth,
-                &spec,
-                &transition_cost,
-                &solution,
-                validation,
-            );
-            let audit_s = started.elapsed().as_secs_f64();
-            let witnesses = std::mem::take(&mut audit.witnesses);
-            let summary = SampledSummary {
-                samples: builder.samples,
-                seed: builder.seed,
-                policy: builder.policy.name().into(),
-                corners: builder.corners,
-                validation_samples_per_pair: validation.samples,
-                audit,
-                gb_build_s,
-                gb_transitions: growth.num_transitions(),
-                gb_guarantee: gb_solution.guarantee(&spec),
-                audit_s,
-            };
-            (abs, build_s, solution, synth_s, Some(summary), witnesses)
-        }
-    };
-    // Growth-bound rows: do sampled trajectories (integrated 10x finer) stay inside the
-    // successors? A sound bound gives 0; a wrong one (the transposed pendulum) does not.
-    let escapes = matches!(plan.method, RowMethod::GrowthBound).then(|| {
-        stage(&bar, "soundness check", 0);
-        let a = &exp.config.audit;
-        growth_bound_escapes(
-            system,
-            &grid,
-            &actions,
-            &abstraction,
-            a.escape_pairs,
-            a.escape_samples,
-            plan.max_substep / 10.0,
-            a.seed,
-        )
-    });
-    // Closed-loop Monte Carlo against the concrete ODE, transitions checked against the
-    // abstraction the controller was synthesized on.
-    let started = Instant::now();
-    let guarantee = solution.guarantee(&spec);
-    let sim = &problem.simulation;
-    let closed_loop = ClosedLoop {
+    let ctx = RowContext {
+        exp,
         system,
-        grid: &grid,
-        actions: &actions,
-        controller: &solution.controller,
-        value: &solution.value,
-        spec: &problem.spec,
+        problem,
+        index,
+        plan,
         cost,
-        abstraction: Some(&abstraction),
-        options: SimulationOptions {
-            substep: sim.substep_for(plan.max_substep),
-            max_steps: sim.max_steps,
-        },
+        options,
+        actions: problem.actions(plan),
+        spec: AbstractSpec::new(&grid, &problem.spec),
+        safe: (plan.between_samples == BetweenSamples::Avoid)
+            .then(|| problem.spec.safe_set(problem.domain)),
+        bar: progress_bar(exp, &plan.label, options.show_progress),
+        grid,
     };
-    let mc = guarantee.map(|_| {
-        stage(&bar, "closed loop from I: runs", sim.runs);
-        closed_loop.monte_carlo_with_progress(Starts::Initial, sim.runs, sim.seed, &|n| bar.inc(n))
-    });
-    let has_domain = solution.controller.iter().any(Option::is_some);
-    let stress = has_domain.then(|| {
-        stage(&bar, "stress runs", sim.stress_runs);
-        closed_loop
-            .monte_carlo_with_progress(Starts::Domain, sim.stress_runs, sim.seed, &|n| bar.inc(n))
-    });
-    let sim_s = started.elapsed().as_secs_f64();
-    let runs = recorded_runs(&closed_loop, mc.as_ref(), stress.as_ref(), sim.seed);
-    // Unpredicted transitions of the closed loop come first: they happened.
-    let witnesses: Vec<Witness> = mc
-        .iter()
-        .chain(stress.iter())
-        .flat_map(|m| m.unpredicted_witnesses.iter().cloned())
-        .chain(witnesses)
-        .collect();
-    let controller_file = if guarantee.is_some() {
-        let dir = options.out_dir.join(&exp.name).join("controllers");
-        let stem = format!("row{:02}", index + 1);
-        let path = write_controller(
-            &dir,
-            &stem,
-            &exp.name,
-            &plan.label,
-            &exp.config.system,
-            &exp.config.cost,
-            &grid,
-            &actions,
-            &problem.spec,
-            &solution,
-            guarantee,
-        )
-        .map_err(|source| RunError::Io {
-            path: dir.join(&stem),
-            source,
-        })?;
-        Some(format!(
-            "controllers/{}",
-            path.file_name().unwrap_or_default().to_string_lossy()
-        ))
-    } else {
-        None
-    };
-    bar.finish_and_clear();
-    let result = RowResult {
-        experiment: exp.name.clone(),
-        row: plan.label.clone(),
-        method: if sampled.is_some() {
-            "sampled"
-        } else {
-            "growth_bound"
-        }
-        .into(),
-        timesteps: plan.timesteps.clone(),
-        inputs: actions.inputs().len(),
-        actions: actions.len(),
-        cell_size: grid.cell_size().to_vec(),
-        stats: abstraction.stats(),
-        build_s,
-        synth_s,
-        domain_cells: solution.domain_size(),
-        initial_cells: spec.initial.len(),
-        target_cells: spec.num_targets(),
-        obstacle_cells: spec.num_obstacles(),
-        guarantee,
-        paper: plan.paper.clone(),
-        quick: options.quick,
-        sampled,
-        escapes,
-        mc,
-        stress,
-        sim_s,
-        controller_file,
-    };
-    Ok(RowOutput {
-        result,
-        witnesses,
-        actions: actions
-            .ids()
-            .map(|a| (actions.timestep(a), actions.input(a).to_vec()))
-            .collect(),
-        runs,
-    })
+    let built = ctx.build()?;
+    let synthesized = ctx.synthesize(built);
+    let checked = ctx.check(synthesized)?;
+    let simulated = ctx.simulate(checked);
+    ctx.finish(simulated)
 }
 
 /// Runs rerun with their trajectories kept, for the figures: the first run from the initial
@@ -790,6 +985,7 @@ fn recorded_runs<S, const N: usize, const M: usize>(
     closed_loop: &ClosedLoop<'_, S, N, M>,
     mc: Option<&MonteCarlo>,
     stress: Option<&MonteCarlo>,
+    (initial_runs, stress_runs): (u64, u64),
     seed: u64,
 ) -> Vec<RecordedRun>
 where
@@ -797,7 +993,12 @@ where
 {
     let mut runs = Vec::new();
     let mut record = |origin, starts, k| {
-        if let Some(run) = closed_loop.recorded_run(starts, k, seed) {
+        let batch = if starts == Starts::Initial {
+            initial_runs
+        } else {
+            stress_runs
+        };
+        if let Some(run) = closed_loop.recorded_run(starts, batch, k, seed) {
             runs.push(RecordedRun::new(origin, k, run));
         }
     };

@@ -42,6 +42,12 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
     /// `exp(L(u) t) r0` a growth bound (Reissig et al., Definition VIII.2).
     fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N>;
 
+    /// A box that contains `f(x, u)` for every `x` in `region` (an interval enclosure of the
+    /// vector field). It is what bounds the motion between two integration substeps in the
+    /// reach tube: an enclosure too small breaks the tube's soundness, which
+    /// `tests/reach_tube.rs` checks against sampled vector fields.
+    fn field_enclosure(&self, u: &Input<M>, region: &Hyperbox<N>) -> Hyperbox<N>;
+
     /// The dimensions `f` does not depend on: shifting a state along them shifts its whole
     /// trajectory by the same amount (the vehicle's position). Builders use it to integrate
     /// once per class of cells instead of once per cell; claiming a dimension that `f` does
@@ -68,6 +74,48 @@ pub fn sup_abs_sin(lo: f64, hi: f64) -> f64 {
     sup_abs_cos(lo - FRAC_PI_2, hi - FRAC_PI_2)
 }
 
+/// `[min, max]` of `cos t` over `[lo, hi]`.
+pub fn cos_range(lo: f64, hi: f64) -> (f64, f64) {
+    extremes(lo, hi, 0.0, f64::cos)
+}
+
+/// `[min, max]` of `sin t` over `[lo, hi]`.
+pub fn sin_range(lo: f64, hi: f64) -> (f64, f64) {
+    extremes(lo, hi, std::f64::consts::FRAC_PI_2, f64::sin)
+}
+
+/// `[min, max]` over `[lo, hi]` of a 2pi-periodic `f` with its maxima 1 at
+/// `peak + 2k pi` and minima -1 at `peak + (2k + 1) pi`, monotone in between: the values at
+/// the ends, unless an extremum lies inside.
+fn extremes(lo: f64, hi: f64, peak: f64, f: fn(f64) -> f64) -> (f64, f64) {
+    use std::f64::consts::PI;
+    let contains = |at: f64| ((hi - at) / (2.0 * PI)).floor() >= ((lo - at) / (2.0 * PI)).ceil();
+    let (a, b) = (f(lo), f(hi));
+    (
+        if contains(peak + PI) { -1.0 } else { a.min(b) },
+        if contains(peak) { 1.0 } else { a.max(b) },
+    )
+}
+
+/// `[s * lo, s * hi]` ordered, for a scalar `s` of either sign.
+pub fn scaled_range((lo, hi): (f64, f64), s: f64) -> (f64, f64) {
+    if s >= 0.0 {
+        (s * lo, s * hi)
+    } else {
+        (s * hi, s * lo)
+    }
+}
+
+/// Widens an enclosure outward by a few ulps of its magnitude, for the rounding of the
+/// trigonometry and products that computed it.
+pub fn widen_for_rounding<const N: usize>(b: Hyperbox<N>) -> Hyperbox<N> {
+    let pad = |v: f64| 4.0 * f64::EPSILON * v.abs() + f64::MIN_POSITIVE;
+    Hyperbox {
+        lower: std::array::from_fn(|i| b.lower[i] - pad(b.lower[i])),
+        upper: std::array::from_fn(|i| b.upper[i] + pad(b.upper[i])),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -88,6 +136,38 @@ mod tests {
                 (sup_abs_sin(lo, hi) - dense(f64::sin)).abs() < 1e-6,
                 "{lo} {hi}"
             );
+        }
+    }
+
+    #[test]
+    fn trig_ranges_match_dense_sampling() {
+        for &(lo, hi) in &[
+            (-0.3, 0.2),
+            (0.4, 1.3),
+            (2.0, 3.5),
+            (-4.0, 7.0),
+            (1.0, 1.0),
+            (-7.0, -6.0),
+            (3.0, 3.3),
+        ] {
+            let dense = |f: fn(f64) -> f64| {
+                (0..=10_000)
+                    .map(|k| f(lo + (hi - lo) * f64::from(k) / 10_000.0))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    })
+            };
+            for (got, want) in [
+                (cos_range(lo, hi), dense(f64::cos)),
+                (sin_range(lo, hi), dense(f64::sin)),
+            ] {
+                // The range contains every sample and is tight to the sampling resolution.
+                assert!(
+                    got.0 <= want.0 && got.1 >= want.1,
+                    "{lo} {hi}: {got:?} {want:?}"
+                );
+                assert!(got.0 > want.0 - 1e-6 && got.1 < want.1 + 1e-6, "{lo} {hi}");
+            }
         }
     }
 }

@@ -1,7 +1,10 @@
 //! The frictionless simple pendulum of the paper, section V-B:
 //! `theta' = omega`, `omega' = -(g / l) sin(theta) + u`.
 
-use super::{ControlSystem, GrowthMatrix, Input, State, sup_abs_cos};
+use super::{
+    ControlSystem, GrowthMatrix, Input, State, scaled_range, sin_range, sup_abs_cos,
+    widen_for_rounding,
+};
 use crate::geometry::Hyperbox;
 
 /// Which Jacobian bound the pendulum reports.
@@ -56,5 +59,17 @@ impl ControlSystem<2, 1> for Pendulum {
             JacobianBound::Exact => GrowthMatrix::<2>::new(0.0, 1.0, k, 0.0),
             JacobianBound::Transposed => GrowthMatrix::<2>::new(0.0, k, 1.0, 0.0),
         }
+    }
+
+    fn field_enclosure(&self, u: &Input<1>, region: &Hyperbox<2>) -> Hyperbox<2> {
+        // theta' = omega; omega' = -(g/l) sin(theta) + u.
+        let s = scaled_range(
+            sin_range(region.lower[0], region.upper[0]),
+            -(self.g / self.l),
+        );
+        widen_for_rounding(Hyperbox {
+            lower: [region.lower[1], s.0 + u[0]],
+            upper: [region.upper[1], s.1 + u[0]],
+        })
     }
 }

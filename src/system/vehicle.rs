@@ -6,7 +6,10 @@
 //!
 //! The heading is not periodic here: leaving the heading range is leaving the state box.
 
-use super::{ControlSystem, GrowthMatrix, Input, State, sup_abs_cos, sup_abs_sin};
+use super::{
+    ControlSystem, GrowthMatrix, Input, State, cos_range, scaled_range, sin_range, sup_abs_cos,
+    sup_abs_sin, widen_for_rounding,
+};
 use crate::geometry::Hyperbox;
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -54,6 +57,18 @@ impl ControlSystem<3, 2> for Vehicle {
         l[(0, 2)] = speed * sup_abs_sin(lo, hi);
         l[(1, 2)] = speed * sup_abs_cos(lo, hi);
         l
+    }
+
+    fn field_enclosure(&self, u: &Input<2>, region: &Hyperbox<3>) -> Hyperbox<3> {
+        // x' and y' are the speed times cos and sin of alpha + theta; theta' is constant.
+        let t = self.input_terms(u);
+        let (lo, hi) = (t.alpha + region.lower[2], t.alpha + region.upper[2]);
+        let x = scaled_range(cos_range(lo, hi), t.speed);
+        let y = scaled_range(sin_range(lo, hi), t.speed);
+        widen_for_rounding(Hyperbox {
+            lower: [x.0, y.0, t.turn_rate],
+            upper: [x.1, y.1, t.turn_rate],
+        })
     }
 
     /// `f` reads the heading only: the position is a translation.

@@ -1,0 +1,254 @@
+//! Where trajectories may be at every time under the `avoid` specification: the state box
+//! minus the obstacles, with a query "does this box stay in it" fast enough to ask for
+//! every integration substep of every (cell, action) pair.
+//!
+//! The query tests the obstacle boxes themselves, not the grid cells they touch: a wall
+//! that cuts a cell in half blocks only what it covers. A summed-area table over a fine bin
+//! grid answers most queries in `2^k` lookups (`k` the dimensions some obstacle constrains);
+//! only a box whose bins hold an obstacle is tested against the obstacle boxes exactly.
+
+use crate::geometry::Hyperbox;
+
+/// Bins per constrained dimension of the summed-area table, at most.
+const MAX_BINS_PER_DIM: usize = 512;
+/// Total bins of the table, at most (4 bytes each).
+const MAX_BINS: usize = 1 << 20;
+/// Outward slack of bin indices, in bin widths, so that rounding in `(x - lower) / width`
+/// never puts a point of an obstacle in a bin that is not marked.
+const BIN_SLACK: f64 = 1e-9;
+
+/// The state box minus a list of closed obstacle boxes.
+#[derive(Clone, Debug)]
+pub struct SafeSet<const N: usize> {
+    domain: Hyperbox<N>,
+    obstacles: Vec<Hyperbox<N>>,
+    table: Option<BinTable<N>>,
+}
+
+/// A summed-area table of the bins that meet an obstacle, over the dimensions some obstacle
+/// constrains (an obstacle spanning the whole state range along a dimension meets every box
+/// of the state box there, so that dimension needs no bins).
+#[derive(Clone, Debug)]
+struct BinTable<const N: usize> {
+    /// The constrained dimensions.
+    dims: Vec<usize>,
+    /// Bins along each constrained dimension.
+    bins: Vec<usize>,
+    width: Vec<f64>,
+    /// `sums[i]`: marked bins with every index below or equal to bin `i`'s, over the
+    /// `(bins + 1)`-sized table with a zero border first.
+    sums: Vec<u32>,
+    strides: Vec<usize>,
+}
+
+impl<const N: usize> SafeSet<N> {
+    pub fn new(domain: Hyperbox<N>, obstacles: Vec<Hyperbox<N>>) -> Self {
+        let table = BinTable::new(&domain, &obstacles);
+        Self {
+            domain,
+            obstacles,
+            table,
+        }
+    }
+
+    pub fn domain(&self) -> &Hyperbox<N> {
+        &self.domain
+    }
+
+    pub fn obstacles(&self) -> &[Hyperbox<N>] {
+        &self.obstacles
+    }
+
+    /// Whether `x` is in the state box and in no obstacle.
+    pub fn contains_point(&self, x: &[f64; N]) -> bool {
+        self.domain.contains_point(x) && !self.obstacles.iter().any(|o| o.contains_point(x))
+    }
+
+    /// Whether the closed box `b` lies in the state box and meets no closed obstacle.
+    pub fn contains_box(&self, b: &Hyperbox<N>) -> bool {
+        self.domain.contains_box(b) && !self.meets_obstacle(b)
+    }
+
+    /// Whether the closed box `b` (inside the state box) meets a closed obstacle.
+    pub fn meets_obstacle(&self, b: &Hyperbox<N>) -> bool {
+        if self.obstacles.is_empty() {
+            return false;
+        }
+        if let Some(t) = &self.table
+            && t.marked_in(&self.domain, b) == 0
+        {
+            return false;
+        }
+        self.obstacles.iter().any(|o| o.meets(b))
+    }
+}
+
+impl<const N: usize> BinTable<N> {
+    fn new(domain: &Hyperbox<N>, obstacles: &[Hyperbox<N>]) -> Option<Self> {
+        let dims: Vec<usize> = (0..N)
+            .filter(|&d| {
+                obstacles
+                    .iter()
+                    .any(|o| o.lower[d] > domain.lower[d] || o.upper[d] < domain.upper[d])
+            })
+            .collect();
+        if dims.is_empty() || obstacles.is_empty() {
+            return None;
+        }
+        let per_dim =
+            ((MAX_BINS as f64).powf(1.0 / dims.len() as f64) as usize).clamp(1, MAX_BINS_PER_DIM);
+        let bins = vec![per_dim; dims.len()];
+        let width: Vec<f64> = dims
+            .iter()
+            .map(|&d| domain.width(d) / per_dim as f64)
+            .collect();
+        let mut strides = vec![1usize; dims.len()];
+        for j in 1..dims.len() {
+            strides[j] = strides[j - 1] * (bins[j - 1] + 1);
+        }
+        let size = strides[dims.len() - 1] * (bins[dims.len() - 1] + 1);
+        let mut table = Self {
+            dims,
+            bins,
+            width,
+            sums: vec![0; size],
+            strides,
+        };
+        // Mark every bin an obstacle meets (counts, then prefix sums along each dimension).
+        for o in obstacles {
+            let Some((lo, hi)) = table.bin_range(domain, o) else {
+                continue;
+            };
+            table.for_each_bin(&lo, &hi, |t, i| t.sums[i] = 1);
+        }
+        for j in 0..table.dims.len() {
+            let stride = table.strides[j];
+            for i in 0..size {
+                let along = (i / stride) % (table.bins[j] + 1);
+                if along > 0 {
+                    table.sums[i] += table.sums[i - stride];
+                }
+            }
+        }
+        Some(table)
+    }
+
+    /// The (1-based, inclusive) bins a closed box meets along the constrained dimensions,
+    /// rounded outward; `None` when it is outside the state box along one of them.
+    fn bin_range(&self, domain: &Hyperbox<N>, b: &Hyperbox<N>) -> Option<(Vec<usize>, Vec<usize>)> {
+        let mut lo = Vec::with_capacity(self.dims.len());
+        let mut hi = Vec::with_capacity(self.dims.len());
+        for (j, &d) in self.dims.iter().enumerate() {
+            if b.upper[d] < domain.lower[d] || b.lower[d] > domain.upper[d] {
+                return None;
+            }
+            let from = (b.lower[d] - domain.lower[d]) / self.width[j] - BIN_SLACK;
+            let to = (b.upper[d] - domain.lower[d]) / self.width[j] + BIN_SLACK;
+            let last = self.bins[j] as f64 - 1.0;
+            lo.push(from.floor().clamp(0.0, last) as usize + 1);
+            hi.push(to.floor().clamp(0.0, last) as usize + 1);
+        }
+        Some((lo, hi))
+    }
+
+    fn for_each_bin(&mut self, lo: &[usize], hi: &[usize], mut f: impl FnMut(&mut Self, usize)) {
+        let mut index = lo.to_vec();
+        loop {
+            let flat = index
+                .iter()
+                .zip(&self.strides)
+                .map(|(k, s)| k * s)
+                .sum::<usize>();
+            f(self, flat);
+            let mut j = 0;
+            loop {
+                if j == index.len() {
+                    return;
+                }
+                if index[j] < hi[j] {
+                    index[j] += 1;
+                    break;
+                }
+                index[j] = lo[j];
+                j += 1;
+            }
+        }
+    }
+
+    /// Marked bins among those the box meets, by inclusion-exclusion over the table's
+    /// `2^k` corners.
+    fn marked_in(&self, domain: &Hyperbox<N>, b: &Hyperbox<N>) -> u32 {
+        let Some((lo, hi)) = self.bin_range(domain, b) else {
+            return 0;
+        };
+        let k = self.dims.len();
+        let mut total: i64 = 0;
+        for corner in 0..(1usize << k) {
+            let mut flat = 0;
+            let mut negative = false;
+            for j in 0..k {
+                let index = if corner >> j & 1 == 1 {
+                    hi[j]
+                } else {
+                    negative = !negative;
+                    lo[j] - 1
+                };
+                flat += index * self.strides[j];
+            }
+            let v = i64::from(self.sums[flat]);
+            total += if negative { -v } else { v };
+        }
+        total as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::rngs::Xoshiro256PlusPlus;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_table_agrees_with_testing_every_obstacle() {
+        let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
+        let obstacles = vec![
+            Hyperbox::new([1.0, 0.0, -3.5], [1.2, 9.0, 3.5]).unwrap(),
+            Hyperbox::new([8.4, 8.2, -3.5], [9.3, 8.6, 3.5]).unwrap(),
+            Hyperbox::new([5.0, 5.0, -3.5], [5.0, 5.0, 3.5]).unwrap(),
+        ];
+        let safe = SafeSet::new(domain, obstacles.clone());
+        assert_eq!(safe.table.as_ref().unwrap().dims, vec![0, 1]);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut hits = 0;
+        for _ in 0..200_000 {
+            let c = [
+                rng.random_range(-0.1..10.1),
+                rng.random_range(-0.1..10.1),
+                0.0,
+            ];
+            let r = [rng.random_range(0.0..0.3), rng.random_range(0.0..0.3), 0.1];
+            let b = Hyperbox::around(&c, &r);
+            let exact = obstacles.iter().any(|o| o.meets(&b));
+            hits += u32::from(exact);
+            assert_eq!(safe.meets_obstacle(&b), exact, "{b}");
+        }
+        assert!(hits > 1000, "the test must meet obstacles often: {hits}");
+        // Touching a face counts, exactly at the wall's edge.
+        let touching = Hyperbox::new([0.5, 1.0, 0.0], [1.0, 2.0, 0.0]).unwrap();
+        assert!(safe.meets_obstacle(&touching));
+        let apart = Hyperbox::new([0.5, 1.0, 0.0], [0.999_999_999, 2.0, 0.0]).unwrap();
+        assert!(!safe.meets_obstacle(&apart));
+        // A point obstacle is found too.
+        let around_point = Hyperbox::new([4.99, 4.99, 0.0], [5.01, 5.01, 0.0]).unwrap();
+        assert!(safe.meets_obstacle(&around_point));
+    }
+
+    #[test]
+    fn boxes_leaving_the_state_box_are_not_safe() {
+        let domain = Hyperbox::new([0.0, 0.0], [1.0, 1.0]).unwrap();
+        let safe = SafeSet::new(domain, Vec::new());
+        assert!(safe.contains_box(&Hyperbox::new([0.0, 0.2], [1.0, 0.3]).unwrap()));
+        assert!(!safe.contains_box(&Hyperbox::new([0.5, 0.2], [1.01, 0.3]).unwrap()));
+        assert!(safe.contains_point(&[0.5, 0.5]) && !safe.contains_point(&[0.5, 1.5]));
+    }
+}
