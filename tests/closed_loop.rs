@@ -294,3 +294,64 @@ fn an_exported_controller_reads_back_with_the_same_actions() {
     // Wrong dimension: an error, not a panic.
     assert!(simulate_controller_file(&path, &[0.0], 0.003, 10).is_err());
 }
+
+/// Stress runs start all over the controller's domain, not in its lowest cell ids: with
+/// fewer runs than cells every heading layer of the domain gets starts (in proportion to
+/// its cells), and with more runs than cells every cell is visited.
+#[test]
+fn stress_runs_start_all_over_the_domain() {
+    let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
+    let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
+    let actions = ActionSet::grid(
+        &Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(),
+        &[InputSpacing::Step(0.9), InputSpacing::Step(0.9)],
+        vec![0.3],
+    )
+    .unwrap();
+    let spec = ReachAvoid {
+        initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
+        targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
+        obstacles: Vec::new(),
+    };
+    // A controller on every cell: the starts, not the synthesis, are under test.
+    let controller = vec![Some(tempo::abstraction::ActionId(0)); grid.num_cells()];
+    let value = vec![1.0; grid.num_cells()];
+    let closed = ClosedLoop {
+        system: &Vehicle,
+        grid: &grid,
+        actions: &actions,
+        controller: &controller,
+        value: &value,
+        spec: &spec,
+        cost: &Time,
+        abstraction: None,
+        options: SimulationOptions {
+            substep: 0.01,
+            max_steps: 10,
+            between_samples: BetweenSamples::Avoid,
+        },
+    };
+    let layers = grid.counts()[2] as usize;
+    let cells = grid.num_cells() as u64;
+    let runs = cells / 4;
+    let mut per_layer = vec![0u64; layers];
+    for x in closed.starts(Starts::Domain, runs, 1) {
+        per_layer[grid.multi_index(grid.cell_of(&x).unwrap())[2] as usize] += 1;
+    }
+    let expect = runs as f64 / layers as f64;
+    for (layer, &n) in per_layer.iter().enumerate() {
+        // Binomial spread: within 5 standard deviations of the uniform share.
+        assert!(
+            (n as f64 - expect).abs() < 5.0 * expect.sqrt(),
+            "heading layer {layer}: {n} starts, {expect:.0} expected ({per_layer:?})"
+        );
+    }
+    let mut seen = vec![false; grid.num_cells()];
+    for x in closed.starts(Starts::Domain, cells, 1) {
+        seen[grid.cell_of(&x).unwrap().index()] = true;
+    }
+    assert!(
+        seen.iter().all(|s| *s),
+        "with as many runs as cells, every cell starts a run"
+    );
+}

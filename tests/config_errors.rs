@@ -216,3 +216,36 @@ fn a_value_map_of_a_three_dimensional_state_is_refused() {
     let m = validate(&exp, false, false).unwrap_err().to_string();
     assert_names(&m, &["figures[0].kind", "2-dimensional state"]);
 }
+
+#[test]
+fn an_unknown_between_samples_value_is_refused_with_the_choices() {
+    let m = error_for("[spec]\n", "[spec]\nbetween_samples = \"sometimes\"\n");
+    assert_names(&m, &["between_samples", "sometimes", "ignore", "avoid"]);
+    let m = error_for(
+        "input_step = [1.5]",
+        "input_step = [1.5]\nbetween_samples = 1",
+    );
+    assert_names(&m, &["between_samples"]);
+}
+
+#[test]
+fn between_samples_defaults_to_avoid_and_a_row_may_override_it() {
+    use tempo::experiment::problem::Problem;
+    use tempo::spec::BetweenSamples;
+    let exp = Experiment::parse(Path::new("good.toml"), GOOD).unwrap();
+    let problem = Problem::<2, 1>::new(&exp, false).unwrap();
+    assert!(
+        problem
+            .rows
+            .iter()
+            .all(|r| r.between_samples == BetweenSamples::Avoid)
+    );
+    let text = GOOD.replacen(
+        "input_step = [1.5]",
+        "input_step = [1.5]\nbetween_samples = \"ignore\"",
+        1,
+    );
+    let exp = Experiment::parse(Path::new("good.toml"), &text).unwrap();
+    let problem = Problem::<2, 1>::new(&exp, false).unwrap();
+    assert_eq!(problem.rows[0].between_samples, BetweenSamples::Ignore);
+}

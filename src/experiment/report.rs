@@ -45,6 +45,7 @@ fn main_table(rows: &[RowResult]) -> String {
         &[
             "timesteps [s]",
             "method",
+            "between samples",
             "inputs",
             "actions",
             "transitions",
@@ -54,16 +55,17 @@ fn main_table(rows: &[RowResult]) -> String {
             "escaping pairs",
             "closed loop from I: success [95% CI]",
             "unpredicted",
-            "inter-sample",
+            "crossed between samples",
             "stress failures",
         ]
         .map(String::from),
     );
-    out += &md_row(&vec!["---".to_string(); 13]);
+    out += &md_row(&vec!["---".to_string(); 14]);
     for r in rows {
         out += &md_row(&[
             r.row.clone(),
             r.method.to_string(),
+            r.between_samples.clone(),
             r.inputs.to_string(),
             r.actions.to_string(),
             r.stats.transitions.to_string(),
@@ -76,8 +78,13 @@ fn main_table(rows: &[RowResult]) -> String {
             success(r),
             r.mc.as_ref()
                 .map_or("-".into(), |m| m.unpredicted.to_string()),
-            r.mc.as_ref()
-                .map_or("-".into(), |m| m.intersample.to_string()),
+            r.mc.as_ref().map_or("-".into(), |m| {
+                if r.between_samples == "avoid" {
+                    format!("{} (failures)", m.between_samples)
+                } else {
+                    m.intersample.to_string()
+                }
+            }),
             r.stress
                 .as_ref()
                 .map_or("-".into(), |m| format!("{} / {}", m.failures(), m.runs)),
@@ -136,6 +143,141 @@ fn sampled_table(rows: &[RowResult]) -> Option<String> {
         ]);
     }
     Some(out)
+}
+
+/// The same abstraction (method, timesteps, inputs, cell size) under the other
+/// between-samples specification, if the experiment has it.
+fn twin<'a>(rows: &'a [RowResult], r: &RowResult) -> Option<&'a RowResult> {
+    rows.iter().find(|o| {
+        o.between_samples != r.between_samples
+            && o.method == r.method
+            && o.timesteps == r.timesteps
+            && o.inputs == r.inputs
+            && o.cell_size == r.cell_size
+    })
+}
+
+/// What the `avoid` specification changes, read off the rows: per row against its `ignore`
+/// twin, whether a temporal row beats the single timesteps of about its size, and the
+/// data-driven row against the paper.
+fn between_samples_findings(rows: &[RowResult]) -> String {
+    let avoid: Vec<&RowResult> = rows
+        .iter()
+        .filter(|r| r.between_samples == "avoid")
+        .collect();
+    if avoid.is_empty() {
+        return String::new();
+    }
+    let mut out =
+        String::from(" Under `avoid` (no trajectory meets an obstacle or leaves X at any time):");
+    let mut pairs = Vec::new();
+    for r in &avoid {
+        if let Some(i) = twin(rows, r) {
+            let cost = match (i.guarantee, r.guarantee) {
+                (Some(a), Some(b)) => format!("{a:.2} -> {b:.2} ({:+.1}%)", 100.0 * (b / a - 1.0)),
+                (a, b) => format!("{} -> {}", render_guarantee(a), render_guarantee(b)),
+            };
+            pairs.push(format!(
+                "{} {cost}, {} -> {} available pairs",
+                r.timesteps
+                    .iter()
+                    .map(|t| format!("{t}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                i.stats.available_pairs,
+                r.stats.available_pairs
+            ));
+        }
+    }
+    if !pairs.is_empty() {
+        let _ = write!(out, " guarantee ignore -> avoid: {}.", pairs.join("; "));
+    }
+    let feasible = |r: &&&RowResult| r.method == "growth_bound" && r.guarantee.is_some();
+    let single = avoid
+        .iter()
+        .filter(feasible)
+        .filter(|r| r.timesteps.len() == 1)
+        .min_by(|a, b| a.guarantee.partial_cmp(&b.guarantee).expect("finite"));
+    let all_single: Vec<&&RowResult> = avoid
+        .iter()
+        .filter(|r| r.method == "growth_bound" && r.timesteps.len() == 1)
+        .collect();
+    for temporal in avoid
+        .iter()
+        .filter(|r| r.method == "growth_bound" && r.timesteps.len() > 1)
+    {
+        // Equal size: the single rows whose action count is within 10% of the temporal's.
+        let peers: Vec<&&&RowResult> = all_single
+            .iter()
+            .filter(|s| {
+                (s.actions as f64 - temporal.actions as f64).abs() <= 0.1 * temporal.actions as f64
+            })
+            .collect();
+        if peers.is_empty() {
+            continue;
+        }
+        let best_peer = peers
+            .iter()
+            .filter_map(|s| s.guarantee.map(|g| (g, &s.row)))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let verdict = match (temporal.guarantee, best_peer) {
+            (Some(t), Some((s, row))) if t < s => {
+                format!("beats the best single timestep of equal size ({row}: {s:.2}) with {t:.2}")
+            }
+            (Some(t), Some((s, row))) => format!(
+                "does not beat the best single timestep of equal size ({row}: {s:.2}): {t:.2}"
+            ),
+            (Some(t), None) => {
+                format!("is feasible ({t:.2}) where no single timestep of equal size is")
+            }
+            (None, Some((s, row))) => format!(
+                "is infeasible where a single timestep of equal size is feasible ({row}: {s:.2})"
+            ),
+            (None, None) => "is infeasible, as are the single timesteps of equal size".to_string(),
+        };
+        let _ = write!(
+            out,
+            " The temporal row {} ({} actions) {verdict}.",
+            temporal.row, temporal.actions
+        );
+    }
+    if single.is_none() && !all_single.is_empty() {
+        out += " No single-timestep growth-bound row is feasible.";
+    }
+    for r in avoid.iter().filter(|r| r.method == "sampled") {
+        let paper = match &r.paper {
+            Some(PaperValue::Value(v)) => format!(" (paper: {v})"),
+            _ => String::new(),
+        };
+        let _ = write!(
+            out,
+            " The data-driven row {} claims {}{paper}; {} (sample, timestep) pairs of its build \
+             met a wall before the timestep",
+            r.row,
+            render_guarantee(r.guarantee),
+            r.sampled.as_ref().map_or(0, |s| s.crossed_samples)
+        );
+        if let Some(m) = &r.mc {
+            let _ = write!(
+                out,
+                ", and {} of {} closed loops from I failed ({} between samples)",
+                m.failures(),
+                m.runs,
+                m.between_samples
+            );
+        }
+        if let Some(m) = &r.stress {
+            let _ = write!(
+                out,
+                ", {} of {} from the domain ({} between samples)",
+                m.failures(),
+                m.runs,
+                m.between_samples
+            );
+        }
+        out.push('.');
+    }
+    out
 }
 
 /// Facts read off the rows: what is feasible, which row is best, what failed.
@@ -233,7 +375,12 @@ pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std
             out += &t;
             out.push('\n');
         }
-        let _ = writeln!(out, "{}\n", measured(&s.rows));
+        let _ = writeln!(
+            out,
+            "{}{}\n",
+            measured(&s.rows),
+            between_samples_findings(&s.rows)
+        );
         if let Some(n) = &s.notes {
             let _ = writeln!(out, "{}\n", n.trim());
         }

@@ -55,8 +55,8 @@ pub struct SampledSummary {
     pub policy: String,
     pub corners: bool,
     pub validation_samples_per_pair: u32,
-    /// Under `avoid`: build samples that met an obstacle between sampling instants (each
-    /// made its action unavailable).
+    /// Under `avoid`: (sample, timestep) pairs of the build whose sample met an obstacle
+    /// before the timestep (each made its action unavailable).
     #[serde(default)]
     pub crossed_samples: u64,
     pub audit: SampledAudit,

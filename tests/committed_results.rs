@@ -1,0 +1,99 @@
+//! Checks on the committed results (`results/*/rows.csv`), not on a fresh run: what the
+//! report states must hold in the files it is generated from.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+/// One CSV line split into fields (double-quoted fields may hold commas and `""`).
+fn split(line: &str) -> Vec<String> {
+    let mut fields = Vec::new();
+    let mut field = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => fields.push(std::mem::take(&mut field)),
+            _ => field.push(c),
+        }
+    }
+    fields.push(field);
+    fields
+}
+
+/// Every row of every committed `rows.csv`, as column -> value.
+fn committed_rows() -> Vec<HashMap<String, String>> {
+    let mut rows = Vec::new();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+    for entry in std::fs::read_dir(&dir).expect("results/ is committed") {
+        let csv = entry.unwrap().path().join("rows.csv");
+        let Ok(text) = std::fs::read_to_string(&csv) else {
+            continue;
+        };
+        let mut lines = text.lines();
+        let header = split(lines.next().expect("a header"));
+        for line in lines {
+            let fields = split(line);
+            assert_eq!(
+                fields.len(),
+                header.len(),
+                "{}: ragged line {line}",
+                csv.display()
+            );
+            rows.push(header.iter().cloned().zip(fields).collect());
+        }
+    }
+    rows
+}
+
+fn count(row: &HashMap<String, String>, column: &str) -> u64 {
+    row.get(column).filter(|v| !v.is_empty()).map_or(0, |v| {
+        v.parse().unwrap_or_else(|_| panic!("{column} = {v}"))
+    })
+}
+
+/// Every feasible growth-bound row under `avoid`: at least 10,000 runs from I and 10,000
+/// stress runs, none failing in any class, none crossing an obstacle between samples.
+#[test]
+fn feasible_avoid_growth_bound_rows_never_fail_in_closed_loop() {
+    let rows = committed_rows();
+    let avoid: Vec<_> = rows
+        .iter()
+        .filter(|r| {
+            r["method"] == "growth_bound"
+                && r.get("between_samples").map(String::as_str) == Some("avoid")
+                && !r["guarantee"].is_empty()
+                && r["quick"] == "false"
+        })
+        .collect();
+    assert!(
+        !avoid.is_empty(),
+        "the committed results have feasible avoid rows"
+    );
+    for r in avoid {
+        let label = format!("{} [{}]", r["experiment"], r["row"]);
+        for batch in ["mc", "stress"] {
+            let runs = count(r, &format!("{batch}_runs"));
+            assert!(runs >= 10_000, "{label}: only {runs} {batch} runs");
+            let failures: u64 = [
+                "obstacle",
+                "left_domain",
+                "undefined",
+                "unpredicted",
+                "over_bound",
+                "step_limit",
+                "between_samples",
+                "intersample",
+            ]
+            .iter()
+            .map(|c| count(r, &format!("{batch}_{c}")))
+            .sum();
+            assert_eq!(failures, 0, "{label}: {failures} failed {batch} runs");
+        }
+        assert_eq!(count(r, "escaping_pairs"), 0, "{label}: escaping pairs");
+    }
+}
