@@ -1,4 +1,4 @@
-//! `tempo bench`: the performance targets of issue 7, each measured on the code path the
+//! `tempo bench`: the performance targets, each measured on the code path the
 //! experiments run (the same builders, synthesis and Monte Carlo), on problems defined in
 //! `experiments/bench_*.toml`. Each target runs in a process of its own so that its peak
 //! memory (`VmHWM`) is its own.
@@ -78,7 +78,7 @@ pub enum BenchError {
 const VEHICLE_FILE: &str = "experiments/bench_vehicle.toml";
 const PENDULUM_FILE: &str = "experiments/bench_pendulum.toml";
 
-/// The vehicle reference problem of issue 7 (compiled in, so `tempo bench` runs anywhere).
+/// The vehicle reference problem (compiled in, so `tempo bench` runs anywhere).
 pub fn vehicle_problem(quick: bool) -> Result<Problem<3, 2>, BenchError> {
     let exp = Experiment::parse(
         Path::new(VEHICLE_FILE),

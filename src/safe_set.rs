@@ -30,16 +30,20 @@ pub struct SafeSet<const N: usize> {
 /// of the state box there, so that dimension needs no bins).
 #[derive(Clone, Debug)]
 struct BinTable<const N: usize> {
-    /// The constrained dimensions.
-    dims: Vec<usize>,
-    /// Bins along each constrained dimension.
-    bins: Vec<usize>,
-    width: Vec<f64>,
+    /// The constrained dimensions: the first `k` entries of `dims`.
+    k: usize,
+    dims: [usize; N],
+    /// Bins along each constrained dimension (index `j < k`).
+    bins: [usize; N],
+    width: [f64; N],
     /// `sums[i]`: marked bins with every index below or equal to bin `i`'s, over the
     /// `(bins + 1)`-sized table with a zero border first.
     sums: Vec<u32>,
-    strides: Vec<usize>,
+    strides: [usize; N],
 }
+
+/// Bin indices along the constrained dimensions (the first `k` entries).
+type BinIndex<const N: usize> = [usize; N];
 
 impl<const N: usize> SafeSet<N> {
     pub fn new(domain: Hyperbox<N>, obstacles: Vec<Hyperbox<N>>) -> Self {
@@ -85,29 +89,31 @@ impl<const N: usize> SafeSet<N> {
 
 impl<const N: usize> BinTable<N> {
     fn new(domain: &Hyperbox<N>, obstacles: &[Hyperbox<N>]) -> Option<Self> {
-        let dims: Vec<usize> = (0..N)
-            .filter(|&d| {
-                obstacles
-                    .iter()
-                    .any(|o| o.lower[d] > domain.lower[d] || o.upper[d] < domain.upper[d])
-            })
-            .collect();
-        if dims.is_empty() || obstacles.is_empty() {
+        let mut dims = [0usize; N];
+        let mut k = 0;
+        for d in 0..N {
+            if obstacles
+                .iter()
+                .any(|o| o.lower[d] > domain.lower[d] || o.upper[d] < domain.upper[d])
+            {
+                dims[k] = d;
+                k += 1;
+            }
+        }
+        if k == 0 || obstacles.is_empty() {
             return None;
         }
-        let per_dim =
-            ((MAX_BINS as f64).powf(1.0 / dims.len() as f64) as usize).clamp(1, MAX_BINS_PER_DIM);
-        let bins = vec![per_dim; dims.len()];
-        let width: Vec<f64> = dims
-            .iter()
-            .map(|&d| domain.width(d) / per_dim as f64)
-            .collect();
-        let mut strides = vec![1usize; dims.len()];
-        for j in 1..dims.len() {
+        let per_dim = ((MAX_BINS as f64).powf(1.0 / k as f64) as usize).clamp(1, MAX_BINS_PER_DIM);
+        let bins = [per_dim; N];
+        let width: [f64; N] =
+            std::array::from_fn(|j| domain.width(dims[j.min(k - 1)]) / per_dim as f64);
+        let mut strides = [1usize; N];
+        for j in 1..k {
             strides[j] = strides[j - 1] * (bins[j - 1] + 1);
         }
-        let size = strides[dims.len() - 1] * (bins[dims.len() - 1] + 1);
+        let size = strides[k - 1] * (bins[k - 1] + 1);
         let mut table = Self {
+            k,
             dims,
             bins,
             width,
@@ -121,7 +127,7 @@ impl<const N: usize> BinTable<N> {
             };
             table.for_each_bin(&lo, &hi, |t, i| t.sums[i] = 1);
         }
-        for j in 0..table.dims.len() {
+        for j in 0..table.k {
             let stride = table.strides[j];
             for i in 0..size {
                 let along = (i / stride) % (table.bins[j] + 1);
@@ -135,34 +141,42 @@ impl<const N: usize> BinTable<N> {
 
     /// The (1-based, inclusive) bins a closed box meets along the constrained dimensions,
     /// rounded outward; `None` when it is outside the state box along one of them.
-    fn bin_range(&self, domain: &Hyperbox<N>, b: &Hyperbox<N>) -> Option<(Vec<usize>, Vec<usize>)> {
-        let mut lo = Vec::with_capacity(self.dims.len());
-        let mut hi = Vec::with_capacity(self.dims.len());
-        for (j, &d) in self.dims.iter().enumerate() {
+    fn bin_range(
+        &self,
+        domain: &Hyperbox<N>,
+        b: &Hyperbox<N>,
+    ) -> Option<(BinIndex<N>, BinIndex<N>)> {
+        let mut lo = [0usize; N];
+        let mut hi = [0usize; N];
+        for j in 0..self.k {
+            let d = self.dims[j];
             if b.upper[d] < domain.lower[d] || b.lower[d] > domain.upper[d] {
                 return None;
             }
             let from = (b.lower[d] - domain.lower[d]) / self.width[j] - BIN_SLACK;
             let to = (b.upper[d] - domain.lower[d]) / self.width[j] + BIN_SLACK;
             let last = self.bins[j] as f64 - 1.0;
-            lo.push(from.floor().clamp(0.0, last) as usize + 1);
-            hi.push(to.floor().clamp(0.0, last) as usize + 1);
+            lo[j] = from.floor().clamp(0.0, last) as usize + 1;
+            hi[j] = to.floor().clamp(0.0, last) as usize + 1;
         }
         Some((lo, hi))
     }
 
-    fn for_each_bin(&mut self, lo: &[usize], hi: &[usize], mut f: impl FnMut(&mut Self, usize)) {
-        let mut index = lo.to_vec();
+    fn for_each_bin(
+        &mut self,
+        lo: &BinIndex<N>,
+        hi: &BinIndex<N>,
+        mut f: impl FnMut(&mut Self, usize),
+    ) {
+        let mut index = *lo;
         loop {
-            let flat = index
-                .iter()
-                .zip(&self.strides)
-                .map(|(k, s)| k * s)
+            let flat = (0..self.k)
+                .map(|j| index[j] * self.strides[j])
                 .sum::<usize>();
             f(self, flat);
             let mut j = 0;
             loop {
-                if j == index.len() {
+                if j == self.k {
                     return;
                 }
                 if index[j] < hi[j] {
@@ -181,7 +195,7 @@ impl<const N: usize> BinTable<N> {
         let Some((lo, hi)) = self.bin_range(domain, b) else {
             return 0;
         };
-        let k = self.dims.len();
+        let k = self.k;
         let mut total: i64 = 0;
         for corner in 0..(1usize << k) {
             let mut flat = 0;
@@ -217,7 +231,8 @@ mod tests {
             Hyperbox::new([5.0, 5.0, -3.5], [5.0, 5.0, 3.5]).unwrap(),
         ];
         let safe = SafeSet::new(domain, obstacles.clone());
-        assert_eq!(safe.table.as_ref().unwrap().dims, vec![0, 1]);
+        let table = safe.table.as_ref().unwrap();
+        assert_eq!((table.k, &table.dims[..2]), (2, &[0, 1][..]));
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
         let mut hits = 0;
         for _ in 0..200_000 {

@@ -80,6 +80,8 @@ impl<const N: usize> TubeRadii<N> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tube<const N: usize> {
     pub segments: Vec<Hyperbox<N>>,
+    /// The smallest box holding every segment (`None` without segments).
+    pub hull: Option<Hyperbox<N>>,
 }
 
 impl<const N: usize> Tube<N> {
@@ -103,16 +105,22 @@ impl<const N: usize> Tube<N> {
             };
             let f = system.field_enclosure(u, &region);
             let mut segment = region;
-            for i in 0..N {
+            for (i, pad) in margin.iter().enumerate() {
                 let (q, p) = (f.lower[i], f.upper[i]);
                 let upper = highest_between(start.upper[i], end.upper[i], q, p, h);
                 let lower = -highest_between(-start.lower[i], -end.lower[i], -p, -q, h);
-                segment.lower[i] = segment.lower[i].max(lower) - margin[i];
-                segment.upper[i] = segment.upper[i].min(upper) + margin[i];
+                segment.lower[i] = segment.lower[i].max(lower) - pad;
+                segment.upper[i] = segment.upper[i].min(upper) + pad;
             }
             segments.push(segment);
         }
-        Self { segments }
+        let hull = segments.first().map(|&first| {
+            segments.iter().fold(first, |h, s| Hyperbox {
+                lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),
+                upper: std::array::from_fn(|i| h.upper[i].max(s.upper[i])),
+            })
+        });
+        Self { segments, hull }
     }
 
     /// The number of leading segments whose boxes, shifted by `shift`, satisfy `safe`; the
@@ -127,9 +135,9 @@ impl<const N: usize> Tube<N> {
             upper: std::array::from_fn(|i| b.upper[i] + shift[i]),
         };
         // Most tubes are safe as a whole: one query for their hull first.
-        if let Some(hull) = self.hull()
+        if let Some(hull) = &self.hull
             && self.segments.len() > 1
-            && safe(&moved(&hull))
+            && safe(&moved(hull))
         {
             return self.segments.len();
         }
@@ -137,15 +145,6 @@ impl<const N: usize> Tube<N> {
             .iter()
             .position(|s| !safe(&moved(s)))
             .unwrap_or(self.segments.len())
-    }
-
-    /// The smallest box holding every segment.
-    pub fn hull(&self) -> Option<Hyperbox<N>> {
-        let first = *self.segments.first()?;
-        Some(self.segments.iter().fold(first, |h, s| Hyperbox {
-            lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),
-            upper: std::array::from_fn(|i| h.upper[i].max(s.upper[i])),
-        }))
     }
 }
 
