@@ -42,6 +42,7 @@ enum Command {
         /// Experiment files (TOML).
         #[arg(required = true)]
         files: Vec<PathBuf>,
+        /// Coarser settings (each experiment's `[quick]` section), for a fast check.
         #[arg(long)]
         quick: bool,
         /// Run only these rows (1-based, comma-separated); rows.csv then holds only them.
@@ -61,6 +62,7 @@ enum Command {
         /// RK4 substep of the simulation [s].
         #[arg(long, default_value_t = 0.001)]
         substep: f64,
+        /// Sampling instants after which the run stops (step limit).
         #[arg(long, default_value_t = 100_000)]
         max_steps: u32,
     },
@@ -68,8 +70,10 @@ enum Command {
     Figures {
         /// Experiment files; every paper experiment (and REPORT.md) when none is given.
         files: Vec<PathBuf>,
+        /// Read the results of a `--quick` run (each experiment's `[quick]` settings).
         #[arg(long)]
         quick: bool,
+        /// Folder of the experiment files.
         #[arg(long, default_value = "experiments")]
         experiments: PathBuf,
         /// Results folder.
@@ -96,6 +100,7 @@ enum Command {
     },
     /// List the experiments of a folder and their rows.
     List {
+        /// Folder of the experiment files.
         #[arg(long, default_value = "experiments")]
         experiments: PathBuf,
     },
