@@ -95,5 +95,15 @@ fn feasible_avoid_growth_bound_rows_never_fail_in_closed_loop() {
             assert_eq!(failures, 0, "{label}: {failures} failed {batch} runs");
         }
         assert_eq!(count(r, "escaping_pairs"), 0, "{label}: escaping pairs");
+        // The in-run check of the reach tube: sampled fine paths of available pairs.
+        assert!(
+            !r["escape_unsafe_samples"].is_empty(),
+            "{label}: the fine paths were not checked"
+        );
+        assert_eq!(
+            count(r, "escape_unsafe_samples"),
+            0,
+            "{label}: fine paths left the safe set"
+        );
     }
 }

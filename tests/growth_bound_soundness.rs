@@ -31,7 +31,7 @@ fn pendulum_growth_bound_contains_sampled_trajectories() {
     let abs = GrowthBound::new(0.01)
         .build(&p, &grid, &actions, &|_| {})
         .unwrap();
-    let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7);
+    let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7, None);
     assert_eq!(report.pairs_checked, 2_000);
     assert_eq!(report.escaping_pairs, 0, "{report:?}");
     assert_eq!(report.max_excess_cells, 0.0, "{report:?}");
@@ -47,7 +47,7 @@ fn transposed_pendulum_bound_lets_trajectories_escape() {
     let abs = GrowthBound::new(0.01)
         .build(&p, &grid, &actions, &|_| {})
         .unwrap();
-    let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7);
+    let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7, None);
     assert!(report.escaping_pairs > 0, "{report:?}");
     assert!(report.max_excess_cells > 0.0, "{report:?}");
 }
@@ -70,7 +70,7 @@ fn vehicle_growth_bound_contains_sampled_trajectories() {
     let abs = GrowthBound::new(0.04)
         .build(&Vehicle, &grid, &actions, &|_| {})
         .unwrap();
-    let report = growth_bound_escapes(&Vehicle, &grid, &actions, &abs, 2_000, 40, 0.004, 11);
+    let report = growth_bound_escapes(&Vehicle, &grid, &actions, &abs, 2_000, 40, 0.004, 11, None);
     assert_eq!(report.pairs_checked, 2_000);
     assert_eq!(report.escaping_pairs, 0, "{report:?}");
 }

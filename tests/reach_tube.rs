@@ -9,7 +9,7 @@ use tempo::abstraction::tube::{TUBE_MARGIN, Tube, TubeRadii};
 use tempo::abstraction::{
     AbstractionBuilder, ActionSet, GrowthBound, InputSpacing, OutOfDomain, Sampled,
 };
-use tempo::audit::sample_box;
+use tempo::audit::{growth_bound_escapes, sample_box};
 use tempo::cost::Time;
 use tempo::geometry::Hyperbox;
 use tempo::grid::{CellId, Grid};
@@ -256,6 +256,25 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
         let mc = closed.monte_carlo(Starts::Domain, 2_000, 9);
         crossings.push((mc.intersample, mc.failures(), mc.runs));
     }
+    // The in-run check of the fine paths: it finds the ignore abstraction's crossings and
+    // none of the avoid abstraction's.
+    let fine_paths = |abs| {
+        growth_bound_escapes(
+            &Vehicle,
+            &grid,
+            &actions,
+            abs,
+            3_000,
+            20,
+            0.005,
+            4,
+            Some(&safe),
+        )
+        .unsafe_samples
+        .expect("checked under avoid")
+    };
+    assert!(fine_paths(&ignore) > 0, "the check must be able to fail");
+    assert_eq!(fine_paths(&avoid), 0);
     let (ignore_crossed, _, runs) = crossings[0];
     let (avoid_crossed, avoid_failed, _) = crossings[1];
     assert!(

@@ -5,6 +5,7 @@ use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
+use crate::safe_set::SafeSet;
 use crate::system::{ControlSystem, Input, State};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -96,12 +97,18 @@ pub struct EscapeReport {
     pub max_excess_cells: f64,
     /// One escaping sample: (cell, action, start state, end state).
     pub example: Option<(CellId, ActionId, Vec<f64>, Vec<f64>)>,
+    /// Under `avoid`: samples whose fine path met an obstacle or left the state box at some
+    /// fine step up to `tau` although the reach tube made the action available (0 for a
+    /// sound tube); `None` under `ignore`, where nothing is claimed between samples.
+    #[serde(default)]
+    pub unsafe_samples: Option<u64>,
 }
 
 /// Picks `pairs` random available (cell, action) pairs of a growth-bound abstraction, samples
 /// `per_pair` states in each cell (corners included), integrates them with RK4 at substep
 /// `fine_substep` (much finer than the builder's), and checks that every endpoint lies in
-/// the domain and in a successor cell.
+/// the domain and in a successor cell; with `safe` (`avoid`), also that every fine state on
+/// the way stays in it.
 #[allow(clippy::too_many_arguments)]
 pub fn growth_bound_escapes<S, const N: usize, const M: usize>(
     system: &S,
@@ -112,13 +119,18 @@ pub fn growth_bound_escapes<S, const N: usize, const M: usize>(
     per_pair: usize,
     fine_substep: f64,
     seed: u64,
+    safe: Option<&SafeSet<N>>,
 ) -> EscapeReport
 where
     S: ControlSystem<N, M>,
 {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let radii = GrowthBound::radii(system, grid, actions);
-    let mut report = EscapeReport::default();
+    let mut report = EscapeReport {
+        unsafe_samples: safe.map(|_| 0),
+        ..EscapeReport::default()
+    };
+    let (mut states, mut last) = (Vec::new(), [[0.0; N]]);
     let mut attempts = 0;
     while (report.pairs_checked as usize) < pairs && attempts < 100 * pairs {
         attempts += 1;
@@ -152,9 +164,19 @@ where
             } else {
                 sample_box(&mut rng, &cell_box)
             };
-            let mut end = [[0.0; N]];
-            schedule.flow(system, &terms, &x0, &mut end);
-            let end = end[0];
+            let end = match safe {
+                None => {
+                    schedule.flow(system, &terms, &x0, &mut last);
+                    last[0]
+                }
+                Some(safe) => {
+                    schedule.flow_dense(system, &terms, &x0, &mut states, &mut last);
+                    if !states.iter().all(|x| safe.contains_point(x)) {
+                        *report.unsafe_samples.get_or_insert(0) += 1;
+                    }
+                    last[0]
+                }
+            };
             report.samples += 1;
             let inside = grid
                 .cell_of(&end)

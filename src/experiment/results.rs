@@ -161,6 +161,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "crossed_samples",
     "validation_crossings",
     "controller_crossings",
+    "escape_unsafe_samples",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -311,6 +312,13 @@ impl RowResult {
                 s.audit.controller_crossings.to_string(),
             ]),
         }
+        fields.push(
+            self.escapes
+                .as_ref()
+                .and_then(|e| e.unsafe_samples)
+                .map(|n| n.to_string())
+                .unwrap_or_default(),
+        );
         fields
     }
 }

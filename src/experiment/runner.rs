@@ -83,7 +83,13 @@ fn row_key<const N: usize, const M: usize>(
         problem.simulation,
         plan,
     );
-    format!("{:016x}", fnv1a(settings.as_bytes()))
+    // What the checks of a row measure is part of its numbers too: growth-bound rows under
+    // `avoid` also check sampled fine paths against the safe set.
+    let checks = match (&plan.method, plan.between_samples) {
+        (RowMethod::GrowthBound, BetweenSamples::Avoid) => "|checks: escapes, fine paths",
+        _ => "",
+    };
+    format!("{:016x}", fnv1a(format!("{settings}{checks}").as_bytes()))
 }
 
 fn load_finished(path: &std::path::Path) -> Result<Vec<FinishedRow>, RunError> {
@@ -727,6 +733,7 @@ where
                 a.escape_samples,
                 self.plan.max_substep / 10.0,
                 a.seed,
+                self.safe.as_ref(),
             );
             return Ok(Checked {
                 synthesized,
