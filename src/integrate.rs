@@ -26,6 +26,8 @@ pub struct Schedule {
     segments: Vec<(f64, u32)>,
     /// For segment `k`, the index in the caller's timestep list of the time it ends at.
     snapshot_of_segment: Vec<usize>,
+    /// For each timestep (caller's order), the substeps of the pass up to it.
+    substeps_to: Vec<usize>,
 }
 
 impl Schedule {
@@ -52,9 +54,16 @@ impl Schedule {
             segments.push((length / f64::from(steps), steps));
             now = timesteps[k];
         }
+        let mut substeps_to = vec![0; order.len()];
+        let mut taken = 0;
+        for (&(_, steps), &timestep) in segments.iter().zip(&order) {
+            taken += steps as usize;
+            substeps_to[timestep] = taken;
+        }
         Ok(Self {
             segments,
             snapshot_of_segment: order,
+            substeps_to,
         })
     }
 
@@ -99,14 +108,8 @@ impl Schedule {
 
     /// For each timestep (caller's order), the number of substeps of the pass that end at or
     /// before it.
-    pub fn substeps_to_timestep(&self) -> Vec<usize> {
-        let mut out = vec![0; self.len()];
-        let mut taken = 0;
-        for (segment, &(_, steps)) in self.segments.iter().enumerate() {
-            taken += steps as usize;
-            out[self.snapshot_of_segment[segment]] = taken;
-        }
-        out
+    pub fn substeps_to_timestep(&self) -> &[usize] {
+        &self.substeps_to
     }
 
     /// The state after every substep of one pass from `x0`, `x0` first (`steps() + 1`

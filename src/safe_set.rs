@@ -65,7 +65,12 @@ impl<const N: usize> SafeSet<N> {
 
     /// Whether `x` is in the state box and in no obstacle.
     pub fn contains_point(&self, x: &[f64; N]) -> bool {
-        self.domain.contains_point(x) && !self.obstacles.iter().any(|o| o.contains_point(x))
+        self.domain.contains_point(x) && !self.in_obstacle(x)
+    }
+
+    /// Whether `x` is in a closed obstacle.
+    pub fn in_obstacle(&self, x: &[f64; N]) -> bool {
+        self.obstacles.iter().any(|o| o.contains_point(x))
     }
 
     /// Whether the closed box `b` lies in the state box and meets no closed obstacle.

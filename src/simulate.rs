@@ -277,18 +277,14 @@ where
             for k in 0..substeps {
                 x = rk4_step(self.system, &terms, &x, h);
                 let between = k + 1 < substeps;
-                if between && self.in_obstacle(&x) {
-                    run.intersample = true;
+                let in_obstacle = between && self.in_obstacle(&x);
+                let outside = between && avoid && !self.grid.domain().contains_point(&x);
+                run.intersample |= in_obstacle;
+                if in_obstacle || outside {
                     if record && crossing.is_none() {
                         crossing = Some(x.to_vec());
                     }
                     failed_between |= avoid;
-                }
-                if between && avoid && !self.grid.domain().contains_point(&x) {
-                    if record && crossing.is_none() {
-                        crossing = Some(x.to_vec());
-                    }
-                    failed_between = true;
                 }
                 if record && ((k + 1) % keep_every == 0 || k + 1 == substeps || failed_between) {
                     path.push(x.to_vec());

@@ -234,7 +234,7 @@ impl GrowthBound {
                 .iter()
                 .map(|u| TubeRadii::new(system, grid.domain(), u, &grid.half_cell(), &schedule))
                 .collect(),
-            substeps_to: schedule.substeps_to_timestep(),
+            substeps_to: schedule.substeps_to_timestep().to_vec(),
             margin: grid.cell_size().map(|e| TUBE_MARGIN * e),
         });
         let class_tubes = match (&traces, &check) {

@@ -94,19 +94,11 @@ pub struct PathFailure {
 /// The first state of a dense pass (`flow_dense`) outside `safe`, if any.
 pub fn first_unsafe<const N: usize>(safe: &SafeSet<N>, states: &[State<N>]) -> Option<PathFailure> {
     states.iter().enumerate().find_map(|(k, x)| {
-        if !safe.domain().contains_point(x) {
-            Some(PathFailure {
-                substep: k,
-                obstacle: false,
-            })
-        } else if !safe.contains_point(x) {
-            Some(PathFailure {
-                substep: k,
-                obstacle: true,
-            })
-        } else {
-            None
-        }
+        let outside = !safe.domain().contains_point(x);
+        (outside || safe.in_obstacle(x)).then_some(PathFailure {
+            substep: k,
+            obstacle: !outside,
+        })
     })
 }
 
