@@ -26,7 +26,7 @@ fn reference_build(b: Bencher) {
 fn reference_solve(b: Bencher) {
     let problem = vehicle_problem(false).unwrap();
     let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
-    b.bench(|| solve_time(&problem, &grid, &actions, &abs));
+    b.bench(|| solve_time(&problem.rows[0], &grid, &actions, &abs));
 }
 
 /// Target 2: three timesteps, 16 inputs.
@@ -44,8 +44,8 @@ fn sampled_build(b: Bencher) {
     let RowMethod::Sampled { builder, .. } = &plan.method else {
         unreachable!("row 3 is sampled")
     };
-    let grid = problem.grid();
-    let actions = problem.actions(plan);
+    let grid = plan.grid();
+    let actions = plan.actions();
     b.bench(|| builder.build(&Vehicle, &grid, &actions, &|_| {}).unwrap());
 }
 
@@ -61,7 +61,7 @@ fn pendulum_build(b: Bencher) {
 fn monte_carlo(b: Bencher) {
     let problem = vehicle_problem(false).unwrap();
     let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
-    let (_, solution) = solve_time(&problem, &grid, &actions, &abs);
+    let (_, solution) = solve_time(&problem.rows[0], &grid, &actions, &abs);
     let substep = problem.simulation.substep_for(problem.rows[0].max_substep);
     let closed_loop = vehicle_closed_loop(&problem, &grid, &actions, &abs, &solution, substep);
     b.bench(|| closed_loop.monte_carlo(Starts::Domain, 1000, 1));
@@ -72,8 +72,8 @@ fn monte_carlo(b: Bencher) {
 fn scaling_100k(b: Bencher) {
     let problem = scaled_vehicle(1e5).unwrap();
     let plan = &problem.rows[0];
-    let grid = problem.grid();
-    let actions = problem.actions(plan);
+    let grid = plan.grid();
+    let actions = plan.actions();
     b.bench(|| {
         GrowthBound::new(plan.max_substep)
             .build(&Vehicle, &grid, &actions, &|_| {})

@@ -7,7 +7,7 @@ use crate::abstraction::{Abstraction, AbstractionBuilder, ActionSet, GrowthBound
 use crate::cost::{CostModel, Time};
 use crate::experiment::Experiment;
 use crate::experiment::config::ConfigError;
-use crate::experiment::problem::{Problem, RowMethod};
+use crate::experiment::problem::{Problem, RowMethod, RowPlan};
 use crate::experiment::runner::estimate_row_bytes;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
@@ -150,9 +150,9 @@ where
     S: ControlSystem<N, M>,
 {
     let plan = &problem.rows[row];
-    let grid = problem.grid();
-    let actions = problem.actions(plan);
-    let safe = (between == BetweenSamples::Avoid).then(|| problem.spec.safe_set(problem.domain));
+    let grid = plan.grid();
+    let actions = plan.actions();
+    let safe = (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain));
     let abs = GrowthBound::new(plan.max_substep)
         .build_within(system, &grid, &actions, safe.as_ref(), &|_| {})
         .map_err(|e| BenchError::Build("growth-bound", e.to_string()))?;
@@ -188,12 +188,12 @@ fn avoid_target() -> Result<Vec<Measurement>, BenchError> {
 
 /// The time-optimal reach-avoid solution on a vehicle abstraction, as the runner solves it.
 pub fn solve_time<const N: usize, const M: usize>(
-    problem: &Problem<N, M>,
+    plan: &RowPlan<N, M>,
     grid: &Grid<N>,
     actions: &ActionSet<M>,
     abs: &Abstraction,
 ) -> (AbstractSpec, Solution) {
-    let spec = AbstractSpec::new(grid, &problem.spec);
+    let spec = AbstractSpec::new(grid, &plan.spec);
     let cost = |c: CellId, a| {
         CostModel::<N, M>::abstract_cost(
             &Time,
@@ -212,7 +212,8 @@ fn growth_bound_target(name: &str, row: usize, scale: f64) -> Result<Vec<Measure
     let (build_s, built) = best_of(3, || build_row(&Vehicle, &problem, row));
     let (grid, actions, abs) = built?;
     let build_peak = peak_rss_bytes();
-    let (solve_s, (spec, solution)) = best_of(3, || solve_time(&problem, &grid, &actions, &abs));
+    let (solve_s, (spec, solution)) =
+        best_of(3, || solve_time(&problem.rows[row], &grid, &actions, &abs));
     let guarantee = solution
         .guarantee(&spec)
         .map_or("infeasible".into(), |g| format!("{g:.2}"));
@@ -258,8 +259,8 @@ fn sampled_target() -> Result<Vec<Measurement>, BenchError> {
     let RowMethod::Sampled { builder, .. } = &plan.method else {
         unreachable!("row 3 of bench_vehicle.toml is sampled")
     };
-    let grid = problem.grid();
-    let actions = problem.actions(plan);
+    let grid = plan.grid();
+    let actions = plan.actions();
     let builder: Sampled = *builder;
     let (build_s, abs) = best_of(1, || builder.build(&Vehicle, &grid, &actions, &|_| {}));
     let abs = abs.map_err(|e| BenchError::Build("sampled", e.to_string()))?;
@@ -366,7 +367,7 @@ pub fn vehicle_closed_loop<'a>(
         actions,
         controller: &solution.controller,
         value: &solution.value,
-        spec: &problem.spec,
+        spec: &problem.rows[0].spec,
         cost: &Time,
         abstraction: Some(abs),
         options: SimulationOptions {
@@ -380,7 +381,7 @@ pub fn vehicle_closed_loop<'a>(
 fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
     let problem = vehicle_problem(false)?;
     let (grid, actions, abs) = build_row(&Vehicle, &problem, 0)?;
-    let (_, solution) = solve_time(&problem, &grid, &actions, &abs);
+    let (_, solution) = solve_time(&problem.rows[0], &grid, &actions, &abs);
     let sim = &problem.simulation;
     let plan = &problem.rows[0];
     let base = vehicle_closed_loop(&problem, &grid, &actions, &abs, &solution, 0.0);
@@ -435,8 +436,8 @@ pub fn scaled_vehicle(cells: f64) -> Result<Problem<3, 2>, BenchError> {
     let mut problem = vehicle_problem(false)?;
     let volume: f64 = (0..3).map(|d| problem.domain.width(d)).product();
     let size = (volume / cells).cbrt();
-    problem.cell_size = [size; 3];
     problem.rows.truncate(1);
+    problem.rows[0].cell_size = [size; 3];
     Ok(problem)
 }
 
@@ -476,7 +477,7 @@ fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError>
     // 10^7 cells: transitions extrapolated along the fit of transitions against cells,
     // at the measured peak bytes per transition of the largest grid.
     let big = scaled_vehicle(1e7)?;
-    let big_cells = big.grid().num_cells() as f64;
+    let big_cells = big.rows[0].grid().num_cells() as f64;
     let ts: Vec<f64> = points.iter().map(|p| (p.transitions as f64).ln()).collect();
     let mt = ts.iter().sum::<f64>() / n;
     let t_slope = xs
@@ -489,7 +490,7 @@ fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError>
     let big_transitions = last.transitions as f64 * (big_cells / last.cells as f64).powf(t_slope);
     let per_transition = last.peak_bytes as f64 / last.transitions as f64;
     let extrapolated = big_transitions * per_transition;
-    let upper = estimate_row_bytes(&Vehicle, &big, &big.rows[0]);
+    let upper = estimate_row_bytes(&Vehicle, &big.rows[0]);
     Ok((
         vec![
             Measurement::at_most(

@@ -8,8 +8,8 @@ use tempo::experiment::report::{ReportSection, write_report};
 use tempo::experiment::results::{render_closed_loop_table, render_sampled_table, render_summary};
 use tempo::experiment::simulate_controller_file;
 use tempo::experiment::{
-    Experiment, ExperimentOutput, RunOptions, experiment_files, redraw_figures, render_table,
-    run_experiment, validate,
+    Experiment, ExperimentOutput, Override, RunOptions, experiment_files, redraw_figures,
+    render_table, run_experiment, validate,
 };
 use tempo::figures::DrawnFigure;
 
@@ -48,6 +48,12 @@ enum Command {
         /// Run only these rows (1-based, comma-separated); rows.csv then holds only them.
         #[arg(long, value_delimiter = ',')]
         rows: Option<Vec<usize>>,
+        /// Set a key of the files to a TOML value, as if the file said it (repeatable):
+        /// `--set state.cell_size=[0.1,0.1,0.2]`, `--set rows[2].samples=50`. The same checks
+        /// apply; run.json records it. Results go to the same folder: add --out to keep
+        /// the committed ones.
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+        set: Vec<Override>,
         #[command(flatten)]
         common: Common,
     },
@@ -143,7 +149,7 @@ fn run(cli: Cli) -> Result<()> {
             common,
         } => {
             let files = paper_experiments(&experiments)?;
-            let sections = run_files(&files, quick, None, &common)?;
+            let sections = run_files(&files, quick, None, &[], &common)?;
             let report = common.out.join("REPORT.md");
             write_report(&report, &sections, quick)
                 .with_context(|| format!("cannot write {}", report.display()))?;
@@ -154,6 +160,7 @@ fn run(cli: Cli) -> Result<()> {
             files,
             quick,
             rows,
+            set,
             common,
         } => {
             if let Some(r) = &rows
@@ -161,7 +168,7 @@ fn run(cli: Cli) -> Result<()> {
             {
                 bail!("--rows counts from 1");
             }
-            run_files(&files, quick, rows, &common).map(|_| ())
+            run_files(&files, quick, rows, &set, &common).map(|_| ())
         }
         Command::Simulate {
             controller,
@@ -244,6 +251,10 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+fn parse_override(text: &str) -> Result<Override, String> {
+    Override::parse(text)
+}
+
 fn paper_experiments(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for file in
@@ -266,6 +277,7 @@ fn run_files(
     files: &[PathBuf],
     quick: bool,
     rows: Option<Vec<usize>>,
+    overrides: &[Override],
     common: &Common,
 ) -> Result<Vec<ReportSection>> {
     if let Some(n) = common.threads {
@@ -280,7 +292,7 @@ fn run_files(
     // Every file is checked before any work starts.
     let mut experiments = Vec::new();
     for file in files {
-        let exp = Experiment::load(file)?;
+        let exp = Experiment::load_with(file, overrides)?;
         validate(&exp, quick, common.force)?;
         if let Some(r) = rows.as_ref().and_then(|r| r.iter().max())
             && *r > exp.config.rows.len()
@@ -342,6 +354,7 @@ fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
         notes: exp.config.notes.clone(),
         rows: output.rows,
         figures: output.figures,
+        sensitivity: exp.config.sensitivity.as_ref().map(|s| s.within.clone()),
     }
 }
 

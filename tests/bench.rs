@@ -11,19 +11,19 @@ use tempo::system::Vehicle;
 #[test]
 fn the_reference_problem_is_the_one_issue_7_names() {
     let problem = vehicle_problem(false).unwrap();
-    let grid = problem.grid();
+    let grid = problem.rows[0].grid();
     assert_eq!(grid.counts(), &[51, 51, 35]);
     assert_eq!(grid.num_cells(), 91_035);
-    let actions = problem.actions(&problem.rows[0]);
+    let actions = problem.rows[0].actions();
     assert_eq!(actions.len(), 49);
     assert!(actions.inputs()[0].iter().all(|u| (u + 0.9).abs() < 1e-12));
     assert_eq!(problem.rows[0].timesteps, vec![0.3]);
     assert_eq!(problem.spec.obstacles.len(), 15);
-    let temporal = problem.actions(&problem.rows[1]);
+    let temporal = problem.rows[1].actions();
     assert_eq!(temporal.len(), 48);
     // The scaling grids have about the cells they are named for.
     for cells in SCALING_CELLS {
-        let n = scaled_vehicle(cells).unwrap().grid().num_cells() as f64;
+        let n = scaled_vehicle(cells).unwrap().rows[0].grid().num_cells() as f64;
         assert!((n / cells - 1.0).abs() < 0.1, "{n} for {cells}");
     }
 }
@@ -33,7 +33,7 @@ fn the_measured_paths_run_and_the_reference_controller_reaches_the_target() {
     let problem = vehicle_problem(false).unwrap();
     let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
     assert!(abs.num_transitions() > 0);
-    let (spec, solution) = solve_time(&problem, &grid, &actions, &abs);
+    let (spec, solution) = solve_time(&problem.rows[0], &grid, &actions, &abs);
     assert!(
         solution.guarantee(&spec).is_some(),
         "the classic problem is feasible"

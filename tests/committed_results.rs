@@ -56,8 +56,20 @@ fn count(row: &HashMap<String, String>, column: &str) -> u64 {
     })
 }
 
-/// Every feasible growth-bound row under `avoid`: at least 10,000 runs from I and 10,000
-/// stress runs, none failing in any class, none crossing an obstacle between samples.
+/// The Monte Carlo runs (from I, over the domain) an experiment file asks for.
+fn configured_runs(experiment: &str) -> (u64, u64) {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("experiments")
+        .join(format!("{experiment}.toml"));
+    let exp = tempo::experiment::Experiment::load(&file).unwrap();
+    let sim = &exp.config.simulation;
+    (sim.runs, sim.stress_runs)
+}
+
+/// Every feasible growth-bound row under `avoid`: all the runs its file asks for (at least
+/// 10,000 from I and 10,000 stress runs in the Table II files; the sensitivity sweep runs
+/// fewer per row, over 224 rows), none failing in any class, none crossing an obstacle
+/// between samples.
 #[test]
 fn feasible_avoid_growth_bound_rows_never_fail_in_closed_loop() {
     let rows = committed_rows();
@@ -76,9 +88,16 @@ fn feasible_avoid_growth_bound_rows_never_fail_in_closed_loop() {
     );
     for r in avoid {
         let label = format!("{} [{}]", r["experiment"], r["row"]);
-        for batch in ["mc", "stress"] {
+        let (from_initial, stress) = configured_runs(&r["experiment"]);
+        if r["experiment"] != "path_planning_sensitivity" {
+            assert!(
+                from_initial >= 10_000 && stress >= 10_000,
+                "{label}: few runs"
+            );
+        }
+        for (batch, asked) in [("mc", from_initial), ("stress", stress)] {
             let runs = count(r, &format!("{batch}_runs"));
-            assert!(runs >= 10_000, "{label}: only {runs} {batch} runs");
+            assert_eq!(runs, asked, "{label}: {runs} {batch} runs of {asked}");
             let failures: u64 = [
                 "obstacle",
                 "left_domain",

@@ -1,6 +1,8 @@
 //! The pipeline from an experiment file to `rows.csv`, through the library and the CLI, and
 //! its independence of the number of threads.
 
+mod common;
+use common::{scratch, split_csv};
 use std::path::PathBuf;
 use std::process::Command;
 use tempo::abstraction::{AbstractionBuilder, ActionSet, GrowthBound, InputSpacing};
@@ -54,32 +56,6 @@ fn run_options(out: PathBuf, rows: Option<Vec<usize>>, resume: bool) -> RunOptio
         rows,
         resume,
     }
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tempo-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// Splits one CSV line, honouring quotes.
-fn split_csv(line: &str) -> Vec<String> {
-    let mut out = vec![String::new()];
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                out.last_mut().unwrap().push('"');
-                chars.next();
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => out.push(String::new()),
-            _ => out.last_mut().unwrap().push(c),
-        }
-    }
-    out
 }
 
 #[test]

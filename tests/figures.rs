@@ -85,6 +85,9 @@ fn row(label: &str, timesteps: &[f64], guarantee: Option<f64>) -> RowResult {
         stress: Some(mc),
         sim_s: 0.0,
         controller_file: None,
+        group: label.into(),
+        setting: Vec::new(),
+        max_substep: 0.01,
     }
 }
 
@@ -178,6 +181,7 @@ fn a_value_map_has_one_arrow_per_step_a_colour_bar_and_a_legend_entry_per_timest
         scene: scene(),
         rows: vec![FigureRow {
             result: &result,
+            scene: scene(),
             runs: &runs,
             controller: Some(ControllerData {
                 cells_per_timestep: vec![30, 10],
@@ -207,6 +211,7 @@ fn a_value_map_without_a_controller_is_refused_with_the_reason() {
         scene: scene(),
         rows: vec![FigureRow {
             result: &result,
+            scene: scene(),
             runs: &[],
             controller: None,
         }],
@@ -232,6 +237,7 @@ fn a_maze_draws_obstacles_arrows_crossings_and_failed_runs() {
         scene: scene(),
         rows: vec![FigureRow {
             result: &result,
+            scene: scene(),
             runs: &runs,
             controller: None,
         }],
@@ -273,6 +279,7 @@ fn inputs(results: &[RowResult]) -> FigureInput<'_> {
             .iter()
             .map(|r| FigureRow {
                 result: r,
+                scene: scene(),
                 runs: &[],
                 controller: None,
             })
@@ -364,6 +371,7 @@ fn the_timestep_usage_has_two_bars_per_timestep_with_its_label() {
         scene: scene(),
         rows: vec![FigureRow {
             result: &result,
+            scene: scene(),
             runs: &[],
             controller: Some(ControllerData {
                 cells_per_timestep: vec![5, 3, 2],
@@ -385,4 +393,32 @@ fn the_timestep_usage_has_two_bars_per_timestep_with_its_label() {
         t.iter()
             .any(|s| s.contains("steps of 200 closed-loop runs (12 steps)"))
     );
+}
+
+#[test]
+fn a_sensitivity_figure_has_one_column_per_group_with_its_infeasible_count() {
+    let mut results = Vec::new();
+    for (k, guarantee) in [Some(50.0), None, Some(60.0), None].into_iter().enumerate() {
+        let mut r = row(&format!("single {k}"), &[0.2], guarantee);
+        r.group = "0.2 x 49".into();
+        r.between_samples = if k % 2 == 0 { "ignore" } else { "avoid" }.into();
+        results.push(r);
+    }
+    for (k, guarantee) in [None, None, Some(40.0)].into_iter().enumerate() {
+        let mut r = row(&format!("temporal {k}"), &[0.2, 0.5], guarantee);
+        r.group = "{0.2, 0.5} x 16".into();
+        results.push(r);
+    }
+    let svg = render(&inputs(&results), &figure(FigureKind::Sensitivity, None)).unwrap();
+    let t = texts(&svg);
+    for words in [
+        "0.2 x 49",
+        "infeasible: 2 of 4",
+        "{0.2, 0.5} x 16",
+        "infeasible: 2 of 3",
+    ] {
+        assert!(t.iter().any(|s| s == words), "`{words}` missing from {t:?}");
+    }
+    // One dot per feasible row and the two legend dots.
+    assert_eq!(count(&svg, "circle"), 3 + 2);
 }

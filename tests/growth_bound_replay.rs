@@ -13,8 +13,8 @@ use tempo::system::{ControlSystem, Pendulum, Vehicle};
 
 fn both_paths(problem: &Problem<3, 2>, row: usize) -> (Abstraction, Abstraction) {
     let plan = &problem.rows[row];
-    let grid = problem.grid();
-    let actions = problem.actions(plan);
+    let grid = plan.grid();
+    let actions = plan.actions();
     let fast = GrowthBound::new(plan.max_substep);
     let plain = GrowthBound {
         replay_invariant: false,

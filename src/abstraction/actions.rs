@@ -31,6 +31,44 @@ pub enum InputGridError {
     },
     #[error("the input grid has {0} points, too many")]
     TooMany(u128),
+    #[error("input dimension {dim}: the list of values is empty")]
+    EmptyList { dim: usize },
+    #[error("input dimension {dim}: {value} is not in the input interval [{lower}, {upper}]")]
+    OutsideBox {
+        dim: usize,
+        value: f64,
+        lower: f64,
+        upper: f64,
+    },
+    #[error("input dimension {dim}: {value} is listed twice")]
+    Repeated { dim: usize, value: f64 },
+}
+
+/// Checks an explicit list of values of one input dimension: not empty, every value in
+/// the input interval, none twice.
+pub fn check_input_list(
+    dim: usize,
+    lower: f64,
+    upper: f64,
+    values: &[f64],
+) -> Result<(), InputGridError> {
+    if values.is_empty() {
+        return Err(InputGridError::EmptyList { dim });
+    }
+    for (k, &value) in values.iter().enumerate() {
+        if !(value.is_finite() && lower <= value && value <= upper) {
+            return Err(InputGridError::OutsideBox {
+                dim,
+                value,
+                lower,
+                upper,
+            });
+        }
+        if values[..k].contains(&value) {
+            return Err(InputGridError::Repeated { dim, value });
+        }
+    }
+    Ok(())
 }
 
 /// How the input values along one dimension are laid out.
@@ -104,13 +142,16 @@ impl<const M: usize> ActionSet<M> {
         spacing: &[InputSpacing; M],
         timesteps: Vec<f64>,
     ) -> Result<Self, InputGridError> {
-        let mut axes = Vec::with_capacity(M);
-        let mut total: u128 = 1;
+        let mut axes: [Vec<f64>; M] = std::array::from_fn(|_| Vec::new());
         for (dim, &spacing) in spacing.iter().enumerate() {
-            let values = input_values(dim, input_box.lower[dim], input_box.upper[dim], spacing)?;
-            total *= values.len() as u128;
-            axes.push(values);
+            axes[dim] = input_values(dim, input_box.lower[dim], input_box.upper[dim], spacing)?;
         }
+        Self::product(&axes, timesteps)
+    }
+
+    /// The product of the given values per input dimension, dimension 0 fastest.
+    pub fn product(axes: &[Vec<f64>; M], timesteps: Vec<f64>) -> Result<Self, InputGridError> {
+        let total: u128 = axes.iter().map(|a| a.len() as u128).product();
         if total > 1 << 24 {
             return Err(InputGridError::TooMany(total));
         }

@@ -5,7 +5,9 @@ pub mod growth_bound;
 pub mod sampled;
 pub mod tube;
 
-pub use actions::{ActionId, ActionSet, InputGridError, InputSpacing, input_values};
+pub use actions::{
+    ActionId, ActionSet, InputGridError, InputSpacing, check_input_list, input_values,
+};
 pub use growth_bound::GrowthBound;
 pub use sampled::{OutOfDomain, SampleStats, Sampled};
 

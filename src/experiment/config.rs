@@ -2,7 +2,7 @@
 //! any work is done. Every error names the file and the key.
 
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// An experiment file as written.
 #[derive(Clone, Debug, Deserialize)]
@@ -34,10 +34,22 @@ pub struct ExperimentConfig {
     pub audit: AuditConfig,
     #[serde(default)]
     pub quick: QuickConfig,
+    /// The report's summary of how the row groups fare across the settings of a sweep.
+    pub sensitivity: Option<SensitivityConfig>,
     pub rows: Vec<RowConfig>,
     /// Figures drawn from the finished rows, written beside the tables.
     #[serde(default)]
     pub figures: Vec<FigureConfig>,
+}
+
+/// How the report compares row groups across the settings of their sweeps.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivityConfig {
+    /// Axes whose values are choices within one setting (an input grid, say): a setting is
+    /// one value of every other axis, and each group counts with its best row over these.
+    #[serde(default)]
+    pub within: Vec<String>,
 }
 
 /// One figure of an experiment.
@@ -69,6 +81,9 @@ pub enum FigureKind {
     Sweep,
     /// How often the controller picks each timestep, over its domain and along runs.
     TimestepUsage,
+    /// The guarantee of every row, one column per group, infeasible rows marked: how a
+    /// group fares across the settings of its sweep.
+    Sensitivity,
 }
 
 impl FigureKind {
@@ -80,6 +95,7 @@ impl FigureKind {
             FigureKind::Stutter => "stutter",
             FigureKind::Sweep => "sweep",
             FigureKind::TimestepUsage => "timestep_usage",
+            FigureKind::Sensitivity => "sensitivity",
         }
     }
 
@@ -339,11 +355,22 @@ pub struct QuickConfig {
 pub struct RowConfig {
     /// Defaults to the timesteps joined by ", ".
     pub label: Option<String>,
+    /// Rows of one group are the same abstraction under different settings (a sweep's
+    /// rows, say); the sensitivity summary counts per group. Defaults to the label.
+    pub group: Option<String>,
     pub timesteps: Vec<f64>,
     /// Input grid by step (points `centre + k step`), one entry per input dimension.
     pub input_step: Option<Vec<f64>>,
     /// Input grid by count (midpoints of `count` equal cells), one entry per input dimension.
     pub input_count: Option<Vec<u32>>,
+    /// Input grid by value: one list per input dimension, the grid is their product.
+    pub inputs: Option<Vec<Vec<f64>>>,
+    /// Overrides of the file's `[state]` for this row.
+    pub state: Option<StateOverride>,
+    /// Overrides of the file's `[integration]` for this row (`max_substep` is a shorthand).
+    pub integration: Option<IntegrationOverride>,
+    /// Overrides of the file's `[spec]` boxes and between-samples option for this row.
+    pub spec: Option<SpecOverride>,
     /// The value the paper prints for this row.
     pub paper: Option<PaperValue>,
     /// Overrides `[method] kind` for this row.
@@ -355,6 +382,32 @@ pub struct RowConfig {
     pub seed: Option<u64>,
     pub policy: Option<PolicyConfig>,
     /// Overrides `[spec] between_samples` for this row.
+    pub between_samples: Option<crate::spec::BetweenSamples>,
+}
+
+/// What a row may override of `[state]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateOverride {
+    pub lower: Option<Vec<f64>>,
+    pub upper: Option<Vec<f64>>,
+    pub cell_size: Option<Vec<f64>>,
+}
+
+/// What a row may override of `[integration]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegrationOverride {
+    pub max_substep: Option<f64>,
+}
+
+/// What a row may override of `[spec]` (not `constrains`: it says how the boxes read).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecOverride {
+    pub initial: Option<BoxConfig>,
+    pub targets: Option<Vec<BoxConfig>>,
+    pub obstacles: Option<Vec<BoxConfig>>,
     pub between_samples: Option<crate::spec::BetweenSamples>,
 }
 
@@ -385,6 +438,12 @@ pub enum ConfigError {
     },
     #[error("{file}: {message}")]
     Parse { file: PathBuf, message: String },
+    #[error("{file}: --set {key}: {reason}")]
+    Override {
+        file: PathBuf,
+        key: String,
+        reason: String,
+    },
     #[error("{file}: key `{key}`: {reason}")]
     Invalid {
         file: PathBuf,
@@ -398,70 +457,4 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     })
-}
-
-/// A parsed experiment file with where it came from.
-#[derive(Clone, Debug)]
-pub struct Experiment {
-    pub file: PathBuf,
-    pub name: String,
-    pub config: ExperimentConfig,
-    /// FNV-1a hash of the file's bytes, for provenance.
-    pub hash: u64,
-}
-
-impl Experiment {
-    pub fn load(file: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(file).map_err(|error| ConfigError::Read {
-            file: file.to_path_buf(),
-            error,
-        })?;
-        Self::parse(file, &text)
-    }
-
-    pub fn parse(file: &Path, text: &str) -> Result<Self, ConfigError> {
-        let config: ExperimentConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            file: file.to_path_buf(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
-        let name = config.name.clone().unwrap_or_else(|| {
-            file.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "experiment".into())
-        });
-        let hash = fnv1a(text.as_bytes());
-        Ok(Self {
-            file: file.to_path_buf(),
-            name,
-            config,
-            hash,
-        })
-    }
-
-    pub fn invalid(&self, key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
-        ConfigError::Invalid {
-            file: self.file.clone(),
-            key: key.into(),
-            reason: reason.into(),
-        }
-    }
-
-    /// State and input dimensions of the configured system.
-    pub fn dimensions(&self) -> (usize, usize) {
-        match self.config.system {
-            SystemConfig::Pendulum { .. } => (2, 1),
-            SystemConfig::Vehicle {} => (3, 2),
-        }
-    }
-
-    pub fn row_label(&self, index: usize) -> String {
-        let row = &self.config.rows[index];
-        row.label.clone().unwrap_or_else(|| {
-            row.timesteps
-                .iter()
-                .map(|t| format!("{t}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-    }
 }

@@ -2,15 +2,20 @@
 
 pub mod config;
 pub mod controller_file;
+pub mod key_path;
+pub mod load;
 pub mod problem;
 pub mod provenance;
 pub mod report;
 pub mod results;
 pub mod runner;
+pub mod sensitivity;
+pub mod sweep;
 pub mod tables;
 
-pub use config::{ConfigError, Experiment};
+pub use config::ConfigError;
 pub use controller_file::simulate_controller_file;
+pub use load::{Experiment, Override};
 pub use results::{RowResult, render_table};
 pub use runner::{
     ExperimentOutput, RunError, RunOptions, redraw_figures, run_experiment, validate,

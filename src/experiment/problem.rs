@@ -1,23 +1,23 @@
 //! From an experiment file to typed, checked settings: every check that can fail runs here,
 //! before any abstraction is built.
 
-use super::config::{ConfigError, Experiment, MethodKind, PaperValue, PolicyConfig};
-use crate::abstraction::{ActionSet, InputSpacing, OutOfDomain, Sampled};
+use super::config::{ConfigError, MethodKind, PaperValue, PolicyConfig};
+use super::load::Experiment;
+use crate::abstraction::{self, ActionSet, InputSpacing, OutOfDomain, Sampled};
 use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::Schedule;
 use crate::spec::{BetweenSamples, ReachAvoid};
 
-/// The settings shared by every row of an experiment.
+/// The settings of an experiment, checked: the file's state box and specification (which
+/// rows may override), the input box, the Monte Carlo, and every row's plan.
 #[derive(Clone, Debug)]
 pub struct Problem<const N: usize, const M: usize> {
     pub domain: Hyperbox<N>,
-    pub cell_size: [f64; N],
     pub input_box: Hyperbox<M>,
-    pub max_substep: f64,
     pub spec: ReachAvoid<N>,
-    pub rows: Vec<RowPlan<M>>,
+    pub rows: Vec<RowPlan<N, M>>,
     pub simulation: SimulationPlan,
 }
 
@@ -38,17 +38,37 @@ impl SimulationPlan {
     }
 }
 
-/// One row: an action set and a method.
+/// One row: a grid, a specification, an action set and a method.
 #[derive(Clone, Debug)]
-pub struct RowPlan<const M: usize> {
+pub struct RowPlan<const N: usize, const M: usize> {
     pub label: String,
+    /// The rows of one group are one abstraction under different settings.
+    pub group: String,
+    /// `(axis, value)` of the sweep the row comes from; empty for a row written out.
+    pub setting: Vec<(String, String)>,
     pub timesteps: Vec<f64>,
-    pub spacing: [InputSpacing; M],
+    /// The input values per input dimension; the inputs are their product.
+    pub input_values: [Vec<f64>; M],
     pub paper: Option<PaperValue>,
     pub max_substep: f64,
     pub method: RowMethod,
     /// What the row's specification says between sampling instants.
     pub between_samples: BetweenSamples,
+    /// The row's state box X and cell size (the file's unless the row overrides them).
+    pub domain: Hyperbox<N>,
+    pub cell_size: [f64; N],
+    pub spec: ReachAvoid<N>,
+}
+
+impl<const N: usize, const M: usize> RowPlan<N, M> {
+    pub fn grid(&self) -> Grid<N> {
+        Grid::new(self.domain, self.cell_size).expect("checked in Problem::new")
+    }
+
+    pub fn actions(&self) -> ActionSet<M> {
+        ActionSet::product(&self.input_values, self.timesteps.clone())
+            .expect("checked in Problem::new")
+    }
 }
 
 /// How a row builds its abstraction.
@@ -82,86 +102,48 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             ));
         }
         let domain = boxed::<N>(exp, "state", &c.state.lower, &c.state.upper, system)?;
-        let mut cell_size = array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?;
+        let quick_cells = match (quick, &c.quick.cell_size) {
+            (true, Some(q)) => Some(array::<N>(exp, "quick.cell_size", q, system)?),
+            _ => None,
+        };
+        let file_cells = array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?;
+        let cell_size = quick_cells.unwrap_or(file_cells);
+        check_grid(exp, "state.cell_size", domain, cell_size)?;
         let mut max_substep = c.integration.max_substep;
-        if quick {
-            if let Some(q) = &c.quick.cell_size {
-                cell_size = array::<N>(exp, "quick.cell_size", q, system)?;
-            }
-            if let Some(q) = c.quick.max_substep {
-                max_substep = q;
-            }
-        }
-        for (i, &s) in cell_size.iter().enumerate() {
-            positive(exp, &format!("state.cell_size[{i}]"), s)?;
+        if quick && let Some(q) = c.quick.max_substep {
+            max_substep = q;
         }
         positive(exp, "integration.max_substep", max_substep)?;
-        Grid::new(domain, cell_size).map_err(|e| exp.invalid("state.cell_size", e.to_string()))?;
         let input_box = boxed::<M>(exp, "input", &c.input.lower, &c.input.upper, system)?;
-        let spec = spec::<N>(exp, &domain, system)?;
+        let file_spec = SpecParts::of_file(exp);
+        let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?;
         if c.rows.is_empty() {
             return Err(exp.invalid("rows", "the experiment has no rows"));
         }
-        let mut rows = Vec::with_capacity(c.rows.len());
-        for (i, row) in c.rows.iter().enumerate() {
-            let key = |k: &str| format!("rows[{i}].{k}");
-            for (j, &t) in row.timesteps.iter().enumerate() {
-                positive(exp, &key(&format!("timesteps[{j}]")), t)?;
-            }
-            // `--quick` settings win over a row's own substep: quick is for speed.
-            let row_substep = match (quick, c.quick.max_substep, row.max_substep) {
-                (true, Some(q), _) => q,
-                (_, _, Some(r)) => r,
-                _ => max_substep,
-            };
-            positive(exp, &key("max_substep"), row_substep)?;
-            Schedule::new(&row.timesteps, row_substep)
-                .map_err(|e| exp.invalid(key("timesteps"), e.to_string()))?;
-            let spacing: [InputSpacing; M] = match (&row.input_step, &row.input_count) {
-                (Some(step), None) => {
-                    array::<M>(exp, &key("input_step"), step, system)?.map(InputSpacing::Step)
-                }
-                (None, Some(count)) => {
-                    let count: Vec<f64> = count.iter().map(|&n| f64::from(n)).collect();
-                    array::<M>(exp, &key("input_count"), &count, system)?
-                        .map(|n| InputSpacing::Count(n as u32))
-                }
-                _ => {
-                    return Err(exp.invalid(
-                        key("input_step"),
-                        "give exactly one of `input_step` and `input_count`",
-                    ));
-                }
-            };
-            let actions = ActionSet::grid(&input_box, &spacing, row.timesteps.clone())
-                .map_err(|e| exp.invalid(key("input"), e.to_string()))?;
-            if u32::try_from(actions.len()).is_err() {
-                return Err(exp.invalid(key("input"), "too many actions"));
-            }
-            if let Some(PaperValue::Word(w)) = &row.paper
-                && !w.eq_ignore_ascii_case("infeasible")
-            {
+        let mut rows: Vec<RowPlan<N, M>> = Vec::with_capacity(c.rows.len());
+        for i in 0..c.rows.len() {
+            let plan = row_plan(
+                exp,
+                i,
+                quick,
+                system,
+                &input_box,
+                &file_spec,
+                max_substep,
+                quick_cells,
+            )?;
+            if let Some(j) = rows.iter().position(|r| r.label == plan.label) {
                 return Err(exp.invalid(
-                    key("paper"),
-                    format!("expected a number or \"infeasible\", found \"{w}\""),
+                    exp.row_key(i, "label"),
+                    format!(
+                        "`{}` is also the label of row {}: results, figures and --resume tell \
+                         rows apart by label",
+                        plan.label,
+                        j + 1
+                    ),
                 ));
             }
-            let method = match row.method.unwrap_or(c.method.kind) {
-                MethodKind::GrowthBound => RowMethod::GrowthBound,
-                MethodKind::Sampled => sampled_method(exp, i, row_substep, quick)?,
-            };
-            rows.push(RowPlan {
-                label: exp.row_label(i),
-                timesteps: row.timesteps.clone(),
-                spacing,
-                paper: row.paper.clone(),
-                max_substep: row_substep,
-                method,
-                between_samples: row
-                    .between_samples
-                    .or(c.spec.between_samples)
-                    .unwrap_or_default(),
-            });
+            rows.push(plan);
         }
         let sim = &c.simulation;
         if let Some(h) = sim.substep {
@@ -184,27 +166,240 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         check_figures(exp, &rows)?;
         Ok(Self {
             domain,
-            cell_size,
             input_box,
-            max_substep,
             spec,
             rows,
             simulation,
         })
     }
+}
 
-    pub fn grid(&self) -> Grid<N> {
-        Grid::new(self.domain, self.cell_size).expect("checked in Problem::new")
+fn check_grid<const N: usize>(
+    exp: &Experiment,
+    key: &str,
+    domain: Hyperbox<N>,
+    cell_size: [f64; N],
+) -> Result<(), ConfigError> {
+    for (i, &s) in cell_size.iter().enumerate() {
+        positive(exp, &format!("{key}[{i}]"), s)?;
     }
+    Grid::new(domain, cell_size).map_err(|e| exp.invalid(key, e.to_string()))?;
+    Ok(())
+}
 
-    pub fn actions(&self, row: &RowPlan<M>) -> ActionSet<M> {
-        ActionSet::grid(&self.input_box, &row.spacing, row.timesteps.clone())
-            .expect("checked in Problem::new")
+/// Row `i`'s plan: its own keys over the file's settings, `--quick` over both.
+#[allow(clippy::too_many_arguments)]
+fn row_plan<const N: usize, const M: usize>(
+    exp: &Experiment,
+    i: usize,
+    quick: bool,
+    system: &str,
+    input_box: &Hyperbox<M>,
+    file_spec: &SpecParts<'_>,
+    file_substep: f64,
+    quick_cells: Option<[f64; N]>,
+) -> Result<RowPlan<N, M>, ConfigError> {
+    let c = &exp.config;
+    let row = &c.rows[i];
+    let key = |k: &str| exp.row_key(i, k);
+    for (j, &t) in row.timesteps.iter().enumerate() {
+        positive(exp, &key(&format!("timesteps[{j}]")), t)?;
+    }
+    // The row's grid: its own state keys over the file's; `--quick` cells win (quick is
+    // for speed).
+    let state = row.state.clone().unwrap_or_default();
+    let lower = state.lower.as_ref().unwrap_or(&c.state.lower);
+    let upper = state.upper.as_ref().unwrap_or(&c.state.upper);
+    let state_key = if state.lower.is_some() || state.upper.is_some() {
+        key("state")
+    } else {
+        "state".to_string()
+    };
+    let domain = boxed::<N>(exp, &state_key, lower, upper, system)?;
+    let cell_size = match (quick_cells, &state.cell_size) {
+        (Some(q), _) => q,
+        (None, Some(own)) => array::<N>(exp, &key("state.cell_size"), own, system)?,
+        (None, None) => array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?,
+    };
+    let cells_key = if state.cell_size.is_some() && quick_cells.is_none() {
+        key("state.cell_size")
+    } else {
+        "state.cell_size".to_string()
+    };
+    check_grid(exp, &cells_key, domain, cell_size)?;
+    let own_substep = match (
+        row.max_substep,
+        row.integration.as_ref().and_then(|i| i.max_substep),
+    ) {
+        (Some(_), Some(_)) => {
+            return Err(exp.invalid(
+                key("max_substep"),
+                "the row gives both `max_substep` and `integration.max_substep`: give one",
+            ));
+        }
+        (a, b) => a.or(b),
+    };
+    // `--quick` settings win over a row's own substep: quick is for speed.
+    let row_substep = match (quick, c.quick.max_substep, own_substep) {
+        (true, Some(q), _) => q,
+        (_, _, Some(r)) => r,
+        _ => file_substep,
+    };
+    positive(exp, &key("max_substep"), row_substep)?;
+    Schedule::new(&row.timesteps, row_substep)
+        .map_err(|e| exp.invalid(key("timesteps"), e.to_string()))?;
+    let input_values = input_values::<M>(exp, i, input_box, system)?;
+    ActionSet::product(&input_values, row.timesteps.clone())
+        .map_err(|e| exp.invalid(key("inputs"), e.to_string()))?;
+    if let Some(PaperValue::Word(w)) = &row.paper
+        && !w.eq_ignore_ascii_case("infeasible")
+    {
+        return Err(exp.invalid(
+            key("paper"),
+            format!("expected a number or \"infeasible\", found \"{w}\""),
+        ));
+    }
+    let spec_override = row.spec.clone().unwrap_or_default();
+    let between_samples = match (row.between_samples, spec_override.between_samples) {
+        (Some(_), Some(_)) => {
+            return Err(exp.invalid(
+                key("between_samples"),
+                "the row gives both `between_samples` and `spec.between_samples`: give one",
+            ));
+        }
+        (a, b) => a.or(b).or(c.spec.between_samples).unwrap_or_default(),
+    };
+    let overrides_spec = spec_override.initial.is_some()
+        || spec_override.targets.is_some()
+        || spec_override.obstacles.is_some();
+    let parts = SpecParts {
+        initial: spec_override.initial.as_ref().unwrap_or(file_spec.initial),
+        targets: spec_override
+            .targets
+            .as_deref()
+            .unwrap_or(file_spec.targets),
+        obstacles: spec_override
+            .obstacles
+            .as_deref()
+            .unwrap_or(file_spec.obstacles),
+        constrains: file_spec.constrains,
+    };
+    let spec_key = if overrides_spec || state_key != "state" {
+        key("spec")
+    } else {
+        "spec".to_string()
+    };
+    let spec = spec::<N>(exp, &domain, system, &parts, &spec_key)?;
+    let method = match row.method.unwrap_or(c.method.kind) {
+        MethodKind::GrowthBound => RowMethod::GrowthBound,
+        MethodKind::Sampled => sampled_method(exp, i, row_substep, quick)?,
+    };
+    let label = exp.row_label(i);
+    Ok(RowPlan {
+        group: row.group.clone().unwrap_or_else(|| label.clone()),
+        setting: exp
+            .origins
+            .get(i)
+            .map(|o| o.setting.clone())
+            .unwrap_or_default(),
+        label,
+        timesteps: row.timesteps.clone(),
+        input_values,
+        paper: row.paper.clone(),
+        max_substep: row_substep,
+        method,
+        between_samples,
+        domain,
+        cell_size,
+        spec,
+    })
+}
+
+/// Row `i`'s input values per dimension, from exactly one of `input_step`, `input_count`
+/// and `inputs`.
+fn input_values<const M: usize>(
+    exp: &Experiment,
+    i: usize,
+    input_box: &Hyperbox<M>,
+    system: &str,
+) -> Result<[Vec<f64>; M], ConfigError> {
+    let row = &exp.config.rows[i];
+    let key = |k: &str| exp.row_key(i, k);
+    let spacing: Option<[InputSpacing; M]> = match (&row.input_step, &row.input_count, &row.inputs)
+    {
+        (Some(step), None, None) => {
+            Some(array::<M>(exp, &key("input_step"), step, system)?.map(InputSpacing::Step))
+        }
+        (None, Some(count), None) => {
+            let count: Vec<f64> = count.iter().map(|&n| f64::from(n)).collect();
+            Some(
+                array::<M>(exp, &key("input_count"), &count, system)?
+                    .map(|n| InputSpacing::Count(n as u32)),
+            )
+        }
+        (None, None, Some(_)) => None,
+        _ => {
+            return Err(exp.invalid(
+                key("inputs"),
+                "give exactly one of `input_step`, `input_count` and `inputs`",
+            ));
+        }
+    };
+    let values: Vec<Vec<f64>> = match (spacing, &row.inputs) {
+        (Some(spacing), _) => spacing
+            .iter()
+            .enumerate()
+            .map(|(d, &s)| {
+                abstraction::input_values(d, input_box.lower[d], input_box.upper[d], s)
+                    .map_err(|e| exp.invalid(key("input"), e.to_string()))
+            })
+            .collect::<Result<_, _>>()?,
+        (None, Some(lists)) => {
+            if lists.len() != M {
+                return Err(exp.invalid(
+                    key("inputs"),
+                    format!(
+                        "expected {M} lists (one per input dimension of the {system}), found {}",
+                        lists.len()
+                    ),
+                ));
+            }
+            for (d, list) in lists.iter().enumerate() {
+                abstraction::check_input_list(d, input_box.lower[d], input_box.upper[d], list)
+                    .map_err(|e| exp.invalid(key(&format!("inputs[{d}]")), e.to_string()))?;
+            }
+            lists.clone()
+        }
+        (None, None) => unreachable!("one of the three is given"),
+    };
+    Ok(std::array::from_fn(|d| values[d].clone()))
+}
+
+/// The specification's boxes as the file (or a row) writes them.
+struct SpecParts<'a> {
+    constrains: Option<&'a [usize]>,
+    initial: &'a super::config::BoxConfig,
+    targets: &'a [super::config::BoxConfig],
+    obstacles: &'a [super::config::BoxConfig],
+}
+
+impl<'a> SpecParts<'a> {
+    fn of_file(exp: &'a Experiment) -> Self {
+        let s = &exp.config.spec;
+        Self {
+            constrains: s.constrains.as_deref(),
+            initial: &s.initial,
+            targets: &s.targets,
+            obstacles: &s.obstacles,
+        }
     }
 }
 
 /// Each figure names a row that exists when it shows one row, and no two share a file.
-fn check_figures<const M: usize>(exp: &Experiment, rows: &[RowPlan<M>]) -> Result<(), ConfigError> {
+fn check_figures<const N: usize, const M: usize>(
+    exp: &Experiment,
+    rows: &[RowPlan<N, M>],
+) -> Result<(), ConfigError> {
     let mut stems = Vec::new();
     for (i, f) in exp.config.figures.iter().enumerate() {
         let key = |k: &str| format!("figures[{i}].{k}");
@@ -272,19 +467,19 @@ fn sampled_method(
     };
     let mut samples = row.samples.or(s.samples).ok_or_else(|| {
         exp.invalid(
-            format!("rows[{i}].samples"),
+            exp.row_key(i, "samples"),
             "a sampled row needs `samples` (in the row or in [sampling])",
         )
     })?;
     let seed = row.seed.or(s.seed).ok_or_else(|| {
         exp.invalid(
-            format!("rows[{i}].seed"),
+            exp.row_key(i, "seed"),
             "a sampled row needs `seed` (in the row or in [sampling])",
         )
     })?;
     if samples == 0 && !s.corners {
         return Err(exp.invalid(
-            format!("rows[{i}].samples"),
+            exp.row_key(i, "samples"),
             "must be at least 1 (or set `corners = true`)",
         ));
     }
@@ -368,9 +563,13 @@ fn spec<const N: usize>(
     exp: &Experiment,
     domain: &Hyperbox<N>,
     system: &str,
+    s: &SpecParts<'_>,
+    prefix: &str,
 ) -> Result<ReachAvoid<N>, ConfigError> {
-    let s = &exp.config.spec;
-    let dims: Vec<usize> = s.constrains.clone().unwrap_or_else(|| (0..N).collect());
+    let dims: Vec<usize> = s
+        .constrains
+        .map(<[usize]>::to_vec)
+        .unwrap_or_else(|| (0..N).collect());
     for (j, &d) in dims.iter().enumerate() {
         if d >= N {
             return Err(exp.invalid(
@@ -420,19 +619,22 @@ fn spec<const N: usize>(
         Hyperbox::new(full.lower, full.upper)
             .map_err(|e| exp.invalid(format!("{key}.lower"), e.to_string()))
     };
-    let initial = lift("spec.initial", &s.initial)?;
+    let initial = lift(&format!("{prefix}.initial"), s.initial)?;
     if !domain.contains_box(&initial) {
         return Err(exp.invalid(
-            "spec.initial",
+            format!("{prefix}.initial"),
             format!("the initial set {initial} is not inside the state box {domain}"),
         ));
     }
     if s.targets.is_empty() {
-        return Err(exp.invalid("spec.targets", "at least one target box is needed"));
+        return Err(exp.invalid(
+            format!("{prefix}.targets"),
+            "at least one target box is needed",
+        ));
     }
     let mut targets = Vec::new();
     for (i, t) in s.targets.iter().enumerate() {
-        let key = format!("spec.targets[{i}]");
+        let key = format!("{prefix}.targets[{i}]");
         let t = lift(&key, t)?;
         if !domain.contains_box(&t) {
             return Err(exp.invalid(key, format!("the target {t} is not inside the state box")));
@@ -441,7 +643,7 @@ fn spec<const N: usize>(
     }
     let mut obstacles = Vec::new();
     for (i, o) in s.obstacles.iter().enumerate() {
-        let key = format!("spec.obstacles[{i}]");
+        let key = format!("{prefix}.obstacles[{i}]");
         let o = lift(&key, o)?;
         if let Some(t) = targets.iter().find(|t| t.meets(&o)) {
             return Err(exp.invalid(key, format!("the obstacle {o} meets the target {t}")));

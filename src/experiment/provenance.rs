@@ -124,6 +124,9 @@ pub struct Provenance {
     pub experiment_file: String,
     /// FNV-1a of the experiment file's bytes, hexadecimal.
     pub experiment_hash: String,
+    /// `--set KEY=VALUE` overrides applied to the file, in order.
+    #[serde(default)]
+    pub overrides: Vec<String>,
     pub quick: bool,
     pub threads: usize,
     pub seeds: Seeds,

@@ -4,6 +4,7 @@
 
 use super::config::PaperValue;
 use super::results::{RowResult, render_guarantee};
+use super::sensitivity::{Best, Sensitivity, Verdict, summarize};
 use crate::figures::DrawnFigure;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -16,6 +17,9 @@ pub struct ReportSection {
     pub notes: Option<String>,
     pub rows: Vec<RowResult>,
     pub figures: Vec<DrawnFigure>,
+    /// The `within` axes when the experiment asks for a sensitivity summary: then the
+    /// summary replaces the table of every row (the rows stay in rows.csv).
+    pub sensitivity: Option<Vec<String>>,
 }
 
 fn paper(r: &RowResult) -> String {
@@ -352,6 +356,170 @@ fn measured(rows: &[RowResult]) -> String {
     out
 }
 
+fn guarantee_cell(b: &Option<Best>) -> String {
+    b.as_ref()
+        .map_or("infeasible".into(), |b| format!("{:.2}", b.guarantee))
+}
+
+/// The sensitivity summary: the spread per group, the comparison per setting, the rows
+/// where the temporal group alone is feasible, and a paragraph of what the comparison
+/// depends on, all computed from the rows.
+fn sensitivity_section(rows: &[RowResult], within: &[String]) -> String {
+    let summary = summarize(rows, within);
+    let mut out = String::from("Per row group, over every setting and every input grid:\n\n");
+    out += &md_row(&[
+        "group".into(),
+        "rows".into(),
+        "feasible".into(),
+        "min".into(),
+        "median".into(),
+        "max".into(),
+    ]);
+    out += "|---|---:|---:|---:|---:|---:|\n";
+    for g in &summary.groups {
+        let (lo, mid, hi) = match g.spread {
+            Some((a, b, c)) => (format!("{a:.2}"), format!("{b:.2}"), format!("{c:.2}")),
+            None => ("-".into(), "-".into(), "-".into()),
+        };
+        out += &md_row(&[
+            g.group.clone(),
+            g.rows.to_string(),
+            g.feasible.to_string(),
+            lo,
+            mid,
+            hi,
+        ]);
+    }
+    let Some(first) = summary.settings.first() else {
+        out += "\nNo group has more than one timestep: nothing to compare.\n\n";
+        return out;
+    };
+    let axes: Vec<&str> = first.setting.iter().map(|(n, _)| n.as_str()).collect();
+    let _ = writeln!(
+        out,
+        "\nPer setting (one value of every axis but {}): the temporal group against the best \
+         single-timestep row of the same setting.\n",
+        if within.is_empty() {
+            "none".to_string()
+        } else {
+            within
+                .iter()
+                .map(|w| format!("`{w}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    );
+    let mut header: Vec<String> = vec!["temporal group".into()];
+    header.extend(axes.iter().map(|a| a.to_string()));
+    header.extend(
+        [
+            "temporal feasible",
+            "temporal best",
+            "single feasible",
+            "single best",
+            "verdict",
+        ]
+        .map(String::from),
+    );
+    out += &md_row(&header);
+    out += &format!("|{}\n", "---|".repeat(header.len()));
+    for c in &summary.settings {
+        let mut cells = vec![c.temporal_group.clone()];
+        cells.extend(c.setting.iter().map(|(_, v)| v.clone()));
+        cells.extend([
+            format!("{} of {}", c.temporal_feasible, c.temporal_rows),
+            guarantee_cell(&c.temporal_best),
+            format!("{} of {}", c.single_feasible, c.single_rows),
+            c.single_best.as_ref().map_or("infeasible".into(), |b| {
+                format!("{:.2} ({})", b.guarantee, b.row)
+            }),
+            c.verdict.describe().into(),
+        ]);
+        out += &md_row(&cells);
+    }
+    out.push('\n');
+    out += &sensitivity_findings(&summary, rows, within);
+    out.push_str("\n\n");
+    out
+}
+
+fn sensitivity_findings(summary: &Sensitivity, rows: &[RowResult], within: &[String]) -> String {
+    let n = summary.settings.len();
+    let counts = summary.verdict_counts();
+    let mut out = format!("Of the {n} settings: ");
+    out += &counts
+        .iter()
+        .map(|(v, k)| format!("{} in {k}", v.describe()))
+        .collect::<Vec<_>>()
+        .join(", ");
+    out += ". ";
+    let favouring = summary
+        .settings
+        .iter()
+        .filter(|s| s.verdict.favours_temporal())
+        .count();
+    if favouring == 0 {
+        out += "The paper's conclusion (the temporal abstraction feasible where single \
+                timesteps of the same size are not, or better than them) holds in none of \
+                the settings. ";
+    } else {
+        // An axis the conclusion depends on: every favouring setting has one value of it.
+        let by_value = summary.by_axis_value();
+        let mut needs = Vec::new();
+        for (name, value, fav, total) in &by_value {
+            let others_favour = by_value
+                .iter()
+                .any(|(n2, v2, f2, _)| n2 == name && v2 != value && *f2 > 0);
+            if *fav == favouring && !others_favour && *total < n {
+                needs.push(format!("{name} = {value}"));
+            }
+        }
+        let _ = write!(
+            out,
+            "The paper's conclusion holds in {favouring} of {n} settings{}. ",
+            if needs.is_empty() {
+                String::new()
+            } else {
+                format!(", all of them with {}", needs.join(" and "))
+            }
+        );
+        let shares: Vec<String> = by_value
+            .iter()
+            .map(|(name, value, fav, total)| format!("{name} = {value}: {fav} of {total}"))
+            .collect();
+        let _ = write!(
+            out,
+            "Settings that support it, per axis value: {}. ",
+            shares.join("; ")
+        );
+    }
+    // The temporal rows feasible where every single row of their setting is infeasible.
+    let only: Vec<String> = summary
+        .settings
+        .iter()
+        .filter(|s| s.verdict == Verdict::TemporalOnly)
+        .flat_map(|s| {
+            rows.iter().filter(move |r| {
+                r.group == s.temporal_group
+                    && r.guarantee.is_some()
+                    && r.setting
+                        .iter()
+                        .filter(|(name, _)| !within.contains(name))
+                        .eq(s.setting.iter())
+            })
+        })
+        .map(|r| format!("{} ({})", r.row, render_guarantee(r.guarantee)))
+        .collect();
+    if !only.is_empty() {
+        let _ = write!(
+            out,
+            "Temporal rows feasible where every single row of their setting is infeasible: {}.",
+            only.join("; ")
+        );
+    }
+    out
+}
+
 pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std::io::Result<()> {
     let mut out = String::from("# tempo: reproduction report\n\n");
     out += "Generated by `cargo run --release -- reproduce`";
@@ -368,19 +536,25 @@ pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std
             "Experiment `{}` ({}); raw rows in `{}/rows.csv`.\n",
             s.name, s.file, s.name
         );
-        out += &main_table(&s.rows);
-        out.push('\n');
+        if let Some(within) = &s.sensitivity {
+            out += &sensitivity_section(&s.rows, within);
+        } else {
+            out += &main_table(&s.rows);
+            out.push('\n');
+        }
         if let Some(t) = sampled_table(&s.rows) {
             out += "Audit of the sampled rows:\n\n";
             out += &t;
             out.push('\n');
         }
-        let _ = writeln!(
-            out,
-            "{}{}\n",
-            measured(&s.rows),
-            between_samples_findings(&s.rows)
-        );
+        if s.sensitivity.is_none() {
+            let _ = writeln!(
+                out,
+                "{}{}\n",
+                measured(&s.rows),
+                between_samples_findings(&s.rows)
+            );
+        }
         if let Some(n) = &s.notes {
             let _ = writeln!(out, "{}\n", n.trim());
         }

@@ -8,7 +8,7 @@ use std::io::Write;
 use std::path::Path;
 
 /// Everything one row of an experiment measured.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RowResult {
     pub experiment: String,
     pub row: String,
@@ -44,6 +44,27 @@ pub struct RowResult {
     pub sim_s: f64,
     /// The exported controller, relative to the experiment's results folder.
     pub controller_file: Option<String>,
+    /// The row's group (its label unless the file names one): the same abstraction under
+    /// the settings of a sweep.
+    #[serde(default)]
+    pub group: String,
+    /// `(axis, value)` of the sweep the row comes from; empty for a row written out.
+    #[serde(default)]
+    pub setting: Vec<(String, String)>,
+    /// The RK4 substep of the abstraction [s].
+    #[serde(default)]
+    pub max_substep: f64,
+}
+
+impl RowResult {
+    /// The sweep setting as one cell of a table: `name = value; name = value`.
+    pub fn setting_text(&self) -> String {
+        self.setting
+            .iter()
+            .map(|(n, v)| format!("{n} = {v}"))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
 }
 
 /// What a sampled row adds: its settings, the audit, and the growth-bound abstraction with
@@ -162,6 +183,9 @@ pub const CSV_COLUMNS: &[&str] = &[
     "validation_crossings",
     "controller_crossings",
     "escape_unsafe_samples",
+    "group",
+    "setting",
+    "max_substep",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -319,6 +343,9 @@ impl RowResult {
                 .map(|n| n.to_string())
                 .unwrap_or_default(),
         );
+        fields.push(self.group.clone());
+        fields.push(self.setting_text());
+        fields.push(format!("{}", self.max_substep));
         fields
     }
 }

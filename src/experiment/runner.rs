@@ -1,10 +1,9 @@
 //! Runs the rows of an experiment: abstraction, synthesis, results, one row after the other,
 //! each written to disk as soon as it is finished.
 
-use super::config::{
-    ConfigError, CostConfig, Experiment, JacobianBoundConfig, SystemConfig, fnv1a,
-};
+use super::config::{ConfigError, CostConfig, JacobianBoundConfig, SystemConfig, fnv1a};
 use super::controller_file::{SimulationHeader, load_controller, write_controller};
+use super::load::Experiment;
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::provenance::{
     Machine, Provenance, Seeds, git_commit, meminfo, now_utc, write_provenance,
@@ -27,7 +26,7 @@ use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::safe_set::SafeSet;
 use crate::simulate::{ClosedLoop, MonteCarlo, RecordedRun, RunOrigin, SimulationOptions, Starts};
-use crate::spec::{AbstractSpec, BetweenSamples};
+use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use crate::synthesis::{Solution, SynthesisOptions, worst_case_value_with_progress};
 use crate::system::{ControlSystem, JacobianBound, Pendulum, Vehicle};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -67,19 +66,17 @@ struct FinishedRow {
 fn row_key<const N: usize, const M: usize>(
     exp: &Experiment,
     problem: &Problem<N, M>,
-    plan: &RowPlan<M>,
+    plan: &RowPlan<N, M>,
     quick: bool,
 ) -> String {
+    // The plan holds the row's grid, specification and actions, overrides applied.
     let settings = format!(
-        "{}|{quick}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        "{}|{quick}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
         env!("CARGO_PKG_VERSION"),
         exp.config.system,
         exp.config.cost,
         exp.config.audit,
-        problem.domain,
-        problem.cell_size,
         problem.input_box,
-        problem.spec,
         problem.simulation,
         plan,
     );
@@ -184,14 +181,13 @@ pub fn validate(exp: &Experiment, quick: bool, force: bool) -> Result<(), RunErr
 /// abstraction's too; a sampled row also holds the growth-bound abstraction of its audit.
 pub fn estimate_row_bytes<S, const N: usize, const M: usize>(
     system: &S,
-    problem: &Problem<N, M>,
-    plan: &RowPlan<M>,
+    plan: &RowPlan<N, M>,
 ) -> u64
 where
     S: ControlSystem<N, M>,
 {
-    let grid = problem.grid();
-    let actions = problem.actions(plan);
+    let grid = plan.grid();
+    let actions = plan.actions();
     let eta = grid.cell_size();
     let per_cell: f64 = GrowthBound::radii(system, &grid, &actions)
         .iter()
@@ -223,7 +219,7 @@ where
         return Ok(()); // not Linux: nothing to compare with
     };
     for plan in &problem.rows {
-        let needed = estimate_row_bytes(system, problem, plan);
+        let needed = estimate_row_bytes(system, plan);
         if needed as f64 > 0.9 * available as f64 {
             return Err(RunError::Memory {
                 file: exp.file.clone(),
@@ -305,8 +301,9 @@ fn plane<const N: usize>(b: &Hyperbox<N>) -> Rect {
     }
 }
 
-/// What the figures need of the problem: its sets in the plane, axis names, the cost unit.
-fn scene<const N: usize, const M: usize>(exp: &Experiment, problem: &Problem<N, M>) -> Scene {
+/// What the figures need of a state box and specification: the sets in the plane, axis
+/// names, the cost unit.
+fn scene<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>, spec: &ReachAvoid<N>) -> Scene {
     let (axes, effort_unit) = match exp.config.system {
         SystemConfig::Pendulum { .. } => (["θ [rad]", "ω [rad/s]"], "rad²/s³"),
         SystemConfig::Vehicle {} => (["x [m]", "y [m]"], "(m/s)²·s"),
@@ -316,10 +313,10 @@ fn scene<const N: usize, const M: usize>(exp: &Experiment, problem: &Problem<N, 
         CostConfig::Time {} => "time [s]".to_string(),
     };
     Scene {
-        domain: plane(&problem.domain),
-        initial: plane(&problem.spec.initial),
-        targets: problem.spec.targets.iter().map(plane).collect(),
-        obstacles: problem.spec.obstacles.iter().map(plane).collect(),
+        domain: plane(domain),
+        initial: plane(&spec.initial),
+        targets: spec.targets.iter().map(plane).collect(),
+        obstacles: spec.obstacles.iter().map(plane).collect(),
         axes: axes.map(String::from),
         cost,
     }
@@ -372,12 +369,17 @@ fn draw_figures<const N: usize, const M: usize>(
             .iter()
             .any(|f| f.kind.reads_controller() && f.row.as_deref() == Some(label))
     };
+    let row_scene = |label: &str| match problem.rows.iter().find(|p| p.label == label) {
+        Some(plan) => scene(exp, &plan.domain, &plan.spec),
+        None => scene(exp, &problem.domain, &problem.spec),
+    };
     let input = FigureInput {
-        scene: scene(exp, problem),
+        scene: scene(exp, &problem.domain, &problem.spec),
         rows: finished
             .iter()
             .map(|f| FigureRow {
                 result: &f.result,
+                scene: row_scene(&f.result.row),
                 runs: &f.runs,
                 controller: reads_controller(&f.result.row)
                     .then(|| controller_data::<N, M>(dir, &f.result))
@@ -517,6 +519,7 @@ where
             experiment: exp.name.clone(),
             experiment_file: exp.file.display().to_string(),
             experiment_hash: format!("{:016x}", exp.hash),
+            overrides: exp.overrides.clone(),
             quick: options.quick,
             threads: rayon::current_num_threads(),
             seeds: seeds.clone(),
@@ -571,7 +574,7 @@ struct RowContext<'a, S, const N: usize, const M: usize> {
     system: &'a S,
     problem: &'a Problem<N, M>,
     index: usize,
-    plan: &'a RowPlan<M>,
+    plan: &'a RowPlan<N, M>,
     cost: &'a dyn CostModel<N, M>,
     options: &'a RunOptions,
     grid: Grid<N>,
@@ -806,7 +809,7 @@ where
             actions: &self.actions,
             controller: &s.solution.controller,
             value: &s.solution.value,
-            spec: &self.problem.spec,
+            spec: &self.plan.spec,
             cost: self.cost,
             abstraction: Some(&s.built.abstraction),
             options: self.simulation_options(),
@@ -883,7 +886,7 @@ where
                 &exp.config.cost,
                 &self.grid,
                 &self.actions,
-                &self.problem.spec,
+                &self.plan.spec,
                 self.plan.between_samples,
                 SimulationHeader {
                     substep: sim.substep,
@@ -934,6 +937,9 @@ where
             stress,
             sim_s,
             controller_file,
+            group: self.plan.group.clone(),
+            setting: self.plan.setting.clone(),
+            max_substep: self.plan.max_substep,
         };
         Ok(RowOutput {
             result,
@@ -955,14 +961,14 @@ fn run_row<S, const N: usize, const M: usize>(
     system: &S,
     problem: &Problem<N, M>,
     index: usize,
-    plan: &RowPlan<M>,
+    plan: &RowPlan<N, M>,
     cost: &dyn CostModel<N, M>,
     options: &RunOptions,
 ) -> Result<RowOutput, RunError>
 where
     S: ControlSystem<N, M>,
 {
-    let grid = problem.grid();
+    let grid = plan.grid();
     let ctx = RowContext {
         exp,
         system,
@@ -971,10 +977,10 @@ where
         plan,
         cost,
         options,
-        actions: problem.actions(plan),
-        spec: AbstractSpec::new(&grid, &problem.spec),
+        actions: plan.actions(),
+        spec: AbstractSpec::new(&grid, &plan.spec),
         safe: (plan.between_samples == BetweenSamples::Avoid)
-            .then(|| problem.spec.safe_set(problem.domain)),
+            .then(|| plan.spec.safe_set(plan.domain)),
         bar: progress_bar(exp, &plan.label, options.show_progress),
         grid,
     };

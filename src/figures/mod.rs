@@ -7,6 +7,7 @@ mod maze;
 mod panel;
 mod plane;
 pub mod scaling;
+mod sensitivity;
 mod style;
 mod sweep;
 mod timestep_range;
@@ -80,6 +81,8 @@ pub struct ControllerData {
 #[derive(Clone, Debug)]
 pub struct FigureRow<'a> {
     pub result: &'a RowResult,
+    /// The row's own state box and specification (a row may override the file's).
+    pub scene: Scene,
     pub runs: &'a [RecordedRun],
     pub controller: Option<ControllerData>,
 }
@@ -87,6 +90,7 @@ pub struct FigureRow<'a> {
 /// Everything an experiment's figures draw from.
 #[derive(Clone, Debug)]
 pub struct FigureInput<'a> {
+    /// The file's state box and specification, and the axis and cost names.
     pub scene: Scene,
     pub rows: Vec<FigureRow<'a>>,
     /// The run's `--quick` flag, said in every title so a quick figure is never taken for
@@ -148,12 +152,19 @@ pub fn render(input: &FigureInput, figure: &FigureConfig) -> Result<String, Figu
             .and_then(|label| input.row(label))
     };
     match figure.kind {
-        FigureKind::ValueMap => value_map::render(&input.scene, row()?, &title),
-        FigureKind::Maze => maze::render(&input.scene, row()?, &title),
+        FigureKind::ValueMap => {
+            let row = row()?;
+            value_map::render(&row.scene, row, &title)
+        }
+        FigureKind::Maze => {
+            let row = row()?;
+            maze::render(&row.scene, row, &title)
+        }
         FigureKind::TimestepUsage => usage::render(row()?, &title),
         FigureKind::TimestepRange => timestep_range::render_range(input, &title),
         FigureKind::Stutter => timestep_range::render_stutter(input, &title),
         FigureKind::Sweep => sweep::render(input, &title),
+        FigureKind::Sensitivity => sensitivity::render(input, &title),
     }
 }
 
