@@ -357,8 +357,9 @@ fn measured(rows: &[RowResult]) -> String {
 }
 
 fn guarantee_cell(b: &Option<Best>) -> String {
-    b.as_ref()
-        .map_or("infeasible".into(), |b| format!("{:.2}", b.guarantee))
+    b.as_ref().map_or("infeasible".into(), |b| {
+        format!("{:.2} ({})", b.guarantee, b.choice)
+    })
 }
 
 /// The sensitivity summary: the spread per group, the comparison per setting, the rows
@@ -374,8 +375,9 @@ fn sensitivity_section(rows: &[RowResult], within: &[String]) -> String {
         "min".into(),
         "median".into(),
         "max".into(),
+        "feasible, crossing a wall from I".into(),
     ]);
-    out += "|---|---:|---:|---:|---:|---:|\n";
+    out += "|---|---:|---:|---:|---:|---:|---:|\n";
     for g in &summary.groups {
         let (lo, mid, hi) = match g.spread {
             Some((a, b, c)) => (format!("{a:.2}"), format!("{b:.2}"), format!("{c:.2}")),
@@ -388,6 +390,7 @@ fn sensitivity_section(rows: &[RowResult], within: &[String]) -> String {
             lo,
             mid,
             hi,
+            g.crossing.to_string(),
         ]);
     }
     let Some(first) = summary.settings.first() else {
@@ -430,16 +433,58 @@ fn sensitivity_section(rows: &[RowResult], within: &[String]) -> String {
             format!("{} of {}", c.temporal_feasible, c.temporal_rows),
             guarantee_cell(&c.temporal_best),
             format!("{} of {}", c.single_feasible, c.single_rows),
-            c.single_best.as_ref().map_or("infeasible".into(), |b| {
-                format!("{:.2} ({})", b.guarantee, b.row)
-            }),
+            guarantee_cell(&c.single_best),
             c.verdict.describe().into(),
         ]);
         out += &md_row(&cells);
     }
     out.push('\n');
+    if !summary.pairings.is_empty() {
+        out += &pairing_table(&summary);
+    }
     out += &sensitivity_findings(&summary, rows, within);
     out.push_str("\n\n");
+    out
+}
+
+/// Settings that favour the temporal group with each choice of its `within` axes held
+/// against each choice of the single rows': rows the temporal choices, columns the single.
+fn pairing_table(summary: &Sensitivity) -> String {
+    let mut singles: Vec<&str> = Vec::new();
+    for p in &summary.pairings {
+        if !singles.contains(&p.single_choice.as_str()) {
+            singles.push(&p.single_choice);
+        }
+    }
+    let mut out = String::from(
+        "The same comparison with the input grids held fixed: settings where the temporal \
+         group with the grid of the row beats the single rows with the grid of the column \
+         (or is feasible where none of them is), and settings where they beat it:\n\n",
+    );
+    let mut header = vec!["temporal group, grid".to_string()];
+    header.extend(singles.iter().map(|s| format!("singles, {s}")));
+    out += &md_row(&header);
+    out += &format!("|{}\n", "---|".repeat(header.len()));
+    let mut current: Option<(&str, &str)> = None;
+    let mut cells: Vec<String> = Vec::new();
+    for p in &summary.pairings {
+        let key = (p.temporal_group.as_str(), p.temporal_choice.as_str());
+        if current != Some(key) {
+            if !cells.is_empty() {
+                out += &md_row(&cells);
+            }
+            cells = vec![format!("{}, {}", key.0, key.1)];
+            current = Some(key);
+        }
+        cells.push(format!(
+            "{} better, {} worse of {}",
+            p.favouring, p.against, p.settings
+        ));
+    }
+    if !cells.is_empty() {
+        out += &md_row(&cells);
+    }
+    out.push('\n');
     out
 }
 
@@ -491,6 +536,27 @@ fn sensitivity_findings(summary: &Sensitivity, rows: &[RowResult], within: &[Str
             out,
             "Settings that support it, per axis value: {}. ",
             shares.join("; ")
+        );
+        let against = summary.shared_by(|s| !s.verdict.favours_temporal());
+        if favouring < n && !against.is_empty() {
+            let _ = write!(
+                out,
+                "Every setting where it does not hold has {}. ",
+                against
+                    .iter()
+                    .map(|(name, value)| format!("{name} = {value}"))
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            );
+        }
+    }
+    let crossing: usize = summary.groups.iter().map(|g| g.crossing).sum();
+    if crossing > 0 {
+        let _ = write!(
+            out,
+            "{crossing} feasible rows have a closed loop from I that crosses a wall between \
+             sampling instants (allowed under `ignore`): their guarantees are for paths \
+             through walls. "
         );
     }
     // The temporal rows feasible where every single row of their setting is infeasible.

@@ -15,6 +15,10 @@ pub struct GroupSpread {
     pub feasible: usize,
     /// Minimum, median and maximum guarantee of the feasible rows.
     pub spread: Option<(f64, f64, f64)>,
+    /// Feasible rows whose closed loop from the initial set crossed an obstacle between
+    /// sampling instants (possible under `ignore` only): their guarantee is for a path
+    /// through a wall.
+    pub crossing: usize,
 }
 
 /// How a temporal group compares with the single-timestep rows in one setting.
@@ -61,11 +65,13 @@ impl Verdict {
     }
 }
 
-/// The best row of some rows: its guarantee and label.
+/// The best row of some rows: its guarantee, label, and which row it is within the
+/// setting (its group and its values of the `within` axes).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Best {
     pub guarantee: f64,
     pub row: String,
+    pub choice: String,
 }
 
 /// One setting of one temporal group.
@@ -83,11 +89,49 @@ pub struct SettingComparison {
     pub verdict: Verdict,
 }
 
+/// One choice of the `within` axes for the temporal group against one for the single rows:
+/// how many settings favour the temporal group when both are held at these choices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pairing {
+    pub temporal_group: String,
+    /// The `within` values, `name value, ...`.
+    pub temporal_choice: String,
+    pub single_choice: String,
+    pub settings: usize,
+    /// Settings where the temporal row is feasible and every single row infeasible, or
+    /// it beats the best of them.
+    pub favouring: usize,
+    /// Settings where the single rows at this choice beat the temporal row or are feasible
+    /// where it is not.
+    pub against: usize,
+}
+
 /// The whole summary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sensitivity {
     pub groups: Vec<GroupSpread>,
     pub settings: Vec<SettingComparison>,
+    pub pairings: Vec<Pairing>,
+}
+
+fn within_values(r: &RowResult, within: &[String]) -> String {
+    r.setting
+        .iter()
+        .filter(|(name, _)| within.contains(name))
+        .map(|(name, value)| format!("{name} {value}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn verdict(temporal: &Option<Best>, single: &Option<Best>) -> Verdict {
+    match (temporal, single) {
+        (Some(_), None) => Verdict::TemporalOnly,
+        (None, Some(_)) => Verdict::SingleOnly,
+        (None, None) => Verdict::Neither,
+        (Some(t), Some(u)) if t.guarantee < u.guarantee => Verdict::TemporalBetter,
+        (Some(t), Some(u)) if t.guarantee > u.guarantee => Verdict::SingleBetter,
+        (Some(_), Some(_)) => Verdict::Tie,
+    }
 }
 
 /// Median of a sorted, non-empty list.
@@ -100,12 +144,21 @@ fn median(sorted: &[f64]) -> f64 {
     }
 }
 
-fn best<'a>(rows: impl Iterator<Item = &'a RowResult>) -> Option<Best> {
+fn best<'a>(rows: impl Iterator<Item = &'a RowResult>, within: &[String]) -> Option<Best> {
     rows.filter_map(|r| r.guarantee.map(|g| (g, r)))
         .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(guarantee, r)| Best {
-            guarantee,
-            row: r.row.clone(),
+        .map(|(guarantee, r)| {
+            let values = within_values(r, within);
+            let choice = if values.is_empty() {
+                r.group.clone()
+            } else {
+                format!("{}, {values}", r.group)
+            };
+            Best {
+                guarantee,
+                row: r.row.clone(),
+                choice,
+            }
         })
 }
 
@@ -143,6 +196,11 @@ pub fn summarize(rows: &[RowResult], within: &[String]) -> Sensitivity {
                 feasible: values.len(),
                 spread: (!values.is_empty())
                     .then(|| (values[0], median(&values), values[values.len() - 1])),
+                crossing: members
+                    .iter()
+                    .filter(|r| r.guarantee.is_some())
+                    .filter(|r| r.mc.as_ref().is_some_and(|m| m.intersample > 0))
+                    .count(),
             }
         })
         .collect();
@@ -163,16 +221,9 @@ pub fn summarize(rows: &[RowResult], within: &[String]) -> Sensitivity {
                 .iter()
                 .filter(|t| t.timesteps.len() == 1 && setting_without(t, within) == s)
                 .collect();
-            let temporal_best = best(temporal.iter().copied());
-            let single_best = best(singles.iter().copied());
-            let verdict = match (&temporal_best, &single_best) {
-                (Some(_), None) => Verdict::TemporalOnly,
-                (None, Some(_)) => Verdict::SingleOnly,
-                (None, None) => Verdict::Neither,
-                (Some(t), Some(u)) if t.guarantee < u.guarantee => Verdict::TemporalBetter,
-                (Some(t), Some(u)) if t.guarantee > u.guarantee => Verdict::SingleBetter,
-                (Some(_), Some(_)) => Verdict::Tie,
-            };
+            let temporal_best = best(temporal.iter().copied(), within);
+            let single_best = best(singles.iter().copied(), within);
+            let verdict = verdict(&temporal_best, &single_best);
             settings.push(SettingComparison {
                 temporal_group: g.group.clone(),
                 setting: s,
@@ -186,7 +237,69 @@ pub fn summarize(rows: &[RowResult], within: &[String]) -> Sensitivity {
             });
         }
     }
-    Sensitivity { groups, settings }
+    let pairings = pairings(rows, &groups, &settings, within);
+    Sensitivity {
+        groups,
+        settings,
+        pairings,
+    }
+}
+
+/// Every (temporal choice, single choice) of the `within` axes, over the settings.
+fn pairings(
+    rows: &[RowResult],
+    groups: &[GroupSpread],
+    settings: &[SettingComparison],
+    within: &[String],
+) -> Vec<Pairing> {
+    let choices = |pick: &dyn Fn(&RowResult) -> bool| {
+        let mut out: Vec<String> = Vec::new();
+        for r in rows.iter().filter(|r| pick(r)) {
+            let c = within_values(r, within);
+            if !out.contains(&c) {
+                out.push(c);
+            }
+        }
+        out
+    };
+    let singles = choices(&|r| r.timesteps.len() == 1);
+    let mut out = Vec::new();
+    for g in groups.iter().filter(|g| g.temporal) {
+        for tc in choices(&|r| r.group == g.group) {
+            for sc in &singles {
+                let mut p = Pairing {
+                    temporal_group: g.group.clone(),
+                    temporal_choice: tc.clone(),
+                    single_choice: sc.clone(),
+                    settings: 0,
+                    favouring: 0,
+                    against: 0,
+                };
+                for s in settings.iter().filter(|s| s.temporal_group == g.group) {
+                    let here = |r: &&RowResult| setting_without(r, within) == s.setting;
+                    let t = best(
+                        rows.iter()
+                            .filter(here)
+                            .filter(|r| r.group == g.group && within_values(r, within) == tc),
+                        within,
+                    );
+                    let u = best(
+                        rows.iter()
+                            .filter(here)
+                            .filter(|r| r.timesteps.len() == 1 && within_values(r, within) == *sc),
+                        within,
+                    );
+                    let v = verdict(&t, &u);
+                    p.settings += 1;
+                    p.favouring += usize::from(v.favours_temporal());
+                    p.against +=
+                        usize::from(matches!(v, Verdict::SingleBetter | Verdict::SingleOnly));
+                }
+                out.push(p);
+            }
+        }
+    }
+    out
 }
 
 impl Sensitivity {
@@ -198,12 +311,14 @@ impl Sensitivity {
             .collect()
     }
 
-    /// For every axis value: settings that favour the temporal row, and settings with that
-    /// value. What the conclusion depends on reads from where these shares differ.
+    /// For every axis value (axes in order, values as they first appear): settings that
+    /// favour the temporal row, and settings with that value. What the conclusion depends
+    /// on reads from where these shares differ.
     pub fn by_axis_value(&self) -> Vec<(String, String, usize, usize)> {
         let mut out: Vec<(String, String, usize, usize)> = Vec::new();
-        for s in &self.settings {
-            for (name, value) in &s.setting {
+        let axes = self.settings.first().map_or(0, |s| s.setting.len());
+        for (a, s) in (0..axes).flat_map(|a| self.settings.iter().map(move |s| (a, s))) {
+            if let Some((name, value)) = s.setting.get(a) {
                 let k = match out.iter().position(|(n, v, _, _)| n == name && v == value) {
                     Some(k) => k,
                     None => {
@@ -218,6 +333,21 @@ impl Sensitivity {
             }
         }
         out
+    }
+
+    /// The axis values every setting with `pick` shares (empty when none or no settings).
+    pub fn shared_by(&self, pick: impl Fn(&SettingComparison) -> bool) -> Vec<(String, String)> {
+        let picked: Vec<&SettingComparison> = self.settings.iter().filter(|s| pick(s)).collect();
+        let Some(first) = picked.first() else {
+            return Vec::new();
+        };
+        first
+            .setting
+            .iter()
+            .filter(|axis| picked.iter().all(|s| s.setting.contains(axis)))
+            .filter(|axis| self.settings.iter().any(|s| !s.setting.contains(axis)))
+            .cloned()
+            .collect()
     }
 }
 
@@ -281,5 +411,21 @@ mod tests {
         let by = s.by_axis_value();
         assert_eq!(by[0], ("cell".into(), "0.2".into(), 1, 1));
         assert_eq!(by[1], ("cell".into(), "0.1".into(), 0, 1));
+        assert_eq!(
+            s.shared_by(|c| !c.verdict.favours_temporal()),
+            [("cell".to_string(), "0.1".to_string())]
+        );
+        assert_eq!(
+            s.settings[1].single_best.as_ref().unwrap().choice,
+            "S, inputs x"
+        );
+        // Grid a of the temporal row against grid x of the single rows: infeasible where
+        // they are (cell 0.2: neither; cell 0.1: 80 against 70).
+        let p: Vec<(&str, usize, usize)> = s
+            .pairings
+            .iter()
+            .map(|p| (p.temporal_choice.as_str(), p.favouring, p.against))
+            .collect();
+        assert_eq!(p, [("inputs a", 0, 1), ("inputs b", 1, 1)]);
     }
 }

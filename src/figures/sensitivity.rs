@@ -50,8 +50,8 @@ pub fn render(input: &FigureInput, title: &str) -> Result<String, FigureError> {
         .iter()
         .filter_map(|r| r.result.guarantee)
         .fold(0.0, f64::max);
-    let top = if max > 0.0 { max * 1.25 } else { 1.0 };
-    let band = if max > 0.0 { max * 1.15 } else { 0.8 };
+    let top = if max > 0.0 { max * 1.4 } else { 1.0 };
+    let band = if max > 0.0 { max * 1.13 } else { 0.6 };
     let colours = [series_colour(0), series_colour(1)];
     let legend = vec![
         (
@@ -85,7 +85,14 @@ pub fn render(input: &FigureInput, title: &str) -> Result<String, FigureError> {
             .y_desc(format!("guarantee v(x0), {}", input.scene.cost))
             .label_style((FONT, TICK_SIZE))
             .axis_desc_style((FONT, LABEL_SIZE))
-            .y_label_formatter(&|v| tick(*v))
+            // No value ticks in the band of infeasible rows.
+            .y_label_formatter(&|v| {
+                if *v > 0.5 * (max + band) {
+                    String::new()
+                } else {
+                    tick(*v)
+                }
+            })
             .draw()
             .map_err(fail)?;
         let grey = RGBColor(150, 150, 150);
