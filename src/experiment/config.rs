@@ -1,6 +1,8 @@
 //! Experiment files (`experiments/*.toml`): what they may say, and the checks they pass before
 //! any work is done. Every error names the file and the key.
 
+pub use crate::figures::config::{FigureConfig, FigureKind};
+pub use crate::row_result::PaperValue;
 use serde::Deserialize;
 use std::path::PathBuf;
 
@@ -50,75 +52,6 @@ pub struct SensitivityConfig {
     /// one value of every other axis, and each group counts with its best row over these.
     #[serde(default)]
     pub within: Vec<String>,
-}
-
-/// One figure of an experiment.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FigureConfig {
-    pub kind: FigureKind,
-    /// The row the figure shows (its label), for the kinds that show one row.
-    pub row: Option<String>,
-    /// File stem; defaults to the kind.
-    pub name: Option<String>,
-    /// The figure's title and the caption in the report.
-    pub title: String,
-}
-
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum FigureKind {
-    /// Heat map of the value function over a 2-D state grid with a closed-loop trajectory.
-    ValueMap,
-    /// The (x, y) plane of a path-planning problem with closed-loop trajectories.
-    Maze,
-    /// Controller domain and guarantee of single-timestep rows against the timestep.
-    TimestepRange,
-    /// Self-loop share and mean successor count per timestep.
-    Stutter,
-    /// Claimed and certified guarantee, validation misses and closed-loop failures
-    /// against the sample count `N`.
-    Sweep,
-    /// How often the controller picks each timestep, over its domain and along runs.
-    TimestepUsage,
-    /// The guarantee of every row, one column per group, infeasible rows marked: how a
-    /// group fares across the settings of its sweep.
-    Sensitivity,
-}
-
-impl FigureKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            FigureKind::ValueMap => "value_map",
-            FigureKind::Maze => "maze",
-            FigureKind::TimestepRange => "timestep_range",
-            FigureKind::Stutter => "stutter",
-            FigureKind::Sweep => "sweep",
-            FigureKind::TimestepUsage => "timestep_usage",
-            FigureKind::Sensitivity => "sensitivity",
-        }
-    }
-
-    /// Whether the figure reads its row's exported controller.
-    pub fn reads_controller(self) -> bool {
-        matches!(self, FigureKind::ValueMap | FigureKind::TimestepUsage)
-    }
-
-    /// Whether the figure shows one row (and so needs `row`).
-    pub fn shows_one_row(self) -> bool {
-        matches!(
-            self,
-            FigureKind::ValueMap | FigureKind::Maze | FigureKind::TimestepUsage
-        )
-    }
-}
-
-impl FigureConfig {
-    pub fn stem(&self) -> String {
-        self.name
-            .clone()
-            .unwrap_or_else(|| self.kind.name().to_string())
-    }
 }
 
 #[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
@@ -409,23 +342,6 @@ pub struct SpecOverride {
     pub targets: Option<Vec<BoxConfig>>,
     pub obstacles: Option<Vec<BoxConfig>>,
     pub between_samples: Option<crate::spec::BetweenSamples>,
-}
-
-/// A published table entry: a number, or the word "infeasible".
-#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
-#[serde(untagged)]
-pub enum PaperValue {
-    Value(f64),
-    Word(String),
-}
-
-impl PaperValue {
-    pub fn render(&self) -> String {
-        match self {
-            PaperValue::Value(v) => format!("{v}"),
-            PaperValue::Word(w) => w.clone(),
-        }
-    }
 }
 
 /// Why an experiment file was refused.

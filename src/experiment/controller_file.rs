@@ -361,7 +361,7 @@ pub fn simulate_controller_file(
             jacobian_bound,
         } => simulate_typed::<_, 2, 1>(
             path,
-            &super::runner::pendulum(g, l, jacobian_bound),
+            &super::model::pendulum(g, l, jacobian_bound),
             from,
             substep,
             max_steps,
@@ -388,7 +388,7 @@ where
         found: from.len(),
     })?;
     let loaded = load_controller::<N, M>(path)?;
-    let cost = super::runner::cost_model::<N, M>(&loaded.header.cost);
+    let cost = super::model::cost_model::<N, M>(&loaded.header.cost);
     let closed_loop = crate::simulate::ClosedLoop {
         system,
         grid: &loaded.grid,

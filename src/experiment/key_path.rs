@@ -195,6 +195,20 @@ pub fn table_leaves(table: &toml::Table) -> Vec<KeyPath> {
         .collect()
 }
 
+/// What a typed read of a TOML tree says went wrong: the path of the failing key (`None`
+/// at the top) and the reason, without the TOML reader's own `in `key`` line (the path
+/// says it already).
+pub fn typed_failure(e: serde_path_to_error::Error<toml::de::Error>) -> (Option<String>, String) {
+    let path = e.path().to_string();
+    let message = e.into_inner().to_string();
+    let reason = message
+        .split_once("\nin `")
+        .map_or(message.as_str(), |(head, _)| head)
+        .trim_end()
+        .to_string();
+    ((path != ".").then_some(path), reason)
+}
+
 /// A TOML value as a label shows it: strings without quotes, numbers as written, lists in
 /// brackets.
 pub fn render_value(value: &toml::Value) -> String {

@@ -2,7 +2,7 @@
 //! sweeps expanded, and the typed settings read from the result.
 
 use super::config::{ConfigError, ExperimentConfig, SystemConfig, fnv1a};
-use super::key_path::KeyPath;
+use super::key_path::{KeyPath, typed_failure};
 use super::sweep::RowOrigin;
 use std::path::{Path, PathBuf};
 
@@ -71,28 +71,16 @@ fn typed<T: serde::de::DeserializeOwned>(
     file: &Path,
     value: toml::Value,
 ) -> Result<T, ConfigError> {
-    serde_path_to_error::deserialize(value).map_err(|e| {
-        let path = e.path().to_string();
-        let message = e.into_inner().to_string();
-        // The TOML reader says where on a line of its own; the path says it already.
-        let message = match message.split_once("\nin `") {
-            Some((head, _)) => head,
-            None => &message,
-        }
-        .trim_end()
-        .to_string();
-        if path == "." {
-            ConfigError::Parse {
-                file: file.to_path_buf(),
-                message,
-            }
-        } else {
-            ConfigError::Invalid {
-                file: file.to_path_buf(),
-                key: path,
-                reason: message,
-            }
-        }
+    serde_path_to_error::deserialize(value).map_err(|e| match typed_failure(e) {
+        (None, message) => ConfigError::Parse {
+            file: file.to_path_buf(),
+            message,
+        },
+        (Some(key), reason) => ConfigError::Invalid {
+            file: file.to_path_buf(),
+            key,
+            reason,
+        },
     })
 }
 

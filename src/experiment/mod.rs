@@ -4,6 +4,7 @@ pub mod config;
 pub mod controller_file;
 pub mod key_path;
 pub mod load;
+pub mod model;
 pub mod problem;
 pub mod provenance;
 pub mod report;

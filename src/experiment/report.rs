@@ -4,7 +4,7 @@
 
 use super::config::PaperValue;
 use super::results::{RowResult, render_guarantee};
-use super::sensitivity::{Best, Sensitivity, Verdict, summarize};
+use super::sensitivity::{Best, Pairing, Sensitivity, Verdict, summarize};
 use crate::figures::DrawnFigure;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -488,6 +488,48 @@ fn pairing_table(summary: &Sensitivity) -> String {
     out
 }
 
+/// What the pairings say of the `within` choices: per temporal choice, the range over the
+/// single rows' choices of the settings it wins and loses.
+fn grid_dependence(summary: &Sensitivity) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut seen: Vec<(&str, &str)> = Vec::new();
+    for p in &summary.pairings {
+        let key = (p.temporal_group.as_str(), p.temporal_choice.as_str());
+        if seen.contains(&key) {
+            continue;
+        }
+        seen.push(key);
+        let same: Vec<_> = summary
+            .pairings
+            .iter()
+            .filter(|q| (q.temporal_group.as_str(), q.temporal_choice.as_str()) == key)
+            .collect();
+        let range = |f: &dyn Fn(&&Pairing) -> usize| {
+            let lo = same.iter().map(f).min().unwrap_or(0);
+            let hi = same.iter().map(f).max().unwrap_or(0);
+            if lo == hi {
+                lo.to_string()
+            } else {
+                format!("{lo} to {hi}")
+            }
+        };
+        parts.push(format!(
+            "with {} it is better in {} and worse in {} of {} settings",
+            key.1,
+            range(&|q| q.favouring),
+            range(&|q| q.against),
+            p.settings
+        ));
+    }
+    if parts.is_empty() {
+        return String::new();
+    }
+    format!(
+        "With the grids held fixed (against each grid of the single rows): {}. ",
+        parts.join("; ")
+    )
+}
+
 fn sensitivity_findings(summary: &Sensitivity, rows: &[RowResult], within: &[String]) -> String {
     let n = summary.settings.len();
     let counts = summary.verdict_counts();
@@ -550,6 +592,7 @@ fn sensitivity_findings(summary: &Sensitivity, rows: &[RowResult], within: &[Str
             );
         }
     }
+    out += &grid_dependence(summary);
     let crossing: usize = summary.groups.iter().map(|g| g.crossing).sum();
     if crossing > 0 {
         let _ = write!(

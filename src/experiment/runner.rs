@@ -1,9 +1,10 @@
 //! Runs the rows of an experiment: abstraction, synthesis, results, one row after the other,
 //! each written to disk as soon as it is finished.
 
-use super::config::{ConfigError, CostConfig, JacobianBoundConfig, SystemConfig, fnv1a};
+use super::config::{ConfigError, CostConfig, SystemConfig, fnv1a};
 use super::controller_file::{SimulationHeader, load_controller, write_controller};
 use super::load::Experiment;
+use super::model::{cost_model, pendulum};
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::provenance::{
     Machine, Provenance, Seeds, git_commit, meminfo, now_utc, write_provenance,
@@ -17,7 +18,7 @@ use crate::abstraction::{
     Abstraction, AbstractionError, ActionId, ActionSet, GrowthBound, SampleStats, Sampled,
 };
 use crate::audit::{EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes};
-use crate::cost::{CostModel, Effort, Time};
+use crate::cost::CostModel;
 use crate::figures::{
     ControllerData, DrawnFigure, FigureError, FigureInput, FigureRow, Rect, Scene, ValueGrid,
     draw_all,
@@ -28,7 +29,7 @@ use crate::safe_set::SafeSet;
 use crate::simulate::{ClosedLoop, MonteCarlo, RecordedRun, RunOrigin, SimulationOptions, Starts};
 use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use crate::synthesis::{Solution, SynthesisOptions, worst_case_value_with_progress};
-use crate::system::{ControlSystem, JacobianBound, Pendulum, Vehicle};
+use crate::system::{ControlSystem, Vehicle};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -392,25 +393,6 @@ fn draw_figures<const N: usize, const M: usize>(
         experiment: exp.name.clone(),
         source: e,
     })
-}
-
-/// The pendulum an experiment or controller file describes.
-pub(crate) fn pendulum(g: f64, l: f64, bound: JacobianBoundConfig) -> Pendulum {
-    let mut p = Pendulum::new(g, l);
-    p.bound = match bound {
-        JacobianBoundConfig::Exact => JacobianBound::Exact,
-        JacobianBoundConfig::Transposed => JacobianBound::Transposed,
-    };
-    p
-}
-
-pub(crate) fn cost_model<const N: usize, const M: usize>(
-    c: &CostConfig,
-) -> Box<dyn CostModel<N, M>> {
-    match *c {
-        CostConfig::Effort { epsilon } => Box::new(Effort { epsilon }),
-        CostConfig::Time {} => Box::new(Time),
-    }
 }
 
 fn run_typed<S, const N: usize, const M: usize>(

@@ -5,7 +5,7 @@
 //! expanded row passes exactly the checks of a row written out by hand.
 
 use super::config::{ConfigError, RowConfig};
-use super::key_path::{KeyPath, leaf_paths, render_value, table_leaves};
+use super::key_path::{KeyPath, leaf_paths, render_value, table_leaves, typed_failure};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -116,8 +116,8 @@ fn set_axis(row: &mut toml::Table, axis: &Axis, value: toml::Value) {
     }
 }
 
-/// Reads and checks the axes of row `i`: each value alone must make a valid row, no axis
-/// may set what the row sets itself or what another axis sets.
+/// Reads and checks the axes of row `i`: each value must make a valid row, no axis may set
+/// what the row sets itself or what another axis sets.
 fn axes(
     file: &Path,
     i: usize,
@@ -140,112 +140,19 @@ fn axes(
     let mut axis_leaves: Vec<(String, Vec<KeyPath>)> = Vec::new();
     for (j, raw) in list.into_iter().enumerate() {
         let akey = format!("{key}[{j}]");
-        let config: AxisConfig = serde_path_to_error::deserialize(raw).map_err(|e| {
-            let path = e.path().to_string();
-            let at = if path == "." {
-                akey.clone()
-            } else {
-                format!("{akey}.{path}")
-            };
-            let inner = e.into_inner().to_string();
-            invalid(file, at, inner.split("\nin `").next().unwrap_or_default())
-        })?;
-        let path = match &config.key {
-            Some(k) => Some(
-                KeyPath::parse(k).map_err(|reason| invalid(file, format!("{akey}.key"), reason))?,
-            ),
-            None => None,
-        };
-        let name = match (&config.name, &path) {
-            (Some(n), _) => n.clone(),
-            (None, Some(p)) => p.to_string(),
-            (None, None) => {
-                return Err(invalid(
-                    file,
-                    format!("{akey}.name"),
-                    "an axis without `key` sets a table of row keys per value: give it a `name`",
-                ));
-            }
-        };
-        if let Some(p) = &path
-            && matches!(p.head(), "label" | "sweep" | "group")
-        {
-            return Err(invalid(
-                file,
-                format!("{akey}.key"),
-                format!(
-                    "`{}` cannot be swept: it names the rows, it is not a setting",
-                    p.head()
-                ),
-            ));
-        }
-        if config.values.is_empty() {
-            return Err(invalid(
-                file,
-                format!("{akey}.values"),
-                "an axis needs at least one value",
-            ));
-        }
-        let labels = match config.labels {
-            Some(labels) if labels.len() != config.values.len() => {
-                return Err(invalid(
-                    file,
-                    format!("{akey}.labels"),
-                    format!(
-                        "{} labels for {} values: give one label per value",
-                        labels.len(),
-                        config.values.len()
-                    ),
-                ));
-            }
-            Some(labels) => labels,
-            None => config.values.iter().map(render_value).collect(),
-        };
-        for (k, l) in labels.iter().enumerate() {
-            if labels[..k].contains(l) {
-                return Err(invalid(
-                    file,
-                    format!("{akey}.values"),
-                    format!("`{l}` is listed twice: the rows would be the same"),
-                ));
-            }
-        }
-        if axes.iter().any(|a| a.name == name) {
+        let axis = read_axis(file, &akey, raw)?;
+        if axes.iter().any(|a| a.name == axis.name) {
             return Err(invalid(
                 file,
                 format!("{akey}.name"),
-                format!("two axes are named `{name}`"),
+                format!("two axes are named `{}`", axis.name),
             ));
         }
         let mut leaves = Vec::new();
-        for (value, label) in config.values.iter().zip(&labels) {
-            let here = format!("{akey} (`{name}` = {label})");
-            let written: Vec<KeyPath> = match (&path, value) {
-                (Some(p), v) => leaf_paths(p, v),
-                (None, toml::Value::Table(t)) => {
-                    let mut out = Vec::new();
-                    for (k, v) in t {
-                        let p = KeyPath::parse(k)
-                            .map_err(|reason| invalid(file, here.clone(), reason))?;
-                        out.extend(leaf_paths(&p, v));
-                    }
-                    out
-                }
-                (None, other) => {
-                    return Err(invalid(
-                        file,
-                        here,
-                        format!(
-                            "an axis without `key` takes tables of row keys, found a {}",
-                            other.type_str()
-                        ),
-                    ));
-                }
-            };
-            if let Some(clash) = written
-                .iter()
-                .find(|w| base_leaves.iter().any(|b| b.overlaps(w)))
-            {
+        for (value, label) in axis.values.iter().zip(&axis.labels) {
+            let here = format!("{akey} (`{}` = {label})", axis.name);
+            let written = written_leaves(file, &here, axis.path.as_ref(), value)?;
+            if let Some(clash) = first_overlap(&written, &base_leaves) {
                 return Err(invalid(
                     file,
                     here,
@@ -256,10 +163,7 @@ fn axes(
                 ));
             }
             for (other, theirs) in &axis_leaves {
-                if let Some(clash) = written
-                    .iter()
-                    .find(|w| theirs.iter().any(|t| t.overlaps(w)))
-                {
+                if let Some(clash) = first_overlap(&written, theirs) {
                     return Err(invalid(
                         file,
                         here,
@@ -269,43 +173,10 @@ fn axes(
             }
             leaves.extend(written);
         }
-        axis_leaves.push((name.clone(), leaves));
-        axes.push(Axis {
-            path,
-            name,
-            values: config.values,
-            labels,
-        });
+        axis_leaves.push((axis.name.clone(), leaves));
+        axes.push(axis);
     }
-    // Every value on the row, the other axes at their first value: unknown keys and wrong
-    // types are refused here, naming the axis and the value, before anything runs.
-    for (j, axis) in axes.iter().enumerate() {
-        for (value, label) in axis.values.iter().zip(&axis.labels) {
-            let mut alone = row.clone();
-            alone.remove("label");
-            for (k, other) in axes.iter().enumerate() {
-                let v = if k == j { value } else { &other.values[0] };
-                set_axis(&mut alone, other, v.clone());
-            }
-            serde_path_to_error::deserialize::<_, RowConfig>(toml::Value::Table(alone)).map_err(
-                |e| {
-                    let at = e.path().to_string();
-                    let inner = e.into_inner().to_string();
-                    let inner = inner.split("\nin `").next().unwrap_or_default();
-                    let reason = if at == "." {
-                        inner.to_string()
-                    } else {
-                        format!("`{at}`: {inner}")
-                    };
-                    invalid(
-                        file,
-                        format!("{key}[{j}] (`{}` = {label})", axis.name),
-                        reason,
-                    )
-                },
-            )?;
-        }
-    }
+    probe(file, &key, row, &axes)?;
     let rows: usize = axes
         .iter()
         .map(|a| a.values.len())
@@ -318,19 +189,170 @@ fn axes(
             format!("the sweep expands to {rows} rows, more than {MAX_SWEEP_ROWS}"),
         ));
     }
-    if let Some(toml::Value::String(template)) = row.get("label") {
-        for name in placeholders(template) {
-            if !axes.iter().any(|a| a.name == name) {
-                let names: Vec<&str> = axes.iter().map(|a| a.name.as_str()).collect();
-                return Err(invalid(
-                    file,
-                    format!("rows[{i}].label"),
-                    format!("`{{{name}}}` is not an axis of the sweep; the axes are {names:?}"),
-                ));
+    check_placeholders(file, i, row, &axes)?;
+    Ok(axes)
+}
+
+/// One axis as written, checked on its own: its key, name, values and labels.
+fn read_axis(file: &Path, akey: &str, raw: toml::Value) -> Result<Axis, ConfigError> {
+    let config: AxisConfig = serde_path_to_error::deserialize(raw).map_err(|e| {
+        let (path, reason) = typed_failure(e);
+        let at = path.map_or(akey.to_string(), |p| format!("{akey}.{p}"));
+        invalid(file, at, reason)
+    })?;
+    let path = match &config.key {
+        Some(k) => {
+            Some(KeyPath::parse(k).map_err(|reason| invalid(file, format!("{akey}.key"), reason))?)
+        }
+        None => None,
+    };
+    let name = match (&config.name, &path) {
+        (Some(n), _) => n.clone(),
+        (None, Some(p)) => p.to_string(),
+        (None, None) => {
+            return Err(invalid(
+                file,
+                format!("{akey}.name"),
+                "an axis without `key` sets a table of row keys per value: give it a `name`",
+            ));
+        }
+    };
+    if let Some(p) = &path
+        && matches!(p.head(), "label" | "sweep" | "group")
+    {
+        return Err(invalid(
+            file,
+            format!("{akey}.key"),
+            format!(
+                "`{}` cannot be swept: it names the rows, it is not a setting",
+                p.head()
+            ),
+        ));
+    }
+    if config.values.is_empty() {
+        return Err(invalid(
+            file,
+            format!("{akey}.values"),
+            "an axis needs at least one value",
+        ));
+    }
+    let labels = match config.labels {
+        Some(labels) if labels.len() != config.values.len() => {
+            return Err(invalid(
+                file,
+                format!("{akey}.labels"),
+                format!(
+                    "{} labels for {} values: give one label per value",
+                    labels.len(),
+                    config.values.len()
+                ),
+            ));
+        }
+        Some(labels) => labels,
+        None => config.values.iter().map(render_value).collect(),
+    };
+    if let Some(twice) = labels
+        .iter()
+        .enumerate()
+        .find(|(k, l)| labels[..*k].contains(l))
+    {
+        return Err(invalid(
+            file,
+            format!("{akey}.values"),
+            format!("`{}` is listed twice: the rows would be the same", twice.1),
+        ));
+    }
+    Ok(Axis {
+        path,
+        name,
+        values: config.values,
+        labels,
+    })
+}
+
+/// The leaf paths one value of an axis writes (`here` names the value in errors).
+fn written_leaves(
+    file: &Path,
+    here: &str,
+    path: Option<&KeyPath>,
+    value: &toml::Value,
+) -> Result<Vec<KeyPath>, ConfigError> {
+    match (path, value) {
+        (Some(p), v) => Ok(leaf_paths(p, v)),
+        (None, toml::Value::Table(t)) => {
+            let mut out = Vec::new();
+            for (k, v) in t {
+                let p = KeyPath::parse(k).map_err(|reason| invalid(file, here, reason))?;
+                out.extend(leaf_paths(&p, v));
             }
+            Ok(out)
+        }
+        (None, other) => Err(invalid(
+            file,
+            here,
+            format!(
+                "an axis without `key` takes tables of row keys, found a {}",
+                other.type_str()
+            ),
+        )),
+    }
+}
+
+fn first_overlap<'a>(written: &'a [KeyPath], others: &[KeyPath]) -> Option<&'a KeyPath> {
+    written
+        .iter()
+        .find(|w| others.iter().any(|o| o.overlaps(w)))
+}
+
+/// Every value on the row, the other axes at their first value, read as a row: unknown
+/// keys and wrong types are refused here, naming the axis and the value, before anything
+/// runs.
+fn probe(file: &Path, key: &str, row: &toml::Table, axes: &[Axis]) -> Result<(), ConfigError> {
+    for (j, axis) in axes.iter().enumerate() {
+        for (value, label) in axis.values.iter().zip(&axis.labels) {
+            let mut alone = row.clone();
+            alone.remove("label");
+            for (k, other) in axes.iter().enumerate() {
+                let v = if k == j { value } else { &other.values[0] };
+                set_axis(&mut alone, other, v.clone());
+            }
+            serde_path_to_error::deserialize::<_, RowConfig>(toml::Value::Table(alone)).map_err(
+                |e| {
+                    let (at, inner) = typed_failure(e);
+                    let reason = at.map_or(inner.clone(), |at| format!("`{at}`: {inner}"));
+                    invalid(
+                        file,
+                        format!("{key}[{j}] (`{}` = {label})", axis.name),
+                        reason,
+                    )
+                },
+            )?;
         }
     }
-    Ok(axes)
+    Ok(())
+}
+
+/// Every `{name}` of the row's label template is an axis.
+fn check_placeholders(
+    file: &Path,
+    i: usize,
+    row: &toml::Table,
+    axes: &[Axis],
+) -> Result<(), ConfigError> {
+    let Some(toml::Value::String(template)) = row.get("label") else {
+        return Ok(());
+    };
+    for name in placeholders(template) {
+        if !axes.iter().any(|a| a.name == name) {
+            let names: Vec<&str> = axes.iter().map(|a| a.name.as_str()).collect();
+            return Err(invalid(
+                file,
+                format!("rows[{i}].label"),
+                format!("`{{{name}}}` is not an axis of the sweep; the axes are {names:?}"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// One combination of axis values and its setting `(name, label)` per axis.

@@ -3,6 +3,7 @@
 //! data they draw from, which the runner fills from the rows and the controller files, so a
 //! figure never needs the system or the abstraction.
 
+pub mod config;
 mod maze;
 mod panel;
 mod plane;
@@ -14,9 +15,9 @@ mod timestep_range;
 mod usage;
 mod value_map;
 
-use crate::experiment::config::{FigureConfig, FigureKind};
-use crate::experiment::results::RowResult;
+use crate::row_result::RowResult;
 use crate::simulate::{RecordedRun, RunOrigin};
+pub use config::{FigureConfig, FigureKind};
 use std::path::{Path, PathBuf};
 
 pub use style::tick;
@@ -181,11 +182,12 @@ pub fn draw_all(
         let path = dir.join(&file);
         let skipped = match render(input, figure) {
             Ok(svg) => {
-                crate::experiment::results::write_atomic(&path, |f| f.write_all(svg.as_bytes()))
-                    .map_err(|source| FigureError::Io {
+                crate::atomic_file::write_atomic(&path, |f| f.write_all(svg.as_bytes())).map_err(
+                    |source| FigureError::Io {
                         path: path.clone(),
                         source,
-                    })?;
+                    },
+                )?;
                 None
             }
             Err(e @ FigureError::Io { .. }) => return Err(e),

@@ -1,0 +1,110 @@
+//! What one finished row of an experiment measured: the record the results files, the
+//! report and the figures all read.
+
+use crate::abstraction::AbstractionStats;
+use crate::audit::{EscapeReport, SampledAudit};
+use crate::simulate::MonteCarlo;
+use serde::Deserialize;
+
+/// Everything one row of an experiment measured.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RowResult {
+    pub experiment: String,
+    pub row: String,
+    pub method: String,
+    /// The specification between sampling instants: `avoid` or `ignore`.
+    #[serde(default = "ignore_name")]
+    pub between_samples: String,
+    pub timesteps: Vec<f64>,
+    pub inputs: usize,
+    pub actions: usize,
+    /// The grid's actual cell size per dimension.
+    pub cell_size: Vec<f64>,
+    pub stats: AbstractionStats,
+    pub build_s: f64,
+    pub synth_s: f64,
+    /// Cells with a finite value (targets included).
+    pub domain_cells: usize,
+    pub initial_cells: usize,
+    pub target_cells: usize,
+    pub obstacle_cells: usize,
+    /// `L(C1)`, `None` when infeasible.
+    pub guarantee: Option<f64>,
+    pub paper: Option<PaperValue>,
+    pub quick: bool,
+    /// Present on sampled rows.
+    pub sampled: Option<SampledSummary>,
+    /// Growth-bound rows: sampled trajectories against the predicted successors.
+    pub escapes: Option<EscapeReport>,
+    /// Closed-loop Monte Carlo from the initial set (feasible rows).
+    pub mc: Option<MonteCarlo>,
+    /// Closed-loop Monte Carlo over the controller's domain (rows with a domain).
+    pub stress: Option<MonteCarlo>,
+    pub sim_s: f64,
+    /// The exported controller, relative to the experiment's results folder.
+    pub controller_file: Option<String>,
+    /// The row's group (its label unless the file names one): the same abstraction under
+    /// the settings of a sweep.
+    #[serde(default)]
+    pub group: String,
+    /// `(axis, value)` of the sweep the row comes from; empty for a row written out.
+    #[serde(default)]
+    pub setting: Vec<(String, String)>,
+    /// The RK4 substep of the abstraction [s].
+    #[serde(default)]
+    pub max_substep: f64,
+}
+
+impl RowResult {
+    /// The sweep setting as one cell of a table: `name = value; name = value`.
+    pub fn setting_text(&self) -> String {
+        self.setting
+            .iter()
+            .map(|(n, v)| format!("{n} = {v}"))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+}
+
+/// What a sampled row adds: its settings, the audit, and the growth-bound abstraction with
+/// the same actions that the audit compared it with.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SampledSummary {
+    pub samples: u32,
+    pub seed: u64,
+    pub policy: String,
+    pub corners: bool,
+    pub validation_samples_per_pair: u32,
+    /// Under `avoid`: (sample, timestep) pairs of the build whose sample met an obstacle
+    /// before the timestep (each made its action unavailable).
+    #[serde(default)]
+    pub crossed_samples: u64,
+    pub audit: SampledAudit,
+    pub gb_build_s: f64,
+    pub gb_transitions: u64,
+    /// The growth-bound abstraction's own guarantee with the same actions.
+    pub gb_guarantee: Option<f64>,
+    pub audit_s: f64,
+}
+
+fn ignore_name() -> String {
+    "ignore".into()
+}
+
+/// The CSV columns, in order. Later stages add columns; these are never renamed.
+/// A published table entry: a number, or the word "infeasible".
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum PaperValue {
+    Value(f64),
+    Word(String),
+}
+
+impl PaperValue {
+    pub fn render(&self) -> String {
+        match self {
+            PaperValue::Value(v) => format!("{v}"),
+            PaperValue::Word(w) => w.clone(),
+        }
+    }
+}
