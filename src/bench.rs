@@ -55,7 +55,7 @@ impl Measurement {
 }
 
 /// The targets, in the order `tempo bench` runs them.
-pub const TARGETS: [&str; 7] = [
+pub const TARGETS: [&str; 8] = [
     "reference",
     "avoid",
     "temporal",
@@ -63,6 +63,7 @@ pub const TARGETS: [&str; 7] = [
     "pendulum",
     "monte_carlo",
     "scaling",
+    "reproduce",
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -206,8 +207,20 @@ pub fn solve_time<const N: usize, const M: usize>(
     (spec, solution)
 }
 
-/// Target 1 (`row` 0, limits as given) or 2 (`row` 1, limits 1.2 times target 1's).
-fn growth_bound_target(name: &str, row: usize, scale: f64) -> Result<Vec<Measurement>, BenchError> {
+/// The limits of a growth-bound target: build and solve seconds, peak megabytes.
+#[derive(Clone, Copy, Debug)]
+struct GrowthBoundLimits {
+    build_s: f64,
+    solve_s: f64,
+    memory_mb: f64,
+}
+
+/// The reference problem (`row` 0) or the temporal abstraction of the same size (`row` 1).
+fn growth_bound_target(
+    name: &str,
+    row: usize,
+    limits: GrowthBoundLimits,
+) -> Result<Vec<Measurement>, BenchError> {
     let problem = vehicle_problem(false)?;
     let (build_s, built) = best_of(3, || build_row(&Vehicle, &problem, row));
     let (grid, actions, abs) = built?;
@@ -227,21 +240,21 @@ fn growth_bound_target(name: &str, row: usize, scale: f64) -> Result<Vec<Measure
         Measurement::at_most(
             &format!("{name}: growth-bound build"),
             build_s,
-            0.25 * scale,
+            limits.build_s,
             "s",
             format!("best of 3; {size}"),
         ),
         Measurement::at_most(
             &format!("{name}: solve (Dijkstra)"),
             solve_s,
-            0.2 * scale,
+            limits.solve_s,
             "s",
             "best of 3".into(),
         ),
         Measurement::at_most(
             &format!("{name}: peak memory, build and solve"),
             mb(peak_rss_bytes()),
-            150.0 * scale,
+            limits.memory_mb,
             "MB",
             format!(
                 "VmHWM of the process; {:.0} MB after the build; the abstraction's arrays \
@@ -509,7 +522,7 @@ fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError>
             Measurement::at_most(
                 "scaling: memory at 10^7 cells x 49 actions (extrapolated)",
                 extrapolated / 1073741824.0,
-                24.0,
+                20.0,
                 "GiB",
                 format!(
                     "{:.2e} transitions for {big_cells} cells at {per_transition:.1} bytes each \
@@ -524,6 +537,59 @@ fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError>
     ))
 }
 
+/// The wall clock of the last full `reproduce`, as its `run.json` files record it (a full
+/// run takes far longer than a benchmark should): from the first paper experiment's start
+/// to the last one's end. Refused when a paper experiment has no run.json or a quick one.
+pub fn reproduce_target(
+    experiments: &Path,
+    results: &Path,
+) -> Result<Vec<Measurement>, BenchError> {
+    use crate::experiment::provenance::parse_rfc3339;
+    let unmeasured = |why: String| BenchError::Build("reproduce", why);
+    let files = crate::experiment::experiment_files(experiments)
+        .map_err(|e| unmeasured(format!("cannot read {}: {e}", experiments.display())))?;
+    let (mut first, mut last, mut count) = (u64::MAX, 0u64, 0usize);
+    for file in files {
+        let exp = Experiment::load(&file)?;
+        if !exp.config.paper {
+            continue;
+        }
+        let path = results.join(&exp.name).join("run.json");
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| unmeasured(format!("{}: {e}", path.display())))?;
+        let p: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| unmeasured(format!("{}: {e}", path.display())))?;
+        if p["quick"] != serde_json::Value::Bool(false) {
+            return Err(unmeasured(format!(
+                "{} is not from a full run",
+                path.display()
+            )));
+        }
+        let stamp = |key: &str| {
+            p[key]
+                .as_str()
+                .and_then(parse_rfc3339)
+                .ok_or_else(|| unmeasured(format!("{}: no time `{key}`", path.display())))
+        };
+        first = first.min(stamp("started")?);
+        last = last.max(stamp("finished")?);
+        count += 1;
+    }
+    if count == 0 {
+        return Err(unmeasured("no paper experiment".into()));
+    }
+    Ok(vec![Measurement::at_most(
+        "full reproduce: wall clock",
+        (last.saturating_sub(first)) as f64 / 60.0,
+        5.0,
+        "min",
+        format!(
+            "the last full run, from the run.json of its {count} experiments (first start to \
+             last end; a later --resume or --rows run of one experiment would shift it)"
+        ),
+    )])
+}
+
 /// What one target process reports.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TargetReport {
@@ -535,12 +601,29 @@ pub struct TargetReport {
 /// Runs one target in this process.
 pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
     let measurements = match name {
-        "reference" => growth_bound_target("reference", 0, 1.0)?,
+        "reference" => growth_bound_target(
+            "reference",
+            0,
+            GrowthBoundLimits {
+                build_s: 0.20,
+                solve_s: 0.12,
+                memory_mb: 150.0,
+            },
+        )?,
         "avoid" => avoid_target()?,
-        "temporal" => growth_bound_target("temporal {0.2, 0.5, 0.8} x 16", 1, 1.2)?,
+        "temporal" => growth_bound_target(
+            "temporal {0.2, 0.5, 0.8} x 16",
+            1,
+            GrowthBoundLimits {
+                build_s: 0.25,
+                solve_s: 0.12,
+                memory_mb: 150.0,
+            },
+        )?,
         "sampled" => sampled_target()?,
         "pendulum" => pendulum_target()?,
         "monte_carlo" => monte_carlo_target()?,
+        "reproduce" => reproduce_target(Path::new("experiments"), Path::new("results"))?,
         "scaling" => {
             let (measurements, scaling) = scaling_target()?;
             return Ok(TargetReport {

@@ -183,8 +183,10 @@ impl<const N: usize> Grid<N> {
         if !self.domain.contains_point(x) {
             return None;
         }
+        // `x` is in the box, so the quotient is not negative and the float-to-int cast's
+        // truncation is its floor (without the libm call `floor` is on x86-64 without SSE4.1).
         let index: [u32; N] = std::array::from_fn(|d| {
-            let k = ((x[d] - self.domain.lower[d]) / self.cell_size[d]).floor();
+            let k = (x[d] - self.domain.lower[d]) / self.cell_size[d];
             (k.max(0.0) as u32).min(self.counts[d] - 1)
         });
         Some(self.cell_at(&index))

@@ -28,6 +28,8 @@ pub struct Schedule {
     snapshot_of_segment: Vec<usize>,
     /// For each timestep (caller's order), the substeps of the pass up to it.
     substeps_to: Vec<usize>,
+    /// The timesteps in increasing order: where each segment ends.
+    ends: Vec<f64>,
 }
 
 impl Schedule {
@@ -60,10 +62,12 @@ impl Schedule {
             taken += steps as usize;
             substeps_to[timestep] = taken;
         }
+        let ends = order.iter().map(|&k| timesteps[k]).collect();
         Ok(Self {
             segments,
             snapshot_of_segment: order,
             substeps_to,
+            ends,
         })
     }
 
@@ -135,6 +139,111 @@ impl Schedule {
             }
             snapshots[self.snapshot_of_segment[segment]] = x;
         }
+    }
+
+    /// The time of every substep's end as the exact flow evaluates it: `start + i h` within
+    /// a segment, and the timestep itself at the segment's end.
+    fn exact_times(&self) -> impl Iterator<Item = f64> + '_ {
+        self.segments.iter().zip(&self.ends).enumerate().flat_map(
+            move |(k, (&(h, steps), &end))| {
+                let start = if k == 0 { 0.0 } else { self.ends[k - 1] };
+                (1..=steps).map(move |i| {
+                    if i == steps {
+                        end
+                    } else {
+                        start + h * f64::from(i)
+                    }
+                })
+            },
+        )
+    }
+
+    /// The exact flow of one input at this schedule's times, prepared once for all its start
+    /// states: at the timesteps (`dense` false) or at every substep (`dense` true, for the
+    /// checks between sampling instants). `None` where the system's flow has no closed form.
+    pub fn exact_pass<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        dense: bool,
+    ) -> Option<S::ExactPass>
+    where
+        S: ControlSystem<N, M>,
+    {
+        if dense {
+            let times: Vec<f64> = self.exact_times().collect();
+            system.exact_pass(terms, &times)
+        } else {
+            // The caller's order: the pass writes snapshot `k` to `out[k]`.
+            let mut times = vec![0.0; self.ends.len()];
+            for (&end, &k) in self.ends.iter().zip(&self.snapshot_of_segment) {
+                times[k] = end;
+            }
+            system.exact_pass(terms, &times)
+        }
+    }
+
+    /// [`Schedule::flow`] of the true system: by `pass` (from [`Schedule::exact_pass`] with
+    /// `dense` false) where the system has an exact flow, each state from `x0` at its own
+    /// time; RK4 otherwise.
+    pub fn flow_true<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        pass: Option<&S::ExactPass>,
+        x0: &State<N>,
+        out: &mut [State<N>],
+    ) where
+        S: ControlSystem<N, M>,
+    {
+        match pass {
+            Some(pass) => system.exact_states(pass, x0, out),
+            None => self.flow(system, terms, x0, out),
+        }
+    }
+
+    /// [`Schedule::flow_dense`] of the true system, by a dense `pass` where there is one.
+    pub fn flow_dense_true<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        pass: Option<&S::ExactPass>,
+        x0: &State<N>,
+        states: &mut Vec<State<N>>,
+        snapshots: &mut [State<N>],
+    ) where
+        S: ControlSystem<N, M>,
+    {
+        let Some(pass) = pass else {
+            return self.flow_dense(system, terms, x0, states, snapshots);
+        };
+        states.clear();
+        states.resize(self.steps() as usize + 1, *x0);
+        system.exact_states(pass, x0, &mut states[1..]);
+        for (k, &at) in self.substeps_to.iter().enumerate() {
+            snapshots[k] = states[at];
+        }
+    }
+
+    /// [`Schedule::flow_to`] of the true system: the exact flow where there is one.
+    pub fn flow_to_true<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        x0: &State<N>,
+        timestep: usize,
+    ) -> State<N>
+    where
+        S: ControlSystem<N, M>,
+    {
+        let segment = self
+            .snapshot_of_segment
+            .iter()
+            .position(|&k| k == timestep)
+            .unwrap_or_else(|| unreachable!("timestep {timestep} is not in the schedule"));
+        system
+            .exact_flow(x0, terms, self.ends[segment])
+            .unwrap_or_else(|| self.flow_to(system, terms, x0, timestep))
     }
 
     /// Integrates `xdot = f(x, u)` from `x0` with constant input terms, writing the state at

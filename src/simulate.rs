@@ -218,6 +218,10 @@ where
             steps_per_timestep: vec![0; self.actions.timesteps().len()],
         };
         let mut x = *x0;
+        // Per action, the exact flow at its fine times (`None` inside: no closed form).
+        let mut passes: Vec<Option<Option<S::ExactPass>>> =
+            (0..self.actions.len()).map(|_| None).collect();
+        let mut fine: Vec<State<N>> = Vec::new();
         loop {
             let push_final = |run: &mut Run, x: &State<N>| {
                 if record {
@@ -274,8 +278,23 @@ where
             let mut crossing = None;
             let avoid = self.options.between_samples == BetweenSamples::Avoid;
             let mut failed_between = false;
+            // The true system: each fine state from the sampling instant by the exact flow
+            // where there is one (prepared once per action and run), else RK4 steps.
+            let pass = passes[action.index()].get_or_insert_with(|| {
+                let times: Vec<f64> = (1..=substeps)
+                    .map(|k| if k == substeps { tau } else { h * f64::from(k) })
+                    .collect();
+                self.system.exact_pass(&terms, &times)
+            });
+            if let Some(pass) = pass {
+                fine.resize(substeps as usize, start);
+                self.system.exact_states(pass, &start, &mut fine);
+            }
             for k in 0..substeps {
-                x = rk4_step(self.system, &terms, &x, h);
+                x = match pass {
+                    Some(_) => fine[k as usize],
+                    None => rk4_step(self.system, &terms, &x, h),
+                };
                 let between = k + 1 < substeps;
                 let in_obstacle = between && self.in_obstacle(&x);
                 let outside = between && avoid && !self.grid.domain().contains_point(&x);

@@ -65,6 +65,7 @@ struct TransposedVehicle;
 
 impl ControlSystem<3, 2> for TransposedVehicle {
     type InputTerms = <Vehicle as ControlSystem<3, 2>>::InputTerms;
+    type ExactPass = ();
     fn name(&self) -> &'static str {
         "transposed vehicle"
     }

@@ -162,8 +162,9 @@ impl Sampled {
         points
     }
 
-    /// Simulates the points of one (cell, input) to every timestep; with a safe set
-    /// (`avoid`), every sample is also checked at every substep up to each timestep.
+    /// Simulates the points of one (cell, input) to every timestep, by the system's exact
+    /// flow where it has one (RK4 otherwise); with a safe set (`avoid`), every sample is also
+    /// checked at every substep up to each timestep.
     #[allow(clippy::too_many_arguments)]
     pub fn sample_input<S, const N: usize, const M: usize>(
         &self,
@@ -179,22 +180,32 @@ impl Sampled {
         S: ControlSystem<N, M>,
     {
         let timesteps = schedule.len();
+        let points = self.points_per_pair::<N>() as usize;
         let mut out = InputSamples {
-            hits: vec![Vec::new(); timesteps],
+            hits: (0..timesteps).map(|_| Vec::with_capacity(points)).collect(),
             left: vec![0; timesteps],
             crossed: vec![0; timesteps],
         };
         let mut snapshots = vec![[0.0; N]; timesteps];
         let mut states = Vec::new();
         let substeps_to = schedule.substeps_to_timestep();
+        // The exact flow, where there is one, prepared once for every point of the pair.
+        let pass = schedule.exact_pass(system, terms, safe.is_some());
         for x0 in self.start_points(grid, cell, input) {
             let failure = match safe {
                 None => {
-                    schedule.flow(system, terms, &x0, &mut snapshots);
+                    schedule.flow_true(system, terms, pass.as_ref(), &x0, &mut snapshots);
                     None
                 }
                 Some(safe) => {
-                    schedule.flow_dense(system, terms, &x0, &mut states, &mut snapshots);
+                    schedule.flow_dense_true(
+                        system,
+                        terms,
+                        pass.as_ref(),
+                        &x0,
+                        &mut states,
+                        &mut snapshots,
+                    );
                     first_unsafe(safe, &states)
                 }
             };

@@ -163,6 +163,7 @@ where
     let mut states = Vec::new();
     let mut snapshots = vec![[0.0; N]; schedule.len()];
     let terms = system.input_terms(&actions.inputs()[input]);
+    let pass = safe.and_then(|_| schedule.exact_pass(system, &terms, true));
     let successors = sampled.successors(cell, action);
     let b = grid.cell_box(cell);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream);
@@ -175,9 +176,16 @@ where
     for k in 0..samples {
         let x0: State<N> = uniform_in(&mut rng, &b);
         let (end, between_samples) = match safe {
-            None => (schedule.flow_to(system, &terms, &x0, t), None),
+            None => (schedule.flow_to_true(system, &terms, &x0, t), None),
             Some(safe) => {
-                schedule.flow_dense(system, &terms, &x0, &mut states, &mut snapshots);
+                schedule.flow_dense_true(
+                    system,
+                    &terms,
+                    pass.as_ref(),
+                    &x0,
+                    &mut states,
+                    &mut snapshots,
+                );
                 let failed = first_unsafe(safe, &states[..=substeps]);
                 (snapshots[t], failed.map(|f| states[f.substep].to_vec()))
             }

@@ -55,6 +55,45 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
     fn invariant_dims(&self) -> [bool; N] {
         [false; N]
     }
+
+    /// What the exact flow of one input needs at a list of times, computed once and used
+    /// for every start state; `()` for a system whose flow has no closed form.
+    type ExactPass: Send + Sync;
+
+    /// The exact flow of the input `terms` at `times` (seconds after the start), prepared;
+    /// `None` (the default) where the flow has no closed form. Where it is given, sampled
+    /// abstractions, their validation and the closed loop integrate with it instead of RK4:
+    /// it is the system itself. The growth-bound builder and its checks stay on RK4, the
+    /// integrator their bounds are computed for. `tests/exact_flow.rs` checks it against RK4
+    /// at a very fine step.
+    fn exact_pass(&self, _terms: &Self::InputTerms, _times: &[f64]) -> Option<Self::ExactPass> {
+        None
+    }
+
+    /// The states at the times of `pass` from `x0`, one per time, written to `out` (as long
+    /// as the times). Only called with a pass that [`ControlSystem::exact_pass`] made.
+    fn exact_states(&self, _pass: &Self::ExactPass, _x0: &State<N>, _out: &mut [State<N>]) {
+        unreachable!("{}: exact_states without an exact pass", self.name())
+    }
+
+    /// The exact state `t` seconds after `x` under the held input, where the flow has a
+    /// closed form.
+    fn exact_flow(&self, x: &State<N>, terms: &Self::InputTerms, t: f64) -> Option<State<N>> {
+        let pass = self.exact_pass(terms, &[t])?;
+        let mut out = [*x];
+        self.exact_states(&pass, x, &mut out);
+        Some(out[0])
+    }
+}
+
+/// `sin(z) / z`, accurate near 0 (where it is `1 - z^2 / 6 + z^4 / 120 - ...`).
+pub fn sinc(z: f64) -> f64 {
+    if z.abs() < 1e-4 {
+        let z2 = z * z;
+        1.0 - z2 / 6.0 * (1.0 - z2 / 20.0)
+    } else {
+        z.sin() / z
+    }
 }
 
 /// `sup |cos t|` over `[lo, hi]`.

@@ -39,6 +39,8 @@ impl Pendulum {
 
 impl ControlSystem<2, 1> for Pendulum {
     type InputTerms = f64;
+    /// The pendulum's flow has no closed form: RK4 everywhere.
+    type ExactPass = ();
 
     fn name(&self) -> &'static str {
         "pendulum"

@@ -7,8 +7,8 @@
 //! The heading is not periodic here: leaving the heading range is leaving the state box.
 
 use super::{
-    ControlSystem, GrowthMatrix, Input, State, cos_range, scaled_range, sin_range, sup_abs_cos,
-    sup_abs_sin, widen_for_rounding,
+    ControlSystem, GrowthMatrix, Input, State, cos_range, scaled_range, sin_range, sinc,
+    sup_abs_cos, sup_abs_sin, widen_for_rounding,
 };
 use crate::geometry::Hyperbox;
 
@@ -26,8 +26,26 @@ pub struct VehicleTerms {
     turn_rate: f64,
 }
 
+/// The vehicle's exact flow of one input at a list of times.
+#[derive(Clone, Debug)]
+pub struct VehiclePass {
+    alpha: f64,
+    at: Vec<TimeTerms>,
+}
+
+/// What the flow to one time needs: the path length, the half-turn's cosine and sine, and
+/// the heading change.
+#[derive(Clone, Copy, Debug)]
+struct TimeTerms {
+    length: f64,
+    cos: f64,
+    sin: f64,
+    turn: f64,
+}
+
 impl ControlSystem<3, 2> for Vehicle {
     type InputTerms = VehicleTerms;
+    type ExactPass = VehiclePass;
 
     fn name(&self) -> &'static str {
         "vehicle"
@@ -74,5 +92,43 @@ impl ControlSystem<3, 2> for Vehicle {
     /// `f` reads the heading only: the position is a translation.
     fn invariant_dims(&self) -> [bool; 3] {
         [true, true, false]
+    }
+
+    /// Under a held input the heading turns at a constant rate `w`, so the position
+    /// integrates `speed (cos, sin)(alpha + theta + w s)` over `[0, t]`:
+    /// `speed t (cos, sin)(alpha + theta + w t / 2) sinc(w t / 2)`, written with `sinc` so
+    /// that it stays accurate as `w -> 0` (no difference of nearly equal sines). What does
+    /// not depend on the start is computed once per time: the start adds one `sin_cos`.
+    fn exact_pass(&self, terms: &VehicleTerms, times: &[f64]) -> Option<VehiclePass> {
+        Some(VehiclePass {
+            alpha: terms.alpha,
+            at: times
+                .iter()
+                .map(|&t| {
+                    let half_turn = 0.5 * terms.turn_rate * t;
+                    let (sin, cos) = half_turn.sin_cos();
+                    TimeTerms {
+                        length: terms.speed * t * sinc(half_turn),
+                        cos,
+                        sin,
+                        turn: terms.turn_rate * t,
+                    }
+                })
+                .collect(),
+        })
+    }
+
+    fn exact_states(&self, pass: &VehiclePass, x0: &State<3>, out: &mut [State<3>]) {
+        // (cos, sin)(phi + h) by the angle sum, phi = alpha + theta the start's direction.
+        let (s0, c0) = (pass.alpha + x0[2]).sin_cos();
+        for (x, t) in out.iter_mut().zip(&pass.at) {
+            let cos = c0 * t.cos - s0 * t.sin;
+            let sin = s0 * t.cos + c0 * t.sin;
+            *x = [
+                x0[0] + t.length * cos,
+                x0[1] + t.length * sin,
+                x0[2] + t.turn,
+            ];
+        }
     }
 }
