@@ -365,7 +365,8 @@ fn pendulum_target() -> Result<Vec<Measurement>, BenchError> {
 }
 
 /// The concretized controller of a vehicle row on the concrete vehicle, transitions checked
-/// against `abs`, as the runner simulates it (RK4 at `substep`).
+/// against `abs`, as the runner simulates it (the vehicle's exact flow, fine states
+/// `substep` apart).
 pub fn vehicle_closed_loop<'a>(
     problem: &'a Problem<3, 2>,
     grid: &'a Grid<3>,
@@ -429,9 +430,9 @@ fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
             1e6,
             "steps/s",
             format!(
-                "{} runs from the domain, {steps} steps in {seconds:.2} s (best of 3), RK4 at \
-                 {substep} s ({} substeps per step), every fine state checked against the \
-                 obstacles; {} of the runs failed",
+                "{} runs from the domain, {steps} steps in {seconds:.2} s (best of 3), the \
+                 exact flow at fine states {substep} s apart ({} per step), every fine state \
+                 checked against the obstacles; {} of the runs failed",
                 mc.runs,
                 (0.3 / substep).round(),
                 mc.failures()

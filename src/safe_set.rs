@@ -23,6 +23,81 @@ pub struct SafeSet<const N: usize> {
     domain: Hyperbox<N>,
     obstacles: Vec<Hyperbox<N>>,
     table: Option<BinTable<N>>,
+    points: Option<PointBins<N>>,
+}
+
+/// Bins per dimension of the point index, at most; obstacles it indexes, at most (one bit
+/// each).
+const POINT_BINS_PER_DIM: usize = 64;
+const POINT_MAX_OBSTACLES: usize = 64;
+
+/// For a point query: over the first two state dimensions, a grid of bins, each with the
+/// set of obstacles that meet it (widened by [`BIN_SLACK`] bin widths), so a point is tested
+/// against the obstacles of its bin only. The closed loop asks at every fine step.
+#[derive(Clone, Debug)]
+struct PointBins<const N: usize> {
+    dims: usize,
+    bins: [usize; 2],
+    /// `1 / bin width`: a point's bin by a product; an ulp off at a bin edge lands in the
+    /// neighbour, which holds every obstacle that meets the edge (the masks are widened).
+    inverse_width: [f64; 2],
+    masks: Vec<u64>,
+}
+
+impl<const N: usize> PointBins<N> {
+    fn new(domain: &Hyperbox<N>, obstacles: &[Hyperbox<N>]) -> Option<Self> {
+        if obstacles.is_empty() || obstacles.len() > POINT_MAX_OBSTACLES {
+            return None;
+        }
+        let dims = N.min(2);
+        let mut bins = [1usize; 2];
+        let mut width = [1.0f64; 2];
+        for j in 0..dims {
+            bins[j] = POINT_BINS_PER_DIM;
+            width[j] = domain.width(j) / POINT_BINS_PER_DIM as f64;
+            if !(width[j] > 0.0 && width[j].is_finite()) {
+                return None;
+            }
+        }
+        let mut masks = vec![0u64; bins[0] * bins[1]];
+        'obstacles: for (bit, o) in obstacles.iter().enumerate() {
+            let mut range = [(0usize, 0usize); 2];
+            for (j, r) in range.iter_mut().enumerate().take(dims) {
+                let from = (o.lower[j] - domain.lower[j]) / width[j] - BIN_SLACK;
+                let to = (o.upper[j] - domain.lower[j]) / width[j] + BIN_SLACK;
+                let last = bins[j] as f64 - 1.0;
+                if to < 0.0 || from > last + 1.0 {
+                    continue 'obstacles; // beside the domain: no point of it is in a bin
+                }
+                *r = (
+                    from.floor().clamp(0.0, last) as usize,
+                    to.floor().clamp(0.0, last) as usize,
+                );
+            }
+            for a in range[0].0..=range[0].1 {
+                for b in range[1].0..=range[1].1 {
+                    masks[a * bins[1] + b] |= 1 << bit;
+                }
+            }
+        }
+        Some(Self {
+            dims,
+            bins,
+            inverse_width: width.map(|w| 1.0 / w),
+            masks,
+        })
+    }
+
+    /// The obstacles that may hold `x`, a point of the domain.
+    fn mask(&self, domain: &Hyperbox<N>, x: &[f64; N]) -> u64 {
+        let mut index = [0usize; 2];
+        for j in 0..self.dims {
+            // In the domain the quotient is not negative: truncation is its floor.
+            let k = (x[j] - domain.lower[j]) * self.inverse_width[j];
+            index[j] = (k as usize).min(self.bins[j] - 1);
+        }
+        self.masks[index[0] * self.bins[1] + index[1]]
+    }
 }
 
 /// A summed-area table of the bins that meet an obstacle, over the dimensions some obstacle
@@ -48,10 +123,12 @@ type BinIndex<const N: usize> = [usize; N];
 impl<const N: usize> SafeSet<N> {
     pub fn new(domain: Hyperbox<N>, obstacles: Vec<Hyperbox<N>>) -> Self {
         let table = BinTable::new(&domain, &obstacles);
+        let points = PointBins::new(&domain, &obstacles);
         Self {
             domain,
             obstacles,
             table,
+            points,
         }
     }
 
@@ -68,9 +145,23 @@ impl<const N: usize> SafeSet<N> {
         self.domain.contains_point(x) && !self.in_obstacle(x)
     }
 
-    /// Whether `x` is in a closed obstacle.
+    /// Whether `x` is in a closed obstacle. In the domain only the obstacles of the point's
+    /// bin are tested; the answer is the same as testing every obstacle.
     pub fn in_obstacle(&self, x: &[f64; N]) -> bool {
-        self.obstacles.iter().any(|o| o.contains_point(x))
+        match &self.points {
+            Some(p) if self.domain.contains_point(x) => {
+                let mut mask = p.mask(&self.domain, x);
+                while mask != 0 {
+                    let bit = mask.trailing_zeros() as usize;
+                    if self.obstacles[bit].contains_point(x) {
+                        return true;
+                    }
+                    mask &= mask - 1;
+                }
+                false
+            }
+            _ => self.obstacles.iter().any(|o| o.contains_point(x)),
+        }
     }
 
     /// Whether the closed box `b` lies in the state box and meets no closed obstacle.
@@ -261,6 +352,42 @@ mod tests {
         // A point obstacle is found too.
         let around_point = Hyperbox::new([4.99, 4.99, 0.0], [5.01, 5.01, 0.0]).unwrap();
         assert!(safe.meets_obstacle(&around_point));
+    }
+
+    #[test]
+    fn the_point_index_agrees_with_testing_every_obstacle() {
+        let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
+        let obstacles = vec![
+            Hyperbox::new([1.0, 0.0, -3.5], [1.2, 9.0, 3.5]).unwrap(),
+            Hyperbox::new([8.4, 8.2, -3.5], [9.3, 8.6, 3.5]).unwrap(),
+            Hyperbox::new([5.0, 5.0, -3.5], [5.0, 5.0, 3.5]).unwrap(),
+            Hyperbox::new([9.3, 2.2, -1.0], [10.1, 2.6, 1.0]).unwrap(),
+        ];
+        let safe = SafeSet::new(domain, obstacles.clone());
+        assert!(safe.points.is_some());
+        let exact = |x: &[f64; 3]| obstacles.iter().any(|o| o.contains_point(x));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut hits = 0;
+        for _ in 0..300_000 {
+            // Some points outside the state box too (the closed loop asks there under
+            // `ignore`).
+            let x = [
+                rng.random_range(-0.5..10.5),
+                rng.random_range(-0.5..10.5),
+                rng.random_range(-3.6..3.6),
+            ];
+            hits += u32::from(exact(&x));
+            assert_eq!(safe.in_obstacle(&x), exact(&x), "{x:?}");
+        }
+        assert!(hits > 1000, "{hits}");
+        // Faces, corners and the point obstacle, exactly.
+        for o in &obstacles {
+            for x in [o.lower, o.upper, [o.lower[0], o.upper[1], 0.0]] {
+                assert!(safe.in_obstacle(&x), "{x:?}");
+                let beside = [x[0] - 1e-12, x[1], x[2]];
+                assert_eq!(safe.in_obstacle(&beside), exact(&beside));
+            }
+        }
     }
 
     #[test]

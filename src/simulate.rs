@@ -14,6 +14,7 @@ use crate::audit::{Witness, WitnessSource};
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::rk4_step;
+use crate::safe_set::SafeSet;
 use crate::spec::{BetweenSamples, ReachAvoid};
 use crate::stats::clopper_pearson;
 use crate::system::{ControlSystem, State};
@@ -196,12 +197,18 @@ impl<S, const N: usize, const M: usize> ClosedLoop<'_, S, N, M>
 where
     S: ControlSystem<N, M>,
 {
-    fn in_obstacle(&self, x: &State<N>) -> bool {
-        self.spec.in_obstacle(x)
+    /// The obstacles with a fast point query (the same answers as the specification's).
+    fn safe_set(&self) -> SafeSet<N> {
+        self.spec.safe_set(*self.grid.domain())
     }
 
     /// Runs the closed loop from `x0`; `record` keeps the trajectory.
     pub fn run(&self, x0: &State<N>, record: bool) -> Run {
+        self.run_in(x0, record, &self.safe_set())
+    }
+
+    /// [`ClosedLoop::run`] with the safe set built once for a batch.
+    fn run_in(&self, x0: &State<N>, record: bool, safe: &SafeSet<N>) -> Run {
         let bound = self
             .grid
             .cell_of(x0)
@@ -245,7 +252,7 @@ where
                 push_final(&mut run, &x);
                 return run;
             }
-            if self.in_obstacle(&x) {
+            if safe.in_obstacle(&x) {
                 run.outcome = Outcome::Obstacle;
                 push_final(&mut run, &x);
                 return run;
@@ -296,7 +303,7 @@ where
                     None => rk4_step(self.system, &terms, &x, h),
                 };
                 let between = k + 1 < substeps;
-                let in_obstacle = between && self.in_obstacle(&x);
+                let in_obstacle = between && safe.in_obstacle(&x);
                 let outside = between && avoid && !self.grid.domain().contains_point(&x);
                 run.intersample |= in_obstacle;
                 if in_obstacle || outside {
@@ -428,12 +435,13 @@ where
         progress: Progress<'_>,
     ) -> MonteCarlo {
         let domain = self.domain(seed);
+        let safe = self.safe_set();
         let results: Vec<Run> = (0..runs)
             .into_par_iter()
             .filter_map(|k| {
                 let run = self
                     .start(starts, &domain, runs, k, seed)
-                    .map(|x0| self.run(&x0, false));
+                    .map(|x0| self.run_in(&x0, false, &safe));
                 progress(1);
                 run
             })
