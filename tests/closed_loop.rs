@@ -2,6 +2,7 @@
 //! caught failing, the counts do not depend on the thread count, and an exported controller
 //! gives the same actions when read back.
 
+mod common;
 use tempo::abstraction::{
     Abstraction, AbstractionBuilder, ActionSet, GrowthBound, InputSpacing, OutOfDomain, Sampled,
 };
@@ -193,19 +194,7 @@ fn runs_are_classified() {
 
 #[test]
 fn sampled_controllers_are_caught_failing() {
-    let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
-    let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
-    let actions = ActionSet::grid(
-        &Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(),
-        &[InputSpacing::Step(0.9), InputSpacing::Step(0.9)],
-        vec![0.3, 1.1, 1.9],
-    )
-    .unwrap();
-    let spec = ReachAvoid {
-        initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
-        targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
-        obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.4, 6.0, 3.5]).unwrap()],
-    };
+    let (grid, actions, spec) = common::small_vehicle_maze();
     let abs = Sampled {
         samples: 1,
         seed: 1,

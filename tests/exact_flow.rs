@@ -2,12 +2,10 @@
 //! 1e-9 over the experiments' timesteps and inputs, the schedule's exact passes agree with
 //! it, and sampled abstractions built with it do not depend on the thread count.
 
-use tempo::abstraction::{AbstractionBuilder, ActionSet, InputSpacing, OutOfDomain, Sampled};
-use tempo::geometry::Hyperbox;
-use tempo::grid::Grid;
+mod common;
+use tempo::abstraction::{AbstractionBuilder, OutOfDomain, Sampled};
 use tempo::integrate::{Schedule, rk4_step};
 use tempo::safe_set::SafeSet;
-use tempo::spec::ReachAvoid;
 use tempo::system::{ControlSystem, Pendulum, State, Vehicle};
 
 /// RK4 from `x` over `t` in steps of at most `h`.
@@ -110,19 +108,8 @@ fn a_system_without_a_closed_form_keeps_rk4() {
 
 #[test]
 fn sampled_rows_with_the_exact_flow_do_not_depend_on_the_thread_count() {
-    let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
-    let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
-    let actions = ActionSet::grid(
-        &Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(),
-        &[InputSpacing::Step(0.9), InputSpacing::Step(0.9)],
-        vec![0.3, 1.1, 1.9],
-    )
-    .unwrap();
-    let spec = ReachAvoid {
-        initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
-        targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
-        obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.4, 6.0, 3.5]).unwrap()],
-    };
+    let (grid, actions, spec) = common::small_vehicle_maze();
+    let domain = *grid.domain();
     let safe: SafeSet<3> = spec.safe_set(domain);
     let builder = Sampled {
         samples: 5,

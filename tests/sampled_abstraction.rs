@@ -1,6 +1,7 @@
 //! Sampled abstractions: inside the growth-bound ones, independent of the thread count,
 //! explicit about samples that leave the state box, and audited honestly.
 
+mod common;
 use tempo::abstraction::{
     AbstractionBuilder, ActionSet, GrowthBound, InputSpacing, OutOfDomain, Sampled,
 };
@@ -36,22 +37,8 @@ fn pendulum_problem() -> (Pendulum, Grid<2>, ActionSet<1>, AbstractSpec) {
 }
 
 fn vehicle_problem() -> (Vehicle, Grid<3>, ActionSet<2>, AbstractSpec) {
-    let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
-    let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
-    let actions = ActionSet::grid(
-        &Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(),
-        &[InputSpacing::Step(0.9), InputSpacing::Step(0.9)],
-        vec![0.3, 1.1, 1.9],
-    )
-    .unwrap();
-    let spec = AbstractSpec::new(
-        &grid,
-        &ReachAvoid {
-            initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
-            targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
-            obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.4, 6.0, 3.5]).unwrap()],
-        },
-    );
+    let (grid, actions, spec) = common::small_vehicle_maze();
+    let spec = AbstractSpec::new(&grid, &spec);
     (Vehicle, grid, actions, spec)
 }
 

@@ -30,3 +30,27 @@ pub fn split_csv(line: &str) -> Vec<String> {
     }
     out
 }
+
+use tempo::abstraction::{ActionSet, InputSpacing};
+use tempo::geometry::Hyperbox;
+use tempo::grid::Grid;
+use tempo::spec::ReachAvoid;
+
+/// A small vehicle problem: the paper's state box at cell 0.4, 9 inputs x 3 timesteps, one
+/// wall between the start and the target.
+pub fn small_vehicle_maze() -> (Grid<3>, ActionSet<2>, ReachAvoid<3>) {
+    let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
+    let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
+    let actions = ActionSet::grid(
+        &Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(),
+        &[InputSpacing::Step(0.9), InputSpacing::Step(0.9)],
+        vec![0.3, 1.1, 1.9],
+    )
+    .unwrap();
+    let spec = ReachAvoid {
+        initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
+        targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
+        obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.4, 6.0, 3.5]).unwrap()],
+    };
+    (grid, actions, spec)
+}
