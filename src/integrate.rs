@@ -175,10 +175,7 @@ impl Schedule {
             system.exact_pass(terms, &times)
         } else {
             // The caller's order: the pass writes snapshot `k` to `out[k]`.
-            let mut times = vec![0.0; self.ends.len()];
-            for (&end, &k) in self.ends.iter().zip(&self.snapshot_of_segment) {
-                times[k] = end;
-            }
+            let times: Vec<f64> = (0..self.len()).map(|k| self.time_of(k)).collect();
             system.exact_pass(terms, &times)
         }
     }
@@ -225,25 +222,52 @@ impl Schedule {
         }
     }
 
-    /// [`Schedule::flow_to`] of the true system: the exact flow where there is one.
+    /// The exact flow of one input at one timestep (index in the caller's list), prepared
+    /// once for all its start states; `None` where the flow has no closed form.
+    pub fn exact_pass_to<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        terms: &S::InputTerms,
+        timestep: usize,
+    ) -> Option<S::ExactPass>
+    where
+        S: ControlSystem<N, M>,
+    {
+        system.exact_pass(terms, &[self.time_of(timestep)])
+    }
+
+    /// [`Schedule::flow_to`] of the true system: by `pass` (from
+    /// [`Schedule::exact_pass_to`] for this timestep) where there is an exact flow, bit for
+    /// bit the snapshot [`Schedule::flow_true`] gives; RK4 otherwise.
     pub fn flow_to_true<S, const N: usize, const M: usize>(
         &self,
         system: &S,
         terms: &S::InputTerms,
+        pass: Option<&S::ExactPass>,
         x0: &State<N>,
         timestep: usize,
     ) -> State<N>
     where
         S: ControlSystem<N, M>,
     {
+        match pass {
+            Some(pass) => {
+                let mut end = [*x0];
+                system.exact_states(pass, x0, &mut end);
+                end[0]
+            }
+            None => self.flow_to(system, terms, x0, timestep),
+        }
+    }
+
+    /// The time of a timestep (index in the caller's list), as the segment ends store it.
+    fn time_of(&self, timestep: usize) -> f64 {
         let segment = self
             .snapshot_of_segment
             .iter()
             .position(|&k| k == timestep)
             .unwrap_or_else(|| unreachable!("timestep {timestep} is not in the schedule"));
-        system
-            .exact_flow(x0, terms, self.ends[segment])
-            .unwrap_or_else(|| self.flow_to(system, terms, x0, timestep))
+        self.ends[segment]
     }
 
     /// Integrates `xdot = f(x, u)` from `x0` with constant input terms, writing the state at

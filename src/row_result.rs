@@ -55,6 +55,17 @@ pub struct RowResult {
     pub max_substep: f64,
 }
 
+/// The groups of some rows, each once, in the order of their first row.
+pub fn groups_in_order<'a>(rows: impl IntoIterator<Item = &'a RowResult>) -> Vec<&'a str> {
+    let mut names: Vec<&str> = Vec::new();
+    for r in rows {
+        if !names.contains(&r.group.as_str()) {
+            names.push(&r.group);
+        }
+    }
+    names
+}
+
 impl RowResult {
     /// The sweep setting as one cell of a table: `name = value; name = value`.
     pub fn setting_text(&self) -> String {

@@ -86,9 +86,13 @@ fn feasible_avoid_growth_bound_rows_never_fail_in_closed_loop() {
         !avoid.is_empty(),
         "the committed results have feasible avoid rows"
     );
+    // Each experiment file read once (the sensitivity sweep has 224 rows).
+    let mut configured: HashMap<String, (u64, u64)> = HashMap::new();
     for r in avoid {
         let label = format!("{} [{}]", r["experiment"], r["row"]);
-        let (from_initial, stress) = configured_runs(&r["experiment"]);
+        let (from_initial, stress) = *configured
+            .entry(r["experiment"].clone())
+            .or_insert_with(|| configured_runs(&r["experiment"]));
         if r["experiment"] != "path_planning_sensitivity" {
             assert!(
                 from_initial >= 10_000 && stress >= 10_000,

@@ -61,7 +61,11 @@ fn the_exact_passes_of_a_schedule_are_the_flow_at_each_time() {
     schedule.flow_true(&Vehicle, &terms, pass.as_ref(), &x0, &mut ends);
     for (k, &tau) in [1.1, 0.3, 1.9].iter().enumerate() {
         assert_eq!(ends[k], Vehicle.exact_flow(&x0, &terms, tau).unwrap());
-        assert_eq!(schedule.flow_to_true(&Vehicle, &terms, &x0, k), ends[k]);
+        let one = schedule.exact_pass_to(&Vehicle, &terms, k);
+        assert_eq!(
+            schedule.flow_to_true(&Vehicle, &terms, one.as_ref(), &x0, k),
+            ends[k]
+        );
     }
     let (mut states, mut snapshots) = (Vec::new(), vec![[0.0; 3]; 3]);
     let dense = schedule.exact_pass(&Vehicle, &terms, true);
@@ -103,7 +107,11 @@ fn a_system_without_a_closed_form_keeps_rk4() {
     schedule.flow(&p, &terms, &[0.5, 0.0], &mut a);
     schedule.flow_true(&p, &terms, pass.as_ref(), &[0.5, 0.0], &mut b);
     assert_eq!(a, b);
-    assert_eq!(schedule.flow_to_true(&p, &terms, &[0.5, 0.0], 1), a[1]);
+    assert!(schedule.exact_pass_to(&p, &terms, 1).is_none());
+    assert_eq!(
+        schedule.flow_to_true(&p, &terms, None, &[0.5, 0.0], 1),
+        a[1]
+    );
 }
 
 #[test]

@@ -162,9 +162,10 @@ impl Sampled {
         points
     }
 
-    /// Simulates the points of one (cell, input) to every timestep, by the system's exact
-    /// flow where it has one (RK4 otherwise); with a safe set (`avoid`), every sample is also
-    /// checked at every substep up to each timestep.
+    /// Simulates the points of one (cell, input) to every timestep, by the input's exact
+    /// flow `pass` where the system has one (from [`Schedule::exact_pass`], dense under
+    /// `avoid`), RK4 otherwise; with a safe set (`avoid`), every sample is also checked at
+    /// every substep up to each timestep.
     #[allow(clippy::too_many_arguments)]
     pub fn sample_input<S, const N: usize, const M: usize>(
         &self,
@@ -172,6 +173,7 @@ impl Sampled {
         grid: &Grid<N>,
         schedule: &Schedule,
         terms: &S::InputTerms,
+        pass: Option<&S::ExactPass>,
         cell: CellId,
         input: usize,
         safe: Option<&SafeSet<N>>,
@@ -189,23 +191,14 @@ impl Sampled {
         let mut snapshots = vec![[0.0; N]; timesteps];
         let mut states = Vec::new();
         let substeps_to = schedule.substeps_to_timestep();
-        // The exact flow, where there is one, prepared once for every point of the pair.
-        let pass = schedule.exact_pass(system, terms, safe.is_some());
         for x0 in self.start_points(grid, cell, input) {
             let failure = match safe {
                 None => {
-                    schedule.flow_true(system, terms, pass.as_ref(), &x0, &mut snapshots);
+                    schedule.flow_true(system, terms, pass, &x0, &mut snapshots);
                     None
                 }
                 Some(safe) => {
-                    schedule.flow_dense_true(
-                        system,
-                        terms,
-                        pass.as_ref(),
-                        &x0,
-                        &mut states,
-                        &mut snapshots,
-                    );
+                    schedule.flow_dense_true(system, terms, pass, &x0, &mut states, &mut snapshots);
                     first_unsafe(safe, &states)
                 }
             };
@@ -272,6 +265,11 @@ impl Sampled {
             .iter()
             .map(|u| system.input_terms(u))
             .collect();
+        // The exact flow of each input, where there is one, prepared once for every cell.
+        let passes: Vec<Option<S::ExactPass>> = terms
+            .iter()
+            .map(|t| schedule.exact_pass(system, t, safe.is_some()))
+            .collect();
         let cells: Vec<CellId> = grid.cells().collect();
         let chunks: Vec<(Vec<u32>, Vec<CellId>, SampleStats)> = cells
             .par_chunks(CELLS_PER_CHUNK)
@@ -286,9 +284,17 @@ impl Sampled {
                     crossed: vec![0; taus],
                 };
                 for &cell in chunk {
-                    for (input, terms) in terms.iter().enumerate() {
-                        let samples =
-                            self.sample_input(system, grid, &schedule, terms, cell, input, safe);
+                    for (input, (terms, pass)) in terms.iter().zip(&passes).enumerate() {
+                        let samples = self.sample_input(
+                            system,
+                            grid,
+                            &schedule,
+                            terms,
+                            pass.as_ref(),
+                            cell,
+                            input,
+                            safe,
+                        );
                         for (t, mut hits) in samples.hits.into_iter().enumerate() {
                             stats.left[t] += u64::from(samples.left[t]);
                             stats.crossed[t] += u64::from(samples.crossed[t]);

@@ -163,7 +163,12 @@ where
     let mut states = Vec::new();
     let mut snapshots = vec![[0.0; N]; schedule.len()];
     let terms = system.input_terms(&actions.inputs()[input]);
-    let pass = safe.and_then(|_| schedule.exact_pass(system, &terms, true));
+    // The exact flow, where there is one, prepared once for every sample of the pair: at
+    // every substep under `avoid`, at the pair's timestep otherwise.
+    let pass = match safe {
+        Some(_) => schedule.exact_pass(system, &terms, true),
+        None => schedule.exact_pass_to(system, &terms, t),
+    };
     let successors = sampled.successors(cell, action);
     let b = grid.cell_box(cell);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream);
@@ -176,7 +181,10 @@ where
     for k in 0..samples {
         let x0: State<N> = uniform_in(&mut rng, &b);
         let (end, between_samples) = match safe {
-            None => (schedule.flow_to_true(system, &terms, &x0, t), None),
+            None => (
+                schedule.flow_to_true(system, &terms, pass.as_ref(), &x0, t),
+                None,
+            ),
             Some(safe) => {
                 schedule.flow_dense_true(
                     system,

@@ -5,6 +5,7 @@
 //! values (input grids, say) are choices inside a setting: the best row over them counts.
 
 use super::results::RowResult;
+use crate::row_result::groups_in_order;
 
 /// One group's rows across the settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -162,17 +163,6 @@ fn best<'a>(rows: impl Iterator<Item = &'a RowResult>, within: &[String]) -> Opt
         })
 }
 
-/// Groups in the order of their first row.
-fn group_names(rows: &[RowResult]) -> Vec<&str> {
-    let mut names: Vec<&str> = Vec::new();
-    for r in rows {
-        if !names.contains(&r.group.as_str()) {
-            names.push(&r.group);
-        }
-    }
-    names
-}
-
 fn setting_without(r: &RowResult, within: &[String]) -> Vec<(String, String)> {
     r.setting
         .iter()
@@ -182,7 +172,7 @@ fn setting_without(r: &RowResult, within: &[String]) -> Vec<(String, String)> {
 }
 
 pub fn summarize(rows: &[RowResult], within: &[String]) -> Sensitivity {
-    let names = group_names(rows);
+    let names = groups_in_order(rows);
     let groups: Vec<GroupSpread> = names
         .iter()
         .map(|&g| {

@@ -8,17 +8,8 @@ use super::style::{
     tick, with_legend,
 };
 use super::{FigureError, FigureInput, FigureRow};
+use crate::row_result::groups_in_order;
 use plotters::prelude::*;
-
-fn groups<'a>(input: &'a FigureInput) -> Vec<&'a str> {
-    let mut names: Vec<&str> = Vec::new();
-    for r in &input.rows {
-        if !names.contains(&r.result.group.as_str()) {
-            names.push(&r.result.group);
-        }
-    }
-    names
-}
 
 /// Where a row goes across its column: its half by between-samples option, then spread
 /// evenly by its place among the rows of that half.
@@ -41,7 +32,7 @@ fn x_positions(rows: &[&FigureRow], column: usize) -> Vec<f64> {
 }
 
 pub fn render(input: &FigureInput, title: &str) -> Result<String, FigureError> {
-    let names = groups(input);
+    let names = groups_in_order(input.rows.iter().map(|r| r.result));
     if names.is_empty() {
         return Err(FigureError::NoRows("a row"));
     }
