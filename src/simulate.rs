@@ -340,7 +340,7 @@ where
             if let Some(abs) = self.abstraction {
                 let reached = self.grid.cell_of(&x);
                 if let Some(next) = reached
-                    && abs.successors(cell, action).binary_search(&next).is_err()
+                    && !abs.successors(cell, action).contains(next)
                 {
                     run.outcome = Outcome::Unpredicted;
                     run.unpredicted = Some(Witness {

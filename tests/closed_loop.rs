@@ -236,7 +236,7 @@ fn sampled_controllers_are_caught_failing() {
     let reached = w
         .reached
         .expect("an unpredicted transition lands in a cell");
-    assert!(!abs.successors(w.cell, w.action).contains(&reached));
+    assert!(!abs.successors(w.cell, w.action).contains(reached));
 }
 
 #[test]

@@ -153,6 +153,6 @@ fn sampled_rows_with_the_exact_flow_do_not_depend_on_the_thread_count() {
     let end = Vehicle.exact_flow(&x0, &terms, 1.1).unwrap();
     let action = actions.action(4, 1);
     if let Some(c) = grid.cell_of(&end) {
-        assert!(abs.successors(cell, action).contains(&c));
+        assert!(abs.successors(cell, action).contains(c));
     }
 }

@@ -236,7 +236,7 @@ fn validation_finds_the_misses_of_few_samples_and_fewer_of_many() {
         let end: [f64; 3] = w.end.clone().try_into().unwrap();
         let reached = grid.cell_of(&end);
         assert_eq!(reached, w.reached);
-        assert!(reached.is_none_or(|c| !sampled.successors(w.cell, w.action).contains(&c)));
+        assert!(reached.is_none_or(|c| !sampled.successors(w.cell, w.action).contains(c)));
         let start: [f64; 3] = w.start.clone().try_into().unwrap();
         assert!(grid.cell_box(w.cell).contains_point(&start));
     }

@@ -3,10 +3,11 @@
 
 use super::tube::{TUBE_MARGIN, Tube, TubeRadii};
 use super::{
-    Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress, check_actions,
+    Abstraction, AbstractionBuilder, AbstractionError, ActionSet, BlockShape, BlockStore, Progress,
+    check_actions,
 };
 use crate::geometry::Hyperbox;
-use crate::grid::{CellId, Grid};
+use crate::grid::{CellId, CellRange, Grid};
 use crate::integrate::{Schedule, Trace, growth_radius};
 use crate::safe_set::SafeSet;
 use crate::system::{ControlSystem, State};
@@ -24,6 +25,10 @@ pub struct GrowthBound {
     /// dimensions and replay the increments for each cell ([`Trace`]). The abstraction is
     /// the same bit for bit (tested); off only to compare with the plain path.
     pub replay_invariant: bool,
+    /// Store each successor set as its block of cells (the default) or as an explicit
+    /// list. The sets are the same (tested); lists only to compare, or where a grid is too
+    /// long for two-byte block bounds ([`BlockShape::of`]), which falls back to them.
+    pub explicit_lists: bool,
 }
 
 /// The traced pass of every (class of cells, input): cells in one class differ only along
@@ -153,6 +158,7 @@ impl GrowthBound {
         Self {
             max_substep,
             replay_invariant: true,
+            explicit_lists: false,
         }
     }
 
@@ -243,77 +249,117 @@ impl GrowthBound {
         };
         let cells: Vec<CellId> = grid.cells().collect();
         let domain = grid.domain();
+        let blocks = if self.explicit_lists {
+            None
+        } else {
+            BlockShape::of(grid)
+        };
+        // The successor block of every (cell, action) of a chunk, `None` where unavailable,
+        // in pair order.
+        let ranges_of = |chunk: &[CellId], emit: &mut dyn FnMut(Option<CellRange<N>>)| {
+            let mut snapshots = vec![[0.0; N]; taus];
+            let mut states = Vec::new();
+            for &cell in chunk {
+                let centre = grid.centre(cell);
+                let class = traces.as_ref().map_or(0, |t| t.class_of(grid, cell));
+                for (input, geometry) in per_input.iter().enumerate() {
+                    // Substeps from the start whose tube segments are safe (all of them
+                    // when the specification ignores what happens between samples).
+                    let mut safe_substeps = usize::MAX;
+                    match (&traces, &check) {
+                        (Some(t), None) => t.replay(class, input, &centre, &mut snapshots),
+                        (None, None) => {
+                            schedule.flow(system, &geometry.terms, &centre, &mut snapshots)
+                        }
+                        (Some(t), Some(c)) => {
+                            t.replay(class, input, &centre, &mut snapshots);
+                            let tube = &class_tubes[class * per_input.len() + input];
+                            safe_substeps = tube.safe_segments(&t.shift(class, &centre), |b| {
+                                c.safe.contains_box(b)
+                            });
+                        }
+                        (None, Some(c)) => {
+                            schedule.flow_dense(
+                                system,
+                                &geometry.terms,
+                                &centre,
+                                &mut states,
+                                &mut snapshots,
+                            );
+                            let tube = Tube::new(
+                                system,
+                                &actions.inputs()[input],
+                                &states,
+                                &c.radii[input],
+                                &c.margin,
+                            );
+                            safe_substeps =
+                                tube.safe_segments(&[0.0; N], |b| c.safe.contains_box(b));
+                        }
+                    }
+                    for (t, (end, radius)) in snapshots.iter().zip(&geometry.radius).enumerate() {
+                        // Under `avoid`, an action whose tube meets an obstacle or leaves
+                        // X before its timestep is unavailable here.
+                        if let Some(c) = &check
+                            && c.substeps_to[t] > safe_substeps
+                        {
+                            emit(None);
+                            continue;
+                        }
+                        let reach = Hyperbox::around(end, radius);
+                        // An action whose reachable box leaves X is unavailable here.
+                        if !domain.contains_box(&reach) {
+                            emit(None);
+                            continue;
+                        }
+                        let range = grid
+                            .cells_meeting(&reach)
+                            .expect("a box inside the domain meets the grid");
+                        emit(Some(range));
+                    }
+                }
+            }
+            progress(chunk.len() as u64);
+        };
+        if let Some(shape) = blocks {
+            // Every pair's bounds have the same width, so each chunk of cells writes its own
+            // slice of the final array (no per-chunk copies to merge).
+            let width = actions.len() * 2 * N;
+            let mut bounds = vec![0u16; cells.len() * width];
+            bounds
+                .par_chunks_mut(CELLS_PER_CHUNK * width)
+                .zip(cells.par_chunks(CELLS_PER_CHUNK))
+                .for_each(|(out, chunk)| {
+                    let mut at = 0;
+                    ranges_of(chunk, &mut |range| {
+                        let slot = &mut out[at..at + 2 * N];
+                        match range {
+                            Some(r) => BlockStore::write(slot, &r),
+                            None => BlockStore::write_empty(slot),
+                        }
+                        at += 2 * N;
+                    });
+                });
+            return Ok(Abstraction::from_blocks(
+                grid.num_cells(),
+                actions.len(),
+                Abstraction::timesteps_of(actions),
+                BlockStore::new(shape, bounds),
+            ));
+        }
         let chunks: Vec<(Vec<u32>, Vec<CellId>)> = cells
             .par_chunks(CELLS_PER_CHUNK)
             .map(|chunk| {
                 let mut counts = Vec::with_capacity(chunk.len() * actions.len());
                 let mut succ = Vec::new();
-                let mut snapshots = vec![[0.0; N]; taus];
-                let mut states = Vec::new();
-                for &cell in chunk {
-                    let centre = grid.centre(cell);
-                    let class = traces.as_ref().map_or(0, |t| t.class_of(grid, cell));
-                    for (input, geometry) in per_input.iter().enumerate() {
-                        // Substeps from the start whose tube segments are safe (all of them
-                        // when the specification ignores what happens between samples).
-                        let mut safe_substeps = usize::MAX;
-                        match (&traces, &check) {
-                            (Some(t), None) => t.replay(class, input, &centre, &mut snapshots),
-                            (None, None) => {
-                                schedule.flow(system, &geometry.terms, &centre, &mut snapshots)
-                            }
-                            (Some(t), Some(c)) => {
-                                t.replay(class, input, &centre, &mut snapshots);
-                                let tube = &class_tubes[class * per_input.len() + input];
-                                safe_substeps = tube.safe_segments(&t.shift(class, &centre), |b| {
-                                    c.safe.contains_box(b)
-                                });
-                            }
-                            (None, Some(c)) => {
-                                schedule.flow_dense(
-                                    system,
-                                    &geometry.terms,
-                                    &centre,
-                                    &mut states,
-                                    &mut snapshots,
-                                );
-                                let tube = Tube::new(
-                                    system,
-                                    &actions.inputs()[input],
-                                    &states,
-                                    &c.radii[input],
-                                    &c.margin,
-                                );
-                                safe_substeps =
-                                    tube.safe_segments(&[0.0; N], |b| c.safe.contains_box(b));
-                            }
-                        }
-                        for (t, (end, radius)) in snapshots.iter().zip(&geometry.radius).enumerate()
-                        {
-                            // Under `avoid`, an action whose tube meets an obstacle or leaves
-                            // X before its timestep is unavailable here.
-                            if let Some(c) = &check
-                                && c.substeps_to[t] > safe_substeps
-                            {
-                                counts.push(0);
-                                continue;
-                            }
-                            let reach = Hyperbox::around(end, radius);
-                            // An action whose reachable box leaves X is unavailable here.
-                            if !domain.contains_box(&reach) {
-                                counts.push(0);
-                                continue;
-                            }
-                            let range = grid
-                                .cells_meeting(&reach)
-                                .expect("a box inside the domain meets the grid");
-                            let before = succ.len();
-                            grid.push_cells_in(&range, &mut succ);
-                            counts.push((succ.len() - before) as u32);
-                        }
+                ranges_of(chunk, &mut |range| match range {
+                    Some(r) => {
+                        let before = succ.len();
+                        grid.push_cells_in(&r, &mut succ);
+                        counts.push((succ.len() - before) as u32);
                     }
-                }
-                progress(chunk.len() as u64);
+                    None => counts.push(0),
+                });
                 (counts, succ)
             })
             .collect();

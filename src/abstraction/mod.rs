@@ -3,6 +3,7 @@
 mod actions;
 pub mod growth_bound;
 pub mod sampled;
+mod successors;
 pub mod tube;
 
 pub use actions::{
@@ -10,6 +11,7 @@ pub use actions::{
 };
 pub use growth_bound::GrowthBound;
 pub use sampled::{OutOfDomain, SampleStats, Sampled};
+pub use successors::{BlockShape, BlockStore, CellBlock, SuccessorIter, Successors};
 
 use crate::grid::{CellId, Grid};
 use crate::integrate::ScheduleError;
@@ -33,9 +35,8 @@ pub enum AbstractionError {
     NoSamples,
 }
 
-/// A finite abstraction in compressed sparse rows: the successors of pair `p` are
-/// `successors[offsets[p] .. offsets[p + 1]]`, sorted and distinct. A pair with no successor
-/// is an action that is not available in that cell.
+/// A finite abstraction: for every pair, its successor set. A pair with no successor is an
+/// action that is not available in that cell.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Abstraction {
     num_cells: usize,
@@ -43,8 +44,21 @@ pub struct Abstraction {
     /// Timestep of each action, for per-timestep statistics.
     action_timestep: Vec<usize>,
     num_timesteps: usize,
-    offsets: Vec<u64>,
-    successors: Vec<CellId>,
+    store: Store,
+    num_transitions: u64,
+}
+
+/// The successor sets of every pair, in pair order.
+#[derive(Clone, Debug, PartialEq)]
+enum Store {
+    /// Compressed sparse rows: the successors of pair `p` are
+    /// `cells[offsets[p] .. offsets[p + 1]]`, sorted and distinct (sampled abstractions).
+    Lists {
+        offsets: Vec<u64>,
+        cells: Vec<CellId>,
+    },
+    /// One block of cells per pair (growth-bound abstractions).
+    Blocks(BlockStore),
 }
 
 impl Abstraction {
@@ -74,14 +88,55 @@ impl Abstraction {
             successors.len(),
             "counts add up to successors"
         );
+        Self::with_store(
+            num_cells,
+            num_actions,
+            action_timestep,
+            Store::Lists {
+                offsets,
+                cells: successors,
+            },
+        )
+    }
+
+    /// Assembles an abstraction from one successor block per pair (pair order).
+    pub fn from_blocks(
+        num_cells: usize,
+        num_actions: usize,
+        action_timestep: Vec<usize>,
+        blocks: BlockStore,
+    ) -> Self {
+        assert_eq!(
+            blocks.num_pairs(),
+            num_cells * num_actions,
+            "one block per pair"
+        );
+        Self::with_store(
+            num_cells,
+            num_actions,
+            action_timestep,
+            Store::Blocks(blocks),
+        )
+    }
+
+    fn with_store(
+        num_cells: usize,
+        num_actions: usize,
+        action_timestep: Vec<usize>,
+        store: Store,
+    ) -> Self {
         let num_timesteps = action_timestep.iter().max().map_or(0, |m| m + 1);
+        let num_transitions = match &store {
+            Store::Lists { cells, .. } => cells.len() as u64,
+            Store::Blocks(b) => (0..b.num_pairs()).map(|p| b.block(p).len() as u64).sum(),
+        };
         Self {
             num_cells,
             num_actions,
             action_timestep,
             num_timesteps,
-            offsets,
-            successors,
+            store,
+            num_transitions,
         }
     }
 
@@ -99,14 +154,32 @@ impl Abstraction {
             counts.extend(c);
             successors.extend(s);
         }
-        let action_timestep = actions.ids().map(|a| actions.split(a).1).collect();
         Self::from_counts(
             num_cells,
             actions.len(),
-            action_timestep,
+            Self::timesteps_of(actions),
             counts,
             successors,
         )
+    }
+
+    /// The timestep index of every action, as an abstraction records it.
+    pub fn timesteps_of<const M: usize>(actions: &ActionSet<M>) -> Vec<usize> {
+        actions.ids().map(|a| actions.split(a).1).collect()
+    }
+
+    /// Whether the successor sets are stored as blocks (growth-bound) or lists.
+    pub fn stores_blocks(&self) -> bool {
+        matches!(self.store, Store::Blocks(_))
+    }
+
+    /// Cells per slab of the slowest grid dimension when sets are blocks (a range of
+    /// whole slabs is what [`Successors::for_each_run_in`] takes), 1 for lists.
+    pub fn slab_cells(&self) -> u32 {
+        match &self.store {
+            Store::Lists { .. } => 1,
+            Store::Blocks(b) => b.shape().slab_cells(),
+        }
     }
 
     pub fn num_cells(&self) -> usize {
@@ -131,13 +204,18 @@ impl Abstraction {
     }
 
     /// The successor cells of a pair (empty: the action is unavailable there).
-    pub fn successors(&self, cell: CellId, action: ActionId) -> &[CellId] {
+    pub fn successors(&self, cell: CellId, action: ActionId) -> Successors<'_> {
         self.successors_of(self.pair(cell, action))
     }
 
-    pub fn successors_of(&self, pair: PairId) -> &[CellId] {
+    pub fn successors_of(&self, pair: PairId) -> Successors<'_> {
         let p = pair.0 as usize;
-        &self.successors[self.offsets[p] as usize..self.offsets[p + 1] as usize]
+        match &self.store {
+            Store::Lists { offsets, cells } => {
+                Successors::List(&cells[offsets[p] as usize..offsets[p + 1] as usize])
+            }
+            Store::Blocks(b) => Successors::Block(b.block(p)),
+        }
     }
 
     pub fn is_available(&self, cell: CellId, action: ActionId) -> bool {
@@ -145,7 +223,7 @@ impl Abstraction {
     }
 
     pub fn num_transitions(&self) -> u64 {
-        self.successors.len() as u64
+        self.num_transitions
     }
 
     pub fn timestep_of(&self, action: ActionId) -> usize {
@@ -165,7 +243,7 @@ impl Abstraction {
                 let t = &mut per_timestep[self.action_timestep[action as usize]];
                 t.available_pairs += 1;
                 t.transitions += succ.len() as u64;
-                if succ.binary_search(&CellId(cell)).is_ok() {
+                if succ.contains(CellId(cell)) {
                     t.self_loop_pairs += 1;
                 }
                 max_successors = max_successors.max(succ.len());
@@ -184,10 +262,15 @@ impl Abstraction {
         }
     }
 
-    /// Bytes held by the transition arrays.
+    /// Bytes held by the successor arrays.
     pub fn memory_bytes(&self) -> usize {
-        self.offsets.len() * std::mem::size_of::<u64>()
-            + self.successors.len() * std::mem::size_of::<CellId>()
+        match &self.store {
+            Store::Lists { offsets, cells } => {
+                offsets.len() * std::mem::size_of::<u64>()
+                    + cells.len() * std::mem::size_of::<CellId>()
+            }
+            Store::Blocks(b) => b.memory_bytes(),
+        }
     }
 }
 

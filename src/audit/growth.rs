@@ -178,9 +178,7 @@ where
                 }
             };
             report.samples += 1;
-            let inside = grid
-                .cell_of(&end)
-                .is_some_and(|c| successors.binary_search(&c).is_ok());
+            let inside = grid.cell_of(&end).is_some_and(|c| successors.contains(c));
             let excess = (0..N)
                 .map(|i| {
                     let out = (predicted.lower[i] - end[i]).max(end[i] - predicted.upper[i]);

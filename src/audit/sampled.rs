@@ -199,7 +199,7 @@ where
             }
         };
         let reached = grid.cell_of(&end);
-        let hit = reached.is_some_and(|c| successors.binary_search(&c).is_ok());
+        let hit = reached.is_some_and(|c| successors.contains(c));
         out.crossings += u32::from(between_samples.is_some());
         if !hit || between_samples.is_some() {
             out.misses += 1;
@@ -272,7 +272,7 @@ where
                     let reach = Hyperbox::around(&ends[t], &radii[action.index()]);
                     let range = grid.cells_meeting(&reach);
                     let inside =
-                        |s: &CellId| range.is_some_and(|r| r.contains(&grid.multi_index(*s)));
+                        |s: CellId| range.is_some_and(|r| r.contains(&grid.multi_index(s)));
                     if !succ.iter().all(inside) {
                         violations += 1;
                     }

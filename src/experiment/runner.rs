@@ -15,7 +15,8 @@ use super::results::{
 };
 use super::tables::{table_latex, table_markdown};
 use crate::abstraction::{
-    Abstraction, AbstractionError, ActionId, ActionSet, GrowthBound, SampleStats, Sampled,
+    Abstraction, AbstractionError, ActionId, ActionSet, BlockShape, GrowthBound, SampleStats,
+    Sampled,
 };
 use crate::audit::{EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes};
 use crate::cost::CostModel;
@@ -175,11 +176,14 @@ pub fn validate(exp: &Experiment, quick: bool, force: bool) -> Result<(), RunErr
     Ok(())
 }
 
-/// An upper estimate of a row's peak memory in bytes: per pair the CSR offset and the
-/// synthesis counters (21 bytes), per transition the successor id, its copy while chunks
-/// are merged and the predecessor entry (16 bytes). Successors per pair are bounded by the
-/// cells the growth-bound box of each action can span, which bounds a sampled
-/// abstraction's too; a sampled row also holds the growth-bound abstraction of its audit.
+/// An upper estimate of a row's peak memory in bytes. A growth-bound abstraction holds per
+/// pair its successor block (`4 N` bytes) and the synthesis its counter (4 bytes); a
+/// sampled one per pair a list offset and a counter (12 bytes), per transition the
+/// successor id and its copy while chunks are merged (8 bytes). Both hold per transition a
+/// predecessor entry, at most the LEB128 length of the largest pair id. Successors per pair
+/// are bounded by the cells the growth-bound box of each action can span, which bounds a
+/// sampled abstraction's too; a sampled row also holds the growth-bound abstraction of its
+/// audit.
 pub fn estimate_row_bytes<S, const N: usize, const M: usize>(
     system: &S,
     plan: &RowPlan<N, M>,
@@ -200,10 +204,17 @@ where
         .sum();
     let cells = grid.num_cells() as f64;
     let pairs = cells * actions.len() as f64;
-    let one = pairs * 21.0 + cells * per_cell * 16.0;
+    let transitions = cells * per_cell;
+    let predecessor = (pairs.max(2.0).log2() / 7.0).ceil();
+    let lists = pairs * 12.0 + transitions * (8.0 + predecessor);
+    // A grid too long for two-byte block bounds keeps growth-bound successors in lists.
+    let growth_bound = match BlockShape::of(&grid) {
+        Some(_) => pairs * (4.0 * N as f64 + 4.0) + transitions * predecessor,
+        None => lists,
+    };
     let total = match plan.method {
-        RowMethod::GrowthBound => one,
-        RowMethod::Sampled { .. } => 2.0 * one,
+        RowMethod::GrowthBound => growth_bound,
+        RowMethod::Sampled { .. } => growth_bound + lists,
     };
     total as u64
 }

@@ -5,9 +5,12 @@
 //! Usable pairs: an action is usable in a cell that is neither a target nor an obstacle when
 //! it is available there and none of its successors is an obstacle cell.
 
-use crate::abstraction::{Abstraction, ActionId, PairId, Progress};
+mod predecessors;
+
+use crate::abstraction::{Abstraction, ActionId, Progress};
 use crate::grid::CellId;
 use crate::spec::AbstractSpec;
+use predecessors::Predecessors;
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -65,115 +68,7 @@ pub fn is_usable(abs: &Abstraction, spec: &AbstractSpec, cell: CellId, action: A
         return false;
     }
     let succ = abs.successors(cell, action);
-    !succ.is_empty() && !succ.iter().any(|&s| spec.is_obstacle(s))
-}
-
-/// How a predecessor list stores a pair: 32 bits when every pair id fits (halving the
-/// largest array of the synthesis), 64 otherwise.
-trait PairIndex: Copy + Send + Sync {
-    fn from_pair(p: u64) -> Self;
-    fn pair(self) -> PairId;
-}
-
-impl PairIndex for u32 {
-    fn from_pair(p: u64) -> Self {
-        p as u32
-    }
-    fn pair(self) -> PairId {
-        PairId(u64::from(self))
-    }
-}
-
-impl PairIndex for u64 {
-    fn from_pair(p: u64) -> Self {
-        p
-    }
-    fn pair(self) -> PairId {
-        PairId(self)
-    }
-}
-
-/// Calls `f(successor, pair)` for every transition of the usable pairs in `from..to`.
-fn for_each_transition(
-    abs: &Abstraction,
-    usable: &[bool],
-    (from, to): (u64, u64),
-    mut f: impl FnMut(CellId, u64),
-) {
-    for p in from..to {
-        if usable[p as usize] {
-            for &s in abs.successors_of(PairId(p)) {
-                f(s, p);
-            }
-        }
-    }
-}
-
-/// The predecessor array as the fill threads write it.
-struct SharedSlots<P>(*mut P);
-
-// SAFETY: the threads write disjoint slots (see `Predecessors::new`).
-unsafe impl<P: Send> Sync for SharedSlots<P> {}
-
-/// For every cell, the usable pairs that have it as a successor (compressed rows).
-struct Predecessors<P> {
-    offsets: Vec<u64>,
-    pairs: Vec<P>,
-}
-
-impl<P: PairIndex> Predecessors<P> {
-    /// Built in parallel over blocks of pairs: each block counts its transitions per cell,
-    /// then writes its pairs into its own slots of each cell's row. Blocks are in pair order,
-    /// so every row lists its pairs in increasing order, as a sequential pass would.
-    fn new(abs: &Abstraction, usable: &[bool]) -> Self {
-        let cells = abs.num_cells();
-        let pairs = abs.num_pairs();
-        let blocks = (2 * rayon::current_num_threads()).clamp(1, 16) as u64;
-        let bounds: Vec<(u64, u64)> = (0..blocks)
-            .map(|k| (pairs * k / blocks, pairs * (k + 1) / blocks))
-            .collect();
-        let counts: Vec<Vec<u64>> = bounds
-            .par_iter()
-            .map(|&b| {
-                let mut count = vec![0u64; cells];
-                for_each_transition(abs, usable, b, |s, _| count[s.index()] += 1);
-                count
-            })
-            .collect();
-        // Row offsets, then each block's first slot in each row (counts become starts).
-        let mut offsets = vec![0u64; cells + 1];
-        let mut starts = counts;
-        for c in 0..cells {
-            let mut at = offsets[c];
-            for block in &mut starts {
-                let n = block[c];
-                block[c] = at;
-                at += n;
-            }
-            offsets[c + 1] = at;
-        }
-        let mut list = vec![P::from_pair(0); offsets[cells] as usize];
-        let out = SharedSlots(list.as_mut_ptr());
-        bounds.par_iter().zip(starts).for_each(|(&b, mut next)| {
-            let out = &out;
-            for_each_transition(abs, usable, b, |s, p| {
-                let slot = next[s.index()] as usize;
-                next[s.index()] += 1;
-                // SAFETY: block k owns the slots starts[k][c] .. starts[k+1][c] of every row
-                // c (counted above), so no two blocks write the same slot, and each slot is
-                // below offsets[cells] = list.len().
-                unsafe { out.0.add(slot).write(P::from_pair(p)) };
-            });
-        });
-        Self {
-            offsets,
-            pairs: list,
-        }
-    }
-
-    fn of(&self, c: CellId) -> &[P] {
-        &self.pairs[self.offsets[c.index()] as usize..self.offsets[c.index() + 1] as usize]
-    }
+    !succ.is_empty() && !succ.iter().any(|s| spec.is_obstacle(s))
 }
 
 /// A heap entry ordered so that the smallest value (then the smallest cell id) pops first.
@@ -260,46 +155,56 @@ fn sweep(
     options: SynthesisOptions,
     progress: Progress<'_>,
 ) -> Solution {
-    let usable: Vec<bool> = (0..abs.num_pairs())
-        .into_par_iter()
-        .map(|p| {
-            let (c, a) = abs.split(PairId(p));
-            allowed(c, a) && is_usable(abs, spec, c, a)
-        })
-        .collect();
-    if u32::try_from(abs.num_pairs()).is_ok() {
-        sweep_with(
-            abs,
-            spec,
-            cost,
-            Predecessors::<u32>::new(abs, &usable),
-            options,
-            progress,
-        )
-    } else {
-        sweep_with(
-            abs,
-            spec,
-            cost,
-            Predecessors::<u64>::new(abs, &usable),
-            options,
-            progress,
-        )
+    // Obstacle cells before each id: a run of successors is obstacle-free when the count
+    // does not change across it (one subtraction per run instead of a test per cell).
+    let mut obstacles_before = Vec::with_capacity(abs.num_cells() + 1);
+    obstacles_before.push(0u32);
+    for (c, &o) in spec.obstacle.iter().enumerate() {
+        obstacles_before.push(obstacles_before[c] + u32::from(o));
     }
+    // Per usable pair, its successors not settled yet; 0 marks a pair that is not usable
+    // (it never completes, and the predecessor lists leave it out).
+    let actions = abs.num_actions() as u32;
+    let mut remaining = vec![0u32; abs.num_pairs() as usize];
+    remaining
+        .par_chunks_mut(actions as usize)
+        .enumerate()
+        .for_each(|(c, counts)| {
+            let cell = CellId(c as u32);
+            if spec.is_target(cell) || spec.is_obstacle(cell) {
+                return;
+            }
+            for (a, count) in counts.iter_mut().enumerate() {
+                let action = ActionId(a as u32);
+                if !allowed(cell, action) {
+                    continue;
+                }
+                let succ = abs.successors(cell, action);
+                let mut clear = true;
+                succ.for_each_run(|first, len| {
+                    let (first, last) = (first as usize, (first + len) as usize);
+                    clear &= obstacles_before[last] == obstacles_before[first];
+                });
+                if clear {
+                    *count = succ.len() as u32;
+                }
+            }
+        });
+    let preds = Predecessors::new(abs, &remaining);
+    sweep_with(abs, spec, cost, preds, remaining, options, progress)
 }
 
-fn sweep_with<P: PairIndex>(
+fn sweep_with(
     abs: &Abstraction,
     spec: &AbstractSpec,
     cost: impl Fn(CellId, ActionId) -> f64,
-    preds: Predecessors<P>,
+    preds: Predecessors,
+    mut remaining: Vec<u32>,
     options: SynthesisOptions,
     progress: Progress<'_>,
 ) -> Solution {
     let n = abs.num_cells();
-    let mut remaining: Vec<u32> = (0..abs.num_pairs())
-        .map(|p| abs.successors_of(PairId(p)).len() as u32)
-        .collect();
+
     let mut value = vec![f64::INFINITY; n];
     let mut controller: Vec<Option<ActionId>> = vec![None; n];
     let mut settled = vec![false; n];
@@ -334,16 +239,16 @@ fn sweep_with<P: PairIndex>(
                 break;
             }
         }
-        for &pair in preds.of(cell) {
-            let pair = pair.pair();
-            let (from, action) = abs.split(pair);
-            if settled[from.index()] {
-                continue;
-            }
+        preds.for_each(cell, |pair| {
+            // The counter first: most visits stop there, before the division of `split`.
             let p = pair.0 as usize;
             remaining[p] -= 1;
             if remaining[p] > 0 {
-                continue;
+                return;
+            }
+            let (from, action) = abs.split(pair);
+            if settled[from.index()] {
+                return;
             }
             // Cells settle in nondecreasing value (every offer is a positive cost above a
             // settled value), so the worst successor of a pair is the one that completes
@@ -360,7 +265,7 @@ fn sweep_with<P: PairIndex>(
             } else if offer == current && controller[from.index()].is_some_and(|a| action < a) {
                 controller[from.index()] = Some(action);
             }
-        }
+        });
     }
     Solution { value, controller }
 }
@@ -469,7 +374,7 @@ pub fn check_bellman(
             || abs
                 .successors(cell, action)
                 .iter()
-                .any(|s| solution.value(*s) > bound + slack)
+                .any(|s| solution.value(s) > bound + slack)
         {
             decrease_violations += 1;
         }
