@@ -461,6 +461,9 @@ pub struct ScalingPoint {
     pub cells: u64,
     pub transitions: u64,
     pub build_s: f64,
+    /// The time-optimal solve on the abstraction just built.
+    pub solve_s: f64,
+    /// The process's peak resident memory after the build and the solve.
     pub peak_bytes: u64,
 }
 
@@ -469,11 +472,15 @@ fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError>
     for &cells in &SCALING_CELLS {
         let problem = scaled_vehicle(cells)?;
         let (build_s, built) = best_of(1, || build_row(&Vehicle, &problem, 0));
-        let (grid, _, abs) = built?;
+        let (grid, actions, abs) = built?;
+        // The solve too: a row holds the predecessor lists with the abstraction, so the
+        // memory per transition extrapolated below is that of a whole row.
+        let (solve_s, _) = best_of(1, || solve_time(&problem.rows[0], &grid, &actions, &abs));
         points.push(ScalingPoint {
             cells: grid.num_cells() as u64,
             transitions: abs.num_transitions(),
             build_s,
+            solve_s,
             peak_bytes: peak_rss_bytes(),
         });
     }
@@ -513,10 +520,12 @@ fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError>
                 1.1,
                 "",
                 format!(
-                    "log-log fit over {} to {} cells; {:.2} s and {:.0} MB at the largest",
+                    "log-log fit over {} to {} cells; at the largest, build {:.2} s, solve \
+                     {:.2} s, peak {:.0} MB after both",
                     points[0].cells,
                     last.cells,
                     last.build_s,
+                    last.solve_s,
                     mb(last.peak_bytes)
                 ),
             ),
@@ -527,7 +536,7 @@ fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError>
                 "GiB",
                 format!(
                     "{:.2e} transitions for {big_cells} cells at {per_transition:.1} bytes each \
-                     (measured at the largest grid); the runner's upper estimate, which would \
+                     (measured at the largest grid, build and solve); the runner's upper estimate, which would \
                      refuse the row, is {:.0} GiB",
                     big_transitions,
                     upper as f64 / 1073741824.0

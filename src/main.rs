@@ -457,13 +457,15 @@ fn bench(json: Option<PathBuf>, out: &Path, targets: Option<Vec<String>>) -> Res
             )?;
             std::fs::write(out.join("scaling.svg"), svg)
                 .with_context(|| format!("cannot write {}", out.join("scaling.svg").display()))?;
-            md += "\n| cells | transitions | build s | peak MB |\n| --- | --- | --- | --- |\n";
+            md += "\n| cells | transitions | build s | solve s | peak MB, build and solve |\n\
+                   | --- | --- | --- | --- | --- |\n";
             for p in &scaling {
                 md += &format!(
-                    "| {} | {} | {:.3} | {:.0} |\n",
+                    "| {} | {} | {:.3} | {:.3} | {:.0} |\n",
                     p.cells,
                     p.transitions,
                     p.build_s,
+                    p.solve_s,
                     p.peak_bytes as f64 / 1e6
                 );
             }

@@ -36,7 +36,7 @@ pub fn render(points: &[ScalingPoint], title: &str) -> Result<String, FigureErro
         ),
         (
             Mark::Line(series_colour(1)),
-            "peak memory of the process per cell (VmHWM)".to_string(),
+            "peak memory of the process per cell, build and solve (VmHWM)".to_string(),
         ),
     ];
     two_panels(
