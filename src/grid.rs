@@ -211,9 +211,9 @@ impl<const N: usize> Grid<N> {
             let to = (b.upper[d] - self.domain.lower[d]) / self.cell_size[d];
             // ceil - 1: a lower bound on edge k, or within the tolerance above it, also meets
             // cell k - 1.
-            lo[d] = clamp_index((from - EDGE_TOLERANCE).ceil() - 1.0, last);
+            lo[d] = clamp_index(ceil(from - EDGE_TOLERANCE) - 1.0, last);
             // floor: an upper bound on edge k, or within the tolerance below it, meets cell k.
-            hi[d] = clamp_index((to + EDGE_TOLERANCE).floor(), last);
+            hi[d] = clamp_index(floor(to + EDGE_TOLERANCE), last);
         }
         Some(CellRange { lo, hi })
     }
@@ -230,8 +230,8 @@ impl<const N: usize> Grid<N> {
         for d in 0..N {
             let from = (b.lower[d] - self.domain.lower[d]) / self.cell_size[d];
             let to = (b.upper[d] - self.domain.lower[d]) / self.cell_size[d];
-            let first = (from - EDGE_TOLERANCE).ceil().max(0.0);
-            let past = (to + EDGE_TOLERANCE).floor().min(f64::from(self.counts[d]));
+            let first = ceil(from - EDGE_TOLERANCE).max(0.0);
+            let past = floor(to + EDGE_TOLERANCE).min(f64::from(self.counts[d]));
             if past - first < 1.0 {
                 return None;
             }
@@ -288,6 +288,22 @@ impl<const N: usize> Grid<N> {
             Some(id)
         })
     }
+}
+
+/// `x.floor()` without the libm call it is on x86-64 without SSE4.1 (a builder rounds every
+/// box it places): the same value for every finite `x` of magnitude below 2^63, which is
+/// all a cell index can be; larger ones saturate, and every caller clamps them anyway.
+#[inline]
+pub fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// `x.ceil()`, as [`floor`] is `x.floor()`.
+#[inline]
+pub fn ceil(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t < x { t + 1.0 } else { t }
 }
 
 fn clamp_index(k: f64, last: u32) -> u32 {
@@ -358,6 +374,42 @@ mod tests {
         assert!(g.cell_size()[1] <= 0.1);
         let last = g.cell_box(CellId(g.num_cells() as u32 - 1));
         assert_eq!(last.upper, g.domain().upper);
+    }
+
+    #[test]
+    fn the_fast_floor_and_ceil_are_the_library_ones() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.5,
+            -2.5,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+        ];
+        values.extend([
+            1.0 - f64::EPSILON,
+            -1.0 + f64::EPSILON,
+            1e-300,
+            -1e-300,
+            4503599627370497.0,
+        ]);
+        let mut seed = 9u64;
+        for _ in 0..100_000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let unit = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            values.push((unit - 0.5) * 2e4);
+            values.push(((unit - 0.5) * 2e4).round() + [0.0, 1e-12, -1e-12][(seed % 3) as usize]);
+        }
+        for x in values {
+            assert_eq!(floor(x), x.floor(), "floor {x}");
+            assert_eq!(ceil(x), x.ceil(), "ceil {x}");
+        }
     }
 
     #[test]

@@ -252,8 +252,8 @@ impl<const N: usize> BinTable<N> {
             let from = (b.lower[d] - domain.lower[d]) / self.width[j] - BIN_SLACK;
             let to = (b.upper[d] - domain.lower[d]) / self.width[j] + BIN_SLACK;
             let last = self.bins[j] as f64 - 1.0;
-            lo[j] = from.floor().clamp(0.0, last) as usize + 1;
-            hi[j] = to.floor().clamp(0.0, last) as usize + 1;
+            lo[j] = crate::grid::floor(from).clamp(0.0, last) as usize + 1;
+            hi[j] = crate::grid::floor(to).clamp(0.0, last) as usize + 1;
         }
         Some((lo, hi))
     }
