@@ -154,9 +154,12 @@ where
     let grid = plan.grid();
     let actions = plan.actions();
     let safe = (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain));
-    let abs = GrowthBound::new(plan.max_substep)
-        .build_within(system, &grid, &actions, safe.as_ref(), &|_| {})
-        .map_err(|e| BenchError::Build("growth-bound", e.to_string()))?;
+    let abs = GrowthBound {
+        bound: plan.growth_bound,
+        ..GrowthBound::new(plan.max_substep)
+    }
+    .build_within(system, &grid, &actions, safe.as_ref(), &|_| {})
+    .map_err(|e| BenchError::Build("growth-bound", e.to_string()))?;
     Ok((grid, actions, abs))
 }
 

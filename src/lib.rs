@@ -24,3 +24,4 @@ pub mod spec;
 pub mod stats;
 pub mod synthesis;
 pub mod system;
+pub mod tune_result;

@@ -72,6 +72,35 @@ enum Command {
         #[arg(long, default_value_t = 100_000)]
         max_steps: u32,
     },
+    /// Search timestep sets within an action budget for the lowest guarantee on one row's
+    /// system, grid and specification; prints every set evaluated and writes tune.csv and
+    /// tune.json beside the experiment's results.
+    Tune {
+        /// The experiment file (TOML).
+        file: PathBuf,
+        /// Label of the row whose system, grid, specification and growth bound are used.
+        #[arg(long)]
+        row: String,
+        /// At most this many actions (inputs x timesteps) per set; the input grid of a set
+        /// is resized to it.
+        #[arg(long)]
+        budget: usize,
+        /// Candidate timesteps [s], comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        candidates: Vec<f64>,
+        /// `greedy` (forward selection) or `exhaustive` (every subset within the budget).
+        #[arg(long, default_value = "greedy", value_parser = parse_search)]
+        search: tempo::experiment::tune::Search,
+        /// Coarser settings (the experiment's `[quick]` section).
+        #[arg(long)]
+        quick: bool,
+        /// Set a key of the file to a TOML value, as `tempo run --set` does (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+        set: Vec<Override>,
+        /// Results folder.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
     /// Redraw the figures (and the report) from the rows of a previous run, running nothing.
     Figures {
         /// Experiment files; every paper experiment (and REPORT.md) when none is given.
@@ -170,6 +199,37 @@ fn run(cli: Cli) -> Result<()> {
             }
             run_files(&files, quick, rows, &set, &common).map(|_| ())
         }
+        Command::Tune {
+            file,
+            row,
+            budget,
+            candidates,
+            search,
+            quick,
+            set,
+            out,
+        } => {
+            let exp = Experiment::load_with(&file, &set)?;
+            let config = tempo::experiment::config::TuneConfig {
+                row,
+                budget,
+                candidates,
+                search,
+            };
+            let outcome = tempo::experiment::runner::tune_experiment(
+                &exp,
+                &config,
+                quick,
+                &out,
+                std::io::stderr().is_terminal(),
+            )?;
+            print!("{}", tempo::experiment::tune::tune_table(&outcome));
+            println!(
+                "search written to {}",
+                out.join(&exp.name).join("tune.csv").display()
+            );
+            Ok(())
+        }
         Command::Simulate {
             controller,
             from,
@@ -248,6 +308,16 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+fn parse_search(text: &str) -> Result<tempo::experiment::tune::Search, String> {
+    match text {
+        "greedy" => Ok(tempo::experiment::tune::Search::Greedy),
+        "exhaustive" => Ok(tempo::experiment::tune::Search::Exhaustive),
+        other => Err(format!(
+            "expected `greedy` or `exhaustive`, found `{other}`"
+        )),
     }
 }
 
@@ -355,6 +425,16 @@ fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
         rows: output.rows,
         figures: output.figures,
         sensitivity: exp.config.sensitivity.as_ref().map(|s| s.within.clone()),
+        tune: output.tune.map(|t| {
+            (
+                exp.config
+                    .tune
+                    .as_ref()
+                    .map(|c| c.row.clone())
+                    .unwrap_or_default(),
+                t,
+            )
+        }),
     }
 }
 

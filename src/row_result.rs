@@ -53,6 +53,13 @@ pub struct RowResult {
     /// The RK4 substep of the abstraction [s].
     #[serde(default)]
     pub max_substep: f64,
+    /// Where the growth bound bounds the Jacobian: `global` or `local`.
+    #[serde(default = "global_bound")]
+    pub growth_bound: String,
+}
+
+fn global_bound() -> String {
+    "global".to_string()
 }
 
 /// The groups of some rows, each once, in the order of their first row.

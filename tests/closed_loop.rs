@@ -247,6 +247,7 @@ fn an_exported_controller_reads_back_with_the_same_actions() {
         g: 9.81,
         l: 1.0,
         jacobian_bound: JacobianBoundConfig::Exact,
+        growth_bound: tempo::abstraction::BoundScope::Global,
     };
     let cost = CostConfig::Effort { epsilon: 1e-9 };
     let path = write_controller(

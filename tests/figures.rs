@@ -88,6 +88,7 @@ fn row(label: &str, timesteps: &[f64], guarantee: Option<f64>) -> RowResult {
         group: label.into(),
         setting: Vec::new(),
         max_substep: 0.01,
+        growth_bound: "global".into(),
     }
 }
 
@@ -189,6 +190,7 @@ fn a_value_map_has_one_arrow_per_step_a_colour_bar_and_a_legend_entry_per_timest
             }),
         }],
         quick: true,
+        tune: None,
     };
     let svg = render(&input, &figure(FigureKind::ValueMap, Some("two"))).unwrap();
     assert_eq!(count(&svg, "polygon"), 7, "one arrow head per step");
@@ -216,6 +218,7 @@ fn a_value_map_without_a_controller_is_refused_with_the_reason() {
             controller: None,
         }],
         quick: false,
+        tune: None,
     };
     let err = render(&input, &figure(FigureKind::ValueMap, Some("none"))).unwrap_err();
     assert!(matches!(err, FigureError::Nothing { .. }), "{err}");
@@ -242,6 +245,7 @@ fn a_maze_draws_obstacles_arrows_crossings_and_failed_runs() {
             controller: None,
         }],
         quick: false,
+        tune: None,
     };
     let svg = render(&input, &figure(FigureKind::Maze, Some("multi"))).unwrap();
     assert_eq!(count(&svg, "polygon"), 9, "arrows on the run from I only");
@@ -285,6 +289,7 @@ fn inputs(results: &[RowResult]) -> FigureInput<'_> {
             })
             .collect(),
         quick: false,
+        tune: None,
     }
 }
 
@@ -379,6 +384,7 @@ fn the_timestep_usage_has_two_bars_per_timestep_with_its_label() {
             }),
         }],
         quick: false,
+        tune: None,
     };
     let svg = render(&input, &figure(FigureKind::TimestepUsage, Some("three"))).unwrap();
     // The background, two bars per timestep, two legend patches.

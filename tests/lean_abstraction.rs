@@ -88,8 +88,9 @@ fn pendulum_of(exp: &Experiment) -> Pendulum {
             g,
             l,
             jacobian_bound,
+            ..
         } => pendulum(*g, *l, *jacobian_bound),
-        SystemConfig::Vehicle {} => panic!("not a pendulum experiment"),
+        SystemConfig::Vehicle { .. } => panic!("not a pendulum experiment"),
     }
 }
 

@@ -29,6 +29,34 @@ pub struct GrowthBound {
     /// list. The sets are the same (tested); lists only to compare, or where a grid is too
     /// long for two-byte block bounds ([`BlockShape::of`]), which falls back to them.
     pub explicit_lists: bool,
+    /// Bound the Jacobian over the reach tube of each (cell, input) up to each timestep
+    /// instead of over the whole state box ([`BoundScope::Local`]).
+    pub bound: BoundScope,
+}
+
+/// Where the growth-bound matrix `L(u)` bounds the Jacobian.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundScope {
+    /// Over the state box X: one `L(u)` per input, the paper's.
+    #[default]
+    Global,
+    /// Over the hull of the reach tube of the cell over `[0, tau]` ([`Tube`], built with
+    /// the global bound, so it holds every trajectory from the cell and its centre's): a
+    /// convex set the growth-bound argument needs the Jacobian bounded on, and much smaller
+    /// than X. Sound by the same theorem; where the tube cannot be built up to `tau`, the
+    /// global radius is kept.
+    Local,
+}
+
+impl BoundScope {
+    /// The name an experiment file and `rows.csv` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundScope::Global => "global",
+            BoundScope::Local => "local",
+        }
+    }
 }
 
 /// The traced pass of every (class of cells, input): cells in one class differ only along
@@ -136,13 +164,44 @@ impl<const N: usize> Traces<N> {
     }
 }
 
-/// What an `avoid` build checks: the safe set, the tube radii of every input, the substeps
-/// to each timestep, and the rounding margin.
-struct TubeCheck<'a, const N: usize> {
-    safe: &'a SafeSet<N>,
+/// What a build that needs reach tubes (`avoid`, local bounds) shares across cells: the
+/// tube radii of every input, the substeps to each timestep, and the rounding margin.
+struct TubeGeometry<const N: usize> {
     radii: Vec<TubeRadii<N>>,
     substeps_to: Vec<usize>,
     margin: State<N>,
+}
+
+/// The radius of every timestep of `input` from the Jacobian bounded over the hull of the
+/// tube up to that timestep, where the tube reaches it; the global radius `global[t]`
+/// elsewhere. Each component is the smaller of the two: both are sound.
+fn local_radii<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    input: usize,
+    tube: &Tube<N>,
+    geometry: &TubeGeometry<N>,
+    global: &[State<N>],
+) -> Vec<State<N>>
+where
+    S: ControlSystem<N, M>,
+{
+    let u = &actions.inputs()[input];
+    let r0 = grid.half_cell();
+    actions
+        .timesteps()
+        .iter()
+        .zip(&geometry.substeps_to)
+        .zip(global)
+        .map(|((&tau, &steps), global)| {
+            let Some(region) = tube.hull_of(steps) else {
+                return *global;
+            };
+            let local = growth_radius(&system.growth_bound(u, &region), tau, &r0);
+            std::array::from_fn(|i| local[i].min(global[i]))
+        })
+        .collect()
 }
 
 /// What a builder needs to know about one action, computed once per action, never per cell.
@@ -159,6 +218,7 @@ impl GrowthBound {
             max_substep,
             replay_invariant: true,
             explicit_lists: false,
+            bound: BoundScope::Global,
         }
     }
 
@@ -233,8 +293,10 @@ impl GrowthBound {
                 let terms: Vec<S::InputTerms> = per_input.iter().map(|g| g.terms).collect();
                 Traces::new(system, grid, &schedule, &terms)
             });
-        let check = safe.map(|safe| TubeCheck {
-            safe,
+        let local = self.bound == BoundScope::Local;
+        // The reach tube is needed to check it against the obstacles (`avoid`) and to bound
+        // the Jacobian over it (local bounds).
+        let tubes = (safe.is_some() || local).then(|| TubeGeometry {
             radii: actions
                 .inputs()
                 .iter()
@@ -243,8 +305,29 @@ impl GrowthBound {
             substeps_to: schedule.substeps_to_timestep().to_vec(),
             margin: grid.cell_size().map(|e| TUBE_MARGIN * e),
         });
-        let class_tubes = match (&traces, &check) {
-            (Some(t), Some(c)) => t.tubes(system, actions, &c.radii, &c.margin),
+        let class_tubes = match (&traces, &tubes) {
+            (Some(t), Some(g)) => t.tubes(system, actions, &g.radii, &g.margin),
+            _ => Vec::new(),
+        };
+        // With traces, a class's local radii serve every cell of it: shifting a region along
+        // dimensions the field does not read leaves the Jacobian's supremum over it as it is.
+        let class_local: Vec<Vec<State<N>>> = match (&tubes, local) {
+            (Some(g), true) => class_tubes
+                .par_iter()
+                .enumerate()
+                .map(|(k, tube)| {
+                    let input = k % per_input.len();
+                    local_radii(
+                        system,
+                        grid,
+                        actions,
+                        input,
+                        tube,
+                        g,
+                        &per_input[input].radius,
+                    )
+                })
+                .collect(),
             _ => Vec::new(),
         };
         let cells: Vec<CellId> = grid.cells().collect();
@@ -266,19 +349,27 @@ impl GrowthBound {
                     // Substeps from the start whose tube segments are safe (all of them
                     // when the specification ignores what happens between samples).
                     let mut safe_substeps = usize::MAX;
-                    match (&traces, &check) {
+                    let mut radii: &[State<N>] = &geometry.radius;
+                    let cell_local;
+                    match (&traces, &tubes) {
                         (Some(t), None) => t.replay(class, input, &centre, &mut snapshots),
                         (None, None) => {
                             schedule.flow(system, &geometry.terms, &centre, &mut snapshots)
                         }
-                        (Some(t), Some(c)) => {
+                        (Some(t), Some(_)) => {
                             t.replay(class, input, &centre, &mut snapshots);
-                            let tube = &class_tubes[class * per_input.len() + input];
-                            safe_substeps = tube.safe_segments(&t.shift(class, &centre), |b| {
-                                c.safe.contains_box(b)
-                            });
+                            let k = class * per_input.len() + input;
+                            if let Some(safe) = safe {
+                                safe_substeps = class_tubes[k]
+                                    .safe_segments(&t.shift(class, &centre), |b| {
+                                        safe.contains_box(b)
+                                    });
+                            }
+                            if local {
+                                radii = &class_local[k];
+                            }
                         }
-                        (None, Some(c)) => {
+                        (None, Some(g)) => {
                             schedule.flow_dense(
                                 system,
                                 &geometry.terms,
@@ -290,18 +381,32 @@ impl GrowthBound {
                                 system,
                                 &actions.inputs()[input],
                                 &states,
-                                &c.radii[input],
-                                &c.margin,
+                                &g.radii[input],
+                                &g.margin,
                             );
-                            safe_substeps =
-                                tube.safe_segments(&[0.0; N], |b| c.safe.contains_box(b));
+                            if let Some(safe) = safe {
+                                safe_substeps =
+                                    tube.safe_segments(&[0.0; N], |b| safe.contains_box(b));
+                            }
+                            if local {
+                                cell_local = local_radii(
+                                    system,
+                                    grid,
+                                    actions,
+                                    input,
+                                    &tube,
+                                    g,
+                                    &geometry.radius,
+                                );
+                                radii = &cell_local;
+                            }
                         }
                     }
-                    for (t, (end, radius)) in snapshots.iter().zip(&geometry.radius).enumerate() {
+                    for (t, (end, radius)) in snapshots.iter().zip(radii).enumerate() {
                         // Under `avoid`, an action whose tube meets an obstacle or leaves
                         // X before its timestep is unavailable here.
-                        if let Some(c) = &check
-                            && c.substeps_to[t] > safe_substeps
+                        if let Some(g) = &tubes
+                            && g.substeps_to[t] > safe_substeps
                         {
                             emit(None);
                             continue;

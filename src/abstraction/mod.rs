@@ -9,7 +9,7 @@ pub mod tube;
 pub use actions::{
     ActionId, ActionSet, InputGridError, InputSpacing, check_input_list, input_values,
 };
-pub use growth_bound::GrowthBound;
+pub use growth_bound::{BoundScope, GrowthBound};
 pub use sampled::{OutOfDomain, SampleStats, Sampled};
 pub use successors::{BlockShape, BlockStore, CellBlock, SuccessorIter, Successors};
 

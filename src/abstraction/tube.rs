@@ -123,6 +123,23 @@ impl<const N: usize> Tube<N> {
         Self { segments, hull }
     }
 
+    /// The smallest box holding the first `segments` segments (the tube over `[0, t_k]`,
+    /// `k = segments`), or `None` when the tube has fewer segments or `segments` is 0.
+    pub fn hull_of(&self, segments: usize) -> Option<Hyperbox<N>> {
+        if segments == 0 || segments > self.segments.len() {
+            return None;
+        }
+        let first = self.segments[0];
+        Some(
+            self.segments[1..segments]
+                .iter()
+                .fold(first, |h, s| Hyperbox {
+                    lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),
+                    upper: std::array::from_fn(|i| h.upper[i].max(s.upper[i])),
+                }),
+        )
+    }
+
     /// The number of leading segments whose boxes, shifted by `shift`, satisfy `safe`; the
     /// tube is safe up to timestep `tau` when that count reaches the substeps to `tau`.
     pub fn safe_segments(

@@ -1,6 +1,7 @@
 //! Experiment files (`experiments/*.toml`): what they may say, and the checks they pass before
 //! any work is done. Every error names the file and the key.
 
+use crate::abstraction::BoundScope;
 pub use crate::figures::config::{FigureConfig, FigureKind};
 pub use crate::row_result::PaperValue;
 use serde::Deserialize;
@@ -38,10 +39,32 @@ pub struct ExperimentConfig {
     pub quick: QuickConfig,
     /// The report's summary of how the row groups fare across the settings of a sweep.
     pub sensitivity: Option<SensitivityConfig>,
+    /// A search for the timestep set with the lowest guarantee (`tempo tune`), run before
+    /// the rows; its best set is run as one more row.
+    pub tune: Option<TuneConfig>,
     pub rows: Vec<RowConfig>,
     /// Figures drawn from the finished rows, written beside the tables.
     #[serde(default)]
     pub figures: Vec<FigureConfig>,
+}
+
+/// What a `[tune]` section searches.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuneConfig {
+    /// The label of the row whose system, grid, specification and growth bound are used.
+    pub row: String,
+    /// At most this many actions per set.
+    pub budget: usize,
+    /// The candidate timesteps [s].
+    pub candidates: Vec<f64>,
+    /// `"greedy"` (forward selection, the default) or `"exhaustive"`.
+    #[serde(default = "greedy")]
+    pub search: crate::experiment::tune::Search,
+}
+
+fn greedy() -> crate::experiment::tune::Search {
+    crate::experiment::tune::Search::Greedy
 }
 
 /// How the report compares row groups across the settings of their sweeps.
@@ -62,8 +85,35 @@ pub enum SystemConfig {
         l: f64,
         #[serde(default)]
         jacobian_bound: JacobianBoundConfig,
+        /// Where growth-bound rows bound the Jacobian: `"global"` (over X) or `"local"`
+        /// (over each cell's reach tube).
+        #[serde(default)]
+        growth_bound: BoundScope,
     },
-    Vehicle {},
+    Vehicle {
+        #[serde(default)]
+        growth_bound: BoundScope,
+    },
+}
+
+impl SystemConfig {
+    /// The file's `growth_bound` setting.
+    pub fn growth_bound(&self) -> BoundScope {
+        match self {
+            SystemConfig::Pendulum { growth_bound, .. }
+            | SystemConfig::Vehicle { growth_bound } => *growth_bound,
+        }
+    }
+
+    /// The same system with a row's `growth_bound` (what its controller file records).
+    pub fn with_growth_bound(&self, bound: BoundScope) -> Self {
+        let mut out = self.clone();
+        match &mut out {
+            SystemConfig::Pendulum { growth_bound, .. }
+            | SystemConfig::Vehicle { growth_bound } => *growth_bound = bound,
+        }
+        out
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, serde::Serialize, PartialEq, Eq)]
@@ -316,6 +366,8 @@ pub struct RowConfig {
     pub policy: Option<PolicyConfig>,
     /// Overrides `[spec] between_samples` for this row.
     pub between_samples: Option<crate::spec::BetweenSamples>,
+    /// Overrides `[system] growth_bound` for this row.
+    pub growth_bound: Option<BoundScope>,
 }
 
 /// What a row may override of `[state]`.

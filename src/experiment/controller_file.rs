@@ -359,6 +359,7 @@ pub fn simulate_controller_file(
             g,
             l,
             jacobian_bound,
+            ..
         } => simulate_typed::<_, 2, 1>(
             path,
             &super::model::pendulum(g, l, jacobian_bound),
@@ -366,7 +367,7 @@ pub fn simulate_controller_file(
             substep,
             max_steps,
         ),
-        SystemConfig::Vehicle {} => {
+        SystemConfig::Vehicle { .. } => {
             simulate_typed::<_, 3, 2>(path, &crate::system::Vehicle, from, substep, max_steps)
         }
     }

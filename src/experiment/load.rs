@@ -175,7 +175,7 @@ impl Experiment {
     pub fn dimensions(&self) -> (usize, usize) {
         match self.config.system {
             SystemConfig::Pendulum { .. } => (2, 1),
-            SystemConfig::Vehicle {} => (3, 2),
+            SystemConfig::Vehicle { .. } => (3, 2),
         }
     }
 

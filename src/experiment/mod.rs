@@ -13,6 +13,7 @@ pub mod runner;
 pub mod sensitivity;
 pub mod sweep;
 pub mod tables;
+pub mod tune;
 
 pub use config::ConfigError;
 pub use controller_file::simulate_controller_file;

@@ -3,7 +3,7 @@
 
 use super::config::{ConfigError, MethodKind, PaperValue, PolicyConfig};
 use super::load::Experiment;
-use crate::abstraction::{self, ActionSet, InputSpacing, OutOfDomain, Sampled};
+use crate::abstraction::{self, ActionSet, BoundScope, InputSpacing, OutOfDomain, Sampled};
 use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
@@ -54,6 +54,8 @@ pub struct RowPlan<const N: usize, const M: usize> {
     pub method: RowMethod,
     /// What the row's specification says between sampling instants.
     pub between_samples: BetweenSamples,
+    /// Where the row's growth bounds bound the Jacobian (global or over each reach tube).
+    pub growth_bound: BoundScope,
     /// The row's state box X and cell size (the file's unless the row overrides them).
     pub domain: Hyperbox<N>,
     pub cell_size: [f64; N],
@@ -91,7 +93,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                 positive(exp, "system.l", l)?;
                 "pendulum"
             }
-            super::config::SystemConfig::Vehicle {} => "vehicle",
+            super::config::SystemConfig::Vehicle { .. } => "vehicle",
         };
         if let super::config::CostConfig::Effort { epsilon } = c.cost
             && !(epsilon.is_finite() && epsilon > 0.0)
@@ -309,6 +311,7 @@ fn row_plan<const N: usize, const M: usize>(
         max_substep: row_substep,
         method,
         between_samples,
+        growth_bound: row.growth_bound.unwrap_or(c.system.growth_bound()),
         domain,
         cell_size,
         spec,
@@ -410,13 +413,13 @@ fn check_figures<const N: usize, const M: usize>(
                     format!("a `{}` figure shows one row: name it", f.kind.name()),
                 ));
             }
-            (Some(_), false) => {
+            (Some(_), false) if !f.kind.takes_reference_row() => {
                 return Err(exp.invalid(
                     key("row"),
                     format!("a `{}` figure shows every row: remove `row`", f.kind.name()),
                 ));
             }
-            (Some(label), true) if !rows.iter().any(|r| &r.label == label) => {
+            (Some(label), _) if !rows.iter().any(|r| &r.label == label) => {
                 let labels: Vec<&str> = rows.iter().map(|r| r.label.as_str()).collect();
                 return Err(exp.invalid(
                     key("row"),

@@ -100,6 +100,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "group",
     "setting",
     "max_substep",
+    "growth_bound",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -260,6 +261,7 @@ impl RowResult {
         fields.push(self.group.clone());
         fields.push(self.setting_text());
         fields.push(format!("{}", self.max_substep));
+        fields.push(self.growth_bound.clone());
         fields
     }
 }

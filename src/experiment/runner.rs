@@ -1,7 +1,7 @@
 //! Runs the rows of an experiment: abstraction, synthesis, results, one row after the other,
 //! each written to disk as soon as it is finished.
 
-use super::config::{ConfigError, CostConfig, SystemConfig, fnv1a};
+use super::config::{ConfigError, CostConfig, SystemConfig, TuneConfig, fnv1a};
 use super::controller_file::{SimulationHeader, load_controller, write_controller};
 use super::load::Experiment;
 use super::model::{cost_model, pendulum};
@@ -14,6 +14,7 @@ use super::results::{
     write_witnesses_csv,
 };
 use super::tables::{table_latex, table_markdown};
+use super::tune::TuneOutcome;
 use crate::abstraction::{
     Abstraction, AbstractionError, ActionId, ActionSet, BlockShape, GrowthBound, SampleStats,
     Sampled,
@@ -140,6 +141,11 @@ pub enum RunError {
         line: usize,
         message: String,
     },
+    #[error("{experiment}: the timestep search failed: {source}")]
+    Tune {
+        experiment: String,
+        source: super::tune::TuneError,
+    },
     #[error("{experiment}: {source}")]
     Figure {
         experiment: String,
@@ -160,13 +166,14 @@ pub fn validate(exp: &Experiment, quick: bool, force: bool) -> Result<(), RunErr
             g,
             l,
             jacobian_bound,
+            ..
         } => {
             let problem = Problem::<2, 1>::new(exp, quick)?;
             if !force {
                 check_memory(exp, &pendulum(*g, *l, *jacobian_bound), &problem)?;
             }
         }
-        SystemConfig::Vehicle {} => {
+        SystemConfig::Vehicle { .. } => {
             let problem = Problem::<3, 2>::new(exp, quick)?;
             if !force {
                 check_memory(exp, &Vehicle, &problem)?;
@@ -249,6 +256,8 @@ where
 pub struct ExperimentOutput {
     pub rows: Vec<RowResult>,
     pub figures: Vec<DrawnFigure>,
+    /// The timestep search of a `[tune]` section.
+    pub tune: Option<TuneOutcome>,
 }
 
 /// Runs every row of an experiment and returns their results; `rows.csv` is rewritten after
@@ -262,8 +271,9 @@ pub fn run_experiment(
             g,
             l,
             jacobian_bound,
+            ..
         } => run_typed::<_, 2, 1>(exp, &pendulum(*g, *l, *jacobian_bound), options),
-        SystemConfig::Vehicle {} => run_typed::<_, 3, 2>(exp, &Vehicle, options),
+        SystemConfig::Vehicle { .. } => run_typed::<_, 3, 2>(exp, &Vehicle, options),
     }
 }
 
@@ -291,7 +301,7 @@ pub fn redraw_figures(
             &finished,
             options.quick,
         )?,
-        SystemConfig::Vehicle {} => draw_figures(
+        SystemConfig::Vehicle { .. } => draw_figures(
             exp,
             &Problem::<3, 2>::new(exp, options.quick)?,
             &dir,
@@ -302,7 +312,14 @@ pub fn redraw_figures(
     Ok(ExperimentOutput {
         rows: finished.into_iter().map(|f| f.result).collect(),
         figures,
+        tune: exp.config.tune.as_ref().and_then(|_| read_tune(&dir)),
     })
+}
+
+/// The timestep search a previous `[tune]` run left in `dir/tune.json`, if any.
+pub fn read_tune(dir: &std::path::Path) -> Option<TuneOutcome> {
+    let text = std::fs::read_to_string(dir.join("tune.json")).ok()?;
+    serde_json::from_str(&text).ok()
 }
 
 /// The plane (state dimensions 0 and 1) of a box.
@@ -318,7 +335,7 @@ fn plane<const N: usize>(b: &Hyperbox<N>) -> Rect {
 fn scene<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>, spec: &ReachAvoid<N>) -> Scene {
     let (axes, effort_unit) = match exp.config.system {
         SystemConfig::Pendulum { .. } => (["θ [rad]", "ω [rad/s]"], "rad²/s³"),
-        SystemConfig::Vehicle {} => (["x [m]", "y [m]"], "(m/s)²·s"),
+        SystemConfig::Vehicle { .. } => (["x [m]", "y [m]"], "(m/s)²·s"),
     };
     let cost = match exp.config.cost {
         CostConfig::Effort { .. } => format!("effort Σ u²τ [{effort_unit}]"),
@@ -399,6 +416,7 @@ fn draw_figures<const N: usize, const M: usize>(
             })
             .collect(),
         quick,
+        tune: read_tune(dir),
     };
     draw_all(&input, &exp.config.figures, dir).map_err(|e| RunError::Figure {
         experiment: exp.name.clone(),
@@ -414,13 +432,25 @@ fn run_typed<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    let problem = Problem::<N, M>::new(exp, options.quick)?;
+    let mut problem = Problem::<N, M>::new(exp, options.quick)?;
     let cost = cost_model::<N, M>(&exp.config.cost);
     let dir = options.out_dir.join(&exp.name);
     std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {
         path: dir.clone(),
         source,
     })?;
+    if let Some(config) = &exp.config.tune {
+        let (_, tuned) = search_timesteps(
+            exp,
+            system,
+            &problem,
+            cost.as_ref(),
+            config,
+            &dir,
+            options.show_progress,
+        )?;
+        problem.rows.push(tuned);
+    }
     let csv = dir.join("rows.csv");
     let witnesses_csv = dir.join("witnesses.csv");
     let io_error = |path: &std::path::Path| {
@@ -527,6 +557,7 @@ where
     Ok(ExperimentOutput {
         rows: finished.into_iter().map(|f| f.result).collect(),
         figures,
+        tune: exp.config.tune.as_ref().and_then(|_| read_tune(&dir)),
     })
 }
 
@@ -540,6 +571,116 @@ struct RowOutput {
 }
 
 /// Points a row's bar at a new stage: what it counts and how many there are.
+/// A timestep search (`[tune]`, `tempo tune`) on `problem`: runs it, writes `tune.csv` and
+/// `tune.json` in `dir`, and returns it with the row of the best set found.
+fn search_timesteps<S, const N: usize, const M: usize>(
+    exp: &Experiment,
+    system: &S,
+    problem: &Problem<N, M>,
+    cost: &dyn CostModel<N, M>,
+    config: &TuneConfig,
+    dir: &std::path::Path,
+    show_progress: bool,
+) -> Result<(TuneOutcome, RowPlan<N, M>), RunError>
+where
+    S: ControlSystem<N, M>,
+{
+    let base = problem
+        .rows
+        .iter()
+        .find(|r| r.label == config.row)
+        .ok_or_else(|| exp.invalid("tune.row", format!("no row is labelled `{}`", config.row)))?;
+    let settings = super::tune::TuneSettings {
+        budget: config.budget,
+        candidates: config.candidates.clone(),
+        search: config.search,
+    };
+    let bar = progress_bar(exp, "timestep search", show_progress);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} {spinner} {pos} sets evaluated: {msg}")
+            .expect("a valid template"),
+    );
+    let outcome = super::tune::tune(system, base, &problem.input_box, cost, &settings, |e| {
+        bar.inc(1);
+        bar.set_message(format!(
+            "{{{}}} x {} inputs: {}",
+            e.label(),
+            e.inputs_per_dim,
+            e.guarantee
+                .map_or("infeasible".into(), |g| format!("{g:.2}"))
+        ));
+    })
+    .map_err(|source| RunError::Tune {
+        experiment: exp.name.clone(),
+        source,
+    })?;
+    bar.finish_and_clear();
+    let io = |path: std::path::PathBuf| move |source| RunError::Io { path, source };
+    let csv = dir.join("tune.csv");
+    let table = super::tune::tune_csv(&outcome);
+    write_atomic(&csv, |f| f.write_all(table.as_bytes())).map_err(io(csv.clone()))?;
+    let json = dir.join("tune.json");
+    let text = serde_json::to_string_pretty(&outcome).expect("an outcome serializes");
+    write_atomic(&json, |f| f.write_all(text.as_bytes())).map_err(io(json.clone()))?;
+    let row = super::tune::tuned_row(base, &problem.input_box, &outcome);
+    Ok((outcome, row))
+}
+
+/// `tempo tune`: the timestep search of `config` on an experiment's row, its files written
+/// to `out_dir/<experiment>`.
+pub fn tune_experiment(
+    exp: &Experiment,
+    config: &TuneConfig,
+    quick: bool,
+    out_dir: &std::path::Path,
+    show_progress: bool,
+) -> Result<TuneOutcome, RunError> {
+    fn typed<S: ControlSystem<N, M>, const N: usize, const M: usize>(
+        exp: &Experiment,
+        system: &S,
+        config: &TuneConfig,
+        quick: bool,
+        out_dir: &std::path::Path,
+        show_progress: bool,
+    ) -> Result<TuneOutcome, RunError> {
+        let problem = Problem::<N, M>::new(exp, quick)?;
+        let cost = cost_model::<N, M>(&exp.config.cost);
+        let dir = out_dir.join(&exp.name);
+        std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {
+            path: dir.clone(),
+            source,
+        })?;
+        let (outcome, _) = search_timesteps(
+            exp,
+            system,
+            &problem,
+            cost.as_ref(),
+            config,
+            &dir,
+            show_progress,
+        )?;
+        Ok(outcome)
+    }
+    match &exp.config.system {
+        SystemConfig::Pendulum {
+            g,
+            l,
+            jacobian_bound,
+            ..
+        } => typed::<_, 2, 1>(
+            exp,
+            &pendulum(*g, *l, *jacobian_bound),
+            config,
+            quick,
+            out_dir,
+            show_progress,
+        ),
+        SystemConfig::Vehicle { .. } => {
+            typed::<_, 3, 2>(exp, &Vehicle, config, quick, out_dir, show_progress)
+        }
+    }
+}
+
 fn stage(bar: &ProgressBar, what: &str, total: u64) {
     bar.set_message(what.to_string());
     bar.set_length(total);
@@ -639,16 +780,19 @@ where
             self.grid.num_cells() as u64,
         );
         let started = Instant::now();
-        GrowthBound::new(self.plan.max_substep)
-            .build_within(
-                self.system,
-                &self.grid,
-                &self.actions,
-                self.safe.as_ref(),
-                &|n| self.bar.inc(n),
-            )
-            .map(|a| (a, started.elapsed().as_secs_f64()))
-            .map_err(|e| self.failed(e))
+        GrowthBound {
+            bound: self.plan.growth_bound,
+            ..GrowthBound::new(self.plan.max_substep)
+        }
+        .build_within(
+            self.system,
+            &self.grid,
+            &self.actions,
+            self.safe.as_ref(),
+            &|n| self.bar.inc(n),
+        )
+        .map(|a| (a, started.elapsed().as_secs_f64()))
+        .map_err(|e| self.failed(e))
     }
 
     fn solve(&self, abs: &Abstraction) -> (Solution, f64) {
@@ -875,7 +1019,7 @@ where
                 &stem,
                 &exp.name,
                 &self.plan.label,
-                &exp.config.system,
+                &exp.config.system.with_growth_bound(self.plan.growth_bound),
                 &exp.config.cost,
                 &self.grid,
                 &self.actions,
@@ -933,6 +1077,7 @@ where
             group: self.plan.group.clone(),
             setting: self.plan.setting.clone(),
             max_substep: self.plan.max_substep,
+            growth_bound: self.plan.growth_bound.name().into(),
         };
         Ok(RowOutput {
             result,

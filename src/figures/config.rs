@@ -34,6 +34,9 @@ pub enum FigureKind {
     /// The guarantee of every row, one column per group, infeasible rows marked: how a
     /// group fares across the settings of its sweep.
     Sensitivity,
+    /// The guarantee of every timestep set a `[tune]` search evaluated, in search order;
+    /// `row` (optional) draws that row's guarantee as a reference line.
+    TimestepSearch,
 }
 
 impl FigureKind {
@@ -46,12 +49,18 @@ impl FigureKind {
             FigureKind::Sweep => "sweep",
             FigureKind::TimestepUsage => "timestep_usage",
             FigureKind::Sensitivity => "sensitivity",
+            FigureKind::TimestepSearch => "timestep_search",
         }
     }
 
     /// Whether the figure reads its row's exported controller.
     pub fn reads_controller(self) -> bool {
         matches!(self, FigureKind::ValueMap | FigureKind::TimestepUsage)
+    }
+
+    /// Whether the figure may name a row to draw for reference (optional `row`).
+    pub fn takes_reference_row(self) -> bool {
+        matches!(self, FigureKind::TimestepSearch)
     }
 
     /// Whether the figure shows one row (and so needs `row`).

@@ -12,6 +12,7 @@ mod sensitivity;
 mod style;
 mod sweep;
 mod timestep_range;
+pub mod tune;
 mod usage;
 mod value_map;
 
@@ -97,6 +98,8 @@ pub struct FigureInput<'a> {
     /// The run's `--quick` flag, said in every title so a quick figure is never taken for
     /// the real one.
     pub quick: bool,
+    /// The experiment's timestep search, when it has one.
+    pub tune: Option<crate::tune_result::TuneOutcome>,
 }
 
 /// A figure written to disk, or why it was not.
@@ -166,6 +169,17 @@ pub fn render(input: &FigureInput, figure: &FigureConfig) -> Result<String, Figu
         FigureKind::Stutter => timestep_range::render_stutter(input, &title),
         FigureKind::Sweep => sweep::render(input, &title),
         FigureKind::Sensitivity => sensitivity::render(input, &title),
+        FigureKind::TimestepSearch => {
+            let outcome = input
+                .tune
+                .as_ref()
+                .ok_or(FigureError::NoRows("a timestep search ([tune])"))?;
+            let reference = match figure.row.as_deref() {
+                Some(label) => Some((label, input.row(label)?.result.guarantee)),
+                None => None,
+            };
+            tune::render(outcome, reference, &title)
+        }
     }
 }
 

@@ -127,6 +127,18 @@ pub fn worst_case_value_with_progress(
     sweep(abs, spec, cost, |_, _| true, options, progress)
 }
 
+/// [`worst_case_value`] with only the actions `allowed(q, a)` in each cell: the abstraction
+/// of a subset of its actions (a timestep set among candidates, say) without building it.
+pub fn worst_case_value_restricted(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    cost: impl Fn(CellId, ActionId) -> f64,
+    allowed: impl Fn(CellId, ActionId) -> bool + Sync,
+    options: SynthesisOptions,
+) -> Solution {
+    sweep(abs, spec, cost, allowed, options, &|_| {})
+}
+
 /// The worst-case cost of a fixed controller on an abstraction (policy evaluation): the
 /// same sweep with only `controller[q]` allowed in each cell. A finite value at `q` is a
 /// proof, on this abstraction, that the controller reaches the target from `q` within it.
