@@ -166,6 +166,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             simulation.stress_runs = simulation.stress_runs.min(cap);
         }
         check_figures(exp, &rows)?;
+        check_tune(exp, &rows)?;
         Ok(Self {
             domain,
             input_box,
@@ -396,6 +397,31 @@ impl<'a> SpecParts<'a> {
             obstacles: &s.obstacles,
         }
     }
+}
+
+/// A `[tune]` section names a row that exists, and its search can run: candidates positive,
+/// finite and distinct, a budget with at least one input for one timestep, an exhaustive
+/// search over at most 16 candidates.
+fn check_tune<const N: usize, const M: usize>(
+    exp: &Experiment,
+    rows: &[RowPlan<N, M>],
+) -> Result<(), ConfigError> {
+    let Some(t) = &exp.config.tune else {
+        return Ok(());
+    };
+    if !rows.iter().any(|r| r.label == t.row) {
+        let labels: Vec<&str> = rows.iter().map(|r| r.label.as_str()).collect();
+        return Err(exp.invalid(
+            "tune.row",
+            format!("no row is labelled `{}`; the rows are {labels:?}", t.row),
+        ));
+    }
+    let settings = super::tune::TuneSettings {
+        budget: t.budget,
+        candidates: t.candidates.clone(),
+        search: t.search,
+    };
+    super::tune::check_settings(&settings, M).map_err(|(key, e)| exp.invalid(key, e.to_string()))
 }
 
 /// Each figure names a row that exists when it shows one row, and no two share a file.

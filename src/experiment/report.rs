@@ -58,6 +58,7 @@ fn main_table(rows: &[RowResult]) -> String {
             "actions",
             "transitions",
             "self-loops",
+            "domain cells",
             "guarantee (ours)",
             "paper",
             "escaping pairs",
@@ -68,7 +69,7 @@ fn main_table(rows: &[RowResult]) -> String {
         ]
         .map(String::from),
     );
-    out += &md_row(&vec!["---".to_string(); 14]);
+    out += &md_row(&vec!["---".to_string(); 15]);
     for r in rows {
         out += &md_row(&[
             r.row.clone(),
@@ -78,6 +79,7 @@ fn main_table(rows: &[RowResult]) -> String {
             r.actions.to_string(),
             r.stats.transitions.to_string(),
             format!("{:.1}%", 100.0 * r.stats.self_loop_share()),
+            r.domain_cells.to_string(),
             format!("**{}**", render_guarantee(r.guarantee)),
             paper(r),
             r.escapes.as_ref().map_or("-".into(), |e| {
@@ -168,6 +170,84 @@ fn twin<'a>(rows: &'a [RowResult], r: &RowResult) -> Option<&'a RowResult> {
 /// What the `avoid` specification changes, read off the rows: per row against its `ignore`
 /// twin, whether a temporal row beats the single timesteps of about its size, and the
 /// data-driven row against the paper.
+/// Rows under the local growth bound against the same row under the global one (same
+/// group, the same setting but for the bound): guarantee, transitions, feasibility.
+fn local_bound_findings(rows: &[RowResult]) -> String {
+    let global_twin = |l: &RowResult| {
+        rows.iter().find(|g| {
+            g.growth_bound == "global"
+                && g.group == l.group
+                && g.between_samples == l.between_samples
+                && g.setting
+                    .iter()
+                    .filter(|(k, _)| k != "bound")
+                    .eq(l.setting.iter().filter(|(k, _)| k != "bound"))
+                && g.timesteps == l.timesteps
+        })
+    };
+    let pairs: Vec<(&RowResult, &RowResult)> = rows
+        .iter()
+        .filter(|r| r.growth_bound == "local")
+        .filter_map(|l| global_twin(l).map(|g| (g, l)))
+        .collect();
+    if pairs.is_empty() {
+        return String::new();
+    }
+    let both: Vec<(f64, f64)> = pairs
+        .iter()
+        .filter_map(|(g, l)| Some((g.guarantee?, l.guarantee?)))
+        .collect();
+    let lower = both.iter().filter(|(g, l)| l < g).count();
+    let higher = both.iter().filter(|(g, l)| l > g).count();
+    let newly = pairs
+        .iter()
+        .filter(|(g, l)| g.guarantee.is_none() && l.guarantee.is_some())
+        .count();
+    let lost = pairs
+        .iter()
+        .filter(|(g, l)| g.guarantee.is_some() && l.guarantee.is_none())
+        .count();
+    let drop: Vec<f64> = pairs
+        .iter()
+        .filter(|(g, _)| g.stats.transitions > 0)
+        .map(|(g, l)| 100.0 * (1.0 - l.stats.transitions as f64 / g.stats.transitions as f64))
+        .collect();
+    let gain: Vec<f64> = both.iter().map(|(g, l)| 100.0 * (g - l) / g).collect();
+    let range = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        format!("{lo:.1}% to {hi:.1}%")
+    };
+    let failures: u64 = pairs
+        .iter()
+        .filter_map(|(_, l)| l.mc.as_ref().map(|m| m.failures()))
+        .sum();
+    let runs: u64 = pairs
+        .iter()
+        .filter_map(|(_, l)| l.mc.as_ref().map(|m| m.runs))
+        .sum();
+    let mut out = format!(
+        " Local growth bounds against the global bound, {} pairs of rows: transitions fall by {}",
+        pairs.len(),
+        range(&drop)
+    );
+    if !both.is_empty() {
+        let _ = write!(
+            out,
+            "; where both are feasible ({}), the local guarantee is lower in {lower} and higher \
+             in {higher} (lower by {})",
+            both.len(),
+            range(&gain)
+        );
+    }
+    let _ = write!(
+        out,
+        "; {newly} rows are feasible only under the local bound, {lost} only under the global \
+         one. The closed loops of the local rows failed {failures} of {runs} runs from I."
+    );
+    out
+}
+
 fn between_samples_findings(rows: &[RowResult]) -> String {
     let avoid: Vec<&RowResult> = rows
         .iter()
@@ -709,9 +789,10 @@ pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std
         if s.sensitivity.is_none() {
             let _ = writeln!(
                 out,
-                "{}{}\n",
+                "{}{}{}\n",
                 measured(&s.rows),
-                between_samples_findings(&s.rows)
+                between_samples_findings(&s.rows),
+                local_bound_findings(&s.rows)
             );
         }
         if let Some(n) = &s.notes {

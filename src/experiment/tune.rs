@@ -300,6 +300,25 @@ pub fn tune_csv(outcome: &TuneOutcome) -> String {
     out
 }
 
+/// Whether a search can run, and which setting is wrong if not (`tune.candidates`,
+/// `tune.budget`, `tune.search`).
+pub fn check_settings(
+    settings: &TuneSettings,
+    input_dims: usize,
+) -> Result<(), (&'static str, TuneError)> {
+    checked_candidates(settings).map_err(|e| ("tune.candidates", e))?;
+    if inputs_per_dim(settings.budget, 1, input_dims) == 0 {
+        return Err(("tune.budget", TuneError::BudgetTooSmall(settings.budget)));
+    }
+    if settings.search == Search::Exhaustive && settings.candidates.len() > 16 {
+        return Err((
+            "tune.search",
+            TuneError::TooManySubsets(settings.candidates.len()),
+        ));
+    }
+    Ok(())
+}
+
 fn checked_candidates(settings: &TuneSettings) -> Result<Vec<f64>, TuneError> {
     if settings.candidates.is_empty() {
         return Err(TuneError::NoCandidates);

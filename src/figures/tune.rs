@@ -77,7 +77,7 @@ pub fn render(
                 .points_only(Marker::Cross),
         );
         legend.push((
-            Mark::Line(series_colour(3)),
+            Mark::Cross(series_colour(3)),
             format!(
                 "best: {{{}}}, {} inputs per dimension, {g:.2}",
                 best.label(),
