@@ -117,3 +117,42 @@ fn a_tune_section_runs_its_best_set_as_a_row() {
     assert_eq!(figure.skipped, None);
     assert!(out.join(&exp.name).join(&figure.file).exists());
 }
+
+#[test]
+fn a_malformed_tune_section_is_refused_before_any_work() {
+    use tempo::experiment::load::Override;
+    let file = Path::new("experiments/tune_pendulum.toml");
+    let cases = [
+        ("tune.budget=0", "tune.budget", "budget of 0 actions"),
+        (
+            "tune.candidates=[0.1, 0.0]",
+            "tune.candidates",
+            "0 is not positive",
+        ),
+        ("tune.candidates=[]", "tune.candidates", "empty"),
+        ("tune.row=\"nope\"", "tune.row", "no row is labelled `nope`"),
+        ("tune.search=\"sideways\"", "tune.search", "sideways"),
+        (
+            "tune.candidates=[0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8,0.9,1.0,1.1,1.2,1.3,1.4,1.5,1.6,1.7]",
+            "tune.search",
+            "",
+        ),
+    ];
+    for (set, key, what) in cases {
+        let mut overrides = vec![Override::parse(set).unwrap()];
+        if key == "tune.search" && what.is_empty() {
+            overrides.push(Override::parse("tune.search=\"exhaustive\"").unwrap());
+        }
+        let error = match Experiment::load_with(file, &overrides) {
+            Err(e) => e.to_string(),
+            Ok(exp) => tempo::experiment::runner::validate(&exp, false, true)
+                .expect_err(set)
+                .to_string(),
+        };
+        assert!(error.contains("tune_pendulum.toml"), "{set}: {error}");
+        assert!(
+            error.contains(key) && error.contains(what),
+            "{set}: {error}"
+        );
+    }
+}
