@@ -4,12 +4,13 @@
 //! on both systems and under both between-samples specifications; the local successors are
 //! never larger than the global ones.
 
+mod common;
+
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use tempo::abstraction::{Abstraction, ActionSet, BoundScope, GrowthBound, InputSpacing};
+use tempo::abstraction::{Abstraction, BoundScope, GrowthBound};
 use tempo::audit::{growth_bound_escapes, jacobian_violation};
 use tempo::geometry::Hyperbox;
-use tempo::grid::Grid;
 use tempo::safe_set::SafeSet;
 use tempo::system::{ControlSystem, GrowthMatrix, Input, Pendulum, State, Vehicle};
 
@@ -23,22 +24,6 @@ fn sub_box<const N: usize>(rng: &mut Xoshiro256PlusPlus, outer: &Hyperbox<N>) ->
         (lower[d], upper[d]) = (lo, lo + width);
     }
     Hyperbox::new(lower, upper).unwrap()
-}
-
-fn pendulum_states() -> Hyperbox<2> {
-    Hyperbox::new(
-        [-std::f64::consts::PI, -10.0],
-        [2.0 * std::f64::consts::PI, 10.0],
-    )
-    .unwrap()
-}
-
-fn vehicle_states() -> Hyperbox<3> {
-    Hyperbox::new(
-        [-0.1, -0.1, -std::f64::consts::PI - 0.4],
-        [10.1, 10.1, std::f64::consts::PI + 0.4],
-    )
-    .unwrap()
 }
 
 /// A system whose "local" bound looks at the centre of the region only: too small wherever
@@ -77,14 +62,14 @@ fn local_bounds_dominate_sampled_jacobians_on_random_sub_boxes() {
     let vehicle_inputs = Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
     let (mut caught_pendulum, mut caught_vehicle) = (0, 0);
     for k in 0..300 {
-        let region = sub_box(&mut rng, &pendulum_states());
+        let region = sub_box(&mut rng, &common::pendulum_box());
         let v = jacobian_violation(&pendulum, &region, &pendulum_inputs, 200, k);
         assert_eq!(v, None, "pendulum over {region:?}");
         let too_small =
             jacobian_violation(&CentreOnly(pendulum), &region, &pendulum_inputs, 200, k);
         caught_pendulum += usize::from(too_small.is_some());
 
-        let region = sub_box(&mut rng, &vehicle_states());
+        let region = sub_box(&mut rng, &common::vehicle_box());
         let v = jacobian_violation(&Vehicle, &region, &vehicle_inputs, 200, k);
         assert_eq!(v, None, "vehicle over {region:?}");
         let too_small = jacobian_violation(&CentreOnly(Vehicle), &region, &vehicle_inputs, 200, k);
@@ -124,14 +109,7 @@ fn local_inside_global(local: &Abstraction, global: &Abstraction) {
 
 #[test]
 fn pendulum_local_successors_contain_sampled_trajectories() {
-    let grid = Grid::new(pendulum_states(), [0.1, 0.1]).unwrap();
-    let inputs = Hyperbox::new([-6.0], [6.0]).unwrap();
-    let actions = ActionSet::grid(
-        &inputs,
-        &[InputSpacing::Step(1.5)],
-        vec![0.1, 0.15, 0.2, 0.25, 0.3],
-    )
-    .unwrap();
+    let (grid, actions) = common::pendulum_temporal();
     let p = Pendulum::new(9.81, 1.0);
     let safe = SafeSet::new(*grid.domain(), Vec::new());
     for between in [None, Some(&safe)] {
@@ -158,14 +136,7 @@ fn pendulum_local_successors_contain_sampled_trajectories() {
 
 #[test]
 fn vehicle_local_successors_contain_sampled_trajectories() {
-    let grid = Grid::new(vehicle_states(), [0.2, 0.2, 0.2]).unwrap();
-    let inputs = Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
-    let actions = ActionSet::grid(
-        &inputs,
-        &[InputSpacing::Count(4), InputSpacing::Count(4)],
-        vec![0.2, 0.5, 0.8, 1.9],
-    )
-    .unwrap();
+    let (grid, actions) = common::vehicle_temporal();
     let walls = [
         Hyperbox::new([1.0, 0.0, -4.0], [1.2, 9.0, 4.0]).unwrap(),
         Hyperbox::new([4.6, 1.0, -4.0], [4.8, 10.0, 4.0]).unwrap(),

@@ -256,8 +256,8 @@ fn between_samples_findings(rows: &[RowResult]) -> String {
     if avoid.is_empty() {
         return String::new();
     }
-    let mut out =
-        String::from(" Under `avoid` (no trajectory meets an obstacle or leaves X at any time):");
+    let heading = " Under `avoid` (no trajectory meets an obstacle or leaves X at any time):";
+    let mut out = String::from(heading);
     let mut pairs = Vec::new();
     for r in &avoid {
         if let Some(i) = twin(rows, r) {
@@ -364,6 +364,10 @@ fn between_samples_findings(rows: &[RowResult]) -> String {
             );
         }
         out.push('.');
+    }
+    // Nothing to say under the heading (no ignore twin, no single row to compare with).
+    if out.len() == heading.len() {
+        return String::new();
     }
     out
 }

@@ -434,11 +434,9 @@ where
 {
     let mut problem = Problem::<N, M>::new(exp, options.quick)?;
     let cost = cost_model::<N, M>(&exp.config.cost);
-    let dir = options.out_dir.join(&exp.name);
-    std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {
-        path: dir.clone(),
-        source,
-    })?;
+    let dir = results_dir(&options.out_dir, exp)?;
+    // The run starts with the timestep search, when there is one.
+    let started = now_utc();
     if let Some(config) = &exp.config.tune {
         let (_, tuned) = search_timesteps(
             exp,
@@ -464,7 +462,6 @@ where
         Vec::new()
     };
     let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
-    let started = now_utc();
     let seeds = Seeds {
         simulation: problem.simulation.seed,
         audit: exp.config.audit.seed,
@@ -571,6 +568,16 @@ struct RowOutput {
 }
 
 /// Points a row's bar at a new stage: what it counts and how many there are.
+/// `<out_dir>/<experiment>`, created if missing.
+fn results_dir(out_dir: &std::path::Path, exp: &Experiment) -> Result<PathBuf, RunError> {
+    let dir = out_dir.join(&exp.name);
+    std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    Ok(dir)
+}
+
 /// A timestep search (`[tune]`, `tempo tune`) on `problem`: runs it, writes `tune.csv` and
 /// `tune.json` in `dir`, and returns it with the row of the best set found.
 fn search_timesteps<S, const N: usize, const M: usize>(
@@ -645,11 +652,7 @@ pub fn tune_experiment(
     ) -> Result<TuneOutcome, RunError> {
         let problem = Problem::<N, M>::new(exp, quick)?;
         let cost = cost_model::<N, M>(&exp.config.cost);
-        let dir = out_dir.join(&exp.name);
-        std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {
-            path: dir.clone(),
-            source,
-        })?;
+        let dir = results_dir(out_dir, exp)?;
         let (outcome, _) = search_timesteps(
             exp,
             system,

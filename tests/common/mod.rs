@@ -54,3 +54,50 @@ pub fn small_vehicle_maze() -> (Grid<3>, ActionSet<2>, ReachAvoid<3>) {
     };
     (grid, actions, spec)
 }
+
+/// The pendulum's state box of Table I: theta in [-pi, 2 pi], omega in [-10, 10].
+pub fn pendulum_box() -> tempo::geometry::Hyperbox<2> {
+    tempo::geometry::Hyperbox::new(
+        [-std::f64::consts::PI, -10.0],
+        [2.0 * std::f64::consts::PI, 10.0],
+    )
+    .unwrap()
+}
+
+/// The vehicle's state box of Table II: [-0.1, 10.1]^2 x [-pi - 0.4, pi + 0.4].
+pub fn vehicle_box() -> tempo::geometry::Hyperbox<3> {
+    tempo::geometry::Hyperbox::new(
+        [-0.1, -0.1, -std::f64::consts::PI - 0.4],
+        [10.1, 10.1, std::f64::consts::PI + 0.4],
+    )
+    .unwrap()
+}
+
+/// Table I's pendulum grid (cells of 0.1) and its five-timestep action set (9 inputs).
+pub fn pendulum_temporal() -> (tempo::grid::Grid<2>, tempo::abstraction::ActionSet<1>) {
+    use tempo::abstraction::{ActionSet, InputSpacing};
+    let grid = tempo::grid::Grid::new(pendulum_box(), [0.1, 0.1]).unwrap();
+    let inputs = tempo::geometry::Hyperbox::new([-6.0], [6.0]).unwrap();
+    let actions = ActionSet::grid(
+        &inputs,
+        &[InputSpacing::Step(1.5)],
+        vec![0.1, 0.15, 0.2, 0.25, 0.3],
+    )
+    .unwrap();
+    (grid, actions)
+}
+
+/// Table II's vehicle grid (cells of 0.2) with 16 inputs at four timesteps, the longest
+/// (1.9 s) the data-driven row's.
+pub fn vehicle_temporal() -> (tempo::grid::Grid<3>, tempo::abstraction::ActionSet<2>) {
+    use tempo::abstraction::{ActionSet, InputSpacing};
+    let grid = tempo::grid::Grid::new(vehicle_box(), [0.2, 0.2, 0.2]).unwrap();
+    let inputs = tempo::geometry::Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
+    let actions = ActionSet::grid(
+        &inputs,
+        &[InputSpacing::Count(4), InputSpacing::Count(4)],
+        vec![0.2, 0.5, 0.8, 1.9],
+    )
+    .unwrap();
+    (grid, actions)
+}
