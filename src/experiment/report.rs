@@ -173,16 +173,23 @@ fn twin<'a>(rows: &'a [RowResult], r: &RowResult) -> Option<&'a RowResult> {
 /// Rows under the local growth bound against the same row under the global one (same
 /// group, the same setting but for the bound): guarantee, transitions, feasibility.
 fn local_bound_findings(rows: &[RowResult]) -> String {
+    // A sweep axis over the bound leaves its value in the setting: compare the rest.
+    let others = |r: &RowResult| -> Vec<(String, String)> {
+        r.setting
+            .iter()
+            .filter(|(_, v)| *v != r.growth_bound)
+            .cloned()
+            .collect()
+    };
     let global_twin = |l: &RowResult| {
         rows.iter().find(|g| {
             g.growth_bound == "global"
-                && g.group == l.group
+                && g.method == l.method
                 && g.between_samples == l.between_samples
-                && g.setting
-                    .iter()
-                    .filter(|(k, _)| k != "bound")
-                    .eq(l.setting.iter().filter(|(k, _)| k != "bound"))
                 && g.timesteps == l.timesteps
+                && g.inputs == l.inputs
+                && g.stats.cells == l.stats.cells
+                && others(g) == others(l)
         })
     };
     let pairs: Vec<(&RowResult, &RowResult)> = rows
