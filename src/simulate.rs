@@ -22,6 +22,7 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// How one closed-loop run ended. Runs stop at the first failure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -193,22 +194,34 @@ impl MonteCarlo {
     }
 }
 
+/// What the runs of a batch share: the obstacles with a fast point query (the same answers
+/// as the specification's), and per action the exact flow at its fine times, prepared by
+/// the first run that takes the action (inner `None`: the flow has no closed form).
+struct Batch<S: ControlSystem<N, M>, const N: usize, const M: usize> {
+    safe: SafeSet<N>,
+    passes: Vec<OnceLock<Option<S::ExactPass>>>,
+}
+
 impl<S, const N: usize, const M: usize> ClosedLoop<'_, S, N, M>
 where
     S: ControlSystem<N, M>,
 {
-    /// The obstacles with a fast point query (the same answers as the specification's).
-    fn safe_set(&self) -> SafeSet<N> {
-        self.spec.safe_set(*self.grid.domain())
+    /// What every run of a batch shares, built once for the batch.
+    fn batch(&self) -> Batch<S, N, M> {
+        Batch {
+            safe: self.spec.safe_set(*self.grid.domain()),
+            passes: (0..self.actions.len()).map(|_| OnceLock::new()).collect(),
+        }
     }
 
     /// Runs the closed loop from `x0`; `record` keeps the trajectory.
     pub fn run(&self, x0: &State<N>, record: bool) -> Run {
-        self.run_in(x0, record, &self.safe_set())
+        self.run_in(x0, record, &self.batch())
     }
 
-    /// [`ClosedLoop::run`] with the safe set built once for a batch.
-    fn run_in(&self, x0: &State<N>, record: bool, safe: &SafeSet<N>) -> Run {
+    /// [`ClosedLoop::run`] with what a batch of runs shares.
+    fn run_in(&self, x0: &State<N>, record: bool, batch: &Batch<S, N, M>) -> Run {
+        let safe = &batch.safe;
         let bound = self
             .grid
             .cell_of(x0)
@@ -225,9 +238,6 @@ where
             steps_per_timestep: vec![0; self.actions.timesteps().len()],
         };
         let mut x = *x0;
-        // Per action, the exact flow at its fine times (`None` inside: no closed form).
-        let mut passes: Vec<Option<Option<S::ExactPass>>> =
-            (0..self.actions.len()).map(|_| None).collect();
         let mut fine: Vec<State<N>> = Vec::new();
         loop {
             let push_final = |run: &mut Run, x: &State<N>| {
@@ -286,8 +296,8 @@ where
             let avoid = self.options.between_samples == BetweenSamples::Avoid;
             let mut failed_between = false;
             // The true system: each fine state from the sampling instant by the exact flow
-            // where there is one (prepared once per action and run), else RK4 steps.
-            let pass = passes[action.index()].get_or_insert_with(|| {
+            // where there is one (prepared once per action and batch), else RK4 steps.
+            let pass = batch.passes[action.index()].get_or_init(|| {
                 let times: Vec<f64> = (1..=substeps)
                     .map(|k| if k == substeps { tau } else { h * f64::from(k) })
                     .collect();
@@ -435,13 +445,13 @@ where
         progress: Progress<'_>,
     ) -> MonteCarlo {
         let domain = self.domain(seed);
-        let safe = self.safe_set();
+        let batch = self.batch();
         let results: Vec<Run> = (0..runs)
             .into_par_iter()
             .filter_map(|k| {
                 let run = self
                     .start(starts, &domain, runs, k, seed)
-                    .map(|x0| self.run_in(&x0, false, &safe));
+                    .map(|x0| self.run_in(&x0, false, &batch));
                 progress(1);
                 run
             })
