@@ -170,14 +170,13 @@ impl Schedule {
     where
         S: ControlSystem<N, M>,
     {
-        if dense {
-            let times: Vec<f64> = self.exact_times().collect();
-            system.exact_pass(terms, &times)
+        let times: Vec<f64> = if dense {
+            self.exact_times().collect()
         } else {
             // The caller's order: the pass writes snapshot `k` to `out[k]`.
-            let times: Vec<f64> = (0..self.len()).map(|k| self.time_of(k)).collect();
-            system.exact_pass(terms, &times)
-        }
+            (0..self.len()).map(|k| self.time_of(k)).collect()
+        };
+        system.exact_pass(terms, &times)
     }
 
     /// [`Schedule::flow`] of the true system: by `pass` (from [`Schedule::exact_pass`] with

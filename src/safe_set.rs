@@ -69,10 +69,7 @@ impl<const N: usize> PointBins<N> {
                 if to < 0.0 || from > last + 1.0 {
                     continue 'obstacles; // beside the domain: no point of it is in a bin
                 }
-                *r = (
-                    from.floor().clamp(0.0, last) as usize,
-                    to.floor().clamp(0.0, last) as usize,
-                );
+                *r = (clamped_bin(from, last), clamped_bin(to, last));
             }
             for a in range[0].0..=range[0].1 {
                 for b in range[1].0..=range[1].1 {
@@ -183,6 +180,12 @@ impl<const N: usize> SafeSet<N> {
     }
 }
 
+/// The bin holding a position `k` bin widths from the domain's lower face, clamped to the
+/// bins `0 ..= last`: both indexes round a widened box outward this way.
+fn clamped_bin(k: f64, last: f64) -> usize {
+    crate::grid::floor(k).clamp(0.0, last) as usize
+}
+
 impl<const N: usize> BinTable<N> {
     fn new(domain: &Hyperbox<N>, obstacles: &[Hyperbox<N>]) -> Option<Self> {
         let mut dims = [0usize; N];
@@ -252,8 +255,8 @@ impl<const N: usize> BinTable<N> {
             let from = (b.lower[d] - domain.lower[d]) / self.width[j] - BIN_SLACK;
             let to = (b.upper[d] - domain.lower[d]) / self.width[j] + BIN_SLACK;
             let last = self.bins[j] as f64 - 1.0;
-            lo[j] = crate::grid::floor(from).clamp(0.0, last) as usize + 1;
-            hi[j] = crate::grid::floor(to).clamp(0.0, last) as usize + 1;
+            lo[j] = clamped_bin(from, last) + 1;
+            hi[j] = clamped_bin(to, last) + 1;
         }
         Some((lo, hi))
     }

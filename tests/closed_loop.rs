@@ -117,13 +117,8 @@ fn monte_carlo_does_not_depend_on_the_thread_count() {
     let p = Pendulum::new(9.81, 1.0);
     let effort = Effort { epsilon: 1e-9 };
     let closed = loop_of(&case, &p, &effort);
-    let with = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| closed.monte_carlo(Starts::Domain, 2_000, 9))
-    };
+    let with =
+        |threads| common::with_threads(threads, || closed.monte_carlo(Starts::Domain, 2_000, 9));
     assert_eq!(with(1), with(2));
 }
 

@@ -174,22 +174,18 @@ fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
         },
     );
     let solve = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let abs = GrowthBound::new(0.05)
-                    .build(&Vehicle, &grid, &actions, &|_| {})
-                    .unwrap();
-                let sol = worst_case_value(
-                    &abs,
-                    &spec,
-                    |_, a| actions.timestep(a),
-                    SynthesisOptions::default(),
-                );
-                (abs, sol)
-            })
+        common::with_threads(threads, || {
+            let abs = GrowthBound::new(0.05)
+                .build(&Vehicle, &grid, &actions, &|_| {})
+                .unwrap();
+            let sol = worst_case_value(
+                &abs,
+                &spec,
+                |_, a| actions.timestep(a),
+                SynthesisOptions::default(),
+            );
+            (abs, sol)
+        })
     };
     let (abs1, sol1) = solve(1);
     let (abs2, sol2) = solve(2);

@@ -127,15 +127,11 @@ fn sampled_rows_with_the_exact_flow_do_not_depend_on_the_thread_count() {
         max_substep: 0.1,
     };
     let build = |threads: usize, safe: Option<&SafeSet<3>>| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                builder
-                    .build_within(&Vehicle, &grid, &actions, safe, &|_| {})
-                    .unwrap()
-            })
+        common::with_threads(threads, || {
+            builder
+                .build_within(&Vehicle, &grid, &actions, safe, &|_| {})
+                .unwrap()
+        })
     };
     for safe in [None, Some(&safe)] {
         let (one, one_stats) = build(1, safe);

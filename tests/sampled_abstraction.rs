@@ -158,15 +158,11 @@ fn sampled_abstraction_does_not_depend_on_the_thread_count() {
         max_substep: 0.1,
     };
     let build = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                builder
-                    .build_with_stats(&v, &grid, &actions, &|_| {})
-                    .unwrap()
-            })
+        common::with_threads(threads, || {
+            builder
+                .build_with_stats(&v, &grid, &actions, &|_| {})
+                .unwrap()
+        })
     };
     let one = build(1);
     let two = build(2);

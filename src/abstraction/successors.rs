@@ -42,15 +42,6 @@ impl BlockShape {
         })
     }
 
-    pub fn dims(&self) -> usize {
-        self.dims
-    }
-
-    /// Cells along the slowest dimension (the last): the slabs a predecessor pass splits on.
-    pub fn slabs(&self) -> u32 {
-        self.counts[self.dims - 1]
-    }
-
     /// Cells in one slab (the id stride of the last dimension).
     pub fn slab_cells(&self) -> u32 {
         self.strides[self.dims - 1]

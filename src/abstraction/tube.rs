@@ -114,30 +114,17 @@ impl<const N: usize> Tube<N> {
             }
             segments.push(segment);
         }
-        let hull = segments.first().map(|&first| {
-            segments.iter().fold(first, |h, s| Hyperbox {
-                lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),
-                upper: std::array::from_fn(|i| h.upper[i].max(s.upper[i])),
-            })
-        });
+        let hull = hull(&segments);
         Self { segments, hull }
     }
 
     /// The smallest box holding the first `segments` segments (the tube over `[0, t_k]`,
     /// `k = segments`), or `None` when the tube has fewer segments or `segments` is 0.
     pub fn hull_of(&self, segments: usize) -> Option<Hyperbox<N>> {
-        if segments == 0 || segments > self.segments.len() {
+        if segments > self.segments.len() {
             return None;
         }
-        let first = self.segments[0];
-        Some(
-            self.segments[1..segments]
-                .iter()
-                .fold(first, |h, s| Hyperbox {
-                    lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),
-                    upper: std::array::from_fn(|i| h.upper[i].max(s.upper[i])),
-                }),
-        )
+        hull(&self.segments[..segments])
     }
 
     /// The number of leading segments whose boxes, shifted by `shift`, satisfy `safe`; the
@@ -163,6 +150,15 @@ impl<const N: usize> Tube<N> {
             .position(|s| !safe(&moved(s)))
             .unwrap_or(self.segments.len())
     }
+}
+
+/// The smallest box holding every box of `boxes`, `None` when there is none.
+fn hull<const N: usize>(boxes: &[Hyperbox<N>]) -> Option<Hyperbox<N>> {
+    let (&first, rest) = boxes.split_first()?;
+    Some(rest.iter().fold(first, |h, s| Hyperbox {
+        lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),
+        upper: std::array::from_fn(|i| h.upper[i].max(s.upper[i])),
+    }))
 }
 
 /// `B + [0, h] F(R) ⊆ R` for an inflated `R`, or `None` after [`A_PRIORI_ROUNDS`].

@@ -86,6 +86,8 @@ fn even_values(lo: f64, hi: f64, k: usize) -> Vec<f64> {
 
 /// The shared abstraction of one set size: every candidate on the `k`-grid.
 struct Pass<const M: usize> {
+    /// Inputs per dimension of every set of this size.
+    inputs_per_dim: usize,
     actions: ActionSet<M>,
     abstraction: Abstraction,
     /// Transitions per candidate timestep.
@@ -105,7 +107,8 @@ pub fn tune<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    let candidates = checked_candidates(settings)?;
+    check_settings(settings, M).map_err(|(_, e)| e)?;
+    let candidates = &settings.candidates;
     let grid = plan.grid();
     let spec = AbstractSpec::new(&grid, &plan.spec);
     let safe =
@@ -114,15 +117,16 @@ where
         bound: plan.growth_bound,
         ..GrowthBound::new(plan.max_substep)
     };
+    // Checked above: a single timestep has at least one input.
     let max_size = (1..=candidates.len())
         .take_while(|&s| inputs_per_dim(settings.budget, s, M) >= 1)
         .last()
-        .ok_or(TuneError::BudgetTooSmall(settings.budget))?;
+        .unwrap_or(1);
     let pass_for = |size: usize| -> Result<Pass<M>, TuneError> {
         let k = inputs_per_dim(settings.budget, size, M);
         let axes: [Vec<f64>; M] =
             std::array::from_fn(|d| even_values(input_box.lower[d], input_box.upper[d], k));
-        let actions = ActionSet::product(&axes, candidates.clone())?;
+        let actions = ActionSet::product(&axes, candidates.to_vec())?;
         let started = Instant::now();
         let abstraction = builder.build_within(system, &grid, &actions, safe.as_ref(), &|_| {})?;
         let build_s = started.elapsed().as_secs_f64();
@@ -133,6 +137,7 @@ where
             .map(|t| t.transitions)
             .collect();
         Ok(Pass {
+            inputs_per_dim: k,
             actions,
             abstraction,
             transitions,
@@ -162,7 +167,7 @@ where
         Evaluation {
             step,
             timesteps,
-            inputs_per_dim: inputs_per_dim(settings.budget, chosen.len(), M),
+            inputs_per_dim: pass.inputs_per_dim,
             actions: actions.inputs().len() * chosen.len(),
             transitions: chosen.iter().map(|&c| pass.transitions[c]).sum(),
             guarantee: solution.guarantee(&spec),
@@ -201,9 +206,6 @@ where
             }
         }
         Search::Exhaustive => {
-            if candidates.len() > 16 {
-                return Err(TuneError::TooManySubsets(candidates.len()));
-            }
             for size in 1..=max_size {
                 let pass = pass_for(size)?;
                 for mask in 1u32..(1 << candidates.len()) {
@@ -319,7 +321,7 @@ pub fn check_settings(
     Ok(())
 }
 
-fn checked_candidates(settings: &TuneSettings) -> Result<Vec<f64>, TuneError> {
+fn checked_candidates(settings: &TuneSettings) -> Result<(), TuneError> {
     if settings.candidates.is_empty() {
         return Err(TuneError::NoCandidates);
     }
@@ -333,7 +335,7 @@ fn checked_candidates(settings: &TuneSettings) -> Result<Vec<f64>, TuneError> {
         }
         seen.push(c);
     }
-    Ok(seen)
+    Ok(())
 }
 
 #[cfg(test)]

@@ -12,6 +12,16 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// `f` run in a thread pool of its own with `threads` threads (for the checks that results
+/// do not depend on the thread count).
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 /// Splits one CSV line, honouring quotes.
 pub fn split_csv(line: &str) -> Vec<String> {
     let mut out = vec![String::new()];
