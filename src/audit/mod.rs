@@ -2,6 +2,7 @@
 //! growth bounds, and sampled abstractions against growth-bound ones and fresh samples.
 
 mod growth;
+pub mod pac;
 pub mod sampled;
 
 pub use growth::{

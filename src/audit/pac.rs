@@ -1,0 +1,308 @@
+//! A probabilistic certificate for a controller synthesized on a sampled abstraction: an
+//! upper confidence bound on the probability that a run from the initial set leaves the
+//! abstraction's predictions before it reaches the target.
+//!
+//! Evidence: for every controller pair `(q, C(q))` the runs from `I` can visit (the cells
+//! reachable from `I` in the abstract closed loop), `m_q` fresh samples uniform in `q`, of
+//! which `k_q` miss (end outside the successors, or cross an obstacle under `avoid`).
+//!
+//! 1. Per pair, a one-sided Clopper-Pearson upper bound `p_q+` on the miss probability
+//!    `p_q`, at level `1 - delta / |R|` (Bonferroni over the `|R|` pairs), so that all of them
+//!    hold together with probability at least `1 - delta`.
+//! 2. As long as a run stays within the predictions it follows a path of the abstract closed
+//!    loop, on which values strictly decrease (so paths are finite and the graph acyclic).
+//!    The probability that it leaves at some step is at most the sum of the miss
+//!    probabilities of the cells it visits (union bound), hence at most the largest sum of
+//!    `p_q+` over any abstract path from `I`: a longest-path sum computed in value order.
+//!
+//! Assumption (README): at every step the state is uniform within its cell, the distribution
+//! the samples were drawn from. A run that has entered a cell through a particular face is
+//! not uniform in it; the bound then speaks of the sampling distribution, not of the run.
+
+use crate::abstraction::Abstraction;
+use crate::grid::CellId;
+use crate::spec::AbstractSpec;
+use crate::stats::clopper_pearson_upper;
+use crate::synthesis::Solution;
+
+/// Fresh samples and misses of one controller pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PairEvidence {
+    pub samples: u64,
+    pub misses: u64,
+}
+
+/// What the certificate says of a controller.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PacCertificate {
+    /// `1 - delta`: the probability that every per-pair bound holds.
+    pub confidence: f64,
+    /// The most steps a run from `I` takes in the abstract closed loop.
+    pub steps: u64,
+    /// Controller pairs reachable from `I` (the Bonferroni count).
+    pub pairs: u64,
+    /// Fresh samples and misses over those pairs.
+    pub samples: u64,
+    pub misses: u64,
+    /// Upper bound on the probability that a run from `I` leaves the predictions.
+    pub violation_upper: f64,
+}
+
+/// Why no certificate can be given.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum PacError {
+    #[error("the controller has no finite value on every initial cell")]
+    Infeasible,
+    #[error("confidence {0} is not in (0, 1)")]
+    BadConfidence(f64),
+    #[error("no evidence for the controller pair of cell {0}")]
+    MissingEvidence(u32),
+}
+
+/// The certificate of `solution`'s controller on `abs`, from `evidence[q]` of each cell `q`
+/// (`None` where no samples were drawn).
+pub fn certificate(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    solution: &Solution,
+    evidence: &[Option<PairEvidence>],
+    confidence: f64,
+) -> Result<PacCertificate, PacError> {
+    if !(confidence > 0.0 && confidence < 1.0) {
+        return Err(PacError::BadConfidence(confidence));
+    }
+    if solution.guarantee(spec).is_none() {
+        return Err(PacError::Infeasible);
+    }
+    let reach = reachable(abs, spec, solution);
+    let pairs = reach.len() as u64;
+    let per_pair = 1.0 - (1.0 - confidence) / pairs.max(1) as f64;
+    // Longest sums along paths, cells in increasing value: every successor of a cell comes
+    // first (values strictly decrease along the closed loop).
+    let mut order = reach.clone();
+    order.sort_by(|a, b| {
+        solution
+            .value(*a)
+            .total_cmp(&solution.value(*b))
+            .then(a.cmp(b))
+    });
+    let mut sum = vec![0.0f64; abs.num_cells()];
+    let mut steps = vec![0u64; abs.num_cells()];
+    let (mut samples, mut misses) = (0u64, 0u64);
+    for &q in &order {
+        let e = evidence[q.index()].ok_or(PacError::MissingEvidence(q.0))?;
+        samples += e.samples;
+        misses += e.misses;
+        let upper = clopper_pearson_upper(e.misses, e.samples, per_pair);
+        let action = solution
+            .action(q)
+            .expect("a reachable non-target cell has an action");
+        let (mut longest, mut most) = (0.0f64, 0u64);
+        for s in abs.successors(q, action).iter() {
+            if !spec.is_target(s) {
+                longest = longest.max(sum[s.index()]);
+                most = most.max(steps[s.index()]);
+            }
+        }
+        sum[q.index()] = upper + longest;
+        steps[q.index()] = 1 + most;
+    }
+    let from_initial = |v: &[f64]| {
+        spec.initial
+            .iter()
+            .filter(|c| !spec.is_target(**c))
+            .map(|c| v[c.index()])
+            .fold(0.0, f64::max)
+    };
+    let violation_upper = from_initial(&sum).min(1.0);
+    let steps_f: Vec<f64> = steps.iter().map(|&k| k as f64).collect();
+    Ok(PacCertificate {
+        confidence,
+        steps: from_initial(&steps_f) as u64,
+        pairs,
+        samples,
+        misses,
+        violation_upper,
+    })
+}
+
+/// The non-target cells a run from `I` can visit in the abstract closed loop.
+pub fn reachable(abs: &Abstraction, spec: &AbstractSpec, solution: &Solution) -> Vec<CellId> {
+    let mut seen = vec![false; abs.num_cells()];
+    let mut stack: Vec<CellId> = spec
+        .initial
+        .iter()
+        .copied()
+        .filter(|c| !spec.is_target(*c))
+        .collect();
+    for c in &stack {
+        seen[c.index()] = true;
+    }
+    let mut out = Vec::new();
+    while let Some(q) = stack.pop() {
+        out.push(q);
+        let Some(action) = solution.action(q) else {
+            continue;
+        };
+        for s in abs.successors(q, action).iter() {
+            if !spec.is_target(s) && !seen[s.index()] {
+                seen[s.index()] = true;
+                stack.push(s);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Fresh samples per pair that make the bound at most `target` when none of them misses:
+/// with `K` steps and `R` pairs, `K (1 - (delta / R)^(1/m)) <= target`.
+pub fn samples_for_target(steps: u64, pairs: u64, confidence: f64, target: f64) -> Option<u64> {
+    if !(target > 0.0 && target < 1.0) || steps == 0 {
+        return None;
+    }
+    let per_step = target / steps as f64;
+    if per_step >= 1.0 {
+        return Some(1);
+    }
+    let alpha = (1.0 - confidence) / pairs.max(1) as f64;
+    Some((alpha.ln() / (1.0 - per_step).ln()).ceil() as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::abstraction::ActionId;
+    use rand::rngs::Xoshiro256PlusPlus;
+    use rand::{RngExt, SeedableRng};
+
+    /// A chain 0 -> 1 -> ... -> n (the target) with one action per cell.
+    fn chain(n: u32) -> (Abstraction, AbstractSpec, Solution) {
+        let cells = n as usize + 1;
+        let counts = (0..cells).map(|q| u32::from(q < n as usize));
+        let succ = (1..=n).map(CellId).collect();
+        let abs = Abstraction::from_counts(cells, 1, vec![0], counts, succ);
+        let mut target = vec![false; cells];
+        target[n as usize] = true;
+        let spec = AbstractSpec {
+            initial: vec![CellId(0)],
+            target,
+            obstacle: vec![false; cells],
+        };
+        let solution = Solution {
+            value: (0..=n).map(|q| f64::from(n - q)).collect(),
+            controller: (0..=n).map(|q| (q < n).then_some(ActionId(0))).collect(),
+        };
+        (abs, spec, solution)
+    }
+
+    fn binomial(rng: &mut Xoshiro256PlusPlus, m: u64, p: f64) -> u64 {
+        (0..m).filter(|_| rng.random::<f64>() < p).count() as u64
+    }
+
+    #[test]
+    fn the_bound_covers_the_true_violation_probability_at_its_confidence() {
+        let n = 8u32;
+        let (abs, spec, solution) = chain(n);
+        let p: Vec<f64> = (0..n).map(|q| 0.002 * f64::from(q % 3 + 1)).collect();
+        let truth = 1.0 - p.iter().map(|pq| 1.0 - pq).product::<f64>();
+        let (m, confidence, seeds) = (400u64, 0.9, 500);
+        let (mut covered, mut naive_covered) = (0, 0);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        for _ in 0..seeds {
+            let mut evidence = vec![None; n as usize + 1];
+            let mut naive = 0.0;
+            for q in 0..n as usize {
+                let misses = binomial(&mut rng, m, p[q]);
+                naive += misses as f64 / m as f64;
+                evidence[q] = Some(PairEvidence { samples: m, misses });
+            }
+            let c = certificate(&abs, &spec, &solution, &evidence, confidence).unwrap();
+            assert_eq!((c.steps, c.pairs), (u64::from(n), u64::from(n)));
+            covered += usize::from(c.violation_upper >= truth);
+            naive_covered += usize::from(naive >= truth);
+        }
+        let share = covered as f64 / seeds as f64;
+        let naive_share = naive_covered as f64 / seeds as f64;
+        assert!(share >= confidence, "coverage {share} below {confidence}");
+        // Without the confidence correction (the observed miss shares) it fails.
+        assert!(
+            naive_share < confidence,
+            "uncorrected coverage {naive_share}"
+        );
+    }
+
+    #[test]
+    fn with_no_miss_the_bound_falls_as_samples_grow() {
+        let (abs, spec, solution) = chain(5);
+        let mut last = f64::INFINITY;
+        for m in [10u64, 30, 100, 300, 1000, 3000] {
+            let evidence: Vec<_> = (0..6)
+                .map(|q| {
+                    (q < 5).then_some(PairEvidence {
+                        samples: m,
+                        misses: 0,
+                    })
+                })
+                .collect();
+            let c = certificate(&abs, &spec, &solution, &evidence, 0.95).unwrap();
+            assert!(
+                c.violation_upper < last,
+                "{m}: {} after {last}",
+                c.violation_upper
+            );
+            last = c.violation_upper;
+        }
+        // The sample budget for a target is what the bound then meets.
+        let m = samples_for_target(5, 5, 0.95, 0.01).unwrap();
+        let evidence: Vec<_> = (0..6)
+            .map(|q| {
+                (q < 5).then_some(PairEvidence {
+                    samples: m,
+                    misses: 0,
+                })
+            })
+            .collect();
+        let at = |m: u64| {
+            let e: Vec<_> = evidence
+                .iter()
+                .map(|x| {
+                    x.map(|_| PairEvidence {
+                        samples: m,
+                        misses: 0,
+                    })
+                })
+                .collect();
+            certificate(&abs, &spec, &solution, &e, 0.95)
+                .unwrap()
+                .violation_upper
+        };
+        assert!(
+            at(m) <= 0.01 + 1e-12 && at(m - 1) > 0.01,
+            "{m}: {} {}",
+            at(m),
+            at(m - 1)
+        );
+    }
+
+    #[test]
+    fn an_infeasible_controller_or_a_bad_confidence_is_refused() {
+        let (abs, spec, mut solution) = chain(3);
+        let evidence = vec![
+            Some(PairEvidence {
+                samples: 10,
+                misses: 0
+            });
+            4
+        ];
+        assert_eq!(
+            certificate(&abs, &spec, &solution, &evidence, 1.0),
+            Err(PacError::BadConfidence(1.0))
+        );
+        solution.value[0] = f64::INFINITY;
+        assert_eq!(
+            certificate(&abs, &spec, &solution, &evidence, 0.95),
+            Err(PacError::Infeasible)
+        );
+    }
+}
