@@ -48,6 +48,8 @@ fn validation() -> ValidationOptions {
         random_pairs: 2_000,
         seed: 99,
         max_witnesses: 100,
+        pac_confidence: 0.95,
+        pac_target: 0.05,
     }
 }
 

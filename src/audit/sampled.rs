@@ -2,6 +2,7 @@
 //! held-out validation with fresh samples, concrete counterexamples, and whether its
 //! controller can be certified on the sound abstraction after all.
 
+use super::pac::{PacCertificate, PairEvidence, certificate, samples_for_target};
 use crate::abstraction::sampled::{first_unsafe, stream_seed, uniform_in};
 use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound, SampleStats, Sampled};
 use crate::geometry::Hyperbox;
@@ -27,6 +28,11 @@ pub struct ValidationOptions {
     pub seed: u64,
     /// At most this many counterexamples are kept (controller pairs first).
     pub max_witnesses: usize,
+    /// Confidence of the probabilistic certificate ([`super::pac`]).
+    pub pac_confidence: f64,
+    /// The violation bound a user asks for: the certificate says how many fresh samples per
+    /// controller pair would reach it with no miss.
+    pub pac_target: f64,
 }
 
 /// Where a counterexample was found.
@@ -105,6 +111,13 @@ pub struct SampledAudit {
     /// `max over initial cells` of the sampled controller's worst case on the growth-bound
     /// abstraction, when finite: a sound bound for the sampled controller.
     pub certified_guarantee: Option<f64>,
+    /// The probabilistic certificate of the controller (none when it is infeasible).
+    #[serde(default)]
+    pub pac: Option<PacCertificate>,
+    /// Fresh samples per controller pair that would bound the violation by the target with
+    /// no miss.
+    #[serde(default)]
+    pub pac_samples_needed: Option<u64>,
     /// Share of the controller's cells where that worst case is finite.
     pub certified_share: f64,
     /// All misses found, and the first `max_witnesses` of them, controller pairs first.
@@ -361,6 +374,19 @@ where
         .take(options.max_witnesses)
         .collect();
 
+    // The probabilistic certificate, from the fresh samples of the controller's own pairs.
+    let mut evidence = vec![None; grid.num_cells()];
+    for (&(cell, _), r) in controller_cells.iter().zip(&controller_results) {
+        evidence[cell.index()] = Some(PairEvidence {
+            samples: m,
+            misses: u64::from(r.misses),
+        });
+    }
+    let pac = certificate(sampled, spec, solution, &evidence, options.pac_confidence).ok();
+    let pac_samples_needed = pac
+        .as_ref()
+        .and_then(|c| samples_for_target(c.steps, c.pairs, c.confidence, options.pac_target));
+
     // Certification: the sampled controller's worst case on the sound abstraction.
     let certified = evaluate_controller(growth, spec, cost, &solution.controller);
     let certified_cells = controller_cells
@@ -398,6 +424,8 @@ where
         good_turing: stats.good_turing(),
         certified_guarantee,
         certified_share: ratio(certified_cells as u64, controller_cells.len() as u64),
+        pac,
+        pac_samples_needed,
         misses_found: validation_misses + controller_misses,
         witnesses,
     }

@@ -228,6 +228,21 @@ pub struct SamplingConfig {
     /// Counterexamples written per row.
     #[serde(default = "default_max_witnesses")]
     pub max_witnesses: usize,
+    /// Confidence of the probabilistic certificate of the controller.
+    #[serde(default = "default_pac_confidence")]
+    pub pac_confidence: f64,
+    /// The bound on the probability that a run from I leaves the predictions the report
+    /// asks the sample budget for.
+    #[serde(default = "default_pac_target")]
+    pub pac_target: f64,
+}
+
+fn default_pac_confidence() -> f64 {
+    0.95
+}
+
+fn default_pac_target() -> f64 {
+    0.05
 }
 
 fn default_validation_samples() -> u32 {

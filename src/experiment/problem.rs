@@ -518,7 +518,15 @@ fn sampled_method(
         // Independent of the build streams: a different seed through the same mixer.
         seed: s.validation_seed.unwrap_or(seed ^ 0x9e37_79b9_7f4a_7c15),
         max_witnesses: s.max_witnesses,
+        pac_confidence: s.pac_confidence,
+        pac_target: s.pac_target,
     };
+    if !(s.pac_confidence > 0.0 && s.pac_confidence < 1.0) {
+        return Err(exp.invalid("sampling.pac_confidence", "must be in (0, 1)"));
+    }
+    if !(s.pac_target > 0.0 && s.pac_target < 1.0) {
+        return Err(exp.invalid("sampling.pac_target", "must be in (0, 1)"));
+    }
     if quick {
         if let Some(cap) = c.quick.max_samples {
             samples = samples.min(cap.max(1));

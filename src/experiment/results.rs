@@ -101,6 +101,10 @@ pub const CSV_COLUMNS: &[&str] = &[
     "setting",
     "max_substep",
     "growth_bound",
+    "pac_confidence",
+    "pac_steps",
+    "pac_violation_upper",
+    "pac_samples_needed",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -262,6 +266,16 @@ impl RowResult {
         fields.push(self.setting_text());
         fields.push(format!("{}", self.max_substep));
         fields.push(self.growth_bound.clone());
+        let audit = self.sampled.as_ref().map(|s| &s.audit);
+        let pac = audit.and_then(|a| a.pac.as_ref());
+        fields.push(pac.map_or(String::new(), |c| format!("{}", c.confidence)));
+        fields.push(pac.map_or(String::new(), |c| c.steps.to_string()));
+        fields.push(pac.map_or(String::new(), |c| format!("{:.6e}", c.violation_upper)));
+        fields.push(
+            audit
+                .and_then(|a| a.pac_samples_needed)
+                .map_or(String::new(), |m| m.to_string()),
+        );
         fields
     }
 }
