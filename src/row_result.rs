@@ -73,7 +73,57 @@ pub fn groups_in_order<'a>(rows: impl IntoIterator<Item = &'a RowResult>) -> Vec
     names
 }
 
+/// The probabilistic certificate of a sampled row against its closed loop: each bound must
+/// not lie below the lower end of the 95% Clopper-Pearson interval of the failure share of
+/// the runs it speaks of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PacCheck {
+    /// The bound from I and the failure share's lower limit of the runs from I.
+    pub initial: Option<(f64, f64)>,
+    /// The mean bound over the domain and the lower limit of the runs over the domain.
+    pub domain: Option<(f64, f64)>,
+}
+
+impl PacCheck {
+    /// Starts whose bound lies below the observed failures (empty: the bound held).
+    pub fn violated(&self) -> Vec<&'static str> {
+        let below = |c: Option<(f64, f64)>| c.is_some_and(|(bound, lo)| bound < lo);
+        let mut out = Vec::new();
+        if below(self.initial) {
+            out.push("initial");
+        }
+        if below(self.domain) {
+            out.push("domain");
+        }
+        out
+    }
+
+    /// `holds`, or the starts where the bound lies below the observed failures.
+    pub fn text(&self) -> String {
+        let v = self.violated();
+        if v.is_empty() {
+            "holds".into()
+        } else {
+            format!("below failures: {}", v.join(", "))
+        }
+    }
+}
+
 impl RowResult {
+    /// The certificate against the closed loop, when the row has both.
+    pub fn pac_check(&self) -> Option<PacCheck> {
+        let audit = &self.sampled.as_ref()?.audit;
+        let failure_lo = |m: &MonteCarlo| 1.0 - m.success_interval.1;
+        let pair = |c: Option<&crate::audit::PacCertificate>, m: Option<&MonteCarlo>| {
+            Some((c?.violation_upper, failure_lo(m.filter(|m| m.runs > 0)?)))
+        };
+        let check = PacCheck {
+            initial: pair(audit.pac.as_ref(), self.mc.as_ref()),
+            domain: pair(audit.pac_domain.as_ref(), self.stress.as_ref()),
+        };
+        (check.initial.is_some() || check.domain.is_some()).then_some(check)
+    }
+
     /// The sweep setting as one cell of a table: `name = value; name = value`.
     pub fn setting_text(&self) -> String {
         self.setting

@@ -130,3 +130,28 @@ fn feasible_avoid_growth_bound_rows_never_fail_in_closed_loop() {
         );
     }
 }
+
+#[test]
+fn every_feasible_sampled_row_has_its_certificate_and_closed_loop_check() {
+    let rows = committed_rows();
+    let sampled: Vec<_> = rows
+        .iter()
+        .filter(|r| r["method"] == "sampled" && r["quick"] == "false" && !r["guarantee"].is_empty())
+        .collect();
+    assert!(sampled.len() >= 10, "the sweep of N is committed");
+    for r in sampled {
+        let label = format!("{} [{}]", r["experiment"], r["row"]);
+        let bound: f64 = r["pac_violation_upper"]
+            .parse()
+            .unwrap_or_else(|_| panic!("{label}"));
+        assert!((0.0..=1.0).contains(&bound), "{label}: bound {bound}");
+        assert!(
+            count(r, "pac_pairs") > 0 && count(r, "pac_steps") > 0,
+            "{label}"
+        );
+        assert!(
+            r["pac_check"] == "holds" || r["pac_check"].starts_with("below failures"),
+            "{label}: no closed-loop check"
+        );
+    }
+}

@@ -249,3 +249,23 @@ fn between_samples_defaults_to_avoid_and_a_row_may_override_it() {
     let problem = Problem::<2, 1>::new(&exp, false).unwrap();
     assert_eq!(problem.rows[0].between_samples, BetweenSamples::Ignore);
 }
+
+#[test]
+fn certificate_settings_out_of_range_are_refused_with_the_key() {
+    let sampled = |setting: &str| {
+        format!(
+            "[method]\nkind = \"sampled\"\n[sampling]\nsamples = 5\nseed = 1\n{setting}\n[[rows]]"
+        )
+    };
+    for (setting, key) in [
+        ("pac_confidence = 1.0", "sampling.pac_confidence"),
+        ("pac_confidence = 0.0", "sampling.pac_confidence"),
+        ("pac_target = 0.0", "sampling.pac_target"),
+        ("pac_target = 1.5", "sampling.pac_target"),
+    ] {
+        let message = error_for("[[rows]]", &sampled(setting));
+        assert_names(&message, &[key, "(0, 1)"]);
+    }
+    let message = error_for("[[rows]]", &sampled("pac_samples = -3"));
+    assert_names(&message, &["pac_samples"]);
+}

@@ -3,7 +3,7 @@
 //! bar per timestep, a point per row, the legend entries.
 
 use tempo::abstraction::{AbstractionStats, TimestepStats};
-use tempo::audit::SampledAudit;
+use tempo::audit::{PacCertificate, SampledAudit};
 use tempo::experiment::config::{FigureConfig, FigureKind};
 use tempo::experiment::results::{RowResult, SampledSummary};
 use tempo::figures::{
@@ -336,6 +336,14 @@ fn the_sweep_plots_claims_misses_and_failures_against_n_for_each_seed() {
                 validated_pairs: 1000,
                 validated_pairs_missed: 500 / (k as u64 + 1),
                 miss_share_interval: (0.1, 0.6),
+                pac: Some(PacCertificate {
+                    confidence: 0.95,
+                    steps: 20,
+                    pairs: 100,
+                    samples: 100_000,
+                    misses: 10,
+                    violation_upper: 0.5 / (k as f64 + 1.0),
+                }),
                 ..SampledAudit::default()
             };
             r.method = "sampled".into();
@@ -356,16 +364,22 @@ fn the_sweep_plots_claims_misses_and_failures_against_n_for_each_seed() {
         }
     }
     let svg = render(&inputs(&results), &figure(FigureKind::Sweep, None)).unwrap();
-    // Seed 1 has dots (claims, misses, failures: 3 points each), seed 2 crosses.
-    assert_eq!(count(&svg, "circle"), 9);
-    // One band per quantity with an interval (misses, failures) for seed 1.
-    assert_eq!(count(&svg, "polygon"), 2);
+    // Seed 1 has dots (claims, misses, failures from the domain and from I, the bound from
+    // I: 3 points each), seed 2 crosses; no row has a bound over the domain.
+    assert_eq!(count(&svg, "circle"), 15);
+    // One band per quantity with an interval (misses, both failures) for seed 1.
+    assert_eq!(count(&svg, "polygon"), 3);
     let t = texts(&svg);
     assert!(
         t.iter().any(|s| s.contains("certified bound: none")),
         "{t:?}"
     );
     assert!(t.iter().any(|s| s == "samples per (cell, input) N"));
+    assert!(
+        t.iter()
+            .any(|s| s.contains("probabilistic bound on leaving")),
+        "{t:?}"
+    );
 }
 
 #[test]

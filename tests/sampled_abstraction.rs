@@ -49,6 +49,7 @@ fn validation() -> ValidationOptions {
         seed: 99,
         max_witnesses: 100,
         pac_confidence: 0.95,
+        pac_samples: 1000,
         pac_target: 0.05,
     }
 }

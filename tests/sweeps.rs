@@ -491,7 +491,7 @@ fn the_sample_sweep_written_as_a_sweep_gives_the_rows_written_out() {
     );
     let table = |csv: &str| -> Vec<Vec<String>> { csv.lines().map(split_csv).collect() };
     let (written, swept) = (table(&written), table(&swept));
-    assert_eq!(written.len(), 18, "17 rows and the header");
+    assert_eq!(written.len(), 20, "19 rows and the header");
     assert_eq!(written[0], swept[0], "same columns");
     let header = &written[0];
     let column = |name: &str| header.iter().position(|h| h == name).unwrap();
@@ -508,5 +508,6 @@ fn the_sample_sweep_written_as_a_sweep_gives_the_rows_written_out() {
     }
     assert_eq!(swept[1][setting], "samples = 1; seed = 1");
     assert_eq!(swept[16][setting], "samples = 200; seed = 2");
-    assert_eq!(swept[17][setting], "", "the N = 500 row is written out");
+    assert_eq!(swept[17][setting], "samples = 500");
+    assert_eq!(swept[19][setting], "samples = 2000");
 }

@@ -8,4 +8,5 @@ pub mod sampled;
 pub use growth::{
     EscapeReport, JacobianViolation, growth_bound_escapes, jacobian_violation, sample_box,
 };
+pub use pac::{PacCertificate, PairEvidence, StartCells, violation_along_paths};
 pub use sampled::{SampledAudit, ValidationOptions, Witness, WitnessSource, audit_sampled};

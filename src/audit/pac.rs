@@ -1,19 +1,23 @@
 //! A probabilistic certificate for a controller synthesized on a sampled abstraction: an
-//! upper confidence bound on the probability that a run from the initial set leaves the
-//! abstraction's predictions before it reaches the target.
+//! upper confidence bound on the probability that a run leaves the abstraction's
+//! predictions before it reaches the target.
 //!
-//! Evidence: for every controller pair `(q, C(q))` the runs from `I` can visit (the cells
-//! reachable from `I` in the abstract closed loop), `m_q` fresh samples uniform in `q`, of
-//! which `k_q` miss (end outside the successors, or cross an obstacle under `avoid`).
+//! Evidence: for every controller pair `(q, C(q))` the runs from the start cells can visit
+//! (the cells reachable from them in the abstract closed loop), `m_q` fresh samples uniform
+//! in `q`, of which `k_q` miss (end outside the successors, or cross an obstacle under
+//! `avoid`). The sample counts are fixed before any sample is drawn.
 //!
 //! 1. Per pair, a one-sided Clopper-Pearson upper bound `p_q+` on the miss probability
 //!    `p_q`, at level `1 - delta / |R|` (Bonferroni over the `|R|` pairs), so that all of them
 //!    hold together with probability at least `1 - delta`.
 //! 2. As long as a run stays within the predictions it follows a path of the abstract closed
 //!    loop, on which values strictly decrease (so paths are finite and the graph acyclic).
-//!    The probability that it leaves at some step is at most the sum of the miss
-//!    probabilities of the cells it visits (union bound), hence at most the largest sum of
-//!    `p_q+` over any abstract path from `I`: a longest-path sum computed in value order.
+//!    The probability that it leaves at some step is at most the sum over its steps of the
+//!    probability of a miss at that step (union bound), hence at most the largest sum of
+//!    `p_q+` along any abstract path from the start cells: a longest-path sum computed in
+//!    value order. The union bound needs no independence between the steps; a product form
+//!    `1 - prod (1 - p_q)` would, and a run's steps are not independent (see the
+//!    one-dimensional drift of `tests/pac_certificate.rs`, where it falls below the truth).
 //!
 //! Assumption (README): at every step the state is uniform within its cell, the distribution
 //! the samples were drawn from. A run that has entered a cell through a particular face is
@@ -26,10 +30,37 @@ use crate::stats::clopper_pearson_upper;
 use crate::synthesis::Solution;
 
 /// Fresh samples and misses of one controller pair.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct PairEvidence {
     pub samples: u64,
     pub misses: u64,
+}
+
+impl std::ops::Add for PairEvidence {
+    type Output = PairEvidence;
+    fn add(self, other: PairEvidence) -> PairEvidence {
+        PairEvidence {
+            samples: self.samples + other.samples,
+            misses: self.misses + other.misses,
+        }
+    }
+}
+
+/// Where the runs a certificate speaks of start.
+#[derive(Clone, Copy, Debug)]
+pub enum StartCells<'a> {
+    /// Anywhere in these cells: the bound is the largest over them.
+    Worst(&'a [CellId]),
+    /// In a uniformly drawn one of these cells: the bound is the mean over them.
+    Uniform(&'a [CellId]),
+}
+
+impl<'a> StartCells<'a> {
+    fn cells(self) -> &'a [CellId] {
+        match self {
+            StartCells::Worst(c) | StartCells::Uniform(c) => c,
+        }
+    }
 }
 
 /// What the certificate says of a controller.
@@ -37,21 +68,22 @@ pub struct PairEvidence {
 pub struct PacCertificate {
     /// `1 - delta`: the probability that every per-pair bound holds.
     pub confidence: f64,
-    /// The most steps a run from `I` takes in the abstract closed loop.
+    /// The most steps a run from the start cells takes in the abstract closed loop.
     pub steps: u64,
-    /// Controller pairs reachable from `I` (the Bonferroni count).
+    /// Controller pairs reachable from the start cells (the Bonferroni count).
     pub pairs: u64,
     /// Fresh samples and misses over those pairs.
     pub samples: u64,
     pub misses: u64,
-    /// Upper bound on the probability that a run from `I` leaves the predictions.
+    /// Upper bound on the probability that a run from the start cells leaves the
+    /// predictions.
     pub violation_upper: f64,
 }
 
 /// Why no certificate can be given.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum PacError {
-    #[error("the controller has no finite value on every initial cell")]
+    #[error("the controller has no finite value on every start cell")]
     Infeasible,
     #[error("confidence {0} is not in (0, 1)")]
     BadConfidence(f64),
@@ -59,66 +91,43 @@ pub enum PacError {
     MissingEvidence(u32),
 }
 
-/// The certificate of `solution`'s controller on `abs`, from `evidence[q]` of each cell `q`
-/// (`None` where no samples were drawn).
+/// The certificate of `solution`'s controller on `abs` for runs from `starts`, from
+/// `evidence[q]` of each cell `q` (`None` where no samples were drawn).
 pub fn certificate(
     abs: &Abstraction,
     spec: &AbstractSpec,
     solution: &Solution,
     evidence: &[Option<PairEvidence>],
     confidence: f64,
+    starts: StartCells<'_>,
 ) -> Result<PacCertificate, PacError> {
     if !(confidence > 0.0 && confidence < 1.0) {
         return Err(PacError::BadConfidence(confidence));
     }
-    if solution.guarantee(spec).is_none() {
+    if starts.cells().is_empty()
+        || starts
+            .cells()
+            .iter()
+            .any(|&c| !solution.value(c).is_finite())
+    {
         return Err(PacError::Infeasible);
     }
-    let reach = reachable(abs, spec, solution);
+    let reach = reachable(abs, spec, solution, starts.cells());
     let pairs = reach.len() as u64;
     let per_pair = 1.0 - (1.0 - confidence) / pairs.max(1) as f64;
-    // Longest sums along paths, cells in increasing value: every successor of a cell comes
-    // first (values strictly decrease along the closed loop).
-    let mut order = reach.clone();
-    order.sort_by(|a, b| {
-        solution
-            .value(*a)
-            .total_cmp(&solution.value(*b))
-            .then(a.cmp(b))
-    });
-    let mut sum = vec![0.0f64; abs.num_cells()];
-    let mut steps = vec![0u64; abs.num_cells()];
     let (mut samples, mut misses) = (0u64, 0u64);
-    for &q in &order {
+    let mut upper = vec![0.0f64; abs.num_cells()];
+    for &q in &reach {
         let e = evidence[q.index()].ok_or(PacError::MissingEvidence(q.0))?;
         samples += e.samples;
         misses += e.misses;
-        let upper = clopper_pearson_upper(e.misses, e.samples, per_pair);
-        let action = solution
-            .action(q)
-            .expect("a reachable non-target cell has an action");
-        let (mut longest, mut most) = (0.0f64, 0u64);
-        for s in abs.successors(q, action).iter() {
-            if !spec.is_target(s) {
-                longest = longest.max(sum[s.index()]);
-                most = most.max(steps[s.index()]);
-            }
-        }
-        sum[q.index()] = upper + longest;
-        steps[q.index()] = 1 + most;
+        upper[q.index()] = clopper_pearson_upper(e.misses, e.samples, per_pair);
     }
-    let from_initial = |v: &[f64]| {
-        spec.initial
-            .iter()
-            .filter(|c| !spec.is_target(**c))
-            .map(|c| v[c.index()])
-            .fold(0.0, f64::max)
-    };
-    let violation_upper = from_initial(&sum).min(1.0);
-    let steps_f: Vec<f64> = steps.iter().map(|&k| k as f64).collect();
+    let (violation_upper, steps) =
+        violation_along_paths(abs, spec, solution, starts, reach, |q| upper[q.index()]);
     Ok(PacCertificate {
         confidence,
-        steps: from_initial(&steps_f) as u64,
+        steps,
         pairs,
         samples,
         misses,
@@ -126,11 +135,64 @@ pub fn certificate(
     })
 }
 
-/// The non-target cells a run from `I` can visit in the abstract closed loop.
-pub fn reachable(abs: &Abstraction, spec: &AbstractSpec, solution: &Solution) -> Vec<CellId> {
+/// The union bound on leaving the predictions along the worst abstract path from `starts`
+/// when the controller pair of each cell `q` misses with probability `miss(q)` (capped at
+/// 1), and the most steps of such a path. `reach` is [`reachable`] from `starts`.
+pub fn violation_along_paths(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    solution: &Solution,
+    starts: StartCells<'_>,
+    reach: Vec<CellId>,
+    miss: impl Fn(CellId) -> f64,
+) -> (f64, u64) {
+    // Cells in increasing value: every successor of a cell comes first (values strictly
+    // decrease along the closed loop).
+    let mut order = reach;
+    order.sort_by(|a, b| {
+        solution
+            .value(*a)
+            .total_cmp(&solution.value(*b))
+            .then(a.cmp(b))
+    });
+    let mut leave = vec![0.0f64; abs.num_cells()];
+    let mut steps = vec![0u64; abs.num_cells()];
+    for &q in &order {
+        let action = solution
+            .action(q)
+            .expect("a reachable non-target cell has an action");
+        let (mut later, mut most) = (0.0f64, 0u64);
+        for s in abs.successors(q, action).iter() {
+            if !spec.is_target(s) {
+                later = later.max(leave[s.index()]);
+                most = most.max(steps[s.index()]);
+            }
+        }
+        leave[q.index()] = (miss(q) + later).min(1.0);
+        steps[q.index()] = 1 + most;
+    }
+    let open = || starts.cells().iter().filter(|c| !spec.is_target(**c));
+    let violation = match starts {
+        StartCells::Worst(_) => open().map(|c| leave[c.index()]).fold(0.0, f64::max),
+        StartCells::Uniform(cells) => {
+            open().map(|c| leave[c.index()]).sum::<f64>() / cells.len() as f64
+        }
+    };
+    (
+        violation,
+        open().map(|c| steps[c.index()]).max().unwrap_or(0),
+    )
+}
+
+/// The non-target cells a run from `starts` can visit in the abstract closed loop.
+pub fn reachable(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    solution: &Solution,
+    starts: &[CellId],
+) -> Vec<CellId> {
     let mut seen = vec![false; abs.num_cells()];
-    let mut stack: Vec<CellId> = spec
-        .initial
+    let mut stack: Vec<CellId> = starts
         .iter()
         .copied()
         .filter(|c| !spec.is_target(*c))
@@ -162,11 +224,8 @@ pub fn samples_for_target(steps: u64, pairs: u64, confidence: f64, target: f64) 
         return None;
     }
     let per_step = target / steps as f64;
-    if per_step >= 1.0 {
-        return Some(1);
-    }
     let alpha = (1.0 - confidence) / pairs.max(1) as f64;
-    Some((alpha.ln() / (1.0 - per_step).ln()).ceil() as u64)
+    Some(((alpha.ln() / (1.0 - per_step).ln()).ceil() as u64).max(1))
 }
 
 #[cfg(test)]
@@ -217,7 +276,15 @@ mod tests {
                 naive += misses as f64 / m as f64;
                 evidence[q] = Some(PairEvidence { samples: m, misses });
             }
-            let c = certificate(&abs, &spec, &solution, &evidence, confidence).unwrap();
+            let c = certificate(
+                &abs,
+                &spec,
+                &solution,
+                &evidence,
+                confidence,
+                StartCells::Worst(&spec.initial),
+            )
+            .unwrap();
             assert_eq!((c.steps, c.pairs), (u64::from(n), u64::from(n)));
             covered += usize::from(c.violation_upper >= truth);
             naive_covered += usize::from(naive >= truth);
@@ -245,7 +312,15 @@ mod tests {
                     })
                 })
                 .collect();
-            let c = certificate(&abs, &spec, &solution, &evidence, 0.95).unwrap();
+            let c = certificate(
+                &abs,
+                &spec,
+                &solution,
+                &evidence,
+                0.95,
+                StartCells::Worst(&spec.initial),
+            )
+            .unwrap();
             assert!(
                 c.violation_upper < last,
                 "{m}: {} after {last}",
@@ -273,9 +348,16 @@ mod tests {
                     })
                 })
                 .collect();
-            certificate(&abs, &spec, &solution, &e, 0.95)
-                .unwrap()
-                .violation_upper
+            certificate(
+                &abs,
+                &spec,
+                &solution,
+                &e,
+                0.95,
+                StartCells::Worst(&spec.initial),
+            )
+            .unwrap()
+            .violation_upper
         };
         assert!(
             at(m) <= 0.01 + 1e-12 && at(m - 1) > 0.01,
@@ -296,12 +378,26 @@ mod tests {
             4
         ];
         assert_eq!(
-            certificate(&abs, &spec, &solution, &evidence, 1.0),
+            certificate(
+                &abs,
+                &spec,
+                &solution,
+                &evidence,
+                1.0,
+                StartCells::Worst(&spec.initial)
+            ),
             Err(PacError::BadConfidence(1.0))
         );
         solution.value[0] = f64::INFINITY;
         assert_eq!(
-            certificate(&abs, &spec, &solution, &evidence, 0.95),
+            certificate(
+                &abs,
+                &spec,
+                &solution,
+                &evidence,
+                0.95,
+                StartCells::Worst(&spec.initial)
+            ),
             Err(PacError::Infeasible)
         );
     }

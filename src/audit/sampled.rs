@@ -2,7 +2,9 @@
 //! held-out validation with fresh samples, concrete counterexamples, and whether its
 //! controller can be certified on the sound abstraction after all.
 
-use super::pac::{PacCertificate, PairEvidence, certificate, samples_for_target};
+use super::pac::{
+    PacCertificate, PairEvidence, StartCells, certificate, reachable, samples_for_target,
+};
 use crate::abstraction::sampled::{first_unsafe, stream_seed, uniform_in};
 use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound, SampleStats, Sampled};
 use crate::geometry::Hyperbox;
@@ -30,6 +32,9 @@ pub struct ValidationOptions {
     pub max_witnesses: usize,
     /// Confidence of the probabilistic certificate ([`super::pac`]).
     pub pac_confidence: f64,
+    /// Fresh samples per controller pair reachable from the initial set, drawn for the
+    /// certificate on top of the `samples` of every controller pair.
+    pub pac_samples: u32,
     /// The violation bound a user asks for: the certificate says how many fresh samples per
     /// controller pair would reach it with no miss.
     pub pac_target: f64,
@@ -111,13 +116,20 @@ pub struct SampledAudit {
     /// `max over initial cells` of the sampled controller's worst case on the growth-bound
     /// abstraction, when finite: a sound bound for the sampled controller.
     pub certified_guarantee: Option<f64>,
-    /// The probabilistic certificate of the controller (none when it is infeasible).
+    /// The probabilistic certificate of the controller for runs from the initial set (none
+    /// when it is infeasible).
     #[serde(default)]
     pub pac: Option<PacCertificate>,
+    /// The certificate for runs from a uniformly drawn cell of the controller's domain.
+    #[serde(default)]
+    pub pac_domain: Option<PacCertificate>,
     /// Fresh samples per controller pair that would bound the violation by the target with
     /// no miss.
     #[serde(default)]
     pub pac_samples_needed: Option<u64>,
+    /// The violation bound `pac_samples_needed` is for.
+    #[serde(default = "default_pac_target")]
+    pub pac_target: f64,
     /// Share of the controller's cells where that worst case is finite.
     pub certified_share: f64,
     /// All misses found, and the first `max_witnesses` of them, controller pairs first.
@@ -136,6 +148,18 @@ impl SampledAudit {
 
     pub fn controller_miss_share(&self) -> f64 {
         ratio(self.controller_pairs_missed, self.controller_pairs)
+    }
+}
+
+fn default_pac_target() -> f64 {
+    0.05
+}
+
+/// The evidence of `samples` fresh samples of one pair.
+fn evidence_of(samples: u32, r: &PairValidation) -> PairEvidence {
+    PairEvidence {
+        samples: u64::from(samples),
+        misses: u64::from(r.misses),
     }
 }
 
@@ -315,7 +339,7 @@ where
     let controller_cells: Vec<(CellId, ActionId)> = (0..grid.num_cells() as u32)
         .filter_map(|c| solution.action(CellId(c)).map(|a| (CellId(c), a)))
         .collect();
-    let validate = |cell, action, on_controller, stream| {
+    let validate_with = |cell, action, on_controller, stream, samples, keep| {
         validate_pair(
             system,
             grid,
@@ -325,15 +349,47 @@ where
             cell,
             action,
             on_controller,
-            options.samples,
+            samples,
             stream,
-            options.max_witnesses,
+            keep,
             safe,
+        )
+    };
+    let validate = |cell, action, on_controller, stream| {
+        validate_with(
+            cell,
+            action,
+            on_controller,
+            stream,
+            options.samples,
+            options.max_witnesses,
         )
     };
     let controller_results: Vec<PairValidation> = controller_cells
         .par_iter()
         .map(|&(cell, action)| validate(cell, action, true, pair_stream(cell, action)))
+        .collect();
+
+    // The certificate's own samples, on the pairs a run from I can visit, from a stream of
+    // their own (so that they are independent of the validation's).
+    let pac_base = stream_seed(
+        mix_seed(options.seed ^ 0x9ac0),
+        CellId(u32::MAX),
+        usize::MAX,
+    );
+    let from_initial = if solution.guarantee(spec).is_some() {
+        reachable(sampled, spec, solution, &spec.initial)
+    } else {
+        Vec::new()
+    };
+    let pac_results: Vec<(CellId, PairEvidence)> = from_initial
+        .par_iter()
+        .filter_map(|&cell| {
+            let action = solution.action(cell)?;
+            let stream = stream_seed(pac_base, cell, action.index());
+            let r = validate_with(cell, action, true, stream, options.pac_samples, 0);
+            Some((cell, evidence_of(options.pac_samples, &r)))
+        })
         .collect();
 
     // Held-out validation on random available pairs, drawn with replacement.
@@ -374,15 +430,28 @@ where
         .take(options.max_witnesses)
         .collect();
 
-    // The probabilistic certificate, from the fresh samples of the controller's own pairs.
+    // The probabilistic certificates, from every fresh sample of the controller's own pairs.
     let mut evidence = vec![None; grid.num_cells()];
     for (&(cell, _), r) in controller_cells.iter().zip(&controller_results) {
-        evidence[cell.index()] = Some(PairEvidence {
-            samples: m,
-            misses: u64::from(r.misses),
-        });
+        evidence[cell.index()] = Some(evidence_of(options.samples, r));
     }
-    let pac = certificate(sampled, spec, solution, &evidence, options.pac_confidence).ok();
+    for &(cell, e) in &pac_results {
+        evidence[cell.index()] = evidence[cell.index()].map(|v| v + e);
+    }
+    let certify = |starts| {
+        certificate(
+            sampled,
+            spec,
+            solution,
+            &evidence,
+            options.pac_confidence,
+            starts,
+        )
+        .ok()
+    };
+    let pac = certify(StartCells::Worst(&spec.initial));
+    let domain: Vec<CellId> = controller_cells.iter().map(|&(c, _)| c).collect();
+    let pac_domain = certify(StartCells::Uniform(&domain));
     let pac_samples_needed = pac
         .as_ref()
         .and_then(|c| samples_for_target(c.steps, c.pairs, c.confidence, options.pac_target));
@@ -425,7 +494,9 @@ where
         certified_guarantee,
         certified_share: ratio(certified_cells as u64, controller_cells.len() as u64),
         pac,
+        pac_domain,
         pac_samples_needed,
+        pac_target: options.pac_target,
         misses_found: validation_misses + controller_misses,
         witnesses,
     }

@@ -235,6 +235,14 @@ pub struct SamplingConfig {
     /// asks the sample budget for.
     #[serde(default = "default_pac_target")]
     pub pac_target: f64,
+    /// Fresh samples per controller pair reachable from I drawn for the certificate, on top
+    /// of `validation_samples`.
+    #[serde(default = "default_pac_samples")]
+    pub pac_samples: u32,
+}
+
+fn default_pac_samples() -> u32 {
+    10_000
 }
 
 fn default_pac_confidence() -> f64 {
@@ -344,6 +352,8 @@ pub struct QuickConfig {
     /// Caps the validation of sampled rows.
     pub validation_samples: Option<u32>,
     pub validation_pairs: Option<u32>,
+    /// Caps the certificate's fresh samples per pair.
+    pub pac_samples: Option<u32>,
     /// Monte Carlo runs (from the initial set and over the domain).
     pub runs: Option<u64>,
 }

@@ -5,6 +5,7 @@ pub mod controller_file;
 pub mod key_path;
 pub mod load;
 pub mod model;
+mod pac_report;
 pub mod problem;
 pub mod provenance;
 pub mod report;

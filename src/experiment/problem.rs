@@ -519,6 +519,7 @@ fn sampled_method(
         seed: s.validation_seed.unwrap_or(seed ^ 0x9e37_79b9_7f4a_7c15),
         max_witnesses: s.max_witnesses,
         pac_confidence: s.pac_confidence,
+        pac_samples: s.pac_samples,
         pac_target: s.pac_target,
     };
     if !(s.pac_confidence > 0.0 && s.pac_confidence < 1.0) {
@@ -536,6 +537,9 @@ fn sampled_method(
         }
         if let Some(p) = c.quick.validation_pairs {
             validation.random_pairs = p;
+        }
+        if let Some(m) = c.quick.pac_samples {
+            validation.pac_samples = validation.pac_samples.min(m);
         }
     }
     if validation.samples == 0 {

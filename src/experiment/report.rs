@@ -3,6 +3,7 @@
 //! experiment file's own `notes` for what the numbers cannot say by themselves.
 
 use super::config::PaperValue;
+use super::pac_report::{certificate_findings, certificate_table};
 use super::results::{RowResult, render_guarantee};
 use super::sensitivity::{Best, Pairing, Sensitivity, Verdict, summarize};
 use super::tune::tune_table;
@@ -33,7 +34,7 @@ fn paper(r: &RowResult) -> String {
         .unwrap_or_else(|| "-".into())
 }
 
-fn md_row(cells: &[String]) -> String {
+pub(super) fn md_row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
@@ -796,6 +797,12 @@ pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std
             out += "Audit of the sampled rows:\n\n";
             out += &t;
             out.push('\n');
+        }
+        if let Some(t) = certificate_table(&s.rows) {
+            out += "Probabilistic certificate of the sampled controllers against their closed \
+                    loop:\n\n";
+            out += &t;
+            let _ = writeln!(out, "\n{}\n", certificate_findings(&s.rows));
         }
         if s.sensitivity.is_none() {
             let _ = writeln!(

@@ -105,6 +105,11 @@ pub const CSV_COLUMNS: &[&str] = &[
     "pac_steps",
     "pac_violation_upper",
     "pac_samples_needed",
+    "pac_pairs",
+    "pac_samples",
+    "pac_misses",
+    "pac_domain_violation_upper",
+    "pac_check",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -276,6 +281,15 @@ impl RowResult {
                 .and_then(|a| a.pac_samples_needed)
                 .map_or(String::new(), |m| m.to_string()),
         );
+        fields.push(pac.map_or(String::new(), |c| c.pairs.to_string()));
+        fields.push(pac.map_or(String::new(), |c| c.samples.to_string()));
+        fields.push(pac.map_or(String::new(), |c| c.misses.to_string()));
+        fields.push(
+            audit
+                .and_then(|a| a.pac_domain.as_ref())
+                .map_or(String::new(), |c| format!("{:.6e}", c.violation_upper)),
+        );
+        fields.push(self.pac_check().map_or(String::new(), |c| c.text()));
         fields
     }
 }

@@ -1,10 +1,13 @@
 //! The sweep of the sample count `N`: what a sampled abstraction claims, what can be
 //! certified of its controller, how often fresh samples find a missed successor, and how
-//! often the closed loop fails, each against `N` on a log axis with its 95% interval.
+//! often the closed loop fails, each against `N` on a log axis with its 95% interval, and
+//! the probabilistic certificate's bound on leaving the predictions beside the failures.
 
 use super::panel::{Marker, Panel, Reference, Series, two_panels, upper_range};
 use super::style::{Mark, series_colour};
 use super::{FigureError, FigureInput, FigureRow};
+use crate::row_result::RowResult;
+use crate::simulate::MonteCarlo;
 use plotters::prelude::*;
 
 const CLAIMED: usize = 0;
@@ -12,6 +15,45 @@ const CERTIFIED: usize = 2;
 const REFERENCE: usize = 5;
 const MISSES: usize = 1;
 const FAILURES: usize = 3;
+const BOUND_INITIAL: usize = 4;
+const FAILURES_INITIAL: usize = 6;
+const BOUND_DOMAIN: usize = 7;
+
+/// Points `(N, share)` and their bands `(N, lo, hi)`.
+type PointsAndBand = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
+
+/// The closed-loop failure share [%] of each row's batch with its 95% interval.
+fn failure_shares(
+    rows: &[&FigureRow],
+    batch: impl Fn(&RowResult) -> Option<&MonteCarlo>,
+) -> PointsAndBand {
+    rows.iter()
+        .filter_map(|r| {
+            let m = batch(r.result).filter(|m| m.runs > 0)?;
+            let (lo, hi) = m.success_interval;
+            let n = samples(r);
+            Some((
+                (n, 100.0 * (1.0 - m.success())),
+                (n, 100.0 * (1.0 - hi), 100.0 * (1.0 - lo)),
+            ))
+        })
+        .unzip()
+}
+
+/// The certificate's violation bound [%] of each row, from I or over the domain.
+fn bounds(rows: &[&FigureRow], domain: bool) -> Vec<(f64, f64)> {
+    rows.iter()
+        .filter_map(|r| {
+            let a = &r.result.sampled.as_ref()?.audit;
+            let c = if domain {
+                a.pac_domain.as_ref()
+            } else {
+                a.pac.as_ref()
+            }?;
+            Some((samples(r), 100.0 * c.violation_upper))
+        })
+        .collect()
+}
 
 /// The sampled rows of each seed, by increasing `N`.
 fn by_seed<'a>(input: &'a FigureInput) -> Vec<(u64, Vec<&'a FigureRow<'a>>)> {
@@ -113,25 +155,24 @@ pub fn render(input: &FigureInput, title: &str) -> Result<String, FigureError> {
             misses.iter().map(|m| (m.0, m.1)).collect(),
             misses.iter().map(|m| (m.0, m.2, m.3)).collect(),
         ));
-        let failures: Vec<(f64, f64, f64, f64)> = rows
-            .iter()
-            .filter_map(|r| {
-                let m = r.result.stress.as_ref()?;
-                let (lo, hi) = m.success_interval;
-                Some((
-                    samples(r),
-                    100.0 * (1.0 - m.success()),
-                    100.0 * (1.0 - hi),
-                    100.0 * (1.0 - lo),
-                ))
-            })
-            .collect();
+        let (points, band) = failure_shares(rows, |r| r.stress.as_ref());
+        shares.push(seed_series(series_colour(FAILURES), first, points, band));
+        let (points, band) = failure_shares(rows, |r| r.mc.as_ref());
         shares.push(seed_series(
-            series_colour(FAILURES),
+            series_colour(FAILURES_INITIAL),
             first,
-            failures.iter().map(|m| (m.0, m.1)).collect(),
-            failures.iter().map(|m| (m.0, m.2, m.3)).collect(),
+            points,
+            band,
         ));
+        for (colour, domain) in [(BOUND_INITIAL, false), (BOUND_DOMAIN, true)] {
+            let points = bounds(rows, domain);
+            shares.push(seed_series(
+                series_colour(colour),
+                first,
+                points,
+                Vec::new(),
+            ));
+        }
         if first {
             legend.push((
                 Mark::Line(series_colour(CLAIMED)),
@@ -144,6 +185,18 @@ pub fn render(input: &FigureInput, title: &str) -> Result<String, FigureError> {
             legend.push((
                 Mark::Line(series_colour(FAILURES)),
                 "closed-loop runs from the domain that fail (band: 95% CI)".into(),
+            ));
+            legend.push((
+                Mark::Line(series_colour(FAILURES_INITIAL)),
+                "closed-loop runs from I that fail (band: 95% CI)".into(),
+            ));
+            legend.push((
+                Mark::Line(series_colour(BOUND_INITIAL)),
+                "probabilistic bound on leaving the predictions, from I".into(),
+            ));
+            legend.push((
+                Mark::Line(series_colour(BOUND_DOMAIN)),
+                "probabilistic bound, mean over the domain".into(),
             ));
         }
         legend.push((Mark::Note, which));
