@@ -78,6 +78,10 @@ pub struct PacCertificate {
     /// Upper bound on the probability that a run from the start cells leaves the
     /// predictions.
     pub violation_upper: f64,
+    /// The same union bound on the observed miss shares, without the confidence correction:
+    /// what more fresh samples alone could bring the bound down to, about.
+    #[serde(default)]
+    pub observed: f64,
 }
 
 /// Why no certificate can be given.
@@ -117,12 +121,21 @@ pub fn certificate(
     let per_pair = 1.0 - (1.0 - confidence) / pairs.max(1) as f64;
     let (mut samples, mut misses) = (0u64, 0u64);
     let mut upper = vec![0.0f64; abs.num_cells()];
+    let mut share = vec![0.0f64; abs.num_cells()];
     for &q in &reach {
         let e = evidence[q.index()].ok_or(PacError::MissingEvidence(q.0))?;
         samples += e.samples;
         misses += e.misses;
         upper[q.index()] = clopper_pearson_upper(e.misses, e.samples, per_pair);
+        share[q.index()] = if e.samples == 0 {
+            1.0
+        } else {
+            e.misses as f64 / e.samples as f64
+        };
     }
+    let (observed, _) = violation_along_paths(abs, spec, solution, starts, reach.clone(), |q| {
+        share[q.index()]
+    });
     let (violation_upper, steps) =
         violation_along_paths(abs, spec, solution, starts, reach, |q| upper[q.index()]);
     Ok(PacCertificate {
@@ -132,6 +145,7 @@ pub fn certificate(
         samples,
         misses,
         violation_upper,
+        observed,
     })
 }
 
@@ -287,6 +301,13 @@ mod tests {
             .unwrap();
             assert_eq!((c.steps, c.pairs), (u64::from(n), u64::from(n)));
             covered += usize::from(c.violation_upper >= truth);
+            // The uncorrected union bound is the certificate's `observed`.
+            assert!(
+                (c.observed - naive.min(1.0)).abs() < 1e-12,
+                "{} {naive}",
+                c.observed
+            );
+            assert!(c.observed <= c.violation_upper);
             naive_covered += usize::from(naive >= truth);
         }
         let share = covered as f64 / seeds as f64;

@@ -126,22 +126,31 @@ pub fn certificate_findings(rows: &[RowResult]) -> String {
             "No row is certified below the target of {:.0}%",
             100.0 * target
         );
-        match best_row
+        let needed = best_row
             .sampled
             .as_ref()
-            .and_then(|s| s.audit.pac_samples_needed)
-        {
-            Some(m) if best.misses > 0 => {
-                let _ = write!(
-                    out,
-                    ": more fresh samples alone would not do it, since they miss; with no \
-                     miss, {m} per pair would. "
-                );
+            .and_then(|s| s.audit.pac_samples_needed);
+        if best.observed > target {
+            let _ = write!(
+                out,
+                ": more fresh samples alone would not do it, since the observed miss shares \
+                 alone sum to {:.2}% along the worst path; the abstraction itself has to miss \
+                 less (a larger N). ",
+                100.0 * best.observed
+            );
+        } else {
+            let _ = write!(
+                out,
+                "; the observed miss shares sum to {:.2}% along the worst path, so more fresh \
+                 samples could do it",
+                100.0 * best.observed
+            );
+            match needed {
+                Some(m) => {
+                    let _ = write!(out, " (with no miss, {m} per pair would). ");
+                }
+                None => out += ". ",
             }
-            Some(m) => {
-                let _ = write!(out, "; {m} fresh samples per pair, none missing, would. ");
-            }
-            None => out += ". ",
         }
     } else {
         let _ = write!(
