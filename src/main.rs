@@ -6,10 +6,11 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use tempo::experiment::report::{ReportSection, write_report};
 use tempo::experiment::results::{render_closed_loop_table, render_sampled_table, render_summary};
+use tempo::experiment::shard::{Shard, ShardRun, fragment_path};
 use tempo::experiment::simulate_controller_file;
 use tempo::experiment::{
-    Experiment, ExperimentOutput, Override, RunOptions, experiment_files, redraw_figures,
-    render_table, run_experiment, validate,
+    Experiment, ExperimentOutput, Override, RunOptions, experiment_files, merge_experiment,
+    redraw_figures, render_table, run_experiment, validate, work_units,
 };
 use tempo::figures::DrawnFigure;
 
@@ -156,6 +157,15 @@ struct Common {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Run only shard I of N of the rows (balanced by estimated cost) and leave them in
+    /// <out>/<experiment>/shards/ for --merge; `slurm` takes I and N from the task of a
+    /// SLURM job array.
+    #[arg(long, value_name = "I/N|slurm", conflicts_with = "merge")]
+    shard: Option<String>,
+    /// Assemble the results of the finished shards of a sharded run into the files, figures
+    /// (and report) a single run writes, running nothing.
+    #[arg(long)]
+    merge: bool,
 }
 
 fn main() -> std::process::ExitCode {
@@ -179,6 +189,9 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let files = paper_experiments(&experiments)?;
             let sections = run_files(&files, quick, None, &[], &common)?;
+            if common.shard.is_some() {
+                return Ok(()); // the report is written by the merge
+            }
             let report = common.out.join("REPORT.md");
             write_report(&report, &sections, quick)
                 .with_context(|| format!("cannot write {}", report.display()))?;
@@ -196,6 +209,9 @@ fn run(cli: Cli) -> Result<()> {
                 && r.contains(&0)
             {
                 bail!("--rows counts from 1");
+            }
+            if rows.is_some() && (common.shard.is_some() || common.merge) {
+                bail!("--rows cannot be combined with --shard or --merge: shards split all rows");
             }
             run_files(&files, quick, rows, &set, &common).map(|_| ())
         }
@@ -266,6 +282,7 @@ fn run(cli: Cli) -> Result<()> {
                 show_progress: false,
                 rows: None,
                 resume: true,
+                shard: None,
             };
             let mut sections = Vec::new();
             for file in &files {
@@ -381,10 +398,40 @@ fn run_files(
         show_progress: std::io::stderr().is_terminal(),
         rows,
         resume: common.resume,
+        shard: None,
+    };
+    // A shard's share of every experiment, from the same assignment every shard computes.
+    let shards = match &common.shard {
+        Some(text) => {
+            let shard = Shard::parse(text, |name| std::env::var(name).ok())?;
+            let units = work_units(&experiments, quick)?;
+            Some(ShardRun::plan(&units, experiments.len(), shard))
+        }
+        None => None,
     };
     let mut sections = Vec::new();
-    for exp in &experiments {
-        let output = run_experiment(exp, &options)?;
+    for (i, exp) in experiments.iter().enumerate() {
+        if let Some(plans) = &shards {
+            let plan = &plans[i];
+            let options = RunOptions {
+                shard: Some(plan.clone()),
+                ..options.clone()
+            };
+            let output = run_experiment(exp, &options)?;
+            println!(
+                "shard {}: {} of the rows of {} written to {}",
+                plan.shard,
+                output.rows.len(),
+                exp.name,
+                fragment_path(&options.out_dir.join(&exp.name), plan.shard).display()
+            );
+            continue;
+        }
+        let output = if common.merge {
+            merge_experiment(exp, &options)?
+        } else {
+            run_experiment(exp, &options)?
+        };
         let rows = &output.rows;
         let title = format!(
             "{}{}",

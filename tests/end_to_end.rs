@@ -55,6 +55,7 @@ fn run_options(out: PathBuf, rows: Option<Vec<usize>>, resume: bool) -> RunOptio
         show_progress: false,
         rows,
         resume,
+        shard: None,
     }
 }
 

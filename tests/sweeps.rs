@@ -429,6 +429,7 @@ fn options(out: PathBuf, resume: bool) -> RunOptions {
         show_progress: false,
         rows: None,
         resume,
+        shard: None,
     }
 }
 

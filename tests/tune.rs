@@ -92,6 +92,7 @@ fn a_tune_section_runs_its_best_set_as_a_row() {
         show_progress: false,
         rows: None,
         resume: false,
+        shard: None,
     };
     let output = match run_experiment(&exp, &options) {
         Ok(o) => o,

@@ -2,6 +2,7 @@
 
 pub mod config;
 pub mod controller_file;
+pub mod finished;
 pub mod key_path;
 pub mod load;
 pub mod model;
@@ -12,6 +13,7 @@ pub mod report;
 pub mod results;
 pub mod runner;
 pub mod sensitivity;
+pub mod shard;
 pub mod sweep;
 pub mod tables;
 pub mod tune;
@@ -21,7 +23,8 @@ pub use controller_file::simulate_controller_file;
 pub use load::{Experiment, Override};
 pub use results::{RowResult, render_table};
 pub use runner::{
-    ExperimentOutput, RunError, RunOptions, redraw_figures, run_experiment, validate,
+    ExperimentOutput, RunError, RunOptions, merge_experiment, redraw_figures, run_experiment,
+    validate, work_units,
 };
 
 use std::path::{Path, PathBuf};

@@ -1,11 +1,11 @@
 //! `run.json`: where a set of results came from.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 /// The machine a run used.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Machine {
     pub hostname: String,
     pub cpus: usize,
@@ -129,7 +129,7 @@ pub fn rfc3339(secs: u64) -> String {
 }
 
 /// Seeds a run used.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Seeds {
     pub simulation: u64,
     pub audit: u64,
@@ -137,7 +137,7 @@ pub struct Seeds {
     pub sampled_rows: Vec<(String, u64, u64)>,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Provenance {
     pub crate_version: String,
     pub git_commit: Option<String>,
@@ -155,6 +155,12 @@ pub struct Provenance {
     pub finished: String,
     pub rows_finished: usize,
     pub machine: Machine,
+    /// `I/N` for the record of one shard of a sharded run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<String>,
+    /// For results merged from shards: each shard's own provenance, in shard order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shards: Vec<Provenance>,
 }
 
 pub fn write_provenance(path: &Path, p: &Provenance) -> std::io::Result<()> {

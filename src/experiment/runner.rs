@@ -3,6 +3,7 @@
 
 use super::config::{ConfigError, CostConfig, SystemConfig, TuneConfig, fnv1a};
 use super::controller_file::{SimulationHeader, load_controller, write_controller};
+use super::finished::{FinishedError, FinishedRow, load_finished, write_finished};
 use super::load::Experiment;
 use super::model::{cost_model, pendulum};
 use super::problem::{Problem, RowMethod, RowPlan};
@@ -13,11 +14,15 @@ use super::results::{
     RowResult, RowWitnesses, SampledSummary, write_atomic, write_rows_csv, write_rows_parquet,
     write_witnesses_csv,
 };
+use super::shard::{
+    ExpectedRow, MergeError, ShardRecord, ShardRun, WorkUnit, collect, fragment_path, record_path,
+    shards_dir, write_record,
+};
 use super::tables::{table_latex, table_markdown};
 use super::tune::TuneOutcome;
 use crate::abstraction::{
-    Abstraction, AbstractionError, ActionId, ActionSet, BlockShape, GrowthBound, SampleStats,
-    Sampled,
+    Abstraction, AbstractionError, ActionId, ActionSet, BlockShape, BoundScope, GrowthBound,
+    SampleStats, Sampled,
 };
 use crate::audit::{EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes};
 use crate::cost::CostModel;
@@ -49,18 +54,18 @@ pub struct RunOptions {
     pub rows: Option<Vec<usize>>,
     /// Reuse finished rows of a previous run (`rows.jsonl`) whose settings are unchanged.
     pub resume: bool,
+    /// Run only this shard's rows and leave them for `--merge` (`None`: every row).
+    pub shard: Option<ShardRun>,
 }
 
-/// A finished row as `rows.jsonl` keeps it, for `--resume`.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-struct FinishedRow {
-    /// Fingerprint of everything the row's numbers depend on.
-    key: String,
-    result: RowResult,
-    witnesses: Option<RowWitnesses>,
-    /// Closed-loop runs recorded for the figures.
-    #[serde(default)]
-    runs: Vec<RecordedRun>,
+impl From<FinishedError> for RunError {
+    fn from(e: FinishedError) -> Self {
+        RunError::Resume {
+            path: e.path,
+            line: e.line,
+            message: e.message,
+        }
+    }
 }
 
 /// The fingerprint of a row: the crate version, the quick flag and every setting the row
@@ -92,23 +97,6 @@ fn row_key<const N: usize, const M: usize>(
     format!("{:016x}", fnv1a(format!("{settings}{checks}").as_bytes()))
 }
 
-fn load_finished(path: &std::path::Path) -> Result<Vec<FinishedRow>, RunError> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Ok(Vec::new()); // nothing finished yet
-    };
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| {
-            serde_json::from_str(l).map_err(|e| RunError::Resume {
-                path: path.to_path_buf(),
-                line: i + 1,
-                message: e.to_string(),
-            })
-        })
-        .collect()
-}
-
 fn write_text(path: &std::path::Path, text: &str) -> std::io::Result<()> {
     write_atomic(path, |f| f.write_all(text.as_bytes()))
 }
@@ -135,6 +123,8 @@ pub enum RunError {
         needed: u64,
         available: u64,
     },
+    #[error(transparent)]
+    Merge(#[from] MergeError),
     #[error("{path}, line {line}: cannot resume from this file: {message}")]
     Resume {
         path: PathBuf,
@@ -435,9 +425,23 @@ where
     let mut problem = Problem::<N, M>::new(exp, options.quick)?;
     let cost = cost_model::<N, M>(&exp.config.cost);
     let dir = results_dir(&options.out_dir, exp)?;
-    // The run starts with the timestep search, when there is one.
+    let shard = options.shard.as_ref();
+    // The rows this process runs: the shard's, or those --rows keeps.
+    let mut given: Vec<bool> = (0..problem.rows.len())
+        .map(|i| match shard {
+            Some(s) => s.rows.contains(&i),
+            None => options
+                .rows
+                .as_ref()
+                .is_none_or(|keep| keep.contains(&(i + 1))),
+        })
+        .collect();
+    // The run starts with the timestep search, when there is one (in a sharded run, in the
+    // shard that has it).
     let started = now_utc();
-    if let Some(config) = &exp.config.tune {
+    if let Some(config) = &exp.config.tune
+        && shard.is_none_or(|s| s.tune)
+    {
         let (_, tuned) = search_timesteps(
             exp,
             system,
@@ -448,21 +452,132 @@ where
             options.show_progress,
         )?;
         problem.rows.push(tuned);
+        given.push(true);
     }
-    let csv = dir.join("rows.csv");
-    let witnesses_csv = dir.join("witnesses.csv");
     let io_error = |path: &std::path::Path| {
         let path = path.to_path_buf();
         move |source| RunError::Io { path, source }
     };
-    let jsonl = dir.join("rows.jsonl");
+    let jsonl = match shard {
+        Some(s) => {
+            let folder = shards_dir(&dir);
+            std::fs::create_dir_all(&folder).map_err(io_error(&folder))?;
+            fragment_path(&dir, s.shard)
+        }
+        None => dir.join("rows.jsonl"),
+    };
     let previous = if options.resume {
         load_finished(&jsonl)?
     } else {
         Vec::new()
     };
+    let keys: Vec<String> = problem
+        .rows
+        .iter()
+        .map(|plan| row_key(exp, &problem, plan, options.quick))
+        .collect();
+    let mut provenance = Provenance {
+        crate_version: env!("CARGO_PKG_VERSION").into(),
+        git_commit: git_commit(
+            exp.file.parent().unwrap_or(std::path::Path::new(".")),
+            &options.out_dir,
+        ),
+        experiment: exp.name.clone(),
+        experiment_file: exp.file.display().to_string(),
+        experiment_hash: format!("{:016x}", exp.hash),
+        overrides: exp.overrides.clone(),
+        quick: options.quick,
+        threads: rayon::current_num_threads(),
+        seeds: seeds_of(exp, &problem),
+        started: started.clone(),
+        finished: now_utc(),
+        rows_finished: 0,
+        machine: Machine::this(),
+        shard: shard.map(|s| s.shard.to_string()),
+        shards: Vec::new(),
+    };
+    // A shard records what it was given before it starts, so that the merge sees it.
+    let mut record = shard.map(|s| ShardRecord {
+        shard: s.shard,
+        quick: options.quick,
+        keys: (0..keys.len())
+            .filter(|&i| given[i])
+            .map(|i| keys[i].clone())
+            .collect(),
+        labels: (0..keys.len())
+            .filter(|&i| given[i])
+            .map(|i| problem.rows[i].label.clone())
+            .collect(),
+        complete: false,
+        provenance: provenance.clone(),
+    });
+    if let Some(r) = &record {
+        let path = record_path(&dir, r.shard);
+        write_record(&dir, r).map_err(io_error(&path))?;
+    }
     let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
-    let seeds = Seeds {
+    for (index, plan) in problem.rows.iter().enumerate() {
+        let key = &keys[index];
+        let row = if let Some(done) = previous.iter().find(|f| &f.key == key) {
+            // A resumed shard keeps only its own rows.
+            if shard.is_some() && !given[index] {
+                continue;
+            }
+            done.clone()
+        } else if !given[index] {
+            continue;
+        } else {
+            let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
+            let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
+            FinishedRow {
+                key: key.clone(),
+                runs: row.runs,
+                witnesses: has_witnesses.then(|| RowWitnesses {
+                    experiment: row.result.experiment.clone(),
+                    row: row.result.row.clone(),
+                    witnesses: row.witnesses,
+                    actions: row.actions,
+                }),
+                result: row.result,
+            }
+        };
+        finished.push(row);
+        provenance.finished = now_utc();
+        provenance.rows_finished = finished.len();
+        match &mut record {
+            // A shard leaves its rows for the merge, nothing else.
+            Some(r) => {
+                write_finished(&jsonl, &finished).map_err(io_error(&jsonl))?;
+                r.provenance = provenance.clone();
+                let path = record_path(&dir, r.shard);
+                write_record(&dir, r).map_err(io_error(&path))?;
+            }
+            None => write_results(&dir, exp, &finished, &provenance)?,
+        }
+    }
+    if let Some(r) = &mut record {
+        write_finished(&jsonl, &finished).map_err(io_error(&jsonl))?;
+        r.complete = true;
+        r.provenance = provenance;
+        let path = record_path(&dir, r.shard);
+        write_record(&dir, r).map_err(io_error(&path))?;
+        return Ok(ExperimentOutput {
+            rows: finished.into_iter().map(|f| f.result).collect(),
+            figures: Vec::new(),
+            tune: None,
+        });
+    }
+    let figures = draw_figures(exp, &problem, &dir, &finished, options.quick)?;
+    Ok(ExperimentOutput {
+        rows: finished.into_iter().map(|f| f.result).collect(),
+        figures,
+        tune: exp.config.tune.as_ref().and_then(|_| read_tune(&dir)),
+    })
+}
+
+/// The seeds of a run's rows, for `run.json`.
+fn seeds_of<const N: usize, const M: usize>(exp: &Experiment, problem: &Problem<N, M>) -> Seeds {
+    Seeds {
         simulation: problem.simulation.seed,
         audit: exp.config.audit.seed,
         sampled_rows: problem
@@ -476,86 +591,176 @@ where
                 RowMethod::GrowthBound => None,
             })
             .collect(),
-    };
-    let machine = Machine::this();
-    let commit = git_commit(
-        exp.file.parent().unwrap_or(std::path::Path::new(".")),
-        &options.out_dir,
-    );
-    for (index, plan) in problem.rows.iter().enumerate() {
-        let key = row_key(exp, &problem, plan, options.quick);
-        let row = if let Some(done) = previous.iter().find(|f| f.key == key) {
-            done.clone()
-        } else if options
-            .rows
-            .as_ref()
-            .is_some_and(|keep| !keep.contains(&(index + 1)))
-        {
-            continue;
-        } else {
-            let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
-            let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
-            FinishedRow {
-                key,
-                runs: row.runs,
-                witnesses: has_witnesses.then(|| RowWitnesses {
-                    experiment: row.result.experiment.clone(),
-                    row: row.result.row.clone(),
-                    witnesses: row.witnesses,
-                    actions: row.actions,
-                }),
-                result: row.result,
-            }
-        };
-        finished.push(row);
-        let results: Vec<RowResult> = finished.iter().map(|f| f.result.clone()).collect();
-        let witnesses: Vec<RowWitnesses> = finished
-            .iter()
-            .filter_map(|f| f.witnesses.clone())
-            .collect();
-        write_rows_csv(&csv, &results).map_err(io_error(&csv))?;
-        let parquet = dir.join("rows.parquet");
-        write_rows_parquet(&csv, &parquet).map_err(io_error(&parquet))?;
-        write_atomic(&jsonl, |f| {
-            for row in &finished {
-                let line = serde_json::to_string(row).map_err(std::io::Error::other)?;
-                writeln!(f, "{line}")?;
-            }
-            Ok(())
-        })
-        .map_err(io_error(&jsonl))?;
-        if !witnesses.is_empty() {
-            write_witnesses_csv(&witnesses_csv, &witnesses).map_err(io_error(&witnesses_csv))?;
-        }
-        let title = &exp.config.title;
-        let md = dir.join("table.md");
-        write_text(&md, &table_markdown(title, &results)).map_err(io_error(&md))?;
-        let tex = dir.join("table.tex");
-        write_text(&tex, &table_latex(title, &results)).map_err(io_error(&tex))?;
-        let run_json = dir.join("run.json");
-        let provenance = Provenance {
-            crate_version: env!("CARGO_PKG_VERSION").into(),
-            git_commit: commit.clone(),
-            experiment: exp.name.clone(),
-            experiment_file: exp.file.display().to_string(),
-            experiment_hash: format!("{:016x}", exp.hash),
-            overrides: exp.overrides.clone(),
-            quick: options.quick,
-            threads: rayon::current_num_threads(),
-            seeds: seeds.clone(),
-            started: started.clone(),
-            finished: now_utc(),
-            rows_finished: results.len(),
-            machine: machine.clone(),
-        };
-        write_provenance(&run_json, &provenance).map_err(io_error(&run_json))?;
     }
+}
+
+/// Every results file of an experiment from its finished rows (in the file's order):
+/// rows.csv, rows.parquet, rows.jsonl, witnesses.csv, table.md, table.tex and run.json.
+/// Rewritten after each row, so that an interrupted run loses no finished row.
+fn write_results(
+    dir: &std::path::Path,
+    exp: &Experiment,
+    finished: &[FinishedRow],
+    provenance: &Provenance,
+) -> Result<(), RunError> {
+    let io_error = |path: &std::path::Path| {
+        let path = path.to_path_buf();
+        move |source| RunError::Io { path, source }
+    };
+    let results: Vec<RowResult> = finished.iter().map(|f| f.result.clone()).collect();
+    let witnesses: Vec<RowWitnesses> = finished
+        .iter()
+        .filter_map(|f| f.witnesses.clone())
+        .collect();
+    let csv = dir.join("rows.csv");
+    write_rows_csv(&csv, &results).map_err(io_error(&csv))?;
+    let parquet = dir.join("rows.parquet");
+    write_rows_parquet(&csv, &parquet).map_err(io_error(&parquet))?;
+    let jsonl = dir.join("rows.jsonl");
+    write_finished(&jsonl, finished).map_err(io_error(&jsonl))?;
+    if !witnesses.is_empty() {
+        let witnesses_csv = dir.join("witnesses.csv");
+        write_witnesses_csv(&witnesses_csv, &witnesses).map_err(io_error(&witnesses_csv))?;
+    }
+    let title = &exp.config.title;
+    let md = dir.join("table.md");
+    write_text(&md, &table_markdown(title, &results)).map_err(io_error(&md))?;
+    let tex = dir.join("table.tex");
+    write_text(&tex, &table_latex(title, &results)).map_err(io_error(&tex))?;
+    let run_json = dir.join("run.json");
+    write_provenance(&run_json, provenance).map_err(io_error(&run_json))
+}
+
+/// Assembles an experiment's results from the shards of a sharded run (`--merge`): every
+/// file a single run writes, figures included, with every shard's provenance in run.json.
+pub fn merge_experiment(
+    exp: &Experiment,
+    options: &RunOptions,
+) -> Result<ExperimentOutput, RunError> {
+    match exp.config.system {
+        SystemConfig::Pendulum { .. } => merge_typed::<2, 1>(exp, options),
+        SystemConfig::Vehicle { .. } => merge_typed::<3, 2>(exp, options),
+    }
+}
+
+fn merge_typed<const N: usize, const M: usize>(
+    exp: &Experiment,
+    options: &RunOptions,
+) -> Result<ExperimentOutput, RunError> {
+    let mut problem = Problem::<N, M>::new(exp, options.quick)?;
+    let dir = results_dir(&options.out_dir, exp)?;
+    let tune = match &exp.config.tune {
+        Some(config) => {
+            let outcome = read_tune(&dir).ok_or_else(|| MergeError::NoSearch {
+                experiment: exp.name.clone(),
+                path: dir.join("tune.json"),
+            })?;
+            let base = problem
+                .rows
+                .iter()
+                .find(|r| r.label == config.row)
+                .ok_or_else(|| {
+                    exp.invalid("tune.row", format!("no row is labelled `{}`", config.row))
+                })?;
+            let tuned = super::tune::tuned_row(base, &problem.input_box, &outcome);
+            problem.rows.push(tuned);
+            Some(outcome)
+        }
+        None => None,
+    };
+    let expected: Vec<ExpectedRow> = problem
+        .rows
+        .iter()
+        .map(|plan| ExpectedRow {
+            key: row_key(exp, &problem, plan, options.quick),
+            label: plan.label.clone(),
+        })
+        .collect();
+    let (finished, records) = collect(&exp.name, &dir, options.quick, &expected)?;
+    let shards: Vec<Provenance> = records.into_iter().map(|r| r.provenance).collect();
+    let first = shards.first().expect("a merge has at least one shard");
+    let provenance = Provenance {
+        crate_version: env!("CARGO_PKG_VERSION").into(),
+        git_commit: first.git_commit.clone(),
+        experiment: exp.name.clone(),
+        experiment_file: exp.file.display().to_string(),
+        experiment_hash: format!("{:016x}", exp.hash),
+        overrides: exp.overrides.clone(),
+        quick: options.quick,
+        threads: first.threads,
+        seeds: seeds_of(exp, &problem),
+        started: shards.iter().map(|p| p.started.clone()).min().expect("one"),
+        finished: shards
+            .iter()
+            .map(|p| p.finished.clone())
+            .max()
+            .expect("one"),
+        rows_finished: finished.len(),
+        machine: first.machine.clone(),
+        shard: None,
+        shards,
+    };
+    write_results(&dir, exp, &finished, &provenance)?;
     let figures = draw_figures(exp, &problem, &dir, &finished, options.quick)?;
     Ok(ExperimentOutput {
         rows: finished.into_iter().map(|f| f.result).collect(),
         figures,
-        tune: exp.config.tune.as_ref().and_then(|_| read_tune(&dir)),
+        tune,
     })
+}
+
+/// The run's rows as units of work for [`ShardRun::plan`]: each row of each experiment,
+/// except that an experiment with a timestep search is one unit (its tuned row needs the
+/// search). The cost of a row is what its abstraction and audit grow with: cells x actions
+/// x (1 + N for sampled rows), twice under `avoid` (the reach tube), three times with local
+/// growth bounds; a search counts as its rows' cost once more.
+pub fn work_units(experiments: &[Experiment], quick: bool) -> Result<Vec<WorkUnit>, RunError> {
+    let mut units = Vec::new();
+    for (e, exp) in experiments.iter().enumerate() {
+        let costs = match exp.config.system {
+            SystemConfig::Pendulum { .. } => row_costs(&Problem::<2, 1>::new(exp, quick)?),
+            SystemConfig::Vehicle { .. } => row_costs(&Problem::<3, 2>::new(exp, quick)?),
+        };
+        if exp.config.tune.is_some() {
+            units.push(WorkUnit {
+                experiment: e,
+                rows: (0..costs.len()).collect(),
+                tune: true,
+                cost: 2.0 * costs.iter().sum::<f64>(),
+            });
+        } else {
+            units.extend(costs.iter().enumerate().map(|(r, &cost)| WorkUnit {
+                experiment: e,
+                rows: vec![r],
+                tune: false,
+                cost,
+            }));
+        }
+    }
+    Ok(units)
+}
+
+fn row_costs<const N: usize, const M: usize>(problem: &Problem<N, M>) -> Vec<f64> {
+    problem
+        .rows
+        .iter()
+        .map(|plan| {
+            let pairs = plan.grid().num_cells() as f64 * plan.actions().len() as f64;
+            let per_pair = match &plan.method {
+                RowMethod::GrowthBound => 1.0,
+                RowMethod::Sampled { builder, .. } => 1.0 + f64::from(builder.samples),
+            };
+            let avoid = match plan.between_samples {
+                BetweenSamples::Avoid => 2.0,
+                BetweenSamples::Ignore => 1.0,
+            };
+            let local = match plan.growth_bound {
+                BoundScope::Local => 3.0,
+                BoundScope::Global => 1.0,
+            };
+            pairs * per_pair * avoid * local
+        })
+        .collect()
 }
 
 /// What one finished row leaves behind: its result and, for sampled rows, counterexamples.
