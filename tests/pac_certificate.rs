@@ -131,15 +131,18 @@ fn options(seed: u64, confidence: f64, pac_samples: u32) -> ValidationOptions {
     }
 }
 
-/// Builds the sampled abstraction of seed `seed`, synthesizes and audits it.
-fn certified(
-    p: &Problem,
-    seed: u64,
-    confidence: f64,
-    pac_samples: u32,
-) -> (Abstraction, Solution, tempo::audit::SampledAudit) {
+/// A sampled abstraction of the drift with its growth-bound twin and controller.
+struct Built {
+    builder: Sampled,
+    sampled: Abstraction,
+    stats: tempo::abstraction::SampleStats,
+    growth: Abstraction,
+    solution: Solution,
+}
+
+fn built(p: &Problem, samples: u32, seed: u64) -> Built {
     let builder = Sampled {
-        samples: 30,
+        samples,
         seed,
         corners: false,
         policy: OutOfDomain::Conservative,
@@ -151,23 +154,50 @@ fn certified(
     let growth = GrowthBound::new(0.5)
         .build(&Drift, &p.grid, &p.actions, &|_| {})
         .unwrap();
-    let cost = |_: CellId, _: ActionId| 1.0;
-    let solution = worst_case_value(&sampled, &p.spec, cost, SynthesisOptions::default());
-    let audit = audit_sampled(
-        &Drift,
-        &p.grid,
-        &p.actions,
-        &builder,
-        &sampled,
-        &stats,
-        &growth,
-        &p.spec,
-        &cost,
-        &solution,
-        &options(seed ^ 0xabc, confidence, pac_samples),
-        None,
-    );
-    (sampled, solution, audit)
+    let solution = worst_case_value(&sampled, &p.spec, unit_cost, SynthesisOptions::default());
+    Built {
+        builder,
+        sampled,
+        stats,
+        growth,
+        solution,
+    }
+}
+
+fn unit_cost(_: CellId, _: ActionId) -> f64 {
+    1.0
+}
+
+impl Built {
+    fn audit(&self, p: &Problem, options: &ValidationOptions) -> tempo::audit::SampledAudit {
+        audit_sampled(
+            &Drift,
+            &p.grid,
+            &p.actions,
+            &self.builder,
+            &self.sampled,
+            &self.stats,
+            &self.growth,
+            &p.spec,
+            &unit_cost,
+            &self.solution,
+            options,
+            None,
+        )
+    }
+}
+
+/// Builds the sampled abstraction of seed `seed` with 30 samples per cell, synthesizes and
+/// audits it.
+fn certified(
+    p: &Problem,
+    seed: u64,
+    confidence: f64,
+    pac_samples: u32,
+) -> (Abstraction, Solution, tempo::audit::SampledAudit) {
+    let b = built(p, 30, seed);
+    let audit = b.audit(p, &options(seed ^ 0xabc, confidence, pac_samples));
+    (b.sampled, b.solution, audit)
 }
 
 #[test]
@@ -249,37 +279,10 @@ fn with_no_miss_more_fresh_samples_give_a_smaller_bound() {
     // With enough build samples every pair predicts both cells: no fresh sample misses, and
     // the bound falls with the certificate's samples alone.
     let p = problem();
-    let builder = Sampled {
-        samples: 2_000,
-        seed: 3,
-        corners: false,
-        policy: OutOfDomain::Conservative,
-        max_substep: 0.5,
-    };
-    let (sampled, stats) = builder
-        .build_with_stats(&Drift, &p.grid, &p.actions, &|_| {})
-        .unwrap();
-    let growth = GrowthBound::new(0.5)
-        .build(&Drift, &p.grid, &p.actions, &|_| {})
-        .unwrap();
-    let cost = |_: CellId, _: ActionId| 1.0;
-    let solution = worst_case_value(&sampled, &p.spec, cost, SynthesisOptions::default());
+    let b = built(&p, 2_000, 3);
     let mut last = f64::INFINITY;
     for m in [100u32, 300, 1_000, 3_000, 10_000] {
-        let audit = audit_sampled(
-            &Drift,
-            &p.grid,
-            &p.actions,
-            &builder,
-            &sampled,
-            &stats,
-            &growth,
-            &p.spec,
-            &cost,
-            &solution,
-            &options(7, 0.95, m),
-            None,
-        );
+        let audit = b.audit(&p, &options(7, 0.95, m));
         let c = audit.pac.unwrap();
         assert_eq!(c.misses, 0, "{m}: every successor is predicted");
         assert!(

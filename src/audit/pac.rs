@@ -320,72 +320,35 @@ mod tests {
         );
     }
 
-    #[test]
-    fn with_no_miss_the_bound_falls_as_samples_grow() {
-        let (abs, spec, solution) = chain(5);
-        let mut last = f64::INFINITY;
-        for m in [10u64, 30, 100, 300, 1000, 3000] {
-            let evidence: Vec<_> = (0..6)
-                .map(|q| {
-                    (q < 5).then_some(PairEvidence {
-                        samples: m,
-                        misses: 0,
-                    })
-                })
-                .collect();
-            let c = certificate(
-                &abs,
-                &spec,
-                &solution,
-                &evidence,
-                0.95,
-                StartCells::Worst(&spec.initial),
-            )
-            .unwrap();
-            assert!(
-                c.violation_upper < last,
-                "{m}: {} after {last}",
-                c.violation_upper
-            );
-            last = c.violation_upper;
-        }
-        // The sample budget for a target is what the bound then meets.
-        let m = samples_for_target(5, 5, 0.95, 0.01).unwrap();
-        let evidence: Vec<_> = (0..6)
+    /// The bound on the chain of `n` pairs when each has `m` fresh samples and no miss.
+    fn no_miss_bound(n: u32, m: u64) -> f64 {
+        let (abs, spec, solution) = chain(n);
+        let evidence: Vec<_> = (0..=n)
             .map(|q| {
-                (q < 5).then_some(PairEvidence {
+                (q < n).then_some(PairEvidence {
                     samples: m,
                     misses: 0,
                 })
             })
             .collect();
-        let at = |m: u64| {
-            let e: Vec<_> = evidence
-                .iter()
-                .map(|x| {
-                    x.map(|_| PairEvidence {
-                        samples: m,
-                        misses: 0,
-                    })
-                })
-                .collect();
-            certificate(
-                &abs,
-                &spec,
-                &solution,
-                &e,
-                0.95,
-                StartCells::Worst(&spec.initial),
-            )
+        let starts = StartCells::Worst(&spec.initial);
+        certificate(&abs, &spec, &solution, &evidence, 0.95, starts)
             .unwrap()
             .violation_upper
-        };
-        assert!(
-            at(m) <= 0.01 + 1e-12 && at(m - 1) > 0.01,
-            "{m}: {} {}",
-            at(m),
-            at(m - 1)
-        );
+    }
+
+    #[test]
+    fn with_no_miss_the_bound_falls_as_samples_grow() {
+        let mut last = f64::INFINITY;
+        for m in [10u64, 30, 100, 300, 1000, 3000] {
+            let bound = no_miss_bound(5, m);
+            assert!(bound < last, "{m}: {bound} after {last}");
+            last = bound;
+        }
+        // The sample budget for a target is what the bound then meets.
+        let m = samples_for_target(5, 5, 0.95, 0.01).unwrap();
+        let (at, below) = (no_miss_bound(5, m), no_miss_bound(5, m - 1));
+        assert!(at <= 0.01 + 1e-12 && below > 0.01, "{m}: {at} {below}");
     }
 
     #[test]
