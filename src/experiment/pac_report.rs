@@ -3,7 +3,7 @@
 //! paragraph generated from the rows (where the bound is useful, where the closed loop
 //! contradicts it, what a useful bound would take).
 
-use super::report::md_row;
+use super::tables::md_row;
 use super::results::RowResult;
 use crate::audit::PacCertificate;
 use crate::simulate::MonteCarlo;

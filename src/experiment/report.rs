@@ -6,6 +6,7 @@ use super::config::PaperValue;
 use super::pac_report::{certificate_findings, certificate_table};
 use super::results::{RowResult, render_guarantee};
 use super::sensitivity::{Best, Pairing, Sensitivity, Verdict, summarize};
+use super::tables::md_row;
 use super::tune::tune_table;
 use crate::figures::DrawnFigure;
 use crate::tune_result::TuneOutcome;
@@ -32,10 +33,6 @@ fn paper(r: &RowResult) -> String {
         .as_ref()
         .map(PaperValue::render)
         .unwrap_or_else(|| "-".into())
-}
-
-pub(super) fn md_row(cells: &[String]) -> String {
-    format!("| {} |\n", cells.join(" | "))
 }
 
 fn success(r: &RowResult) -> String {

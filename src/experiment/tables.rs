@@ -31,6 +31,11 @@ fn method_cell(r: &RowResult) -> &str {
 }
 
 /// GitHub Markdown.
+/// One row of a Markdown table.
+pub fn md_row(cells: &[String]) -> String {
+    format!("| {} |\n", cells.join(" | "))
+}
+
 pub fn table_markdown(title: &str, rows: &[RowResult]) -> String {
     let mut out = format!("**{title}**\n\n");
     out += "| Timestep(s) [s] | Method | Actions | Paper | Ours |\n";
