@@ -209,3 +209,31 @@ fn a_missing_a_duplicated_and_an_other_settings_shard_are_refused_by_name() {
     let e = merge(&experiments, &out).unwrap_err();
     assert!(e.contains("different counts"), "{e}");
 }
+
+#[test]
+fn bad_shard_arguments_are_refused_with_the_reason() {
+    let tempo = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_tempo"))
+            .args(args)
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?} was accepted");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let file = "experiments/pendulum.toml";
+    let out = scratch("shards-cli");
+    let out = out.to_str().unwrap();
+    let e = tempo(&["run", file, "--quick", "--out", out, "--shard", "4/3"]);
+    assert!(e.contains("between 1 and the count"), "{e}");
+    let e = tempo(&["run", file, "--quick", "--out", out, "--shard", "two"]);
+    assert!(e.contains("expected I/N"), "{e}");
+    let e = tempo(&["run", file, "--quick", "--out", out, "--shard", "slurm"]);
+    assert!(e.contains("SLURM_ARRAY_TASK_ID is not set"), "{e}");
+    let e = tempo(&[
+        "run", file, "--quick", "--out", out, "--rows", "1", "--shard", "1/2",
+    ]);
+    assert!(e.contains("--rows cannot be combined"), "{e}");
+    let e = tempo(&["run", file, "--quick", "--out", out, "--merge"]);
+    assert!(e.contains("no shard results"), "{e}");
+}

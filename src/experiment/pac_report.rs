@@ -3,8 +3,8 @@
 //! paragraph generated from the rows (where the bound is useful, where the closed loop
 //! contradicts it, what a useful bound would take).
 
-use super::tables::md_row;
 use super::results::RowResult;
+use super::tables::md_row;
 use crate::audit::PacCertificate;
 use crate::simulate::MonteCarlo;
 use std::fmt::Write as _;
