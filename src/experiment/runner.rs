@@ -452,7 +452,16 @@ where
             options.show_progress,
         )?;
         problem.rows.push(tuned);
-        given.push(true);
+        // The tuned row is the last: in a shard it goes with the search, else --rows
+        // counts it like any other.
+        let last = problem.rows.len();
+        given.push(
+            shard.is_some()
+                || options
+                    .rows
+                    .as_ref()
+                    .is_none_or(|keep| keep.contains(&last)),
+        );
     }
     let io_error = |path: &std::path::Path| {
         let path = path.to_path_buf();
