@@ -152,7 +152,7 @@ CONF
   # What each shard ran: rows and experiments (every shard records every experiment).
   grep -h "^shard" "$work"/slurm-tempo-shard-*.out \
     | awk '{ rows[$2] += $3; experiments[$2]++ }
-           END { for (s in rows) print "shard " s ": " rows[s] " rows of " experiments[s] " experiments" }' \
+           END { for (s in rows) print "shard " s " " rows[s] " rows of " experiments[s] " experiments" }' \
     | sort
 fi
 
