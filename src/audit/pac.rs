@@ -361,28 +361,12 @@ mod tests {
             });
             4
         ];
-        assert_eq!(
-            certificate(
-                &abs,
-                &spec,
-                &solution,
-                &evidence,
-                1.0,
-                StartCells::Worst(&spec.initial)
-            ),
-            Err(PacError::BadConfidence(1.0))
-        );
+        let certify = |solution: &Solution, confidence| {
+            let starts = StartCells::Worst(&spec.initial);
+            certificate(&abs, &spec, solution, &evidence, confidence, starts)
+        };
+        assert_eq!(certify(&solution, 1.0), Err(PacError::BadConfidence(1.0)));
         solution.value[0] = f64::INFINITY;
-        assert_eq!(
-            certificate(
-                &abs,
-                &spec,
-                &solution,
-                &evidence,
-                0.95,
-                StartCells::Worst(&spec.initial)
-            ),
-            Err(PacError::Infeasible)
-        );
+        assert_eq!(certify(&solution, 0.95), Err(PacError::Infeasible));
     }
 }

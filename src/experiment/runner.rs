@@ -426,14 +426,17 @@ where
     let cost = cost_model::<N, M>(&exp.config.cost);
     let dir = results_dir(&options.out_dir, exp)?;
     let shard = options.shard.as_ref();
-    // The rows this process runs: the shard's, or those --rows keeps.
+    // The rows this process runs: the shard's, or those --rows keeps (counted from 1).
+    let kept = |i: usize| {
+        options
+            .rows
+            .as_ref()
+            .is_none_or(|keep| keep.contains(&(i + 1)))
+    };
     let mut given: Vec<bool> = (0..problem.rows.len())
         .map(|i| match shard {
             Some(s) => s.rows.contains(&i),
-            None => options
-                .rows
-                .as_ref()
-                .is_none_or(|keep| keep.contains(&(i + 1))),
+            None => kept(i),
         })
         .collect();
     // The run starts with the timestep search, when there is one (in a sharded run, in the
@@ -451,17 +454,10 @@ where
             &dir,
             options.show_progress,
         )?;
-        problem.rows.push(tuned);
         // The tuned row is the last: in a shard it goes with the search, else --rows
         // counts it like any other.
-        let last = problem.rows.len();
-        given.push(
-            shard.is_some()
-                || options
-                    .rows
-                    .as_ref()
-                    .is_none_or(|keep| keep.contains(&last)),
-        );
+        given.push(shard.is_some() || kept(problem.rows.len()));
+        problem.rows.push(tuned);
     }
     let io_error = |path: &std::path::Path| {
         let path = path.to_path_buf();
@@ -664,13 +660,7 @@ fn merge_typed<const N: usize, const M: usize>(
                 experiment: exp.name.clone(),
                 path: dir.join("tune.json"),
             })?;
-            let base = problem
-                .rows
-                .iter()
-                .find(|r| r.label == config.row)
-                .ok_or_else(|| {
-                    exp.invalid("tune.row", format!("no row is labelled `{}`", config.row))
-                })?;
+            let base = tune_base(exp, &problem, config)?;
             let tuned = super::tune::tuned_row(base, &problem.input_box, &outcome);
             problem.rows.push(tuned);
             Some(outcome)
@@ -792,6 +782,23 @@ fn results_dir(out_dir: &std::path::Path, exp: &Experiment) -> Result<PathBuf, R
     Ok(dir)
 }
 
+/// The row whose system, grid and specification a timestep search uses; the tuned row is
+/// built from it, by the search and again by a merge.
+fn tune_base<'a, const N: usize, const M: usize>(
+    exp: &Experiment,
+    problem: &'a Problem<N, M>,
+    config: &TuneConfig,
+) -> Result<&'a RowPlan<N, M>, RunError> {
+    problem
+        .rows
+        .iter()
+        .find(|r| r.label == config.row)
+        .ok_or_else(|| {
+            exp.invalid("tune.row", format!("no row is labelled `{}`", config.row))
+                .into()
+        })
+}
+
 /// A timestep search (`[tune]`, `tempo tune`) on `problem`: runs it, writes `tune.csv` and
 /// `tune.json` in `dir`, and returns it with the row of the best set found.
 fn search_timesteps<S, const N: usize, const M: usize>(
@@ -806,11 +813,7 @@ fn search_timesteps<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    let base = problem
-        .rows
-        .iter()
-        .find(|r| r.label == config.row)
-        .ok_or_else(|| exp.invalid("tune.row", format!("no row is labelled `{}`", config.row)))?;
+    let base = tune_base(exp, problem, config)?;
     let settings = super::tune::TuneSettings {
         budget: config.budget,
         candidates: config.candidates.clone(),
