@@ -1,12 +1,12 @@
-//! One benchmark per performance target of issue 7 (`cargo bench`), on the problems and code
+//! One benchmark per performance target (`cargo bench`), on the problems and code
 //! paths `tempo bench` measures; `tempo bench` adds peak memory and the limits.
 
 use divan::Bencher;
-use tempo::abstraction::{AbstractionBuilder, GrowthBound};
 use tempo::bench::{
     build_row, pendulum_problem, scaled_vehicle, solve_time, vehicle_closed_loop, vehicle_problem,
 };
-use tempo::experiment::problem::RowMethod;
+use tempo::plan::RowMethod;
+use tempo::run::row_setup::RowSetup;
 use tempo::simulate::Starts;
 use tempo::system::{Pendulum, Vehicle};
 
@@ -25,8 +25,8 @@ fn reference_build(b: Bencher) {
 #[divan::bench(sample_count = 5)]
 fn reference_solve(b: Bencher) {
     let problem = vehicle_problem(false).unwrap();
-    let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
-    b.bench(|| solve_time(&problem.rows[0], &grid, &actions, &abs));
+    let (setup, abs) = build_row(&Vehicle, &problem, 0).unwrap();
+    b.bench(|| solve_time(&setup, &abs));
 }
 
 /// Target 2: three timesteps, 16 inputs.
@@ -44,9 +44,8 @@ fn sampled_build(b: Bencher) {
     let RowMethod::Sampled { builder, .. } = &plan.method else {
         unreachable!("row 3 is sampled")
     };
-    let grid = plan.grid();
-    let actions = plan.actions();
-    b.bench(|| builder.build(&Vehicle, &grid, &actions, &|_| {}).unwrap());
+    let setup = RowSetup::new(plan);
+    b.bench(|| setup.sampled(&Vehicle, builder, &|_| {}).unwrap());
 }
 
 /// Target 4: the pendulum at cell size 0.02, no symmetry to exploit.
@@ -60,10 +59,10 @@ fn pendulum_build(b: Bencher) {
 #[divan::bench(sample_count = 5)]
 fn monte_carlo(b: Bencher) {
     let problem = vehicle_problem(false).unwrap();
-    let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
-    let (_, solution) = solve_time(&problem.rows[0], &grid, &actions, &abs);
+    let (setup, abs) = build_row(&Vehicle, &problem, 0).unwrap();
+    let solution = solve_time(&setup, &abs);
     let substep = problem.simulation.substep_for(problem.rows[0].max_substep);
-    let closed_loop = vehicle_closed_loop(&problem, &grid, &actions, &abs, &solution, substep);
+    let closed_loop = vehicle_closed_loop(&problem, &setup, &abs, &solution, substep);
     b.bench(|| closed_loop.monte_carlo(Starts::Domain, 1000, 1));
 }
 
@@ -71,12 +70,5 @@ fn monte_carlo(b: Bencher) {
 #[divan::bench(sample_count = 3)]
 fn scaling_100k(b: Bencher) {
     let problem = scaled_vehicle(1e5).unwrap();
-    let plan = &problem.rows[0];
-    let grid = plan.grid();
-    let actions = plan.actions();
-    b.bench(|| {
-        GrowthBound::new(plan.max_substep)
-            .build(&Vehicle, &grid, &actions, &|_| {})
-            .unwrap()
-    });
+    b.bench(|| build_row(&Vehicle, &problem, 0).unwrap());
 }

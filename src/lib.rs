@@ -4,20 +4,27 @@
 //! state box, an [`abstraction`] whose actions are (input, timestep) pairs, a reach-avoid
 //! [`spec`] (with the [`safe_set`] that trajectories keep to between samples) and a [`cost`],
 //! the worst-case [`synthesis`], and [`audit`]s that check soundness by sampling.
-//! [`experiment`] runs the rows of an experiment file into [`row_result`]s, which the
-//! [`figures`] draw.
+//!
+//! Above them, the experiment layer in three rooms that follow the data: [`plan`] reads and
+//! checks an experiment file into row plans (what to run), [`run`] takes each row through
+//! the stages into [`row_result`]s (running it), and [`output`] writes the finished rows
+//! as tables, the report, [`figures`] and controller files (writing it out). `run` imports
+//! the other two; neither of them imports `run`, and `plan` imports neither.
 
 pub mod abstraction;
 pub mod atomic_file;
 pub mod audit;
 pub mod bench;
 pub mod cost;
-pub mod experiment;
 pub mod figures;
 pub mod geometry;
 pub mod grid;
 pub mod integrate;
+pub mod machine;
+pub mod output;
+pub mod plan;
 pub mod row_result;
+pub mod run;
 pub mod safe_set;
 pub mod simulate;
 pub mod spec;

@@ -9,6 +9,16 @@ pub enum Search {
     Exhaustive,
 }
 
+impl Search {
+    /// As an experiment file and `--search` spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Search::Greedy => "greedy",
+            Search::Exhaustive => "exhaustive",
+        }
+    }
+}
+
 /// One evaluated set.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Evaluation {

@@ -31,14 +31,14 @@ fn the_reference_problem_is_the_one_issue_7_names() {
 #[test]
 fn the_measured_paths_run_and_the_reference_controller_reaches_the_target() {
     let problem = vehicle_problem(false).unwrap();
-    let (grid, actions, abs) = build_row(&Vehicle, &problem, 0).unwrap();
+    let (setup, abs) = build_row(&Vehicle, &problem, 0).unwrap();
     assert!(abs.num_transitions() > 0);
-    let (spec, solution) = solve_time(&problem.rows[0], &grid, &actions, &abs);
+    let solution = solve_time(&setup, &abs);
     assert!(
-        solution.guarantee(&spec).is_some(),
+        solution.guarantee(&setup.spec).is_some(),
         "the classic problem is feasible"
     );
-    let closed_loop = vehicle_closed_loop(&problem, &grid, &actions, &abs, &solution, 0.03);
+    let closed_loop = vehicle_closed_loop(&problem, &setup, &abs, &solution, 0.03);
     let mc = closed_loop.monte_carlo(Starts::Domain, 50, 1);
     let steps: u64 = mc.steps_per_timestep.iter().sum();
     assert_eq!(mc.runs, 50);

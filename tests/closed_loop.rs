@@ -7,12 +7,12 @@ use tempo::abstraction::{
     Abstraction, AbstractionBuilder, ActionSet, GrowthBound, InputSpacing, OutOfDomain, Sampled,
 };
 use tempo::cost::{Effort, Time};
-use tempo::experiment::config::{CostConfig, JacobianBoundConfig, SystemConfig};
-use tempo::experiment::controller_file::{SimulationHeader, load_controller, write_controller};
-use tempo::experiment::simulate_controller_file;
 use tempo::geometry::Hyperbox;
 use tempo::grid::Grid;
 use tempo::integrate::rk4_step;
+use tempo::output::controller_file::{SimulationHeader, load_controller, write_controller};
+use tempo::plan::schema::{CostConfig, JacobianBoundConfig, SystemConfig};
+use tempo::run::simulate_controller_file;
 use tempo::simulate::{ClosedLoop, Outcome, SimulationOptions, Starts};
 use tempo::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use tempo::synthesis::{Solution, SynthesisOptions, worst_case_value};

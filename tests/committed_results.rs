@@ -61,7 +61,7 @@ fn configured_runs(experiment: &str) -> (u64, u64) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("experiments")
         .join(format!("{experiment}.toml"));
-    let exp = tempo::experiment::Experiment::load(&file).unwrap();
+    let exp = tempo::plan::Experiment::load(&file).unwrap();
     let sim = &exp.config.simulation;
     (sim.runs, sim.stress_runs)
 }

@@ -1,7 +1,9 @@
 //! Bad experiment files are refused before any work, with the file and the key named.
 
+mod common;
+
 use std::path::Path;
-use tempo::experiment::{Experiment, validate};
+use tempo::plan::{Experiment, validate};
 
 const GOOD: &str = r#"
 title = "test"
@@ -29,7 +31,8 @@ timesteps = [0.1, 0.2]
 input_step = [1.5]
 "#;
 
-/// The error message for `GOOD` with `from` replaced by `to`.
+/// The error message for `GOOD` with `from` replaced by `to`. The same file is also given
+/// to `tempo run` and `tempo check`: both print that message, once, on one line.
 fn error_for(from: &str, to: &str) -> String {
     assert!(
         GOOD.contains(from),
@@ -37,13 +40,31 @@ fn error_for(from: &str, to: &str) -> String {
     );
     let text = GOOD.replacen(from, to, 1);
     let file = Path::new("experiments/broken.toml");
-    match Experiment::parse(file, &text) {
-        Err(e) => e.to_string(),
+    let message = match Experiment::parse(file, &text) {
+        Err(e) => common::chain(&e),
         Ok(exp) => match validate(&exp, false, false) {
-            Err(e) => e.to_string(),
+            Err(e) => common::chain(&e),
             Ok(()) => panic!("accepted a bad file: {from} -> {to}"),
         },
-    }
+    };
+    let dir = common::scratch(&format!(
+        "config-error-{:016x}",
+        tempo::plan::schema::fnv1a(text.as_bytes())
+    ));
+    let path = dir.join("broken.toml");
+    std::fs::write(&path, &text).unwrap();
+    let shown = path.display().to_string();
+    let expected = format!(
+        "error: {}",
+        message.replace("experiments/broken.toml", &shown)
+    );
+    let out = dir.join("results").display().to_string();
+    let run = common::cli_error(&["run", &shown, "--out", &out]);
+    let check = common::cli_error(&["check", &shown]);
+    assert_eq!(run, expected, "`tempo run` says what the library says");
+    assert_eq!(check, run, "`tempo check` fails with `run`'s message");
+    let _ = std::fs::remove_dir_all(&dir);
+    message
 }
 
 fn assert_names(message: &str, words: &[&str]) {
@@ -230,7 +251,7 @@ fn an_unknown_between_samples_value_is_refused_with_the_choices() {
 
 #[test]
 fn between_samples_defaults_to_avoid_and_a_row_may_override_it() {
-    use tempo::experiment::problem::Problem;
+    use tempo::plan::Problem;
     use tempo::spec::BetweenSamples;
     let exp = Experiment::parse(Path::new("good.toml"), GOOD).unwrap();
     let problem = Problem::<2, 1>::new(&exp, false).unwrap();

@@ -6,10 +6,11 @@ use common::{scratch, split_csv};
 use std::path::PathBuf;
 use std::process::Command;
 use tempo::abstraction::{AbstractionBuilder, ActionSet, GrowthBound, InputSpacing};
-use tempo::experiment::results::CSV_COLUMNS;
-use tempo::experiment::{Experiment, RunOptions, run_experiment};
 use tempo::geometry::Hyperbox;
 use tempo::grid::Grid;
+use tempo::output::rows::CSV_COLUMNS;
+use tempo::plan::Experiment;
+use tempo::run::{RunOptions, run_experiment};
 use tempo::spec::{AbstractSpec, ReachAvoid};
 use tempo::synthesis::{SynthesisOptions, check_bellman, worst_case_value};
 use tempo::system::Vehicle;
@@ -306,7 +307,7 @@ fn resume_keeps_finished_rows_and_runs_the_rest_identically() {
     assert_eq!(resumed[0], first[0]);
     // Every figure but the timings matches a fresh run.
     for (a, b) in resumed.iter().zip(&fresh) {
-        let strip = |r: &tempo::experiment::RowResult| {
+        let strip = |r: &tempo::row_result::RowResult| {
             let mut r = r.clone();
             r.build_s = 0.0;
             r.synth_s = 0.0;
@@ -380,13 +381,13 @@ fn figures_are_drawn_once_the_rows_are_done_and_redrawn_byte_for_byte() {
     assert!(arrows > 0, "the closed loop from I is drawn");
     // Figures come from files only: redrawing from rows.jsonl and the controller files
     // gives the same bytes.
-    let again = tempo::experiment::redraw_figures(&exp, &options).unwrap();
+    let again = tempo::output::redraw_figures(&exp, &options.out_dir, options.quick).unwrap();
     for (f, before) in again.figures.iter().zip(&drawn) {
         assert_eq!(&std::fs::read_to_string(out.join(&f.file)).unwrap(), before);
     }
     // A figure whose row has no controller is reported, and no stale file is left.
     std::fs::remove_dir_all(out.join("controllers")).unwrap();
-    let again = tempo::experiment::redraw_figures(&exp, &options).unwrap();
+    let again = tempo::output::redraw_figures(&exp, &options.out_dir, options.quick).unwrap();
     let skipped = again.figures[0].skipped.as_deref().unwrap();
     assert!(skipped.contains("no controller file"), "{skipped}");
     assert!(!out.join("value_map.svg").exists());

@@ -4,11 +4,11 @@
 
 use tempo::abstraction::{AbstractionStats, TimestepStats};
 use tempo::audit::{PacCertificate, SampledAudit};
-use tempo::experiment::config::{FigureConfig, FigureKind};
-use tempo::experiment::results::{RowResult, SampledSummary};
 use tempo::figures::{
     ControllerData, FigureError, FigureInput, FigureRow, Rect, Scene, ValueGrid, render,
 };
+use tempo::plan::schema::{FigureConfig, FigureKind};
+use tempo::row_result::{RowResult, SampledSummary};
 use tempo::simulate::{MonteCarlo, Outcome, RecordedRun, RunOrigin, Step};
 
 fn scene() -> Scene {

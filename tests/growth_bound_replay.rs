@@ -7,8 +7,8 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use std::path::Path;
 use tempo::abstraction::{Abstraction, AbstractionBuilder, GrowthBound};
-use tempo::experiment::Experiment;
-use tempo::experiment::problem::Problem;
+use tempo::plan::Experiment;
+use tempo::plan::Problem;
 use tempo::system::{ControlSystem, Pendulum, Vehicle};
 
 fn both_paths(problem: &Problem<3, 2>, row: usize) -> (Abstraction, Abstraction) {

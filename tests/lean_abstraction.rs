@@ -7,11 +7,12 @@ use rand::{RngExt, SeedableRng};
 use std::path::Path;
 use tempo::abstraction::{Abstraction, ActionId, GrowthBound};
 use tempo::bench::solve_time;
-use tempo::experiment::Experiment;
-use tempo::experiment::config::SystemConfig;
-use tempo::experiment::model::pendulum;
-use tempo::experiment::problem::{Problem, RowPlan};
 use tempo::grid::CellId;
+use tempo::plan::Experiment;
+use tempo::plan::models::pendulum;
+use tempo::plan::schema::SystemConfig;
+use tempo::plan::{Problem, RowPlan};
+use tempo::run::row_setup::RowSetup;
 use tempo::spec::{AbstractSpec, BetweenSamples};
 use tempo::synthesis::{SynthesisOptions, check_bellman, value_iteration, worst_case_value};
 use tempo::system::{ControlSystem, Pendulum, Vehicle};
@@ -145,23 +146,19 @@ fn blocks_and_lists_give_the_same_values_and_controllers_on_the_reference_proble
     let problem = Problem::<3, 2>::new(&exp, false).unwrap();
     let plan = &problem.rows[0];
     let (b, l) = both(&Vehicle, plan);
-    let (grid, actions) = (plan.grid(), plan.actions());
-    let (spec, from_blocks) = solve_time(plan, &grid, &actions, &b);
-    let (_, from_lists) = solve_time(plan, &grid, &actions, &l);
+    let setup = RowSetup::new(plan);
+    let (grid, actions, spec) = (&setup.grid, &setup.actions, &setup.spec);
+    let from_blocks = solve_time(&setup, &b);
+    let from_lists = solve_time(&setup, &l);
     assert!(
-        from_blocks.guarantee(&spec).is_some(),
+        from_blocks.guarantee(spec).is_some(),
         "the reference problem is feasible"
     );
     assert!(from_blocks.domain_size() > grid.num_cells() / 2);
     assert_eq!(from_blocks.value, from_lists.value);
     assert_eq!(from_blocks.controller, from_lists.controller);
     // And it satisfies the Bellman equation on the block store itself.
-    let check = check_bellman(
-        &b,
-        &spec,
-        |_, a: ActionId| actions.timestep(a),
-        &from_blocks,
-    );
+    let check = check_bellman(&b, spec, |_, a: ActionId| actions.timestep(a), &from_blocks);
     assert_eq!(check.decrease_violations, 0);
     assert_eq!(check.max_residual, 0.0);
 }

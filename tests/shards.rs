@@ -5,10 +5,11 @@
 mod common;
 use common::{scratch, split_csv};
 use std::path::{Path, PathBuf};
-use tempo::experiment::shard::{Shard, ShardRun, record_path};
-use tempo::experiment::{
-    Experiment, Override, RunOptions, merge_experiment, run_experiment, work_units,
-};
+use tempo::plan::estimate::work_units;
+use tempo::plan::shards::{Shard, ShardRun};
+use tempo::plan::{Experiment, Override};
+use tempo::run::shards::record_path;
+use tempo::run::{RunOptions, merge_experiment, run_experiment};
 
 /// Columns that are measured times: the only ones a merge may differ in.
 const TIMINGS: [&str; 5] = ["build_s", "synth_s", "gb_build_s", "audit_s", "sim_s"];
@@ -92,6 +93,63 @@ fn assert_same(single: &Path, merged: &Path, name: &str, label: &str) {
     }
 }
 
+/// `tempo check --shards N` puts each row in the shard whose record says it ran it.
+fn assert_check_lists_the_shards(
+    files: &[&str],
+    experiments: &[Experiment],
+    count: u32,
+    out: &Path,
+) {
+    let mut args = vec!["check".to_string(), "--quick".into(), "--shards".into()];
+    args.push(count.to_string());
+    args.extend(files.iter().map(|f| f.to_string()));
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_tempo"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    let stdout = String::from_utf8(output.stdout).unwrap();
+    for exp in experiments {
+        let labels: Vec<String> = tempo::plan::estimate::row_summaries(exp, true)
+            .unwrap()
+            .into_iter()
+            .map(|r| r.label)
+            .collect();
+        let section: Vec<&str> = stdout
+            .lines()
+            .skip_while(|l| !l.starts_with(&format!("{}: ", exp.name)))
+            .take_while(|l| !l.is_empty())
+            .collect();
+        for i in 1..=count {
+            let record: serde_json::Value = serde_json::from_str(&read(record_path(
+                &out.join(&exp.name),
+                Shard::new(i, count).unwrap(),
+            )))
+            .unwrap();
+            let ran: Vec<String> = record["labels"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|l| l.as_str().unwrap().to_string())
+                .collect();
+            let listed: Vec<String> = section
+                .iter()
+                .find_map(|l| l.strip_prefix(&format!("shard {i}/{count}: rows ")))
+                .map(|rows| {
+                    rows.split(", ")
+                        .flat_map(|part| {
+                            let (a, b) = part.split_once('-').unwrap_or((part, part));
+                            let (a, b): (usize, usize) = (a.parse().unwrap(), b.parse().unwrap());
+                            (a..=b).map(|r| labels[r - 1].clone())
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            assert_eq!(listed, ran, "{}, shard {i}/{count}", exp.name);
+        }
+    }
+}
+
 #[test]
 fn merged_shards_equal_a_single_run() {
     let dir = scratch("shards-equal");
@@ -114,6 +172,7 @@ fn merged_shards_equal_a_single_run() {
         for exp in &experiments {
             assert_same(&single, &out, &exp.name, &format!("{count} shards"));
         }
+        assert_check_lists_the_shards(&files, &experiments, count, &out);
         // run.json keeps every shard's provenance.
         let run: serde_json::Value =
             serde_json::from_str(&read(out.join("pendulum/run.json"))).unwrap();

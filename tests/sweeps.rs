@@ -4,8 +4,9 @@
 mod common;
 use common::{scratch, split_csv};
 use std::path::{Path, PathBuf};
-use tempo::experiment::problem::Problem;
-use tempo::experiment::{Experiment, Override, RunOptions, run_experiment, validate};
+use tempo::plan::Problem;
+use tempo::plan::{Experiment, Override, validate};
+use tempo::run::{RunOptions, run_experiment};
 
 const BASE: &str = r#"
 title = "test"

@@ -5,10 +5,10 @@
 mod common;
 
 use std::path::Path;
-use tempo::experiment::Experiment;
-use tempo::experiment::config::TuneConfig;
-use tempo::experiment::runner::{RunError, RunOptions, run_experiment, tune_experiment};
-use tempo::experiment::tune::Search;
+use tempo::plan::Experiment;
+use tempo::plan::schema::TuneConfig;
+use tempo::plan::search::Search;
+use tempo::run::{RunOptions, run_experiment, tune_experiment};
 
 fn small(search: Search) -> TuneConfig {
     TuneConfig {
@@ -63,9 +63,8 @@ fn impossible_searches_are_refused_with_the_reason() {
     let exp = Experiment::load(Path::new("experiments/tune_pendulum.toml")).unwrap();
     let out = common::scratch("tune-refused");
     let run = |c: TuneConfig| {
-        tune_experiment(&exp, &c, true, &out, false)
-            .unwrap_err()
-            .to_string()
+        let e = tune_experiment(&exp, &c, true, &out, false).unwrap_err();
+        common::chain(&e)
     };
     let mut c = small(Search::Greedy);
     c.candidates = vec![0.1, -0.2];
@@ -94,11 +93,7 @@ fn a_tune_section_runs_its_best_set_as_a_row() {
         resume: false,
         shard: None,
     };
-    let output = match run_experiment(&exp, &options) {
-        Ok(o) => o,
-        Err(RunError::Memory { .. }) => panic!("the quick search fits in memory"),
-        Err(e) => panic!("{e}"),
-    };
+    let output = run_experiment(&exp, &options).unwrap_or_else(|e| panic!("{e}"));
     let tune = output.tune.expect("the search's outcome");
     let best = tune.best();
     let label = format!("tuned: {}", best.label());
@@ -121,7 +116,7 @@ fn a_tune_section_runs_its_best_set_as_a_row() {
 
 #[test]
 fn a_malformed_tune_section_is_refused_before_any_work() {
-    use tempo::experiment::load::Override;
+    use tempo::plan::Override;
     let file = Path::new("experiments/tune_pendulum.toml");
     let cases = [
         ("tune.budget=0", "tune.budget", "budget of 0 actions"),
@@ -146,7 +141,7 @@ fn a_malformed_tune_section_is_refused_before_any_work() {
         }
         let error = match Experiment::load_with(file, &overrides) {
             Err(e) => e.to_string(),
-            Ok(exp) => tempo::experiment::runner::validate(&exp, false, true)
+            Ok(exp) => tempo::plan::validate(&exp, false, true)
                 .expect_err(set)
                 .to_string(),
         };

@@ -3,12 +3,12 @@
 //! coloured by its timestep, where it crossed an obstacle between samples, and a few of the
 //! failed Monte Carlo runs.
 
+use super::input::{FigureError, FigureRow, Rect, Scene};
 use super::plane::{corners, draw_run, plane_chart, plane_path};
 use super::style::{
     Area, CROSSING, FAILED, INITIAL, Mark, PATH, TARGET, draw_legend, fail, render_svg,
     timestep_colour, with_legend,
 };
-use super::{FigureError, FigureRow, Rect, Scene};
 use crate::simulate::{RecordedRun, RunOrigin};
 use plotters::prelude::*;
 

@@ -1,7 +1,7 @@
 //! A chart of lines, points, bands and reference lines: the building block of the figures
 //! that plot numbers against a timestep or a sample count.
 
-use super::FigureError;
+use super::input::FigureError;
 use super::style::{
     Area, FONT, LABEL_SIZE, Mark, TICK_SIZE, TITLE_SIZE, draw_legend, fail, render_svg, tick,
     with_legend,

@@ -1,10 +1,10 @@
 //! The state plane (dimensions 0 and 1) that the value map and the maze draw on: its chart,
 //! and a closed-loop run drawn as its fine path with one arrow per step.
 
+use super::input::{FigureError, FigureRow, Rect, Scene};
 use super::style::{
     Area, FONT, LABEL_SIZE, PATH, TICK_SIZE, TITLE_SIZE, draw_arrow, fail, tick, timestep_colour,
 };
-use super::{FigureError, FigureRow, Rect, Scene};
 use crate::simulate::RecordedRun;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;

@@ -1,7 +1,7 @@
 //! The scaling figure of `tempo bench`: build time and peak memory per cell against the
 //! number of cells. Linear scaling is a flat line.
 
-use super::FigureError;
+use super::input::FigureError;
 use super::panel::{Panel, Series, two_panels, upper_range};
 use super::style::{Mark, series_colour};
 use crate::bench::ScalingPoint;

@@ -3,11 +3,11 @@
 //! right half those under `avoid`; infeasible rows are crosses in a band above the values,
 //! with their count.
 
+use super::input::{FigureError, FigureInput, FigureRow};
 use super::style::{
     FONT, LABEL_SIZE, Mark, TICK_SIZE, TITLE_SIZE, draw_legend, fail, render_svg, series_colour,
     tick, with_legend,
 };
-use super::{FigureError, FigureInput, FigureRow};
 use crate::row_result::groups_in_order;
 use plotters::prelude::*;
 

@@ -4,7 +4,7 @@
 //! without its font features, so generating a figure reads no font file and the viewer picks
 //! whatever sans-serif face it has.
 
-use super::FigureError;
+use super::input::FigureError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 

@@ -3,9 +3,9 @@
 //! often the closed loop fails, each against `N` on a log axis with its 95% interval, and
 //! the probabilistic certificate's bound on leaving the predictions beside the failures.
 
+use super::input::{FigureError, FigureInput, FigureRow};
 use super::panel::{Marker, Panel, Reference, Series, two_panels, upper_range};
 use super::style::{Mark, series_colour};
-use super::{FigureError, FigureInput, FigureRow};
 use crate::row_result::RowResult;
 use crate::simulate::MonteCarlo;
 use plotters::prelude::*;

@@ -3,9 +3,9 @@
 //! `render_stutter`: per timestep, the share of (cell, action) pairs with a self-loop and the
 //! mean number of successors, the paper's explanation of the trade-off.
 
+use super::input::{FigureError, FigureInput, FigureRow};
 use super::panel::{Marker, Panel, Reference, Series, padded, two_panels, upper_range};
 use super::style::{Mark, TARGET, series_colour};
-use super::{FigureError, FigureInput, FigureRow};
 use std::ops::Range;
 
 /// A panel plotted against the timestep.

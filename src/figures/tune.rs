@@ -2,7 +2,7 @@
 //! evaluated in, coloured by the set's size, with the best set and the reference row's
 //! guarantee marked. Infeasible sets are crosses along the top edge.
 
-use super::FigureError;
+use super::input::FigureError;
 use super::panel::{Marker, Panel, Reference, Series, draw_panel, padded};
 use super::style::{Mark, draw_legend, render_svg, series_colour, timestep_colour, with_legend};
 use crate::tune_result::{Evaluation, TuneOutcome};

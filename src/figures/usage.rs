@@ -1,11 +1,11 @@
 //! Timestep usage: how often the controller picks each timestep, over the cells of its
 //! domain and over the steps of the simulated closed loops.
 
+use super::input::{FigureError, FigureRow};
 use super::style::{
     FONT, LABEL_SIZE, Mark, TICK_SIZE, TITLE_SIZE, draw_legend, fail, render_svg, series_colour,
     tick, with_legend,
 };
-use super::{FigureError, FigureRow};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 

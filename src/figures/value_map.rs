@@ -1,12 +1,12 @@
 //! Paper Fig. 2: the value function over a 2-D state grid, the target and initial sets, and
 //! a closed-loop trajectory with one arrow per step coloured by its timestep.
 
+use super::input::{FigureError, FigureRow, Rect, Scene, ValueGrid};
 use super::plane::{corners, draw_run, plane_chart};
 use super::style::{
     Area, FONT, INITIAL, LABEL_SIZE, Mark, NEUTRAL, PATH, TARGET, TICK_SIZE, TITLE_SIZE,
     draw_legend, fail, render_svg, tick, timestep_colour, viridis, with_legend,
 };
-use super::{FigureError, FigureRow, Rect, Scene, ValueGrid};
 use plotters::prelude::*;
 
 /// Colour levels of the heat map (and of its colour bar).

@@ -111,3 +111,56 @@ pub fn vehicle_temporal() -> (tempo::grid::Grid<3>, tempo::abstraction::ActionSe
     .unwrap();
     (grid, actions)
 }
+
+/// An error and its sources on one line, as the command line prints them: `a: b: c`.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        out += &format!(": {s}");
+        source = s.source();
+    }
+    out
+}
+
+/// The clauses of an error line (its parts between `: `) that appear more than once.
+pub fn repeated_clauses(line: &str) -> Vec<String> {
+    let clauses: Vec<&str> = line.split(": ").map(str::trim).collect();
+    let mut repeated: Vec<String> = Vec::new();
+    for (i, c) in clauses.iter().enumerate() {
+        if clauses[..i].contains(c) && !repeated.iter().any(|r| r == c) {
+            repeated.push(c.to_string());
+        }
+    }
+    repeated
+}
+
+/// Runs the `tempo` binary with `args`; its exit status, stdout and stderr.
+pub fn tempo(args: &[&str]) -> (bool, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tempo"))
+        .args(args)
+        .output()
+        .expect("the tempo binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The one error line a failed `tempo` command printed, checked to say each clause once.
+pub fn cli_error(args: &[&str]) -> String {
+    let (ok, _, stderr) = tempo(args);
+    assert!(!ok, "`tempo {}` succeeded", args.join(" "));
+    let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error")).collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "one error line from `tempo {}`: {stderr}",
+        args.join(" ")
+    );
+    let line = lines[0].to_string();
+    let repeated = repeated_clauses(&line);
+    assert!(repeated.is_empty(), "`{line}` repeats {repeated:?}");
+    line
+}

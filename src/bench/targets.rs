@@ -1,0 +1,389 @@
+//! The performance targets, one function each.
+
+use super::problems::{
+    SCALING_CELLS, build_row, build_row_under, pendulum_problem, scaled_vehicle, solve_time,
+    vehicle_closed_loop, vehicle_problem,
+};
+use super::{BenchError, Measurement, best_of, mb, peak_rss_bytes};
+use crate::abstraction::{Abstraction, ActionSet};
+use crate::grid::{CellId, Grid};
+use crate::integrate::Schedule;
+use crate::plan::estimate::estimate_row_bytes;
+use crate::plan::{Experiment, RowMethod};
+use crate::run::row_setup::RowSetup;
+use crate::simulate::Starts;
+use crate::spec::BetweenSamples;
+use crate::system::{ControlSystem, Pendulum, Vehicle};
+use rayon::prelude::*;
+use std::path::Path;
+
+/// The growth-bound build under `avoid` (the reach tube checked against the obstacles at
+/// every substep) against the same build under `ignore`, in one process.
+pub(super) fn avoid_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let (ignore_s, ignore) = best_of(3, || {
+        build_row_under(&Vehicle, &problem, 0, BetweenSamples::Ignore)
+    });
+    let ignore = ignore?.1;
+    let (avoid_s, avoid) = best_of(3, || {
+        build_row_under(&Vehicle, &problem, 0, BetweenSamples::Avoid)
+    });
+    let avoid = avoid?.1;
+    let available = |a: &Abstraction| a.stats().available_pairs;
+    Ok(vec![Measurement::at_most(
+        "reference: growth-bound build under avoid / under ignore",
+        avoid_s / ignore_s,
+        1.5,
+        "x",
+        format!(
+            "best of 3 each: avoid {avoid_s:.3} s, ignore {ignore_s:.3} s; available pairs \
+             {} under avoid, {} under ignore",
+            available(&avoid),
+            available(&ignore)
+        ),
+    )])
+}
+
+/// The limits of a growth-bound target: build and solve seconds, peak megabytes.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct GrowthBoundLimits {
+    pub(super) build_s: f64,
+    pub(super) solve_s: f64,
+    pub(super) memory_mb: f64,
+}
+
+/// The reference problem (`row` 0) or the temporal abstraction of the same size (`row` 1).
+pub(super) fn growth_bound_target(
+    name: &str,
+    row: usize,
+    limits: GrowthBoundLimits,
+) -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let (build_s, built) = best_of(3, || build_row(&Vehicle, &problem, row));
+    let (setup, abs) = built?;
+    let (grid, actions) = (&setup.grid, &setup.actions);
+    let build_peak = peak_rss_bytes();
+    let (solve_s, solution) = best_of(3, || solve_time(&setup, &abs));
+    let guarantee = solution
+        .guarantee(&setup.spec)
+        .map_or("infeasible".into(), |g| format!("{g:.2}"));
+    let size = format!(
+        "{} cells x {} actions, {} transitions, guarantee {guarantee}",
+        grid.num_cells(),
+        actions.len(),
+        abs.num_transitions()
+    );
+    Ok(vec![
+        Measurement::at_most(
+            &format!("{name}: growth-bound build"),
+            build_s,
+            limits.build_s,
+            "s",
+            format!("best of 3; {size}"),
+        ),
+        Measurement::at_most(
+            &format!("{name}: solve (Dijkstra)"),
+            solve_s,
+            limits.solve_s,
+            "s",
+            "best of 3".into(),
+        ),
+        Measurement::at_most(
+            &format!("{name}: peak memory, build and solve"),
+            mb(peak_rss_bytes()),
+            limits.memory_mb,
+            "MB",
+            format!(
+                "VmHWM of the process; {:.0} MB after the build; the abstraction's arrays \
+                 alone {:.0} MB",
+                mb(build_peak),
+                mb(abs.memory_bytes() as u64)
+            ),
+        ),
+    ])
+}
+
+pub(super) fn sampled_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let plan = &problem.rows[2];
+    let RowMethod::Sampled { builder, .. } = &plan.method else {
+        unreachable!("row 3 of bench_vehicle.toml is sampled")
+    };
+    let setup = RowSetup::new(plan);
+    let (grid, actions) = (&setup.grid, &setup.actions);
+    let (build_s, built) = best_of(1, || setup.sampled(&Vehicle, builder, &|_| {}));
+    let (abs, _) = built.map_err(|e| BenchError::Build("sampled", e.to_string()))?;
+    Ok(vec![Measurement::at_most(
+        "sampled: build, N = 100, 5 timesteps x 9 inputs",
+        build_s,
+        2.0,
+        "s",
+        format!(
+            "one run; {} cells x {} actions x {} samples, {} transitions",
+            grid.num_cells(),
+            actions.len() / actions.timesteps().len(),
+            builder.samples,
+            abs.num_transitions()
+        ),
+    )])
+}
+
+/// (cell, action) pairs per second of integrating every cell centre for every input
+/// (one pass with snapshots, as the builder does), with nothing else.
+fn raw_rk4_pairs_per_s<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    max_substep: f64,
+) -> f64
+where
+    S: ControlSystem<N, M>,
+{
+    let schedule = Schedule::new(actions.timesteps(), max_substep).expect("checked");
+    let terms: Vec<S::InputTerms> = actions
+        .inputs()
+        .iter()
+        .map(|u| system.input_terms(u))
+        .collect();
+    let taus = actions.timesteps().len();
+    let (seconds, checksum) = best_of(3, || {
+        (0..grid.num_cells() as u32)
+            .into_par_iter()
+            .map(|c| {
+                let centre = grid.centre(CellId(c));
+                let mut snapshots = vec![[0.0; N]; taus];
+                let mut sum = 0.0;
+                for t in &terms {
+                    schedule.flow(system, t, &centre, &mut snapshots);
+                    sum += snapshots[0][0];
+                }
+                sum
+            })
+            .sum::<f64>()
+    });
+    // The sum keeps the integration from being optimised away.
+    std::hint::black_box(checksum);
+    (grid.num_cells() * actions.len()) as f64 / seconds
+}
+
+pub(super) fn pendulum_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = pendulum_problem(false)?;
+    let system = Pendulum::new(9.81, 1.0);
+    let (build_s, built) = best_of(3, || build_row(&system, &problem, 0));
+    let (setup, abs) = built?;
+    let (grid, actions) = (&setup.grid, &setup.actions);
+    let threads = rayon::current_num_threads() as f64;
+    let pairs = (grid.num_cells() * actions.len()) as f64;
+    let build_rate = pairs / build_s / threads;
+    let raw_rate =
+        raw_rk4_pairs_per_s(&system, grid, actions, problem.rows[0].max_substep) / threads;
+    Ok(vec![
+        Measurement::at_least(
+            "pendulum: build throughput",
+            build_rate,
+            raw_rate / 2.0,
+            "pairs/s/core",
+            format!(
+                "{} cells x {} actions in {build_s:.2} s (best of 3), {} transitions; limit: half \
+                 the raw RK4 throughput",
+                grid.num_cells(),
+                actions.len(),
+                abs.num_transitions()
+            ),
+        ),
+        Measurement::at_most(
+            "pendulum: raw RK4 / build throughput",
+            raw_rate / build_rate,
+            2.0,
+            "x",
+            format!("raw RK4 of the same pairs: {raw_rate:.3e} pairs/s/core"),
+        ),
+    ])
+}
+
+pub(super) fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
+    let problem = vehicle_problem(false)?;
+    let (setup, abs) = build_row(&Vehicle, &problem, 0)?;
+    let solution = solve_time(&setup, &abs);
+    let sim = &problem.simulation;
+    let plan = &problem.rows[0];
+    let mut out = Vec::new();
+    // At the experiments' fidelity (a tenth of the abstraction's substep), then at the
+    // abstraction's own substep: the target is met or missed by the integrator alone.
+    for (label, substep) in [
+        (
+            "Monte Carlo: controller steps",
+            sim.substep_for(plan.max_substep),
+        ),
+        (
+            "Monte Carlo at the abstraction's substep: controller steps",
+            plan.max_substep,
+        ),
+    ] {
+        let closed_loop = vehicle_closed_loop(&problem, &setup, &abs, &solution, substep);
+        let (seconds, mc) = best_of(3, || {
+            closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed)
+        });
+        let steps: u64 = mc.steps_per_timestep.iter().sum();
+        out.push(Measurement::at_least(
+            label,
+            steps as f64 / seconds,
+            1e6,
+            "steps/s",
+            format!(
+                "{} runs from the domain, {steps} steps in {seconds:.2} s (best of 3), the \
+                 exact flow at fine states {substep} s apart ({} per step), every fine state \
+                 checked against the obstacles; {} of the runs failed",
+                mc.runs,
+                (0.3 / substep).round(),
+                mc.failures()
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+/// One point of the scaling curve, as the report and the figure read it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScalingPoint {
+    pub cells: u64,
+    pub transitions: u64,
+    pub build_s: f64,
+    /// The time-optimal solve on the abstraction just built.
+    pub solve_s: f64,
+    /// The process's peak resident memory after the build and the solve.
+    pub peak_bytes: u64,
+}
+
+pub(super) fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError> {
+    let mut points = Vec::new();
+    for &cells in &SCALING_CELLS {
+        let problem = scaled_vehicle(cells)?;
+        let (build_s, built) = best_of(1, || build_row(&Vehicle, &problem, 0));
+        let (setup, abs) = built?;
+        // The solve too: a row holds the predecessor lists with the abstraction, so the
+        // memory per transition extrapolated below is that of a whole row.
+        let (solve_s, _) = best_of(1, || solve_time(&setup, &abs));
+        points.push(ScalingPoint {
+            cells: setup.grid.num_cells() as u64,
+            transitions: abs.num_transitions(),
+            build_s,
+            solve_s,
+            peak_bytes: peak_rss_bytes(),
+        });
+    }
+    // Least-squares slope of log(build time) against log(cells): 1 is linear.
+    let xs: Vec<f64> = points.iter().map(|p| (p.cells as f64).ln()).collect();
+    let ys: Vec<f64> = points.iter().map(|p| p.build_s.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let slope = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    // 10^7 cells: transitions extrapolated along the fit of transitions against cells,
+    // at the measured peak bytes per transition of the largest grid.
+    let big = scaled_vehicle(1e7)?;
+    let big_cells = big.rows[0].grid().num_cells() as f64;
+    let ts: Vec<f64> = points.iter().map(|p| (p.transitions as f64).ln()).collect();
+    let mt = ts.iter().sum::<f64>() / n;
+    let t_slope = xs
+        .iter()
+        .zip(&ts)
+        .map(|(x, t)| (x - mx) * (t - mt))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    let last = points.last().expect("five sizes");
+    let big_transitions = last.transitions as f64 * (big_cells / last.cells as f64).powf(t_slope);
+    let per_transition = last.peak_bytes as f64 / last.transitions as f64;
+    let extrapolated = big_transitions * per_transition;
+    let upper = estimate_row_bytes(&Vehicle, &big.rows[0]);
+    Ok((
+        vec![
+            Measurement::at_most(
+                "scaling: exponent of build time in cells",
+                slope,
+                1.1,
+                "",
+                format!(
+                    "log-log fit over {} to {} cells; at the largest, build {:.2} s, solve \
+                     {:.2} s, peak {:.0} MB after both",
+                    points[0].cells,
+                    last.cells,
+                    last.build_s,
+                    last.solve_s,
+                    mb(last.peak_bytes)
+                ),
+            ),
+            Measurement::at_most(
+                "scaling: memory at 10^7 cells x 49 actions (extrapolated)",
+                extrapolated / 1073741824.0,
+                20.0,
+                "GiB",
+                format!(
+                    "{:.2e} transitions for {big_cells} cells at {per_transition:.1} bytes each \
+                     (measured at the largest grid, build and solve); the runner's upper estimate, which would \
+                     refuse the row, is {:.0} GiB",
+                    big_transitions,
+                    upper as f64 / 1073741824.0
+                ),
+            ),
+        ],
+        points,
+    ))
+}
+
+/// The wall clock of the last full `reproduce`, as its `run.json` files record it (a full
+/// run takes far longer than a benchmark should): from the first paper experiment's start
+/// to the last one's end. Refused when a paper experiment has no run.json or a quick one.
+pub fn reproduce_target(
+    experiments: &Path,
+    results: &Path,
+) -> Result<Vec<Measurement>, BenchError> {
+    use crate::output::provenance::parse_rfc3339;
+    let unmeasured = |why: String| BenchError::Build("reproduce", why);
+    let files = crate::plan::experiment_files(experiments)
+        .map_err(|e| unmeasured(format!("cannot read {}: {e}", experiments.display())))?;
+    let (mut first, mut last, mut count) = (u64::MAX, 0u64, 0usize);
+    for file in files {
+        let exp = Experiment::load(&file)?;
+        if !exp.config.paper {
+            continue;
+        }
+        let path = results.join(&exp.name).join("run.json");
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| unmeasured(format!("{}: {e}", path.display())))?;
+        let p: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| unmeasured(format!("{}: {e}", path.display())))?;
+        if p["quick"] != serde_json::Value::Bool(false) {
+            return Err(unmeasured(format!(
+                "{} is not from a full run",
+                path.display()
+            )));
+        }
+        let stamp = |key: &str| {
+            p[key]
+                .as_str()
+                .and_then(parse_rfc3339)
+                .ok_or_else(|| unmeasured(format!("{}: no time `{key}`", path.display())))
+        };
+        first = first.min(stamp("started")?);
+        last = last.max(stamp("finished")?);
+        count += 1;
+    }
+    if count == 0 {
+        return Err(unmeasured("no paper experiment".into()));
+    }
+    Ok(vec![Measurement::at_most(
+        "full reproduce: wall clock",
+        (last.saturating_sub(first)) as f64 / 60.0,
+        5.0,
+        "min",
+        format!(
+            "the last full run, from the run.json of its {count} experiments (first start to \
+             last end; a later --resume or --rows run of one experiment would shift it)"
+        ),
+    )])
+}

@@ -1,0 +1,171 @@
+//! Running experiment files (`run`, `reproduce`) and printing what they produced.
+
+use super::args::Common;
+use anyhow::{Context, Result, bail};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use tempo::figures::DrawnFigure;
+use tempo::output::ExperimentOutput;
+use tempo::output::console::{
+    render_closed_loop_table, render_sampled_table, render_summary, render_table,
+};
+use tempo::output::report::ReportSection;
+use tempo::plan::estimate::work_units;
+use tempo::plan::shards::{Shard, ShardRun};
+use tempo::plan::{Experiment, Override, experiment_files, validate};
+use tempo::run::shards::fragment_path;
+use tempo::run::{RunOptions, merge_experiment, run_experiment};
+
+pub fn paper_experiments(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for file in
+        experiment_files(dir).with_context(|| format!("cannot read folder {}", dir.display()))?
+    {
+        if Experiment::load(&file)?.config.paper {
+            out.push(file);
+        }
+    }
+    if out.is_empty() {
+        bail!(
+            "no experiment in {} is marked `paper = true`",
+            dir.display()
+        );
+    }
+    Ok(out)
+}
+
+pub fn run_files(
+    files: &[PathBuf],
+    quick: bool,
+    rows: Option<Vec<usize>>,
+    overrides: &[Override],
+    common: &Common,
+) -> Result<Vec<ReportSection>> {
+    if let Some(n) = common.threads {
+        if n == 0 {
+            bail!("--threads must be at least 1");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot start the thread pool")?;
+    }
+    // Every file is checked before any work starts.
+    let mut experiments = Vec::new();
+    for file in files {
+        let exp = Experiment::load_with(file, overrides)?;
+        validate(&exp, quick, common.force)?;
+        if let Some(r) = rows.as_ref().and_then(|r| r.iter().max())
+            && *r > exp.config.rows.len()
+        {
+            bail!(
+                "--rows {r}: {} has {} rows",
+                file.display(),
+                exp.config.rows.len()
+            );
+        }
+        experiments.push(exp);
+    }
+    let options = RunOptions {
+        quick,
+        out_dir: common.out.clone(),
+        show_progress: std::io::stderr().is_terminal(),
+        rows,
+        resume: common.resume,
+        shard: None,
+    };
+    // A shard's share of every experiment, from the same assignment every shard computes.
+    let shards = match &common.shard {
+        Some(text) => {
+            let shard = Shard::parse(text, |name| std::env::var(name).ok())?;
+            let units = work_units(&experiments, quick)?;
+            Some(ShardRun::plan(&units, experiments.len(), shard))
+        }
+        None => None,
+    };
+    let mut sections = Vec::new();
+    for (i, exp) in experiments.iter().enumerate() {
+        if let Some(plans) = &shards {
+            let plan = &plans[i];
+            let options = RunOptions {
+                shard: Some(plan.clone()),
+                ..options.clone()
+            };
+            let output = run_experiment(exp, &options)?;
+            println!(
+                "shard {}: {} of the rows of {} written to {}",
+                plan.shard,
+                output.rows.len(),
+                exp.name,
+                fragment_path(&options.out_dir.join(&exp.name), plan.shard).display()
+            );
+            continue;
+        }
+        let output = if common.merge {
+            merge_experiment(exp, &options)?
+        } else {
+            run_experiment(exp, &options)?
+        };
+        let rows = &output.rows;
+        let title = format!(
+            "{}{}",
+            exp.config.title,
+            if quick { " (quick settings)" } else { "" }
+        );
+        println!("{}", render_table(&title, rows));
+        if let Some(audit) = render_sampled_table(rows) {
+            println!("{audit}");
+        }
+        if let Some(closed_loop) = render_closed_loop_table(rows) {
+            println!("{closed_loop}");
+        }
+        println!(
+            "rows written to {}",
+            options.out_dir.join(&exp.name).join("rows.csv").display()
+        );
+        print_figures(&options.out_dir, exp, &output.figures);
+        println!();
+        sections.push(section(exp, output));
+    }
+    if sections.len() > 1 {
+        let all: Vec<(String, Vec<_>)> = sections
+            .iter()
+            .map(|s| (s.name.clone(), s.rows.clone()))
+            .collect();
+        println!("{}", render_summary(&all));
+    }
+    Ok(sections)
+}
+
+pub fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
+    ReportSection {
+        name: exp.name.clone(),
+        title: exp.config.title.clone(),
+        file: exp.file.display().to_string(),
+        notes: exp.config.notes.clone(),
+        rows: output.rows,
+        figures: output.figures,
+        sensitivity: exp.config.sensitivity.as_ref().map(|s| s.within.clone()),
+        tune: output.tune.map(|t| {
+            (
+                exp.config
+                    .tune
+                    .as_ref()
+                    .map(|c| c.row.clone())
+                    .unwrap_or_default(),
+                t,
+            )
+        }),
+    }
+}
+
+/// Where each figure went, or why it was not drawn.
+pub fn print_figures(out: &Path, exp: &Experiment, figures: &[DrawnFigure]) {
+    for f in figures {
+        let path = out.join(&exp.name).join(&f.file);
+        match &f.skipped {
+            None => println!("figure written to {}", path.display()),
+            Some(reason) => eprintln!("figure {} not drawn: {reason}", path.display()),
+        }
+    }
+}

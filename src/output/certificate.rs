@@ -1,0 +1,213 @@
+//! The report's part on the probabilistic certificate of sampled controllers: per row the
+//! bound from I and over the domain beside the closed-loop failures it speaks of, and a
+//! paragraph generated from the rows (where the bound is useful, where the closed loop
+//! contradicts it, what a useful bound would take).
+
+use super::tables::md_row;
+use crate::audit::PacCertificate;
+use crate::row_result::RowResult;
+use crate::simulate::MonteCarlo;
+use std::fmt::Write as _;
+
+/// The failure share of a batch with its 95% interval, in percent.
+fn failures(m: Option<&MonteCarlo>) -> String {
+    m.filter(|m| m.runs > 0).map_or("-".into(), |m| {
+        let (lo, hi) = m.success_interval;
+        format!(
+            "{:.2}% [{:.2}, {:.2}]",
+            100.0 * (1.0 - m.success()),
+            100.0 * (1.0 - hi),
+            100.0 * (1.0 - lo)
+        )
+    })
+}
+
+fn percent(c: Option<&PacCertificate>) -> String {
+    c.map_or("-".into(), |c| format!("{:.2}%", 100.0 * c.violation_upper))
+}
+
+fn certified_rows(rows: &[RowResult]) -> Vec<&RowResult> {
+    rows.iter().filter(|r| r.sampled.is_some()).collect()
+}
+
+/// The table, when the experiment has sampled rows.
+pub fn certificate_table(rows: &[RowResult]) -> Option<String> {
+    let sampled = certified_rows(rows);
+    if sampled.is_empty() {
+        return None;
+    }
+    let mut out = md_row(
+        &[
+            "row",
+            "N",
+            "pairs from I",
+            "steps K",
+            "fresh samples (misses)",
+            "bound from I",
+            "runs from I failing [95% CI]",
+            "bound, mean over the domain",
+            "runs over the domain failing [95% CI]",
+            "closed loop",
+            "samples per pair for the target",
+        ]
+        .map(String::from),
+    );
+    out += &md_row(&vec!["---".to_string(); 11]);
+    for r in sampled {
+        let s = r.sampled.as_ref().expect("filtered");
+        let a = &s.audit;
+        let pac = a.pac.as_ref();
+        out += &md_row(&[
+            r.row.clone(),
+            s.samples.to_string(),
+            pac.map_or("-".into(), |c| c.pairs.to_string()),
+            pac.map_or("-".into(), |c| c.steps.to_string()),
+            pac.map_or("-".into(), |c| format!("{} ({})", c.samples, c.misses)),
+            pac.map_or("infeasible".into(), |c| {
+                format!(
+                    "{:.2}% (at {:.0}%)",
+                    100.0 * c.violation_upper,
+                    100.0 * c.confidence
+                )
+            }),
+            failures(r.mc.as_ref()),
+            percent(a.pac_domain.as_ref()),
+            failures(r.stress.as_ref()),
+            r.pac_check().map_or("-".into(), |c| c.text()),
+            a.pac_samples_needed.map_or("-".into(), |m| {
+                format!("{m} for {:.0}%", 100.0 * a.pac_target)
+            }),
+        ]);
+    }
+    Some(out)
+}
+
+/// What the rows say of the certificate, generated so that it never goes stale.
+pub fn certificate_findings(rows: &[RowResult]) -> String {
+    let sampled = certified_rows(rows);
+    let with: Vec<(&RowResult, &PacCertificate)> = sampled
+        .iter()
+        .filter_map(|r| Some((*r, r.sampled.as_ref()?.audit.pac.as_ref()?)))
+        .collect();
+    let mut out = String::new();
+    let Some(&(best_row, best)) = with
+        .iter()
+        .min_by(|a, b| a.1.violation_upper.total_cmp(&b.1.violation_upper))
+    else {
+        let _ = write!(
+            out,
+            "No sampled controller is feasible from I, so none has a certificate."
+        );
+        return out;
+    };
+    let target = best_row.sampled.as_ref().expect("sampled").audit.pac_target;
+    let useful: Vec<&str> = with
+        .iter()
+        .filter(|(_, c)| c.violation_upper <= target)
+        .map(|(r, _)| r.row.as_str())
+        .collect();
+    let _ = write!(
+        out,
+        "The certificate bounds, at confidence {:.0}%, the probability that a run from a \
+         uniform state of I's cells leaves the abstraction's predictions. Its smallest value \
+         is {:.2}% ({}: {} pairs from I, at most {} steps, {} fresh samples of which {} \
+         missed). ",
+        100.0 * best.confidence,
+        100.0 * best.violation_upper,
+        best_row.row,
+        best.pairs,
+        best.steps,
+        best.samples,
+        best.misses
+    );
+    if useful.is_empty() {
+        let _ = write!(
+            out,
+            "No row is certified below the target of {:.0}%",
+            100.0 * target
+        );
+        let needed = best_row
+            .sampled
+            .as_ref()
+            .and_then(|s| s.audit.pac_samples_needed);
+        if best.observed > target {
+            let _ = write!(
+                out,
+                ": more fresh samples alone would not do it, since the observed miss shares \
+                 alone sum to {:.2}% along the worst path; the abstraction itself has to miss \
+                 less (a larger N). ",
+                100.0 * best.observed
+            );
+        } else {
+            let _ = write!(
+                out,
+                "; the observed miss shares sum to {:.2}% along the worst path, so more fresh \
+                 samples could do it",
+                100.0 * best.observed
+            );
+            match needed {
+                Some(m) => {
+                    let _ = write!(out, " (with no miss, {m} per pair would). ");
+                }
+                None => out += ". ",
+            }
+        }
+    } else {
+        let _ = write!(
+            out,
+            "It is at most {:.0}% in {} of {} rows: {}. ",
+            100.0 * target,
+            useful.len(),
+            with.len(),
+            useful.join("; ")
+        );
+    }
+    let infeasible: Vec<&str> = sampled
+        .iter()
+        .filter(|r| r.sampled.as_ref().is_some_and(|s| s.audit.pac.is_none()))
+        .map(|r| r.row.as_str())
+        .collect();
+    if !infeasible.is_empty() {
+        let _ = write!(
+            out,
+            "Without a certificate (infeasible from I): {}. ",
+            infeasible.join("; ")
+        );
+    }
+    let below: Vec<(&RowResult, Vec<&str>)> = sampled
+        .iter()
+        .filter_map(|r| {
+            let v = r.pac_check()?.violated();
+            (!v.is_empty()).then_some((*r, v))
+        })
+        .collect();
+    let checked = sampled.iter().filter(|r| r.pac_check().is_some()).count();
+    if below.is_empty() {
+        let _ = write!(
+            out,
+            "In all {checked} rows with a closed loop, no bound lies below the lower 95% limit \
+             of the failure share of the runs it speaks of."
+        );
+    } else {
+        let _ = write!(
+            out,
+            "**The closed loop contradicts the bound in {} of {checked} rows** (bound below the \
+             lower 95% limit of the observed failure share): {}.",
+            below.len(),
+            below
+                .iter()
+                .map(|(r, v)| format!("{} ({})", r.row, v.join(" and ")))
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+        let all_or_none = below.iter().all(|(r, v)| {
+            !v.contains(&"initial") || r.mc.as_ref().is_some_and(|m| m.failures() == m.runs)
+        });
+        if all_or_none {
+            out += " From I every run of these rows fails: the runs start from one state, not \
+                    from a uniform draw of its cell as the certificate assumes, and all take the \
+                    same path.";
+        }
+    }
+    out
+}

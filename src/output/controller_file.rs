@@ -1,0 +1,334 @@
+//! A controller written to disk so that it can be run without the abstraction: a JSON header
+//! (system, grid, actions, specification, cost) beside a CSV table with one line per cell of
+//! the controller's domain (cell id, cell centre, value, input, timestep).
+
+use crate::abstraction::{ActionId, ActionSet};
+use crate::geometry::Hyperbox;
+use crate::grid::{CellId, Grid};
+use crate::plan::schema::{CostConfig, SystemConfig};
+use crate::spec::{BetweenSamples, ReachAvoid};
+use crate::synthesis::Solution;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+pub const FORMAT: &str = "tempo-controller/1";
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct BoxJson {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+impl<const N: usize> From<&Hyperbox<N>> for BoxJson {
+    fn from(b: &Hyperbox<N>) -> Self {
+        Self {
+            lower: b.lower.to_vec(),
+            upper: b.upper.to_vec(),
+        }
+    }
+}
+
+/// The self-describing header.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ControllerHeader {
+    pub format: String,
+    pub experiment: String,
+    pub row: String,
+    pub system: SystemConfig,
+    pub cost: CostConfig,
+    pub state: BoxJson,
+    /// The grid's actual cell size and cell counts per dimension.
+    pub cell_size: Vec<f64>,
+    pub counts: Vec<u32>,
+    /// The input grid; action `a` is input `a / timesteps.len()` held for timestep
+    /// `a % timesteps.len()`.
+    pub inputs: Vec<Vec<f64>>,
+    pub timesteps: Vec<f64>,
+    pub initial: BoxJson,
+    pub targets: Vec<BoxJson>,
+    pub obstacles: Vec<BoxJson>,
+    /// What the specification required between sampling instants (`avoid`: no trajectory
+    /// meets an obstacle or leaves the state box at any time). Files written before the
+    /// option existed were all `ignore`.
+    #[serde(default = "ignore_between_samples")]
+    pub between_samples: BetweenSamples,
+    /// The closed-loop simulation the row's controller was checked with.
+    #[serde(default)]
+    pub simulation: Option<SimulationHeader>,
+    /// `L(C1)` on the abstraction the controller came from.
+    pub guarantee: Option<f64>,
+    /// The table's file name, beside the header.
+    pub table: String,
+    pub columns: Vec<String>,
+}
+
+/// The Monte Carlo settings of a row, as its controller file records them.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct SimulationHeader {
+    /// RK4 substep of the concrete simulation [s].
+    pub substep: f64,
+    /// Sampling instants after which a run counts as a step-limit failure.
+    pub max_steps: u32,
+}
+
+fn ignore_between_samples() -> BetweenSamples {
+    BetweenSamples::Ignore
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerFileError {
+    #[error("{path}: {error}")]
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    #[error("{path}: not a controller header: {message}")]
+    Header { path: PathBuf, message: String },
+    #[error("{path}, line {line}: {message}")]
+    Table {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+}
+
+fn join(v: &[f64]) -> Vec<String> {
+    v.iter().map(|x| format!("{x}")).collect()
+}
+
+/// Writes `<stem>.json` and `<stem>.csv` in `dir`; returns the header's path.
+#[allow(clippy::too_many_arguments)]
+pub fn write_controller<const N: usize, const M: usize>(
+    dir: &Path,
+    stem: &str,
+    experiment: &str,
+    row: &str,
+    system: &SystemConfig,
+    cost: &CostConfig,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    spec: &ReachAvoid<N>,
+    between_samples: BetweenSamples,
+    simulation: SimulationHeader,
+    solution: &Solution,
+    guarantee: Option<f64>,
+) -> std::io::Result<PathBuf> {
+    std::fs::create_dir_all(dir)?;
+    let mut columns = vec!["cell".to_string()];
+    columns.extend((0..N).map(|i| format!("centre_{i}")));
+    columns.push("value".into());
+    columns.extend((0..M).map(|i| format!("input_{i}")));
+    columns.push("timestep".into());
+    let table = format!("{stem}.csv");
+    let header = ControllerHeader {
+        format: FORMAT.into(),
+        experiment: experiment.into(),
+        row: row.into(),
+        system: system.clone(),
+        cost: cost.clone(),
+        state: grid.domain().into(),
+        cell_size: grid.cell_size().to_vec(),
+        counts: grid.counts().to_vec(),
+        inputs: actions.inputs().iter().map(|u| u.to_vec()).collect(),
+        timesteps: actions.timesteps().to_vec(),
+        initial: (&spec.initial).into(),
+        targets: spec.targets.iter().map(BoxJson::from).collect(),
+        obstacles: spec.obstacles.iter().map(BoxJson::from).collect(),
+        between_samples,
+        simulation: Some(simulation),
+        guarantee,
+        table: table.clone(),
+        columns: columns.clone(),
+    };
+    let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join(&table))?);
+    writeln!(f, "{}", columns.join(","))?;
+    for cell in grid.cells() {
+        let Some(action) = solution.action(cell) else {
+            continue;
+        };
+        let mut line = vec![cell.0.to_string()];
+        line.extend(join(&grid.centre(cell)));
+        line.push(format!("{}", solution.value(cell)));
+        line.extend(join(actions.input(action)));
+        line.push(format!("{}", actions.timestep(action)));
+        writeln!(f, "{}", line.join(","))?;
+    }
+    f.into_inner()?.sync_all()?;
+    let path = dir.join(format!("{stem}.json"));
+    let json = serde_json::to_string_pretty(&header).map_err(std::io::Error::other)?;
+    std::fs::write(&path, json)?;
+    Ok(path)
+}
+
+/// A controller read back from disk.
+#[derive(Clone, Debug)]
+pub struct LoadedController<const N: usize, const M: usize> {
+    pub header: ControllerHeader,
+    pub grid: Grid<N>,
+    pub actions: ActionSet<M>,
+    pub controller: Vec<Option<ActionId>>,
+    /// `v(q)`, infinite outside the controller's domain except on target cells (0).
+    pub value: Vec<f64>,
+    pub spec: ReachAvoid<N>,
+}
+
+/// Reads the header only (to learn the system before choosing dimensions).
+pub fn read_header(path: &Path) -> Result<ControllerHeader, ControllerFileError> {
+    let text = std::fs::read_to_string(path).map_err(|error| ControllerFileError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let header: ControllerHeader =
+        serde_json::from_str(&text).map_err(|e| ControllerFileError::Header {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    if header.format != FORMAT {
+        return Err(ControllerFileError::Header {
+            path: path.to_path_buf(),
+            message: format!("format `{}`, expected `{FORMAT}`", header.format),
+        });
+    }
+    Ok(header)
+}
+
+fn to_box<const K: usize>(
+    path: &Path,
+    what: &str,
+    b: &BoxJson,
+) -> Result<Hyperbox<K>, ControllerFileError> {
+    let bad = |message: String| ControllerFileError::Header {
+        path: path.to_path_buf(),
+        message,
+    };
+    let lo: [f64; K] = b
+        .lower
+        .clone()
+        .try_into()
+        .map_err(|_| bad(format!("{what}: expected {K} lower bounds")))?;
+    let hi: [f64; K] = b
+        .upper
+        .clone()
+        .try_into()
+        .map_err(|_| bad(format!("{what}: expected {K} upper bounds")))?;
+    Hyperbox::new(lo, hi).map_err(|e| bad(format!("{what}: {e}")))
+}
+
+pub fn load_controller<const N: usize, const M: usize>(
+    path: &Path,
+) -> Result<LoadedController<N, M>, ControllerFileError> {
+    let header = read_header(path)?;
+    let bad = |message: String| ControllerFileError::Header {
+        path: path.to_path_buf(),
+        message,
+    };
+    let domain = to_box::<N>(path, "state", &header.state)?;
+    let cell_size: [f64; N] = header
+        .cell_size
+        .clone()
+        .try_into()
+        .map_err(|_| bad(format!("cell_size: expected {N} values")))?;
+    let grid = Grid::new(domain, cell_size).map_err(|e| bad(format!("grid: {e}")))?;
+    if grid.counts().to_vec() != header.counts {
+        return Err(bad(format!(
+            "counts {:?} do not match the grid {:?}",
+            header.counts,
+            grid.counts()
+        )));
+    }
+    let inputs = header
+        .inputs
+        .iter()
+        .map(|u| {
+            u.clone()
+                .try_into()
+                .map_err(|_| bad(format!("inputs: expected {M} values per input")))
+        })
+        .collect::<Result<Vec<[f64; M]>, _>>()?;
+    let actions = ActionSet::new(inputs, header.timesteps.clone());
+    let spec = ReachAvoid {
+        initial: to_box::<N>(path, "initial", &header.initial)?,
+        targets: header
+            .targets
+            .iter()
+            .map(|b| to_box::<N>(path, "targets", b))
+            .collect::<Result<_, _>>()?,
+        obstacles: header
+            .obstacles
+            .iter()
+            .map(|b| to_box::<N>(path, "obstacles", b))
+            .collect::<Result<_, _>>()?,
+    };
+    let table = path.with_file_name(&header.table);
+    let text = std::fs::read_to_string(&table).map_err(|error| ControllerFileError::Io {
+        path: table.clone(),
+        error,
+    })?;
+    let mut controller = vec![None; grid.num_cells()];
+    let mut value = vec![f64::INFINITY; grid.num_cells()];
+    // Target cells have value 0 and no action.
+    for t in &spec.targets {
+        if let Some(range) = grid.cells_inside(t) {
+            for c in grid.cells_in(&range) {
+                value[c.index()] = 0.0;
+            }
+        }
+    }
+    let width = 1 + N + 1 + M + 1;
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let table_error = |message: String| ControllerFileError::Table {
+            path: table.clone(),
+            line: k + 1,
+            message,
+        };
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != width {
+            return Err(table_error(format!(
+                "expected {width} fields, found {}",
+                fields.len()
+            )));
+        }
+        let num = |i: usize| -> Result<f64, ControllerFileError> {
+            fields[i]
+                .parse::<f64>()
+                .map_err(|e| table_error(format!("field {}: {e}", i + 1)))
+        };
+        let cell: u32 = fields[0]
+            .parse()
+            .map_err(|e| table_error(format!("cell id: {e}")))?;
+        if cell as usize >= grid.num_cells() {
+            return Err(table_error(format!("cell {cell} is outside the grid")));
+        }
+        let input: Vec<f64> = (0..M).map(|i| num(N + 2 + i)).collect::<Result<_, _>>()?;
+        let tau = num(N + 2 + M)?;
+        let i = actions
+            .inputs()
+            .iter()
+            .position(|u| u.as_slice() == input.as_slice())
+            .ok_or_else(|| table_error(format!("input {input:?} is not in the header")))?;
+        let t = actions
+            .timesteps()
+            .iter()
+            .position(|&x| x == tau)
+            .ok_or_else(|| table_error(format!("timestep {tau} is not in the header")))?;
+        controller[cell as usize] = Some(actions.action(i, t));
+        value[cell as usize] = num(N + 1)?;
+    }
+    Ok(LoadedController {
+        header,
+        grid,
+        actions,
+        controller,
+        value,
+        spec,
+    })
+}
+
+/// The cell ids of a loaded controller's domain.
+pub fn domain_cells(controller: &[Option<ActionId>]) -> Vec<CellId> {
+    (0..controller.len() as u32)
+        .map(CellId)
+        .filter(|c| controller[c.index()].is_some())
+        .collect()
+}

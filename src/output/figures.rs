@@ -1,0 +1,162 @@
+//! The figures of an experiment, drawn from the finished rows and their controller files.
+
+use super::controller_file::load_controller;
+use super::error::OutputError;
+use super::finished::{FinishedRow, load_finished};
+use super::results::ExperimentOutput;
+use super::tune::read_tune;
+use crate::figures::{
+    ControllerData, DrawnFigure, FigureInput, FigureRow, Rect, Scene, ValueGrid, draw_all,
+};
+use crate::geometry::Hyperbox;
+use crate::plan::schema::CostConfig;
+use crate::plan::{Experiment, Problem, SystemTask, with_system};
+use crate::row_result::RowResult;
+use crate::spec::ReachAvoid;
+use crate::system::ControlSystem;
+use std::path::Path;
+
+/// Redraws an experiment's figures from the rows a previous run left in `rows.jsonl` and
+/// its controller files (under `out_dir`), without running anything.
+pub fn redraw_figures(
+    exp: &Experiment,
+    out_dir: &Path,
+    quick: bool,
+) -> Result<ExperimentOutput, OutputError> {
+    struct Redraw<'a> {
+        exp: &'a Experiment,
+        dir: &'a Path,
+        finished: &'a [FinishedRow],
+        quick: bool,
+    }
+    impl SystemTask for Redraw<'_> {
+        type Output = Result<Vec<DrawnFigure>, OutputError>;
+        fn run<S, const N: usize, const M: usize>(self, _: &S) -> Self::Output
+        where
+            S: ControlSystem<N, M>,
+        {
+            let problem = Problem::<N, M>::new(self.exp, self.quick)?;
+            draw_figures(self.exp, &problem, self.dir, self.finished, self.quick)
+        }
+    }
+    let dir = out_dir.join(&exp.name);
+    let jsonl = dir.join("rows.jsonl");
+    if !jsonl.exists() {
+        return Err(OutputError::NotRun { path: jsonl });
+    }
+    let finished = load_finished(&jsonl)?;
+    let figures = with_system(
+        &exp.config.system,
+        Redraw {
+            exp,
+            dir: &dir,
+            finished: &finished,
+            quick,
+        },
+    )?;
+    Ok(ExperimentOutput {
+        rows: finished.into_iter().map(|f| f.result).collect(),
+        figures,
+        tune: exp.config.tune.as_ref().and_then(|_| read_tune(&dir)),
+    })
+}
+
+/// The plane (state dimensions 0 and 1) of a box.
+fn plane<const N: usize>(b: &Hyperbox<N>) -> Rect {
+    Rect {
+        lower: [b.lower[0], b.lower[N.min(2) - 1]],
+        upper: [b.upper[0], b.upper[N.min(2) - 1]],
+    }
+}
+
+/// What the figures need of a state box and specification: the sets in the plane, axis
+/// names, the cost unit.
+fn scene<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>, spec: &ReachAvoid<N>) -> Scene {
+    let (axes, effort_unit) = exp.config.system.plane_axes();
+    let cost = match exp.config.cost {
+        CostConfig::Effort { .. } => format!("effort Σ u²τ [{effort_unit}]"),
+        CostConfig::Time {} => "time [s]".to_string(),
+    };
+    Scene {
+        domain: plane(domain),
+        initial: plane(&spec.initial),
+        targets: spec.targets.iter().map(plane).collect(),
+        obstacles: spec.obstacles.iter().map(plane).collect(),
+        axes: axes.map(String::from),
+        cost,
+    }
+}
+
+/// Reads back what a row's controller file says for the figures; `None` when the row has
+/// no controller or its file is gone (then the figures that need it say so).
+fn controller_data<const N: usize, const M: usize>(
+    dir: &Path,
+    result: &RowResult,
+) -> Option<ControllerData> {
+    let file = result.controller_file.as_ref()?;
+    let loaded = load_controller::<N, M>(&dir.join(file)).ok()?;
+    let mut cells_per_timestep = vec![0u64; loaded.actions.timesteps().len()];
+    for a in loaded.controller.iter().flatten() {
+        cells_per_timestep[loaded.actions.split(*a).1] += 1;
+    }
+    let value = (N == 2).then(|| {
+        let counts = loaded.grid.counts();
+        let lower = loaded.grid.domain().lower;
+        let size = loaded.grid.cell_size();
+        ValueGrid {
+            counts: [counts[0] as usize, counts[N - 1] as usize],
+            lower: [lower[0], lower[N - 1]],
+            cell_size: [size[0], size[N - 1]],
+            value: loaded.value.clone(),
+        }
+    });
+    Some(ControllerData {
+        cells_per_timestep,
+        value,
+    })
+}
+
+/// Draws the figures the experiment file declares from its finished rows (in `dir`).
+pub fn draw_figures<const N: usize, const M: usize>(
+    exp: &Experiment,
+    problem: &Problem<N, M>,
+    dir: &Path,
+    finished: &[FinishedRow],
+    quick: bool,
+) -> Result<Vec<DrawnFigure>, OutputError> {
+    if exp.config.figures.is_empty() {
+        return Ok(Vec::new());
+    }
+    // Controller files are read only for the rows a figure reads them of: a sweep of 17
+    // rows draws from rows.jsonl alone.
+    let reads_controller = |label: &str| {
+        exp.config
+            .figures
+            .iter()
+            .any(|f| f.kind.reads_controller() && f.row.as_deref() == Some(label))
+    };
+    let row_scene = |label: &str| match problem.rows.iter().find(|p| p.label == label) {
+        Some(plan) => scene(exp, &plan.domain, &plan.spec),
+        None => scene(exp, &problem.domain, &problem.spec),
+    };
+    let input = FigureInput {
+        scene: scene(exp, &problem.domain, &problem.spec),
+        rows: finished
+            .iter()
+            .map(|f| FigureRow {
+                result: &f.result,
+                scene: row_scene(&f.result.row),
+                runs: &f.runs,
+                controller: reads_controller(&f.result.row)
+                    .then(|| controller_data::<N, M>(dir, &f.result))
+                    .flatten(),
+            })
+            .collect(),
+        quick,
+        tune: read_tune(dir),
+    };
+    draw_all(&input, &exp.config.figures, dir).map_err(|e| OutputError::Figure {
+        experiment: exp.name.clone(),
+        source: e,
+    })
+}

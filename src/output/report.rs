@@ -1,0 +1,261 @@
+//! `results/REPORT.md`: every experiment's table with our numbers beside the paper's, a
+//! paragraph of measured facts generated from the rows (so it never goes stale), and the
+//! experiment file's own `notes` for what the numbers cannot say by themselves.
+
+use super::certificate::{certificate_findings, certificate_table};
+use super::console::render_guarantee;
+use super::findings::{between_samples_findings, local_bound_findings, measured};
+use super::sensitivity_report::sensitivity_section;
+use super::tables::md_row;
+use super::tune::tune_table;
+use crate::figures::DrawnFigure;
+use crate::row_result::{PaperValue, RowResult};
+use crate::tune_result::TuneOutcome;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One experiment's part of the report.
+pub struct ReportSection {
+    pub name: String,
+    pub title: String,
+    pub file: String,
+    pub notes: Option<String>,
+    pub rows: Vec<RowResult>,
+    pub figures: Vec<DrawnFigure>,
+    /// The `within` axes when the experiment asks for a sensitivity summary: then the
+    /// summary replaces the table of every row (the rows stay in rows.csv).
+    pub sensitivity: Option<Vec<String>>,
+    /// The timestep search of a `[tune]` section and the label of the row it searched from.
+    pub tune: Option<(String, TuneOutcome)>,
+}
+
+fn paper(r: &RowResult) -> String {
+    r.paper
+        .as_ref()
+        .map(PaperValue::render)
+        .unwrap_or_else(|| "-".into())
+}
+
+fn success(r: &RowResult) -> String {
+    r.mc.as_ref().map_or("-".into(), |m| {
+        format!(
+            "{:.2}% [{:.2}, {:.2}]",
+            100.0 * m.success(),
+            100.0 * m.success_interval.0,
+            100.0 * m.success_interval.1
+        )
+    })
+}
+
+fn main_table(rows: &[RowResult]) -> String {
+    let mut out = md_row(
+        &[
+            "timesteps [s]",
+            "method",
+            "between samples",
+            "inputs",
+            "actions",
+            "transitions",
+            "self-loops",
+            "domain cells",
+            "guarantee (ours)",
+            "paper",
+            "escaping pairs",
+            "closed loop from I: success [95% CI]",
+            "unpredicted",
+            "crossed between samples",
+            "stress failures",
+        ]
+        .map(String::from),
+    );
+    out += &md_row(&vec!["---".to_string(); 15]);
+    for r in rows {
+        out += &md_row(&[
+            r.row.clone(),
+            r.method.to_string(),
+            r.between_samples.clone(),
+            r.inputs.to_string(),
+            r.actions.to_string(),
+            r.stats.transitions.to_string(),
+            format!("{:.1}%", 100.0 * r.stats.self_loop_share()),
+            r.domain_cells.to_string(),
+            format!("**{}**", render_guarantee(r.guarantee)),
+            paper(r),
+            r.escapes.as_ref().map_or("-".into(), |e| {
+                format!("{} / {}", e.escaping_pairs, e.pairs_checked)
+            }),
+            success(r),
+            r.mc.as_ref()
+                .map_or("-".into(), |m| m.unpredicted.to_string()),
+            r.mc.as_ref().map_or("-".into(), |m| {
+                if r.between_samples == "avoid" {
+                    format!("{} (failures)", m.between_samples)
+                } else {
+                    m.intersample.to_string()
+                }
+            }),
+            r.stress
+                .as_ref()
+                .map_or("-".into(), |m| format!("{} / {}", m.failures(), m.runs)),
+        ]);
+    }
+    out
+}
+
+fn sampled_table(rows: &[RowResult]) -> Option<String> {
+    let sampled: Vec<&RowResult> = rows.iter().filter(|r| r.sampled.is_some()).collect();
+    if sampled.is_empty() {
+        return None;
+    }
+    let mut out = md_row(
+        &[
+            "row",
+            "N",
+            "seed",
+            "coverage",
+            "inclusion violations",
+            "pairs with a miss [95% CI]",
+            "missing mass (95% upper)",
+            "Good-Turing",
+            "claimed",
+            "certified",
+            "build s",
+            "growth-bound build s",
+        ]
+        .map(String::from),
+    );
+    out += &md_row(&vec!["---".to_string(); 12]);
+    for r in sampled {
+        let s = r.sampled.as_ref().expect("filtered");
+        let a = &s.audit;
+        out += &md_row(&[
+            r.row.clone(),
+            s.samples.to_string(),
+            s.seed.to_string(),
+            format!("{:.3}", a.coverage),
+            a.inclusion_violations.to_string(),
+            format!(
+                "{:.2}% [{:.2}, {:.2}]",
+                100.0 * a.validation_miss_share(),
+                100.0 * a.miss_share_interval.0,
+                100.0 * a.miss_share_interval.1
+            ),
+            format!("{:.1e}", a.missing_mass_upper),
+            format!("{:.1e}", a.good_turing),
+            render_guarantee(r.guarantee),
+            a.certified_guarantee.map_or(
+                format!("not certified ({:.1}% of cells)", 100.0 * a.certified_share),
+                |g| format!("{g:.2}"),
+            ),
+            format!("{:.2}", r.build_s),
+            format!("{:.2}", s.gb_build_s),
+        ]);
+    }
+    Some(out)
+}
+
+/// The timestep search: every set it evaluated, and a sentence on the best against the row
+/// it started from (both are rows of the table above, closed loop included).
+fn tune_section(base: &str, outcome: &TuneOutcome, rows: &[RowResult]) -> String {
+    let best = outcome.best();
+    let mut out = format!(
+        "Timestep search from row `{base}` ({} sets evaluated; each set's input grid resized \
+         to the budget, one build per set size serving all its sets):\n\n",
+        outcome.evaluations.len()
+    );
+    out += &tune_table(outcome);
+    out.push('\n');
+    let show = |g: Option<f64>| g.map_or("infeasible".to_string(), |g| format!("{g:.2}"));
+    let tuned = rows
+        .iter()
+        .find(|r| r.row == format!("tuned: {}", best.label()));
+    let reference = rows.iter().find(|r| r.row == base);
+    let _ = write!(
+        out,
+        "The best set found is {{{}}} with {} inputs per dimension ({} actions): guarantee {}",
+        best.label(),
+        best.inputs_per_dim,
+        best.actions,
+        show(best.guarantee)
+    );
+    if let Some(r) = reference {
+        let _ = write!(out, ", against {} for row `{base}`", show(r.guarantee));
+    }
+    match tuned.and_then(|t| t.mc.as_ref()) {
+        Some(mc) => {
+            let _ = write!(
+                out,
+                ". Its row `tuned: {}` ran {} closed-loop runs from I: {} failed.",
+                best.label(),
+                mc.runs,
+                mc.failures()
+            );
+        }
+        None => out += ".",
+    }
+    out += "\n\n";
+    out
+}
+
+pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std::io::Result<()> {
+    let mut out = String::from("# tempo: reproduction report\n\n");
+    out += "Generated by `cargo run --release -- reproduce`";
+    if quick {
+        out += " **with `--quick` settings (coarse grids): not the paper's numbers**";
+    }
+    out += ". Every number below is read from `results/<experiment>/rows.csv`; the paragraph \
+            under each table is generated from the same rows, the notes after it come from \
+            the experiment file.\n\n";
+    for s in sections {
+        let _ = writeln!(out, "## {}\n", s.title);
+        let _ = writeln!(
+            out,
+            "Experiment `{}` ({}); raw rows in `{}/rows.csv`.\n",
+            s.name, s.file, s.name
+        );
+        if let Some(within) = &s.sensitivity {
+            out += &sensitivity_section(&s.rows, within);
+        } else {
+            out += &main_table(&s.rows);
+            out.push('\n');
+        }
+        if let Some((base, outcome)) = &s.tune {
+            out += &tune_section(base, outcome, &s.rows);
+        }
+        if let Some(t) = sampled_table(&s.rows) {
+            out += "Audit of the sampled rows:\n\n";
+            out += &t;
+            out.push('\n');
+        }
+        if let Some(t) = certificate_table(&s.rows) {
+            out += "Probabilistic certificate of the sampled controllers against their closed \
+                    loop:\n\n";
+            out += &t;
+            let _ = writeln!(out, "\n{}\n", certificate_findings(&s.rows));
+        }
+        if s.sensitivity.is_none() {
+            let _ = writeln!(
+                out,
+                "{}{}{}\n",
+                measured(&s.rows),
+                between_samples_findings(&s.rows),
+                local_bound_findings(&s.rows)
+            );
+        }
+        if let Some(n) = &s.notes {
+            let _ = writeln!(out, "{}\n", n.trim());
+        }
+        for f in &s.figures {
+            match &f.skipped {
+                None => {
+                    let _ = writeln!(out, "![{}]({}/{})\n", f.title, s.name, f.file);
+                    let _ = writeln!(out, "*{}* (`{}/{}`)\n", f.title, s.name, f.file);
+                }
+                Some(reason) => {
+                    let _ = writeln!(out, "Figure *{}* was not drawn: {reason}.\n", f.title);
+                }
+            }
+        }
+    }
+    std::fs::write(path, out)
+}

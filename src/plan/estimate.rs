@@ -1,0 +1,202 @@
+//! What a row will cost before it runs: its peak memory (checked against the machine) and
+//! its work (what shards are balanced by).
+
+use super::dispatch::{SystemTask, with_system};
+use super::load::Experiment;
+use super::problem::{Problem, RowMethod, RowPlan};
+use super::schema::ConfigError;
+use super::shards::WorkUnit;
+use crate::abstraction::{BlockShape, BoundScope, GrowthBound};
+use crate::machine::meminfo;
+use crate::spec::BetweenSamples;
+use crate::system::ControlSystem;
+
+/// An upper estimate of a row's peak memory in bytes. A growth-bound abstraction holds per
+/// pair its successor block (`4 N` bytes) and the synthesis its counter (4 bytes); a
+/// sampled one per pair a list offset and a counter (12 bytes), per transition the
+/// successor id and its copy while chunks are merged (8 bytes). Both hold per transition a
+/// predecessor entry, at most the LEB128 length of the largest pair id. Successors per pair
+/// are bounded by the cells the growth-bound box of each action can span, which bounds a
+/// sampled abstraction's too; a sampled row also holds the growth-bound abstraction of its
+/// audit.
+pub fn estimate_row_bytes<S, const N: usize, const M: usize>(
+    system: &S,
+    plan: &RowPlan<N, M>,
+) -> u64
+where
+    S: ControlSystem<N, M>,
+{
+    let grid = plan.grid();
+    let actions = plan.actions();
+    let eta = grid.cell_size();
+    let per_cell: f64 = GrowthBound::radii(system, &grid, &actions)
+        .iter()
+        .map(|r| {
+            (0..N)
+                .map(|i| ((2.0 * r[i] / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i])))
+                .product::<f64>()
+        })
+        .sum();
+    let cells = grid.num_cells() as f64;
+    let pairs = cells * actions.len() as f64;
+    let transitions = cells * per_cell;
+    let predecessor = (pairs.max(2.0).log2() / 7.0).ceil();
+    let lists = pairs * 12.0 + transitions * (8.0 + predecessor);
+    // A grid too long for two-byte block bounds keeps growth-bound successors in lists.
+    let growth_bound = match BlockShape::of(&grid) {
+        Some(_) => pairs * (4.0 * N as f64 + 4.0) + transitions * predecessor,
+        None => lists,
+    };
+    let total = match plan.method {
+        RowMethod::GrowthBound => growth_bound,
+        RowMethod::Sampled { .. } => growth_bound + lists,
+    };
+    total as u64
+}
+
+pub(super) fn check_memory<S, const N: usize, const M: usize>(
+    exp: &Experiment,
+    system: &S,
+    problem: &Problem<N, M>,
+) -> Result<(), ConfigError>
+where
+    S: ControlSystem<N, M>,
+{
+    let Some(available) = meminfo("MemAvailable") else {
+        return Ok(()); // not Linux: nothing to compare with
+    };
+    for plan in &problem.rows {
+        let needed = estimate_row_bytes(system, plan);
+        if needed as f64 > 0.9 * available as f64 {
+            return Err(ConfigError::TooLarge {
+                file: exp.file.clone(),
+                row: plan.label.clone(),
+                needed,
+                available,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// What a row is and what it will cost, before it runs: what `tempo check` prints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RowSummary {
+    pub label: String,
+    /// `growth_bound` or `sampled (N = ..)`.
+    pub method: String,
+    pub timesteps: Vec<f64>,
+    pub inputs: usize,
+    pub actions: usize,
+    pub cells: u64,
+    pub cell_size: Vec<f64>,
+    pub between_samples: &'static str,
+    pub growth_bound: &'static str,
+    pub max_substep: f64,
+    /// `(axis, value)` of the sweep the row comes from.
+    pub setting: Vec<(String, String)>,
+    /// [`estimate_row_bytes`].
+    pub bytes: u64,
+    /// [`row_cost`]: what shards are balanced by.
+    pub cost: f64,
+}
+
+impl RowSummary {
+    fn of<S, const N: usize, const M: usize>(system: &S, plan: &RowPlan<N, M>) -> Self
+    where
+        S: ControlSystem<N, M>,
+    {
+        let actions = plan.actions();
+        Self {
+            label: plan.label.clone(),
+            method: match &plan.method {
+                RowMethod::GrowthBound => "growth_bound".into(),
+                RowMethod::Sampled { builder, .. } => format!("sampled (N = {})", builder.samples),
+            },
+            timesteps: plan.timesteps.clone(),
+            inputs: actions.inputs().len(),
+            actions: actions.len(),
+            cells: plan.grid().num_cells() as u64,
+            cell_size: plan.cell_size.to_vec(),
+            between_samples: plan.between_samples.name(),
+            growth_bound: plan.growth_bound.name(),
+            max_substep: plan.max_substep,
+            setting: plan.setting.clone(),
+            bytes: estimate_row_bytes(system, plan),
+            cost: row_cost(plan),
+        }
+    }
+}
+
+/// Every row of an experiment (the file's rows, sweeps expanded, `--set` applied) with its
+/// estimates, in the order a run takes them. A timestep search's tuned row is not among
+/// them: it is known only once the search has run.
+pub fn row_summaries(exp: &Experiment, quick: bool) -> Result<Vec<RowSummary>, ConfigError> {
+    struct Summaries<'a> {
+        exp: &'a Experiment,
+        quick: bool,
+    }
+    impl SystemTask for Summaries<'_> {
+        type Output = Result<Vec<RowSummary>, ConfigError>;
+        fn run<S, const N: usize, const M: usize>(self, system: &S) -> Self::Output
+        where
+            S: ControlSystem<N, M>,
+        {
+            let problem = Problem::<N, M>::new(self.exp, self.quick)?;
+            Ok(problem
+                .rows
+                .iter()
+                .map(|plan| RowSummary::of(system, plan))
+                .collect())
+        }
+    }
+    with_system(&exp.config.system, Summaries { exp, quick })
+}
+
+/// The run's rows as units of work for [`ShardRun::plan`]: each row of each experiment,
+/// except that an experiment with a timestep search is one unit (its tuned row needs the
+/// search), whose cost counts its rows' cost once more.
+///
+/// [`ShardRun::plan`]: super::shards::ShardRun::plan
+pub fn work_units(experiments: &[Experiment], quick: bool) -> Result<Vec<WorkUnit>, ConfigError> {
+    let mut units = Vec::new();
+    for (e, exp) in experiments.iter().enumerate() {
+        let costs: Vec<f64> = row_summaries(exp, quick)?.iter().map(|r| r.cost).collect();
+        if exp.config.tune.is_some() {
+            units.push(WorkUnit {
+                experiment: e,
+                rows: (0..costs.len()).collect(),
+                tune: true,
+                cost: 2.0 * costs.iter().sum::<f64>(),
+            });
+        } else {
+            units.extend(costs.iter().enumerate().map(|(r, &cost)| WorkUnit {
+                experiment: e,
+                rows: vec![r],
+                tune: false,
+                cost,
+            }));
+        }
+    }
+    Ok(units)
+}
+
+/// The cost of a row is what its abstraction and audit grow with: cells x actions x (1 + N
+/// for sampled rows), twice under `avoid` (the reach tube), three times with local growth
+/// bounds.
+pub fn row_cost<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> f64 {
+    let pairs = plan.grid().num_cells() as f64 * plan.actions().len() as f64;
+    let per_pair = match &plan.method {
+        RowMethod::GrowthBound => 1.0,
+        RowMethod::Sampled { builder, .. } => 1.0 + f64::from(builder.samples),
+    };
+    let avoid = match plan.between_samples {
+        BetweenSamples::Avoid => 2.0,
+        BetweenSamples::Ignore => 1.0,
+    };
+    let local = match plan.growth_bound {
+        BoundScope::Local => 3.0,
+        BoundScope::Global => 1.0,
+    };
+    pairs * per_pair * avoid * local
+}

@@ -1,0 +1,179 @@
+//! Typed readers of an experiment file's fields: numbers that must be positive, arrays of the
+//! system's dimension, boxes, the grid and the specification's boxes. Each error names the
+//! file and the key.
+
+use super::load::Experiment;
+use super::schema::{BoxConfig, ConfigError};
+use crate::geometry::Hyperbox;
+use crate::grid::Grid;
+use crate::spec::ReachAvoid;
+
+pub(super) fn check_grid<const N: usize>(
+    exp: &Experiment,
+    key: &str,
+    domain: Hyperbox<N>,
+    cell_size: [f64; N],
+) -> Result<(), ConfigError> {
+    for (i, &s) in cell_size.iter().enumerate() {
+        positive(exp, &format!("{key}[{i}]"), s)?;
+    }
+    Grid::new(domain, cell_size).map_err(|e| exp.invalid(key, e.to_string()))?;
+    Ok(())
+}
+
+/// The specification's boxes as the file (or a row) writes them.
+pub(super) struct SpecParts<'a> {
+    pub(super) constrains: Option<&'a [usize]>,
+    pub(super) initial: &'a BoxConfig,
+    pub(super) targets: &'a [BoxConfig],
+    pub(super) obstacles: &'a [BoxConfig],
+}
+
+impl<'a> SpecParts<'a> {
+    pub(super) fn of_file(exp: &'a Experiment) -> Self {
+        let s = &exp.config.spec;
+        Self {
+            constrains: s.constrains.as_deref(),
+            initial: &s.initial,
+            targets: &s.targets,
+            obstacles: &s.obstacles,
+        }
+    }
+}
+
+pub(super) fn positive(exp: &Experiment, key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(exp.invalid(key, format!("must be positive and finite, found {v}")))
+    }
+}
+
+pub(super) fn array<const K: usize>(
+    exp: &Experiment,
+    key: &str,
+    values: &[f64],
+    system: &str,
+) -> Result<[f64; K], ConfigError> {
+    values.try_into().map_err(|_| {
+        exp.invalid(
+            key,
+            format!(
+                "expected {K} values for the {system}, found {}",
+                values.len()
+            ),
+        )
+    })
+}
+
+pub(super) fn boxed<const K: usize>(
+    exp: &Experiment,
+    key: &str,
+    lower: &[f64],
+    upper: &[f64],
+    system: &str,
+) -> Result<Hyperbox<K>, ConfigError> {
+    let lo = array::<K>(exp, &format!("{key}.lower"), lower, system)?;
+    let hi = array::<K>(exp, &format!("{key}.upper"), upper, system)?;
+    Hyperbox::new(lo, hi).map_err(|e| exp.invalid(format!("{key}.lower"), e.to_string()))
+}
+
+/// The specification lifted to full boxes: dimensions outside `spec.constrains` span the
+/// whole state range.
+pub(super) fn spec<const N: usize>(
+    exp: &Experiment,
+    domain: &Hyperbox<N>,
+    system: &str,
+    s: &SpecParts<'_>,
+    prefix: &str,
+) -> Result<ReachAvoid<N>, ConfigError> {
+    let dims: Vec<usize> = s
+        .constrains
+        .map(<[usize]>::to_vec)
+        .unwrap_or_else(|| (0..N).collect());
+    for (j, &d) in dims.iter().enumerate() {
+        if d >= N {
+            return Err(exp.invalid(
+                "spec.constrains",
+                format!("dimension {d} does not exist: the {system} has {N} state dimensions"),
+            ));
+        }
+        if dims[..j].contains(&d) {
+            return Err(exp.invalid("spec.constrains", format!("dimension {d} is listed twice")));
+        }
+    }
+    let lift = |key: &str, b: &BoxConfig| -> Result<Hyperbox<N>, ConfigError> {
+        // A box lists either the constrained dimensions or every dimension.
+        let (lower, upper) = (&b.lower, &b.upper);
+        let full_box = lower.len() == N && upper.len() == N;
+        if !full_box && (lower.len() != dims.len() || upper.len() != dims.len()) {
+            let k = if lower.len() != dims.len() && lower.len() != N {
+                "lower"
+            } else {
+                "upper"
+            };
+            let found = if k == "lower" {
+                lower.len()
+            } else {
+                upper.len()
+            };
+            return Err(exp.invalid(
+                format!("{key}.{k}"),
+                format!(
+                    "expected {} values (the constrained dimensions {:?}) or {N} (all of the \
+                     {system}'s dimensions), found {found}",
+                    dims.len(),
+                    dims,
+                ),
+            ));
+        }
+        let mut full = *domain;
+        if full_box {
+            full.lower.copy_from_slice(lower);
+            full.upper.copy_from_slice(upper);
+        } else {
+            for (j, &d) in dims.iter().enumerate() {
+                full.lower[d] = lower[j];
+                full.upper[d] = upper[j];
+            }
+        }
+        Hyperbox::new(full.lower, full.upper)
+            .map_err(|e| exp.invalid(format!("{key}.lower"), e.to_string()))
+    };
+    let initial = lift(&format!("{prefix}.initial"), s.initial)?;
+    if !domain.contains_box(&initial) {
+        return Err(exp.invalid(
+            format!("{prefix}.initial"),
+            format!("the initial set {initial} is not inside the state box {domain}"),
+        ));
+    }
+    if s.targets.is_empty() {
+        return Err(exp.invalid(
+            format!("{prefix}.targets"),
+            "at least one target box is needed",
+        ));
+    }
+    let mut targets = Vec::new();
+    for (i, t) in s.targets.iter().enumerate() {
+        let key = format!("{prefix}.targets[{i}]");
+        let t = lift(&key, t)?;
+        if !domain.contains_box(&t) {
+            return Err(exp.invalid(key, format!("the target {t} is not inside the state box")));
+        }
+        targets.push(t);
+    }
+    let mut obstacles = Vec::new();
+    for (i, o) in s.obstacles.iter().enumerate() {
+        let key = format!("{prefix}.obstacles[{i}]");
+        let o = lift(&key, o)?;
+        if let Some(t) = targets.iter().find(|t| t.meets(&o)) {
+            return Err(exp.invalid(key, format!("the obstacle {o} meets the target {t}")));
+        }
+        obstacles.push(o);
+    }
+    Ok(ReachAvoid {
+        initial,
+        targets,
+        obstacles,
+    })
+}

@@ -1,0 +1,452 @@
+//! From an experiment file to typed, checked settings: every check that can fail runs here,
+//! before any abstraction is built.
+
+use super::fields::{SpecParts, array, boxed, check_grid, positive, spec};
+use super::load::Experiment;
+use super::sampling::sampled_method;
+use super::schema::{ConfigError, CostConfig, FigureKind, MethodKind, PaperValue};
+use super::search::{TuneSettings, check_settings};
+use crate::abstraction::{self, ActionSet, BoundScope, InputSpacing, Sampled};
+use crate::audit::ValidationOptions;
+use crate::geometry::Hyperbox;
+use crate::grid::Grid;
+use crate::integrate::Schedule;
+use crate::spec::{BetweenSamples, ReachAvoid};
+
+/// The settings of an experiment, checked: the file's state box and specification (which
+/// rows may override), the input box, the Monte Carlo, and every row's plan.
+#[derive(Clone, Debug)]
+pub struct Problem<const N: usize, const M: usize> {
+    pub domain: Hyperbox<N>,
+    pub input_box: Hyperbox<M>,
+    pub spec: ReachAvoid<N>,
+    pub rows: Vec<RowPlan<N, M>>,
+    pub simulation: SimulationPlan,
+}
+
+/// Closed-loop Monte Carlo settings, checked.
+#[derive(Clone, Copy, Debug)]
+pub struct SimulationPlan {
+    pub runs: u64,
+    pub stress_runs: u64,
+    pub seed: u64,
+    /// Explicit RK4 substep; `None`: a tenth of each row's abstraction substep.
+    pub substep: Option<f64>,
+    pub max_steps: u32,
+}
+
+impl SimulationPlan {
+    pub fn substep_for(&self, abstraction_substep: f64) -> f64 {
+        self.substep.unwrap_or(abstraction_substep / 10.0)
+    }
+}
+
+/// One row: a grid, a specification, an action set and a method.
+#[derive(Clone, Debug)]
+pub struct RowPlan<const N: usize, const M: usize> {
+    pub label: String,
+    /// The rows of one group are one abstraction under different settings.
+    pub group: String,
+    /// `(axis, value)` of the sweep the row comes from; empty for a row written out.
+    pub setting: Vec<(String, String)>,
+    pub timesteps: Vec<f64>,
+    /// The input values per input dimension; the inputs are their product.
+    pub input_values: [Vec<f64>; M],
+    pub paper: Option<PaperValue>,
+    pub max_substep: f64,
+    pub method: RowMethod,
+    /// What the row's specification says between sampling instants.
+    pub between_samples: BetweenSamples,
+    /// Where the row's growth bounds bound the Jacobian (global or over each reach tube).
+    pub growth_bound: BoundScope,
+    /// The row's state box X and cell size (the file's unless the row overrides them).
+    pub domain: Hyperbox<N>,
+    pub cell_size: [f64; N],
+    pub spec: ReachAvoid<N>,
+}
+
+impl<const N: usize, const M: usize> RowPlan<N, M> {
+    pub fn grid(&self) -> Grid<N> {
+        Grid::new(self.domain, self.cell_size).expect("checked in Problem::new")
+    }
+
+    pub fn actions(&self) -> ActionSet<M> {
+        ActionSet::product(&self.input_values, self.timesteps.clone())
+            .expect("checked in Problem::new")
+    }
+}
+
+/// How a row builds its abstraction.
+#[derive(Clone, Debug)]
+pub enum RowMethod {
+    GrowthBound,
+    Sampled {
+        builder: Sampled,
+        validation: ValidationOptions,
+    },
+}
+
+impl<const N: usize, const M: usize> Problem<N, M> {
+    /// Checks and converts an experiment; `quick` applies its `[quick]` overrides.
+    pub fn new(exp: &Experiment, quick: bool) -> Result<Self, ConfigError> {
+        let c = &exp.config;
+        c.system
+            .check()
+            .map_err(|(key, reason)| exp.invalid(key, reason))?;
+        let system = c.system.name();
+        if let CostConfig::Effort { epsilon } = c.cost
+            && !(epsilon.is_finite() && epsilon > 0.0)
+        {
+            return Err(exp.invalid(
+                "cost.epsilon",
+                format!("must be positive (costs need a lower bound b > 0), found {epsilon}"),
+            ));
+        }
+        let domain = boxed::<N>(exp, "state", &c.state.lower, &c.state.upper, system)?;
+        let quick_cells = match (quick, &c.quick.cell_size) {
+            (true, Some(q)) => Some(array::<N>(exp, "quick.cell_size", q, system)?),
+            _ => None,
+        };
+        let file_cells = array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?;
+        let cell_size = quick_cells.unwrap_or(file_cells);
+        check_grid(exp, "state.cell_size", domain, cell_size)?;
+        let mut max_substep = c.integration.max_substep;
+        if quick && let Some(q) = c.quick.max_substep {
+            max_substep = q;
+        }
+        positive(exp, "integration.max_substep", max_substep)?;
+        let input_box = boxed::<M>(exp, "input", &c.input.lower, &c.input.upper, system)?;
+        let file_spec = SpecParts::of_file(exp);
+        let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?;
+        if c.rows.is_empty() {
+            return Err(exp.invalid("rows", "the experiment has no rows"));
+        }
+        let mut rows: Vec<RowPlan<N, M>> = Vec::with_capacity(c.rows.len());
+        for i in 0..c.rows.len() {
+            let plan = row_plan(
+                exp,
+                i,
+                quick,
+                system,
+                &input_box,
+                &file_spec,
+                max_substep,
+                quick_cells,
+            )?;
+            if let Some(j) = rows.iter().position(|r| r.label == plan.label) {
+                return Err(exp.invalid(
+                    exp.row_key(i, "label"),
+                    format!(
+                        "`{}` is also the label of row {}: results, figures and --resume tell \
+                         rows apart by label",
+                        plan.label,
+                        j + 1
+                    ),
+                ));
+            }
+            rows.push(plan);
+        }
+        let sim = &c.simulation;
+        if let Some(h) = sim.substep {
+            positive(exp, "simulation.substep", h)?;
+        }
+        if sim.max_steps == 0 {
+            return Err(exp.invalid("simulation.max_steps", "must be at least 1"));
+        }
+        let mut simulation = SimulationPlan {
+            runs: sim.runs,
+            stress_runs: sim.stress_runs,
+            seed: sim.seed,
+            substep: sim.substep,
+            max_steps: sim.max_steps,
+        };
+        if quick && let Some(cap) = c.quick.runs {
+            simulation.runs = simulation.runs.min(cap);
+            simulation.stress_runs = simulation.stress_runs.min(cap);
+        }
+        check_figures(exp, &rows)?;
+        check_tune(exp, &rows)?;
+        Ok(Self {
+            domain,
+            input_box,
+            spec,
+            rows,
+            simulation,
+        })
+    }
+}
+
+/// Row `i`'s plan: its own keys over the file's settings, `--quick` over both.
+#[allow(clippy::too_many_arguments)]
+fn row_plan<const N: usize, const M: usize>(
+    exp: &Experiment,
+    i: usize,
+    quick: bool,
+    system: &str,
+    input_box: &Hyperbox<M>,
+    file_spec: &SpecParts<'_>,
+    file_substep: f64,
+    quick_cells: Option<[f64; N]>,
+) -> Result<RowPlan<N, M>, ConfigError> {
+    let c = &exp.config;
+    let row = &c.rows[i];
+    let key = |k: &str| exp.row_key(i, k);
+    for (j, &t) in row.timesteps.iter().enumerate() {
+        positive(exp, &key(&format!("timesteps[{j}]")), t)?;
+    }
+    // The row's grid: its own state keys over the file's; `--quick` cells win (quick is
+    // for speed).
+    let state = row.state.clone().unwrap_or_default();
+    let lower = state.lower.as_ref().unwrap_or(&c.state.lower);
+    let upper = state.upper.as_ref().unwrap_or(&c.state.upper);
+    let state_key = if state.lower.is_some() || state.upper.is_some() {
+        key("state")
+    } else {
+        "state".to_string()
+    };
+    let domain = boxed::<N>(exp, &state_key, lower, upper, system)?;
+    let cell_size = match (quick_cells, &state.cell_size) {
+        (Some(q), _) => q,
+        (None, Some(own)) => array::<N>(exp, &key("state.cell_size"), own, system)?,
+        (None, None) => array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?,
+    };
+    let cells_key = if state.cell_size.is_some() && quick_cells.is_none() {
+        key("state.cell_size")
+    } else {
+        "state.cell_size".to_string()
+    };
+    check_grid(exp, &cells_key, domain, cell_size)?;
+    let own_substep = match (
+        row.max_substep,
+        row.integration.as_ref().and_then(|i| i.max_substep),
+    ) {
+        (Some(_), Some(_)) => {
+            return Err(exp.invalid(
+                key("max_substep"),
+                "the row gives both `max_substep` and `integration.max_substep`: give one",
+            ));
+        }
+        (a, b) => a.or(b),
+    };
+    // `--quick` settings win over a row's own substep: quick is for speed.
+    let row_substep = match (quick, c.quick.max_substep, own_substep) {
+        (true, Some(q), _) => q,
+        (_, _, Some(r)) => r,
+        _ => file_substep,
+    };
+    positive(exp, &key("max_substep"), row_substep)?;
+    Schedule::new(&row.timesteps, row_substep)
+        .map_err(|e| exp.invalid(key("timesteps"), e.to_string()))?;
+    let input_values = input_values::<M>(exp, i, input_box, system)?;
+    ActionSet::product(&input_values, row.timesteps.clone())
+        .map_err(|e| exp.invalid(key("inputs"), e.to_string()))?;
+    if let Some(PaperValue::Word(w)) = &row.paper
+        && !w.eq_ignore_ascii_case("infeasible")
+    {
+        return Err(exp.invalid(
+            key("paper"),
+            format!("expected a number or \"infeasible\", found \"{w}\""),
+        ));
+    }
+    let spec_override = row.spec.clone().unwrap_or_default();
+    let between_samples = match (row.between_samples, spec_override.between_samples) {
+        (Some(_), Some(_)) => {
+            return Err(exp.invalid(
+                key("between_samples"),
+                "the row gives both `between_samples` and `spec.between_samples`: give one",
+            ));
+        }
+        (a, b) => a.or(b).or(c.spec.between_samples).unwrap_or_default(),
+    };
+    let overrides_spec = spec_override.initial.is_some()
+        || spec_override.targets.is_some()
+        || spec_override.obstacles.is_some();
+    let parts = SpecParts {
+        initial: spec_override.initial.as_ref().unwrap_or(file_spec.initial),
+        targets: spec_override
+            .targets
+            .as_deref()
+            .unwrap_or(file_spec.targets),
+        obstacles: spec_override
+            .obstacles
+            .as_deref()
+            .unwrap_or(file_spec.obstacles),
+        constrains: file_spec.constrains,
+    };
+    let spec_key = if overrides_spec || state_key != "state" {
+        key("spec")
+    } else {
+        "spec".to_string()
+    };
+    let spec = spec::<N>(exp, &domain, system, &parts, &spec_key)?;
+    let method = match row.method.unwrap_or(c.method.kind) {
+        MethodKind::GrowthBound => RowMethod::GrowthBound,
+        MethodKind::Sampled => {
+            let (builder, validation) = sampled_method(exp, i, row_substep, quick)?;
+            RowMethod::Sampled {
+                builder,
+                validation,
+            }
+        }
+    };
+    let label = exp.row_label(i);
+    Ok(RowPlan {
+        group: row.group.clone().unwrap_or_else(|| label.clone()),
+        setting: exp
+            .origins
+            .get(i)
+            .map(|o| o.setting.clone())
+            .unwrap_or_default(),
+        label,
+        timesteps: row.timesteps.clone(),
+        input_values,
+        paper: row.paper.clone(),
+        max_substep: row_substep,
+        method,
+        between_samples,
+        growth_bound: row.growth_bound.unwrap_or(c.system.growth_bound()),
+        domain,
+        cell_size,
+        spec,
+    })
+}
+
+/// Row `i`'s input values per dimension, from exactly one of `input_step`, `input_count`
+/// and `inputs`.
+fn input_values<const M: usize>(
+    exp: &Experiment,
+    i: usize,
+    input_box: &Hyperbox<M>,
+    system: &str,
+) -> Result<[Vec<f64>; M], ConfigError> {
+    let row = &exp.config.rows[i];
+    let key = |k: &str| exp.row_key(i, k);
+    let spacing: Option<[InputSpacing; M]> = match (&row.input_step, &row.input_count, &row.inputs)
+    {
+        (Some(step), None, None) => {
+            Some(array::<M>(exp, &key("input_step"), step, system)?.map(InputSpacing::Step))
+        }
+        (None, Some(count), None) => {
+            let count: Vec<f64> = count.iter().map(|&n| f64::from(n)).collect();
+            Some(
+                array::<M>(exp, &key("input_count"), &count, system)?
+                    .map(|n| InputSpacing::Count(n as u32)),
+            )
+        }
+        (None, None, Some(_)) => None,
+        _ => {
+            return Err(exp.invalid(
+                key("inputs"),
+                "give exactly one of `input_step`, `input_count` and `inputs`",
+            ));
+        }
+    };
+    let values: Vec<Vec<f64>> = match (spacing, &row.inputs) {
+        (Some(spacing), _) => spacing
+            .iter()
+            .enumerate()
+            .map(|(d, &s)| {
+                abstraction::input_values(d, input_box.lower[d], input_box.upper[d], s)
+                    .map_err(|e| exp.invalid(key("input"), e.to_string()))
+            })
+            .collect::<Result<_, _>>()?,
+        (None, Some(lists)) => {
+            if lists.len() != M {
+                return Err(exp.invalid(
+                    key("inputs"),
+                    format!(
+                        "expected {M} lists (one per input dimension of the {system}), found {}",
+                        lists.len()
+                    ),
+                ));
+            }
+            for (d, list) in lists.iter().enumerate() {
+                abstraction::check_input_list(d, input_box.lower[d], input_box.upper[d], list)
+                    .map_err(|e| exp.invalid(key(&format!("inputs[{d}]")), e.to_string()))?;
+            }
+            lists.clone()
+        }
+        (None, None) => unreachable!("one of the three is given"),
+    };
+    Ok(std::array::from_fn(|d| values[d].clone()))
+}
+
+/// A `[tune]` section names a row that exists, and its search can run: candidates positive,
+/// finite and distinct, a budget with at least one input for one timestep, an exhaustive
+/// search over at most 16 candidates.
+fn check_tune<const N: usize, const M: usize>(
+    exp: &Experiment,
+    rows: &[RowPlan<N, M>],
+) -> Result<(), ConfigError> {
+    let Some(t) = &exp.config.tune else {
+        return Ok(());
+    };
+    if !rows.iter().any(|r| r.label == t.row) {
+        let labels: Vec<&str> = rows.iter().map(|r| r.label.as_str()).collect();
+        return Err(exp.invalid(
+            "tune.row",
+            format!("no row is labelled `{}`; the rows are {labels:?}", t.row),
+        ));
+    }
+    let settings = TuneSettings {
+        budget: t.budget,
+        candidates: t.candidates.clone(),
+        search: t.search,
+    };
+    check_settings(&settings, M).map_err(|(key, e)| exp.invalid(key, e.to_string()))
+}
+
+/// Each figure names a row that exists when it shows one row, and no two share a file.
+fn check_figures<const N: usize, const M: usize>(
+    exp: &Experiment,
+    rows: &[RowPlan<N, M>],
+) -> Result<(), ConfigError> {
+    let mut stems = Vec::new();
+    for (i, f) in exp.config.figures.iter().enumerate() {
+        let key = |k: &str| format!("figures[{i}].{k}");
+        match (&f.row, f.kind.shows_one_row()) {
+            (None, true) => {
+                return Err(exp.invalid(
+                    key("row"),
+                    format!("a `{}` figure shows one row: name it", f.kind.name()),
+                ));
+            }
+            (Some(_), false) if !f.kind.takes_reference_row() => {
+                return Err(exp.invalid(
+                    key("row"),
+                    format!("a `{}` figure shows every row: remove `row`", f.kind.name()),
+                ));
+            }
+            (Some(label), _) if !rows.iter().any(|r| &r.label == label) => {
+                let labels: Vec<&str> = rows.iter().map(|r| r.label.as_str()).collect();
+                return Err(exp.invalid(
+                    key("row"),
+                    format!("no row is labelled `{label}`; the rows are {labels:?}"),
+                ));
+            }
+            _ => {}
+        }
+        if f.kind == FigureKind::ValueMap && exp.dimensions().0 != 2 {
+            return Err(exp.invalid(key("kind"), "a value map needs a 2-dimensional state"));
+        }
+        let stem = f.stem();
+        if stem.is_empty()
+            || !stem
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(exp.invalid(
+                key("name"),
+                format!("`{stem}` is not a file stem (letters, digits, `_`, `-`)"),
+            ));
+        }
+        if stems.contains(&stem) {
+            return Err(exp.invalid(
+                key("name"),
+                format!("two figures would both be written to `{stem}.svg`; name one of them"),
+            ));
+        }
+        stems.push(stem);
+    }
+    Ok(())
+}

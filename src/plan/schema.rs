@@ -1,0 +1,500 @@
+//! Experiment files (`experiments/*.toml`): what they may say, and the checks they pass before
+//! any work is done. Every error names the file and the key.
+
+use crate::abstraction::BoundScope;
+pub use crate::figures::config::{FigureConfig, FigureKind};
+pub use crate::row_result::PaperValue;
+use serde::Deserialize;
+use std::path::PathBuf;
+
+/// An experiment file as written.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Short name, used for the results folder. Defaults to the file stem.
+    pub name: Option<String>,
+    pub title: String,
+    /// Whether `reproduce` runs this experiment (it regenerates a table of the paper).
+    #[serde(default)]
+    pub paper: bool,
+    /// Text for the report, after the experiment's tables: what the numbers mean.
+    pub notes: Option<String>,
+    pub system: SystemConfig,
+    pub state: StateConfig,
+    pub input: InputConfig,
+    pub integration: IntegrationConfig,
+    pub spec: SpecConfig,
+    pub cost: CostConfig,
+    #[serde(default)]
+    pub method: MethodConfig,
+    /// Settings of sampled rows (required when a row is sampled).
+    pub sampling: Option<SamplingConfig>,
+    /// Closed-loop Monte Carlo of every row's controller.
+    #[serde(default)]
+    pub simulation: SimulationConfig,
+    /// The growth-bound soundness check run on every growth-bound row.
+    #[serde(default)]
+    pub audit: AuditConfig,
+    #[serde(default)]
+    pub quick: QuickConfig,
+    /// The report's summary of how the row groups fare across the settings of a sweep.
+    pub sensitivity: Option<SensitivityConfig>,
+    /// A search for the timestep set with the lowest guarantee (`tempo tune`), run before
+    /// the rows; its best set is run as one more row.
+    pub tune: Option<TuneConfig>,
+    pub rows: Vec<RowConfig>,
+    /// Figures drawn from the finished rows, written beside the tables.
+    #[serde(default)]
+    pub figures: Vec<FigureConfig>,
+}
+
+/// What a `[tune]` section searches.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuneConfig {
+    /// The label of the row whose system, grid, specification and growth bound are used.
+    pub row: String,
+    /// At most this many actions per set.
+    pub budget: usize,
+    /// The candidate timesteps [s].
+    pub candidates: Vec<f64>,
+    /// `"greedy"` (forward selection, the default) or `"exhaustive"`.
+    #[serde(default = "greedy")]
+    pub search: crate::tune_result::Search,
+}
+
+fn greedy() -> crate::tune_result::Search {
+    crate::tune_result::Search::Greedy
+}
+
+/// How the report compares row groups across the settings of their sweeps.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivityConfig {
+    /// Axes whose values are choices within one setting (an input grid, say): a setting is
+    /// one value of every other axis, and each group counts with its best row over these.
+    #[serde(default)]
+    pub within: Vec<String>,
+}
+
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SystemConfig {
+    Pendulum {
+        g: f64,
+        l: f64,
+        #[serde(default)]
+        jacobian_bound: JacobianBoundConfig,
+        /// Where growth-bound rows bound the Jacobian: `"global"` (over X) or `"local"`
+        /// (over each cell's reach tube).
+        #[serde(default)]
+        growth_bound: BoundScope,
+    },
+    Vehicle {
+        #[serde(default)]
+        growth_bound: BoundScope,
+    },
+}
+
+impl SystemConfig {
+    /// The system's name in messages: "the pendulum has 2 state dimensions".
+    pub fn name(&self) -> &'static str {
+        match self {
+            SystemConfig::Pendulum { .. } => "pendulum",
+            SystemConfig::Vehicle { .. } => "vehicle",
+        }
+    }
+
+    /// The parameters' own checks, before anything is built: the key and why it is wrong.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        let positive = |key, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((key, format!("must be positive and finite, found {v}")))
+            }
+        };
+        match *self {
+            SystemConfig::Pendulum { g, l, .. } => {
+                positive("system.g", g)?;
+                positive("system.l", l)
+            }
+            SystemConfig::Vehicle { .. } => Ok(()),
+        }
+    }
+
+    /// What the figures call the state plane's axes (dimensions 0 and 1), with units, and
+    /// the unit of the effort cost.
+    pub fn plane_axes(&self) -> ([&'static str; 2], &'static str) {
+        match self {
+            SystemConfig::Pendulum { .. } => (["θ [rad]", "ω [rad/s]"], "rad²/s³"),
+            SystemConfig::Vehicle { .. } => (["x [m]", "y [m]"], "(m/s)²·s"),
+        }
+    }
+
+    /// The file's `growth_bound` setting.
+    pub fn growth_bound(&self) -> BoundScope {
+        match self {
+            SystemConfig::Pendulum { growth_bound, .. }
+            | SystemConfig::Vehicle { growth_bound } => *growth_bound,
+        }
+    }
+
+    /// The same system with a row's `growth_bound` (what its controller file records).
+    pub fn with_growth_bound(&self, bound: BoundScope) -> Self {
+        let mut out = self.clone();
+        match &mut out {
+            SystemConfig::Pendulum { growth_bound, .. }
+            | SystemConfig::Vehicle { growth_bound } => *growth_bound = bound,
+        }
+        out
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, serde::Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum JacobianBoundConfig {
+    #[default]
+    Exact,
+    Transposed,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateConfig {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub cell_size: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputConfig {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegrationConfig {
+    /// Longest RK4 substep [s].
+    pub max_substep: f64,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxConfig {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecConfig {
+    /// The state dimensions the boxes below constrain, in order; the others are free (the
+    /// whole state range). Defaults to every dimension.
+    pub constrains: Option<Vec<usize>>,
+    pub initial: BoxConfig,
+    pub targets: Vec<BoxConfig>,
+    #[serde(default)]
+    pub obstacles: Vec<BoxConfig>,
+    /// What holds between sampling instants: `"avoid"` (the default: no trajectory meets an
+    /// obstacle or leaves X at any time) or `"ignore"` (sampling instants only, the paper's
+    /// text). A row may override it.
+    pub between_samples: Option<crate::spec::BetweenSamples>,
+}
+
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum CostConfig {
+    /// `|u|^2 tau + epsilon`.
+    Effort { epsilon: f64 },
+    /// `tau`.
+    Time {},
+}
+
+/// The default method of the rows.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MethodConfig {
+    pub kind: MethodKind,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum MethodKind {
+    /// The sound abstraction of Reissig et al.
+    #[default]
+    GrowthBound,
+    /// The data-driven abstraction of the paper, section V-D.
+    Sampled,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyConfig {
+    /// A sample that leaves the state box makes the action unavailable.
+    #[default]
+    Conservative,
+    /// Samples that leave the state box are dropped.
+    Ignore,
+}
+
+/// Settings of sampled rows; a row may override `samples`, `seed` and `policy`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplingConfig {
+    /// `N`: uniform samples per cell and input.
+    pub samples: Option<u32>,
+    pub seed: Option<u64>,
+    #[serde(default)]
+    pub policy: PolicyConfig,
+    /// Also simulate the centre and corners of every cell.
+    #[serde(default)]
+    pub corners: bool,
+    /// `M`: fresh samples per validated pair.
+    #[serde(default = "default_validation_samples")]
+    pub validation_samples: u32,
+    /// Random available pairs validated (the controller's pairs are validated as well).
+    #[serde(default = "default_validation_pairs")]
+    pub validation_pairs: u32,
+    /// Seed of the validation samples; defaults to a value derived from the build seed.
+    pub validation_seed: Option<u64>,
+    /// Counterexamples written per row.
+    #[serde(default = "default_max_witnesses")]
+    pub max_witnesses: usize,
+    /// Confidence of the probabilistic certificate of the controller.
+    #[serde(default = "default_pac_confidence")]
+    pub pac_confidence: f64,
+    /// The bound on the probability that a run from I leaves the predictions the report
+    /// asks the sample budget for.
+    #[serde(default = "default_pac_target")]
+    pub pac_target: f64,
+    /// Fresh samples per controller pair reachable from I drawn for the certificate, on top
+    /// of `validation_samples`.
+    #[serde(default = "default_pac_samples")]
+    pub pac_samples: u32,
+}
+
+fn default_pac_samples() -> u32 {
+    10_000
+}
+
+fn default_pac_confidence() -> f64 {
+    0.95
+}
+
+fn default_pac_target() -> f64 {
+    0.05
+}
+
+fn default_validation_samples() -> u32 {
+    100
+}
+
+fn default_validation_pairs() -> u32 {
+    20_000
+}
+
+fn default_max_witnesses() -> usize {
+    1_000
+}
+
+/// Sampled trajectories against the successors of growth-bound rows.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AuditConfig {
+    /// Random available (cell, action) pairs checked.
+    #[serde(default = "default_escape_pairs")]
+    pub escape_pairs: usize,
+    /// Start states per pair (the cell's corners first).
+    #[serde(default = "default_escape_samples")]
+    pub escape_samples: usize,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+}
+
+impl Default for AuditConfig {
+    fn default() -> Self {
+        Self {
+            escape_pairs: default_escape_pairs(),
+            escape_samples: default_escape_samples(),
+            seed: default_seed(),
+        }
+    }
+}
+
+fn default_escape_pairs() -> usize {
+    2_000
+}
+
+fn default_escape_samples() -> usize {
+    40
+}
+
+/// Closed-loop Monte Carlo settings.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationConfig {
+    /// Runs from the initial set (feasible rows).
+    #[serde(default = "default_runs")]
+    pub runs: u64,
+    /// Runs from the whole controller domain.
+    #[serde(default = "default_runs")]
+    pub stress_runs: u64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// RK4 substep of the concrete simulation [s]; defaults to a tenth of the row's
+    /// abstraction substep.
+    pub substep: Option<f64>,
+    /// Sampling instants after which a run counts as a step-limit failure.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u32,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            runs: default_runs(),
+            stress_runs: default_runs(),
+            seed: default_seed(),
+            substep: None,
+            max_steps: default_max_steps(),
+        }
+    }
+}
+
+fn default_runs() -> u64 {
+    10_000
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+fn default_max_steps() -> u32 {
+    100_000
+}
+
+/// Overrides for `--quick`: coarser settings that exercise every stage fast.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuickConfig {
+    pub cell_size: Option<Vec<f64>>,
+    pub max_substep: Option<f64>,
+    /// Caps `N` of sampled rows.
+    pub max_samples: Option<u32>,
+    /// Caps the validation of sampled rows.
+    pub validation_samples: Option<u32>,
+    pub validation_pairs: Option<u32>,
+    /// Caps the certificate's fresh samples per pair.
+    pub pac_samples: Option<u32>,
+    /// Monte Carlo runs (from the initial set and over the domain).
+    pub runs: Option<u64>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RowConfig {
+    /// Defaults to the timesteps joined by ", ".
+    pub label: Option<String>,
+    /// Rows of one group are the same abstraction under different settings (a sweep's
+    /// rows, say); the sensitivity summary counts per group. Defaults to the label.
+    pub group: Option<String>,
+    pub timesteps: Vec<f64>,
+    /// Input grid by step (points `centre + k step`), one entry per input dimension.
+    pub input_step: Option<Vec<f64>>,
+    /// Input grid by count (midpoints of `count` equal cells), one entry per input dimension.
+    pub input_count: Option<Vec<u32>>,
+    /// Input grid by value: one list per input dimension, the grid is their product.
+    pub inputs: Option<Vec<Vec<f64>>>,
+    /// Overrides of the file's `[state]` for this row.
+    pub state: Option<StateOverride>,
+    /// Overrides of the file's `[integration]` for this row (`max_substep` is a shorthand).
+    pub integration: Option<IntegrationOverride>,
+    /// Overrides of the file's `[spec]` boxes and between-samples option for this row.
+    pub spec: Option<SpecOverride>,
+    /// The value the paper prints for this row.
+    pub paper: Option<PaperValue>,
+    /// Overrides `[method] kind` for this row.
+    pub method: Option<MethodKind>,
+    /// Overrides `[integration] max_substep` for this row.
+    pub max_substep: Option<f64>,
+    /// Sampled rows: override `[sampling]`.
+    pub samples: Option<u32>,
+    pub seed: Option<u64>,
+    pub policy: Option<PolicyConfig>,
+    /// Overrides `[spec] between_samples` for this row.
+    pub between_samples: Option<crate::spec::BetweenSamples>,
+    /// Overrides `[system] growth_bound` for this row.
+    pub growth_bound: Option<BoundScope>,
+}
+
+/// What a row may override of `[state]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateOverride {
+    pub lower: Option<Vec<f64>>,
+    pub upper: Option<Vec<f64>>,
+    pub cell_size: Option<Vec<f64>>,
+}
+
+/// What a row may override of `[integration]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegrationOverride {
+    pub max_substep: Option<f64>,
+}
+
+/// What a row may override of `[spec]` (not `constrains`: it says how the boxes read).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecOverride {
+    pub initial: Option<BoxConfig>,
+    pub targets: Option<Vec<BoxConfig>>,
+    pub obstacles: Option<Vec<BoxConfig>>,
+    pub between_samples: Option<crate::spec::BetweenSamples>,
+}
+
+/// Why an experiment file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{file}: cannot read: {error}")]
+    Read {
+        file: PathBuf,
+        error: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Parse { file: PathBuf, message: String },
+    #[error("{file}: --set {key}: {reason}")]
+    Override {
+        file: PathBuf,
+        key: String,
+        reason: String,
+    },
+    #[error("{file}: key `{key}`: {reason}")]
+    Invalid {
+        file: PathBuf,
+        key: String,
+        reason: String,
+    },
+    #[error(
+        "{file}: row `{row}` needs an estimated {:.1} GiB, more than the {:.1} GiB this machine \
+         has available; use a coarser grid or fewer actions, or --force to run anyway",
+        *needed as f64 / 1073741824.0,
+        *available as f64 / 1073741824.0
+    )]
+    TooLarge {
+        file: PathBuf,
+        row: String,
+        needed: u64,
+        available: u64,
+    },
+}
+
+/// The 64-bit FNV-1a hash: a stable fingerprint of a file or of a row's settings.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}

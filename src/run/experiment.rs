@@ -1,0 +1,260 @@
+//! Runs the rows of an experiment one after the other, each written to disk as soon as it is
+//! finished; resumes and shards.
+
+use super::error::RunError;
+use super::options::{RunOptions, results_dir};
+use super::search::search_timesteps;
+use super::shards::{ShardRecord, fragment_path, record_path, shards_dir, write_record};
+use super::stages::run_row;
+use crate::machine::Machine;
+use crate::output::ExperimentOutput;
+use crate::output::figures::draw_figures;
+use crate::output::finished::{FinishedRow, load_finished, write_finished};
+use crate::output::provenance::{Provenance, Seeds, git_commit, now_utc};
+use crate::output::rows::RowWitnesses;
+use crate::output::tune::read_tune;
+use crate::output::write_results;
+use crate::plan::models::cost_model;
+use crate::plan::schema::fnv1a;
+use crate::plan::{Experiment, Problem, RowMethod, RowPlan, SystemTask, with_system};
+use crate::spec::BetweenSamples;
+use crate::system::ControlSystem;
+
+/// The fingerprint of a row: the crate version, the quick flag and every setting the row
+/// uses (system, cost, audit, grid, spec, simulation and the row's own plan), so an edit to
+/// one row reruns that row only and a code version change reruns everything.
+pub(super) fn row_key<const N: usize, const M: usize>(
+    exp: &Experiment,
+    problem: &Problem<N, M>,
+    plan: &RowPlan<N, M>,
+    quick: bool,
+) -> String {
+    // The plan holds the row's grid, specification and actions, overrides applied.
+    let settings = format!(
+        "{}|{quick}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        env!("CARGO_PKG_VERSION"),
+        exp.config.system,
+        exp.config.cost,
+        exp.config.audit,
+        problem.input_box,
+        problem.simulation,
+        plan,
+    );
+    // What the checks of a row measure is part of its numbers too: growth-bound rows under
+    // `avoid` also check sampled fine paths against the safe set.
+    let checks = match (&plan.method, plan.between_samples) {
+        (RowMethod::GrowthBound, BetweenSamples::Avoid) => "|checks: escapes, fine paths",
+        _ => "",
+    };
+    format!("{:016x}", fnv1a(format!("{settings}{checks}").as_bytes()))
+}
+
+/// Runs every row of an experiment and returns their results; `rows.csv` is rewritten after
+/// each finished row, the figures are drawn once all rows are done.
+pub fn run_experiment(
+    exp: &Experiment,
+    options: &RunOptions,
+) -> Result<ExperimentOutput, RunError> {
+    struct Run<'a> {
+        exp: &'a Experiment,
+        options: &'a RunOptions,
+    }
+    impl SystemTask for Run<'_> {
+        type Output = Result<ExperimentOutput, RunError>;
+        fn run<S, const N: usize, const M: usize>(self, system: &S) -> Self::Output
+        where
+            S: ControlSystem<N, M>,
+        {
+            run_typed(self.exp, system, self.options)
+        }
+    }
+    with_system(&exp.config.system, Run { exp, options })
+}
+
+fn run_typed<S, const N: usize, const M: usize>(
+    exp: &Experiment,
+    system: &S,
+    options: &RunOptions,
+) -> Result<ExperimentOutput, RunError>
+where
+    S: ControlSystem<N, M>,
+{
+    let mut problem = Problem::<N, M>::new(exp, options.quick)?;
+    let cost = cost_model::<N, M>(&exp.config.cost);
+    let dir = results_dir(&options.out_dir, exp)?;
+    let shard = options.shard.as_ref();
+    // The rows this process runs: the shard's, or those --rows keeps (counted from 1).
+    let kept = |i: usize| {
+        options
+            .rows
+            .as_ref()
+            .is_none_or(|keep| keep.contains(&(i + 1)))
+    };
+    let mut given: Vec<bool> = (0..problem.rows.len())
+        .map(|i| match shard {
+            Some(s) => s.rows.contains(&i),
+            None => kept(i),
+        })
+        .collect();
+    // The run starts with the timestep search, when there is one (in a sharded run, in the
+    // shard that has it).
+    let started = now_utc();
+    if let Some(config) = &exp.config.tune
+        && shard.is_none_or(|s| s.tune)
+    {
+        let (_, tuned) = search_timesteps(
+            exp,
+            system,
+            &problem,
+            cost.as_ref(),
+            config,
+            &dir,
+            options.show_progress,
+        )?;
+        // The tuned row is the last: in a shard it goes with the search, else --rows
+        // counts it like any other.
+        given.push(shard.is_some() || kept(problem.rows.len()));
+        problem.rows.push(tuned);
+    }
+    let io_error = |path: &std::path::Path| {
+        let path = path.to_path_buf();
+        move |source| RunError::Io { path, source }
+    };
+    let jsonl = match shard {
+        Some(s) => {
+            let folder = shards_dir(&dir);
+            std::fs::create_dir_all(&folder).map_err(io_error(&folder))?;
+            fragment_path(&dir, s.shard)
+        }
+        None => dir.join("rows.jsonl"),
+    };
+    let previous = if options.resume {
+        load_finished(&jsonl)?
+    } else {
+        Vec::new()
+    };
+    let keys: Vec<String> = problem
+        .rows
+        .iter()
+        .map(|plan| row_key(exp, &problem, plan, options.quick))
+        .collect();
+    let mut provenance = Provenance {
+        crate_version: env!("CARGO_PKG_VERSION").into(),
+        git_commit: git_commit(
+            exp.file.parent().unwrap_or(std::path::Path::new(".")),
+            &options.out_dir,
+        ),
+        experiment: exp.name.clone(),
+        experiment_file: exp.file.display().to_string(),
+        experiment_hash: format!("{:016x}", exp.hash),
+        overrides: exp.overrides.clone(),
+        quick: options.quick,
+        threads: rayon::current_num_threads(),
+        seeds: seeds_of(exp, &problem),
+        started: started.clone(),
+        finished: now_utc(),
+        rows_finished: 0,
+        machine: Machine::this(),
+        shard: shard.map(|s| s.shard.to_string()),
+        shards: Vec::new(),
+    };
+    // A shard records what it was given before it starts, so that the merge sees it.
+    let mut record = shard.map(|s| ShardRecord {
+        shard: s.shard,
+        quick: options.quick,
+        keys: (0..keys.len())
+            .filter(|&i| given[i])
+            .map(|i| keys[i].clone())
+            .collect(),
+        labels: (0..keys.len())
+            .filter(|&i| given[i])
+            .map(|i| problem.rows[i].label.clone())
+            .collect(),
+        complete: false,
+        provenance: provenance.clone(),
+    });
+    if let Some(r) = &record {
+        let path = record_path(&dir, r.shard);
+        write_record(&dir, r).map_err(io_error(&path))?;
+    }
+    let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
+    for (index, plan) in problem.rows.iter().enumerate() {
+        let key = &keys[index];
+        let row = if let Some(done) = previous.iter().find(|f| &f.key == key) {
+            // A resumed shard keeps only its own rows.
+            if shard.is_some() && !given[index] {
+                continue;
+            }
+            done.clone()
+        } else if !given[index] {
+            continue;
+        } else {
+            let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
+            let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
+            FinishedRow {
+                key: key.clone(),
+                runs: row.runs,
+                witnesses: has_witnesses.then(|| RowWitnesses {
+                    experiment: row.result.experiment.clone(),
+                    row: row.result.row.clone(),
+                    witnesses: row.witnesses,
+                    actions: row.actions,
+                }),
+                result: row.result,
+            }
+        };
+        finished.push(row);
+        provenance.finished = now_utc();
+        provenance.rows_finished = finished.len();
+        match &mut record {
+            // A shard leaves its rows for the merge, nothing else.
+            Some(r) => {
+                write_finished(&jsonl, &finished).map_err(io_error(&jsonl))?;
+                r.provenance = provenance.clone();
+                let path = record_path(&dir, r.shard);
+                write_record(&dir, r).map_err(io_error(&path))?;
+            }
+            None => write_results(&dir, &exp.config.title, &finished, &provenance)?,
+        }
+    }
+    if let Some(r) = &mut record {
+        write_finished(&jsonl, &finished).map_err(io_error(&jsonl))?;
+        r.complete = true;
+        r.provenance = provenance;
+        let path = record_path(&dir, r.shard);
+        write_record(&dir, r).map_err(io_error(&path))?;
+        return Ok(ExperimentOutput {
+            rows: finished.into_iter().map(|f| f.result).collect(),
+            figures: Vec::new(),
+            tune: None,
+        });
+    }
+    let figures = draw_figures(exp, &problem, &dir, &finished, options.quick)?;
+    Ok(ExperimentOutput {
+        rows: finished.into_iter().map(|f| f.result).collect(),
+        figures,
+        tune: exp.config.tune.as_ref().and_then(|_| read_tune(&dir)),
+    })
+}
+
+/// The seeds of a run's rows, for `run.json`.
+pub(super) fn seeds_of<const N: usize, const M: usize>(
+    exp: &Experiment,
+    problem: &Problem<N, M>,
+) -> Seeds {
+    Seeds {
+        simulation: problem.simulation.seed,
+        audit: exp.config.audit.seed,
+        sampled_rows: problem
+            .rows
+            .iter()
+            .filter_map(|r| match &r.method {
+                RowMethod::Sampled {
+                    builder,
+                    validation,
+                } => Some((r.label.clone(), builder.seed, validation.seed)),
+                RowMethod::GrowthBound => None,
+            })
+            .collect(),
+    }
+}

@@ -1,0 +1,155 @@
+//! A row's parts as every stage (and `tempo bench`) uses them: the objects built once from
+//! its plan, and the build, solve and closed loop of one row. The stages call these, so a
+//! benchmark that calls them measures what a run does.
+
+use crate::abstraction::{
+    Abstraction, AbstractionError, ActionId, ActionSet, GrowthBound, Progress, SampleStats, Sampled,
+};
+use crate::cost::CostModel;
+use crate::grid::{CellId, Grid};
+use crate::plan::{RowPlan, SimulationPlan};
+use crate::safe_set::SafeSet;
+use crate::simulate::{ClosedLoop, SimulationOptions};
+use crate::spec::{AbstractSpec, BetweenSamples};
+use crate::synthesis::{Solution, SynthesisOptions, worst_case_value_with_progress};
+use crate::system::ControlSystem;
+
+/// What the stages of a row share, built once from its plan.
+pub struct RowSetup<const N: usize, const M: usize> {
+    pub grid: Grid<N>,
+    pub actions: ActionSet<M>,
+    pub spec: AbstractSpec,
+    /// Where trajectories must stay at every time: `Some` under `avoid`.
+    pub safe: Option<SafeSet<N>>,
+}
+
+impl<const N: usize, const M: usize> RowSetup<N, M> {
+    /// The row under its own between-samples specification.
+    pub fn new(plan: &RowPlan<N, M>) -> Self {
+        Self::under(plan, plan.between_samples)
+    }
+
+    /// The row under `between` (a benchmark compares `avoid` with `ignore`).
+    pub fn under(plan: &RowPlan<N, M>, between: BetweenSamples) -> Self {
+        let grid = plan.grid();
+        Self {
+            actions: plan.actions(),
+            spec: AbstractSpec::new(&grid, &plan.spec),
+            safe: (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain)),
+            grid,
+        }
+    }
+
+    /// The cost of `action` from `cell`, as the synthesis charges it.
+    pub fn transition_cost(
+        &self,
+        cost: &dyn CostModel<N, M>,
+        cell: CellId,
+        action: ActionId,
+    ) -> f64 {
+        cost.abstract_cost(
+            &self.grid.cell_box(cell),
+            self.actions.input(action),
+            self.actions.timestep(action),
+        )
+    }
+
+    /// The growth-bound abstraction of the row (its substep and growth-bound scope).
+    pub fn growth_bound<S>(
+        &self,
+        system: &S,
+        plan: &RowPlan<N, M>,
+        progress: Progress<'_>,
+    ) -> Result<Abstraction, AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        GrowthBound {
+            bound: plan.growth_bound,
+            ..GrowthBound::new(plan.max_substep)
+        }
+        .build_within(
+            system,
+            &self.grid,
+            &self.actions,
+            self.safe.as_ref(),
+            progress,
+        )
+    }
+
+    /// The sampled abstraction of the row by `builder`.
+    pub fn sampled<S>(
+        &self,
+        system: &S,
+        builder: &Sampled,
+        progress: Progress<'_>,
+    ) -> Result<(Abstraction, SampleStats), AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        builder.build_within(
+            system,
+            &self.grid,
+            &self.actions,
+            self.safe.as_ref(),
+            progress,
+        )
+    }
+
+    /// The worst-case value and controller on `abs`.
+    pub fn solve(
+        &self,
+        abs: &Abstraction,
+        cost: &dyn CostModel<N, M>,
+        progress: Progress<'_>,
+    ) -> Solution {
+        worst_case_value_with_progress(
+            abs,
+            &self.spec,
+            |c, a| self.transition_cost(cost, c, a),
+            SynthesisOptions::default(),
+            progress,
+        )
+    }
+
+    /// The closed loop of `solution` on the concrete system, its transitions checked
+    /// against `abs` where given, integrated as the simulation plan says for this row.
+    #[allow(clippy::too_many_arguments)]
+    pub fn closed_loop<'a, S>(
+        &'a self,
+        system: &'a S,
+        plan: &'a RowPlan<N, M>,
+        simulation: &SimulationPlan,
+        cost: &'a dyn CostModel<N, M>,
+        solution: &'a Solution,
+        abs: Option<&'a Abstraction>,
+    ) -> ClosedLoop<'a, S, N, M>
+    where
+        S: ControlSystem<N, M>,
+    {
+        ClosedLoop {
+            system,
+            grid: &self.grid,
+            actions: &self.actions,
+            controller: &solution.controller,
+            value: &solution.value,
+            spec: &plan.spec,
+            cost,
+            abstraction: abs,
+            options: simulation_options(plan, simulation),
+        }
+    }
+}
+
+/// How a row's closed loop is integrated: the plan's substep for the row, its step limit
+/// and the row's between-samples specification.
+pub fn simulation_options<const N: usize, const M: usize>(
+    plan: &RowPlan<N, M>,
+    simulation: &SimulationPlan,
+) -> SimulationOptions {
+    SimulationOptions {
+        substep: simulation.substep_for(plan.max_substep),
+        max_steps: simulation.max_steps,
+        between_samples: plan.between_samples,
+    }
+}
