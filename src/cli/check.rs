@@ -139,8 +139,9 @@ pub fn check(
     }
     outln!(
         out,
-        "{} experiments, {total_rows} rows checked; nothing was run",
-        experiments.len()
+        "{} experiment{}, {total_rows} rows checked; nothing was run",
+        experiments.len(),
+        if experiments.len() == 1 { "" } else { "s" }
     );
     // A reader that stops early (`| head`) is no error.
     match std::io::stdout().lock().write_all(out.as_bytes()) {
