@@ -20,6 +20,7 @@ pub mod figures;
 pub mod geometry;
 pub mod grid;
 pub mod integrate;
+pub mod interval;
 pub mod machine;
 pub mod output;
 pub mod plan;
