@@ -75,6 +75,14 @@ impl<const N: usize> Hyperbox<N> {
     pub fn meets(&self, other: &Self) -> bool {
         (0..N).all(|i| self.lower[i] <= other.upper[i] && other.lower[i] <= self.upper[i])
     }
+
+    /// The common part of the two closed boxes, when they meet.
+    pub fn intersection(&self, other: &Self) -> Option<Self> {
+        self.meets(other).then(|| Self {
+            lower: std::array::from_fn(|i| self.lower[i].max(other.lower[i])),
+            upper: std::array::from_fn(|i| self.upper[i].min(other.upper[i])),
+        })
+    }
 }
 
 impl<const N: usize> fmt::Display for Hyperbox<N> {

@@ -73,38 +73,69 @@ pub fn groups_in_order<'a>(rows: impl IntoIterator<Item = &'a RowResult>) -> Vec
     names
 }
 
-/// The probabilistic certificate of a sampled row against its closed loop: each bound must
-/// not lie below the lower end of the 95% Clopper-Pearson interval of the failure share of
-/// the runs it speaks of.
+/// What a row reports of the runs from I, to compare like with like.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FromInitial {
+    /// A one-point I: the one trajectory from it leaves the predictions or not, with the
+    /// failure share of the runs from the point.
+    Exact { leaves: bool, failures: f64 },
+    /// A bound on leaving the predictions, with the lower 95% limit of the failure share of
+    /// the runs from I.
+    Bound { bound: f64, failures_lower: f64 },
+}
+
+/// The certificate against the closed loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PacCheck {
-    /// The bound from I and the failure share's lower limit of the runs from I.
-    pub initial: Option<(f64, f64)>,
+    pub initial: Option<FromInitial>,
     /// The mean bound over the domain and the lower limit of the runs over the domain.
     pub domain: Option<(f64, f64)>,
 }
 
 impl PacCheck {
-    /// Starts whose bound lies below the observed failures (empty: the bound held).
+    /// Starts whose reported outcome or bound lies below the observed failures (empty:
+    /// it held).
     pub fn violated(&self) -> Vec<&'static str> {
-        let below = |c: Option<(f64, f64)>| c.is_some_and(|(bound, lo)| bound < lo);
         let mut out = Vec::new();
-        if below(self.initial) {
+        let initial_below = match self.initial {
+            // An exact "stays" says no run from the point fails.
+            Some(FromInitial::Exact { leaves, failures }) => !leaves && failures > 0.0,
+            Some(FromInitial::Bound {
+                bound,
+                failures_lower,
+            }) => bound < failures_lower,
+            None => false,
+        };
+        if initial_below {
             out.push("initial");
         }
-        if below(self.domain) {
+        if self.domain.is_some_and(|(bound, lo)| bound < lo) {
             out.push("domain");
         }
         out
     }
 
-    /// `holds`, or the starts where the bound lies below the observed failures.
+    /// An exact "leaves" whose runs from the point all succeed: the validation's integrator
+    /// and the closed loop's finer one part ways (not a failure of the certificate).
+    pub fn differs(&self) -> bool {
+        matches!(
+            self.initial,
+            Some(FromInitial::Exact {
+                leaves: true,
+                failures
+            }) if failures == 0.0
+        )
+    }
+
+    /// `holds`, or the starts where the outcome or bound lies below the observed failures.
     pub fn text(&self) -> String {
         let v = self.violated();
-        if v.is_empty() {
-            "holds".into()
-        } else {
+        if !v.is_empty() {
             format!("below failures: {}", v.join(", "))
+        } else if self.differs() {
+            "holds; the runs from the point do not leave".into()
+        } else {
+            "holds".into()
         }
     }
 }
@@ -113,15 +144,45 @@ impl RowResult {
     /// The certificate against the closed loop, when the row has both.
     pub fn pac_check(&self) -> Option<PacCheck> {
         let audit = &self.sampled.as_ref()?.audit;
+        fn runs(m: Option<&MonteCarlo>) -> Option<&MonteCarlo> {
+            m.filter(|m| m.runs > 0)
+        }
         let failure_lo = |m: &MonteCarlo| 1.0 - m.success_interval.1;
-        let pair = |c: Option<&crate::audit::PacCertificate>, m: Option<&MonteCarlo>| {
-            Some((c?.violation_upper, failure_lo(m.filter(|m| m.runs > 0)?)))
+        let initial = match (&audit.from_point, runs(self.mc.as_ref())) {
+            (Some(point), Some(m)) => Some(FromInitial::Exact {
+                leaves: point.leaves(),
+                failures: 1.0 - m.success(),
+            }),
+            (None, Some(m)) => audit.pac.as_ref().map(|c| FromInitial::Bound {
+                bound: c.violation_upper,
+                failures_lower: failure_lo(m),
+            }),
+            (_, None) => None,
         };
-        let check = PacCheck {
-            initial: pair(audit.pac.as_ref(), self.mc.as_ref()),
-            domain: pair(audit.pac_domain.as_ref(), self.stress.as_ref()),
-        };
+        let domain = audit
+            .pac_domain
+            .as_ref()
+            .zip(runs(self.stress.as_ref()))
+            .map(|(c, m)| (c.violation_upper, failure_lo(m)));
+        let check = PacCheck { initial, domain };
         (check.initial.is_some() || check.domain.is_some()).then_some(check)
+    }
+
+    /// What the row carries of the runs from I: `exact` (a one-point I, its trajectory
+    /// followed), `bound` (states uniform in I's cells), `bound, first step in I` (where I
+    /// does not fill its cells), or `None` without a certificate.
+    pub fn pac_from_initial(&self) -> Option<&'static str> {
+        let audit = &self.sampled.as_ref()?.audit;
+        if audit.from_point.is_some() {
+            return Some("exact");
+        }
+        audit.pac.as_ref().map(|c| {
+            if c.first_step_pairs > 0 {
+                "bound, first step in I"
+            } else {
+                "bound"
+            }
+        })
     }
 
     /// The sweep setting as one cell of a table: `name = value; name = value`.

@@ -150,8 +150,44 @@ fn every_feasible_sampled_row_has_its_certificate_and_closed_loop_check() {
             "{label}"
         );
         assert!(
-            r["pac_check"] == "holds" || r["pac_check"].starts_with("below failures"),
+            r["pac_check"].starts_with("holds") || r["pac_check"].starts_with("below failures"),
             "{label}: no closed-loop check"
         );
     }
+}
+
+/// What a sampled row reports of the runs from I never lies below what those runs did: an
+/// exact outcome (a one-point I) says "stays" only where no run from the point fails, and a
+/// bound is at least the observed failure share of the runs from I.
+#[test]
+fn no_outcome_or_bound_from_i_lies_below_the_failures_of_its_runs() {
+    let rows = committed_rows();
+    let (mut exact, mut bounds) = (0, 0);
+    for r in rows
+        .iter()
+        .filter(|r| r["method"] == "sampled" && count(r, "mc_runs") > 0)
+    {
+        let label = format!("{} [{}]", r["experiment"], r["row"]);
+        let failures = 1.0 - r["mc_success"].parse::<f64>().unwrap();
+        match r["pac_from_initial"].as_str() {
+            "exact" => {
+                let outcome = &r["pac_initial_outcome"];
+                assert!(
+                    outcome.starts_with("leaves at step") || failures == 0.0,
+                    "{label}: `{outcome}` with {failures} of the runs failing"
+                );
+                exact += 1;
+            }
+            "" => panic!("{label}: runs from I but nothing reported from I"),
+            _ => {
+                let bound: f64 = r["pac_violation_upper"].parse().unwrap();
+                assert!(bound >= failures, "{label}: bound {bound} below {failures}");
+                bounds += 1;
+            }
+        }
+    }
+    assert!(
+        exact > 0 && bounds > 0,
+        "{exact} exact outcomes, {bounds} bounds"
+    );
 }

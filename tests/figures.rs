@@ -343,6 +343,9 @@ fn the_sweep_plots_claims_misses_and_failures_against_n_for_each_seed() {
                     samples: 100_000,
                     misses: 10,
                     violation_upper: 0.5 / (k as f64 + 1.0),
+                    first_step_pairs: 0,
+                    first_step_samples: 0,
+                    first_step_misses: 0,
                     observed: 0.1 / (k as f64 + 1.0),
                 }),
                 ..SampledAudit::default()

@@ -3,7 +3,9 @@
 //! cells of width 1, one input `u = 1 + f` and one timestep of 1 s. Cell `[k, k + 1]` flows
 //! to `[k + 1 + f, k + 2 + f]`: a share `1 - f` of it lands in cell `k + 1`, a share `f` in
 //! cell `k + 2`. A sampled abstraction with few samples misses cell `k + 2` on some pairs,
-//! and on exactly those a uniform state of the cell misses with probability `f`.
+//! and on exactly those a uniform state of the cell misses with probability `f`. The initial
+//! set `[0.1, 0.9]` does not fill its cell: all of its image lands in cell 1, so the first
+//! step from I misses only where cell 1 is not predicted.
 
 mod common;
 use tempo::abstraction::{
@@ -54,15 +56,19 @@ struct Problem {
     grid: Grid<1>,
     actions: ActionSet<1>,
     spec: AbstractSpec,
+    initial: Hyperbox<1>,
 }
+
+const INITIAL: [f64; 2] = [0.1, 0.9];
 
 fn problem() -> Problem {
     let grid = Grid::new(Hyperbox::new([0.0], [CELLS as f64]).unwrap(), [1.0]).unwrap();
     let actions = ActionSet::new(vec![[1.0 + F]], vec![1.0]);
+    let initial = Hyperbox::new([INITIAL[0]], [INITIAL[1]]).unwrap();
     let spec = AbstractSpec::new(
         &grid,
         &ReachAvoid {
-            initial: Hyperbox::new([0.1], [0.9]).unwrap(),
+            initial,
             targets: vec![Hyperbox::new([10.0], [CELLS as f64]).unwrap()],
             obstacles: vec![],
         },
@@ -71,6 +77,7 @@ fn problem() -> Problem {
         grid,
         actions,
         spec,
+        initial,
     }
 }
 
@@ -85,7 +92,44 @@ fn true_miss(abs: &Abstraction, solution: &Solution, k: CellId) -> f64 {
     missing(k.0 + 1, 1.0 - F) + missing(k.0 + 2, F)
 }
 
-/// The exact probability that a run from a uniform state of cell 0 leaves the predictions
+/// Where the run from `x0` first leaves the predictions: the step and the cell it reached
+/// (`None`: it stays inside them up to the target).
+fn departure(
+    abs: &Abstraction,
+    spec: &AbstractSpec,
+    solution: &Solution,
+    x0: f64,
+) -> Option<(u64, u32)> {
+    let mut x = x0;
+    let mut cell = CellId(x.floor() as u32);
+    let mut step = 0;
+    while !spec.is_target(cell) {
+        let action = solution
+            .action(cell)
+            .expect("a predicted cell has an action");
+        x += 1.0 + F;
+        let next = CellId(x.floor() as u32);
+        if !abs.successors(cell, action).contains(next) {
+            return Some((step, next.0));
+        }
+        cell = next;
+        step += 1;
+    }
+    None
+}
+
+/// The exact miss probability of the first step from a uniform state of I: its whole image
+/// `[1.12, 1.92]` lies in cell 1.
+fn first_step_miss(abs: &Abstraction, solution: &Solution) -> f64 {
+    let action = solution.action(CellId(0)).expect("cell 0 has an action");
+    if abs.successors(CellId(0), action).contains(CellId(1)) {
+        0.0
+    } else {
+        1.0
+    }
+}
+
+/// The exact probability that a run from a uniform state of I leaves the predictions
 /// before the target. The run `x0 + (1 + f) t` crosses a cell edge where `x0` is one of the
 /// fractional parts of `-(1 + f) t`; between two such points every run takes the same cells.
 fn true_violation(abs: &Abstraction, spec: &AbstractSpec, solution: &Solution) -> f64 {
@@ -94,29 +138,16 @@ fn true_violation(abs: &Abstraction, spec: &AbstractSpec, solution: &Solution) -
             let shift = (1.0 + F) * t as f64;
             shift.ceil() - shift
         })
-        .chain([0.0, 1.0])
+        .filter(|&c| INITIAL[0] < c && c < INITIAL[1])
+        .chain(INITIAL)
         .collect();
     cuts.sort_by(f64::total_cmp);
     cuts.windows(2)
         .filter(|w| w[1] > w[0])
-        .filter(|w| {
-            let mut x = 0.5 * (w[0] + w[1]);
-            let mut cell = CellId(x.floor() as u32);
-            while !spec.is_target(cell) {
-                let Some(action) = solution.action(cell) else {
-                    return true;
-                };
-                x += 1.0 + F;
-                let next = CellId(x.floor() as u32);
-                if !abs.successors(cell, action).contains(next) {
-                    return true;
-                }
-                cell = next;
-            }
-            false
-        })
+        .filter(|w| departure(abs, spec, solution, 0.5 * (w[0] + w[1])).is_some())
         .map(|w| w[1] - w[0])
-        .sum()
+        .sum::<f64>()
+        / (INITIAL[1] - INITIAL[0])
 }
 
 fn options(seed: u64, confidence: f64, pac_samples: u32) -> ValidationOptions {
@@ -170,6 +201,15 @@ fn unit_cost(_: CellId, _: ActionId) -> f64 {
 
 impl Built {
     fn audit(&self, p: &Problem, options: &ValidationOptions) -> tempo::audit::SampledAudit {
+        self.audit_from(p, &p.initial, options)
+    }
+
+    fn audit_from(
+        &self,
+        p: &Problem,
+        initial: &Hyperbox<1>,
+        options: &ValidationOptions,
+    ) -> tempo::audit::SampledAudit {
         audit_sampled(
             &Drift,
             &p.grid,
@@ -179,6 +219,7 @@ impl Built {
             &self.stats,
             &self.growth,
             &p.spec,
+            initial,
             &unit_cost,
             &self.solution,
             options,
@@ -211,6 +252,7 @@ fn the_certificate_covers_the_exact_violation_probability_at_its_confidence() {
         let c = audit.pac.expect("the drift reaches the target from I");
         assert_eq!(c.steps, 10, "seed {seed}: 10 steps along the worst path");
         assert_eq!(c.pairs, 10, "seed {seed}: cells 0 to 9");
+        assert_eq!(c.first_step_pairs, 1, "seed {seed}: I does not fill cell 0");
         covered += usize::from(c.violation_upper >= truth);
         with_misses += usize::from(truth > 0.0);
 
@@ -235,6 +277,7 @@ fn the_certificate_covers_the_exact_violation_probability_at_its_confidence() {
             StartCells::Worst(&p.spec.initial),
             reach,
             |q| observed[q.index()],
+            |q| (q.0 == 0).then(|| first_step_miss(&sampled, &solution)),
         );
         naive_covered += usize::from(naive >= truth);
     }
@@ -262,10 +305,11 @@ fn the_audit_counts_misses_at_the_true_rate() {
         let c = audit.pac.unwrap();
         misses += c.misses;
         samples += c.samples;
-        let per_pair = c.samples as f64 / c.pairs as f64;
+        let per_pair = (c.samples - c.first_step_samples) as f64 / c.pairs as f64;
         expected += (0..10)
             .map(|k| per_pair * true_miss(&sampled, &solution, CellId(k)))
-            .sum::<f64>();
+            .sum::<f64>()
+            + c.first_step_samples as f64 * first_step_miss(&sampled, &solution);
     }
     let sd = expected.sqrt();
     assert!(
@@ -293,4 +337,69 @@ fn with_no_miss_more_fresh_samples_give_a_smaller_bound() {
         last = c.violation_upper;
     }
     assert!(last < 0.05, "10,000 samples per pair: {last}");
+}
+
+#[test]
+fn a_box_initial_set_inside_one_cell_draws_its_first_step_inside_it() {
+    // Uniform in cell 0, a share F of the first step lands in cell 2; from I none does. On
+    // seeds whose abstraction does not predict cell 2 from cell 0, samples from the whole
+    // cell would miss about 5,000 F = 100 times; the first step's samples never do.
+    let p = problem();
+    let mut checked = 0;
+    for seed in 0..40 {
+        let (sampled, solution, audit) = certified(&p, seed, 0.95, 5_000);
+        let c = audit.pac.unwrap();
+        assert_eq!((c.first_step_pairs, c.first_step_samples), (1, 5_000));
+        assert_eq!(
+            c.first_step_misses as f64,
+            5_000.0 * first_step_miss(&sampled, &solution),
+            "seed {seed}"
+        );
+        checked += usize::from(true_miss(&sampled, &solution, CellId(0)) > 0.0);
+    }
+    assert!(
+        checked >= 5,
+        "seeds where the cell's own samples would miss: {checked}"
+    );
+}
+
+#[test]
+fn a_one_point_initial_set_reports_its_trajectory_exactly() {
+    // From 0.99 the first step lands in cell 2, which an abstraction built from 30 samples
+    // per cell predicts on about half of the seeds; from 0.5 every step lands in the next
+    // cell, which is always predicted.
+    let p = problem();
+    let (mut leaving, mut staying) = (0, 0);
+    for seed in 0..20 {
+        let b = built(&p, 30, seed);
+        for x0 in [0.99, 0.5] {
+            let point = Hyperbox::new([x0], [x0]).unwrap();
+            let audit = b.audit_from(&p, &point, &options(seed, 0.95, 1_000));
+            let outcome = audit.from_point.expect("a one-point I is followed");
+            match departure(&b.sampled, &p.spec, &b.solution, x0) {
+                Some((step, reached)) => {
+                    let d = outcome.departure.as_ref().expect("it leaves");
+                    assert_eq!(
+                        (d.step, d.reached),
+                        (step, Some(reached)),
+                        "seed {seed}, {x0}"
+                    );
+                    assert!(outcome.leaves() && outcome.text().starts_with("leaves at step"));
+                    leaving += 1;
+                }
+                None => {
+                    assert_eq!(outcome.departure, None, "seed {seed}, {x0}");
+                    assert!(outcome.text().starts_with("stays"));
+                    staying += 1;
+                }
+            }
+            // The per-cell bound stays beside it, for states uniform in I's cell.
+            let c = audit.pac.expect("feasible");
+            assert_eq!(c.first_step_pairs, 0);
+        }
+    }
+    assert!(
+        leaving >= 3 && staying >= 3,
+        "{leaving} leaving, {staying} staying"
+    );
 }

@@ -82,11 +82,32 @@ where
         &stats,
         &growth,
         spec,
+        &initial_cells(grid, spec),
         &cost,
         &solution,
         &validation(),
         None,
     )
+}
+
+/// The hull of the initial cells: an initial set that fills its cells, so the certificate
+/// speaks of states uniform in them (these tests are not about the certificate's start).
+fn initial_cells<const N: usize>(grid: &Grid<N>, spec: &AbstractSpec) -> Hyperbox<N> {
+    let boxes: Vec<Hyperbox<N>> = spec.initial.iter().map(|&c| grid.cell_box(c)).collect();
+    Hyperbox {
+        lower: std::array::from_fn(|d| {
+            boxes
+                .iter()
+                .map(|b| b.lower[d])
+                .fold(f64::INFINITY, f64::min)
+        }),
+        upper: std::array::from_fn(|d| {
+            boxes
+                .iter()
+                .map(|b| b.upper[d])
+                .fold(f64::NEG_INFINITY, f64::max)
+        }),
+    }
 }
 
 #[test]
@@ -142,6 +163,7 @@ fn the_inclusion_check_can_fail() {
         &stats,
         &growth,
         &spec,
+        &initial_cells(&grid, &spec),
         &cost,
         &solution,
         &validation(),

@@ -3,10 +3,13 @@
 
 mod growth;
 pub mod pac;
+mod pair_flow;
+pub mod point;
 pub mod sampled;
 
 pub use growth::{
     EscapeReport, JacobianViolation, growth_bound_escapes, jacobian_violation, sample_box,
 };
 pub use pac::{PacCertificate, PairEvidence, StartCells, violation_along_paths};
+pub use point::{Departure, PointOutcome};
 pub use sampled::{SampledAudit, ValidationOptions, Witness, WitnessSource, audit_sampled};

@@ -22,6 +22,12 @@
 //! Assumption (README): at every step the state is uniform within its cell, the distribution
 //! the samples were drawn from. A run that has entered a cell through a particular face is
 //! not uniform in it; the bound then speaks of the sampling distribution, not of the run.
+//! The first step can do better where the start set is known: when I does not fill a start
+//! cell, that cell's first step has fresh samples of its own, uniform in I and the cell
+//! (`first_step` evidence, one more Clopper-Pearson bound each in the Bonferroni count).
+//! When I is a single point there is nothing to bound: the one trajectory from it is
+//! followed instead ([`super::sampled`]), and the per-cell bound is kept beside it for what
+//! it is, a bound for states uniform in I's cells.
 
 use crate::abstraction::Abstraction;
 use crate::grid::CellId;
@@ -78,6 +84,15 @@ pub struct PacCertificate {
     /// Upper bound on the probability that a run from the start cells leaves the
     /// predictions.
     pub violation_upper: f64,
+    /// Start cells whose first step was bounded from samples uniform in I and the cell
+    /// rather than in the whole cell (0: the bound assumes a uniform state in I's cells).
+    #[serde(default)]
+    pub first_step_pairs: u64,
+    /// Their fresh samples and misses (also counted in `samples` and `misses`).
+    #[serde(default)]
+    pub first_step_samples: u64,
+    #[serde(default)]
+    pub first_step_misses: u64,
     /// The same union bound on the observed miss shares, without the confidence correction:
     /// what more fresh samples alone could bring the bound down to, about.
     #[serde(default)]
@@ -96,7 +111,9 @@ pub enum PacError {
 }
 
 /// The certificate of `solution`'s controller on `abs` for runs from `starts`, from
-/// `evidence[q]` of each cell `q` (`None` where no samples were drawn).
+/// `evidence[q]` of each cell `q` (`None` where no samples were drawn). `first_step[q]`,
+/// where given, is the evidence of a start cell's first step drawn from the start set
+/// within the cell; it replaces the cell's own evidence for that step.
 pub fn certificate(
     abs: &Abstraction,
     spec: &AbstractSpec,
@@ -104,6 +121,7 @@ pub fn certificate(
     evidence: &[Option<PairEvidence>],
     confidence: f64,
     starts: StartCells<'_>,
+    first_step: Option<&[Option<PairEvidence>]>,
 ) -> Result<PacCertificate, PacError> {
     if !(confidence > 0.0 && confidence < 1.0) {
         return Err(PacError::BadConfidence(confidence));
@@ -118,7 +136,19 @@ pub fn certificate(
     }
     let reach = reachable(abs, spec, solution, starts.cells());
     let pairs = reach.len() as u64;
-    let per_pair = 1.0 - (1.0 - confidence) / pairs.max(1) as f64;
+    let first: Vec<(CellId, PairEvidence)> = first_step
+        .map(|f| {
+            starts
+                .cells()
+                .iter()
+                .filter(|c| !spec.is_target(**c))
+                .filter_map(|&c| Some((c, f[c.index()]?)))
+                .collect()
+        })
+        .unwrap_or_default();
+    // Every bound of the certificate, the pairs' and the first steps', holds together.
+    let bounds = pairs + first.len() as u64;
+    let per_pair = 1.0 - (1.0 - confidence) / bounds.max(1) as f64;
     let (mut samples, mut misses) = (0u64, 0u64);
     let mut upper = vec![0.0f64; abs.num_cells()];
     let mut share = vec![0.0f64; abs.num_cells()];
@@ -133,11 +163,36 @@ pub fn certificate(
             e.misses as f64 / e.samples as f64
         };
     }
-    let (observed, _) = violation_along_paths(abs, spec, solution, starts, reach.clone(), |q| {
-        share[q.index()]
-    });
-    let (violation_upper, steps) =
-        violation_along_paths(abs, spec, solution, starts, reach, |q| upper[q.index()]);
+    let mut first_upper = vec![None; abs.num_cells()];
+    let mut first_share = vec![None; abs.num_cells()];
+    for &(c, e) in &first {
+        samples += e.samples;
+        misses += e.misses;
+        first_upper[c.index()] = Some(clopper_pearson_upper(e.misses, e.samples, per_pair));
+        first_share[c.index()] = Some(if e.samples == 0 {
+            1.0
+        } else {
+            e.misses as f64 / e.samples as f64
+        });
+    }
+    let (observed, _) = violation_along_paths(
+        abs,
+        spec,
+        solution,
+        starts,
+        reach.clone(),
+        |q| share[q.index()],
+        |q| first_share[q.index()],
+    );
+    let (violation_upper, steps) = violation_along_paths(
+        abs,
+        spec,
+        solution,
+        starts,
+        reach,
+        |q| upper[q.index()],
+        |q| first_upper[q.index()],
+    );
     Ok(PacCertificate {
         confidence,
         steps,
@@ -145,13 +200,17 @@ pub fn certificate(
         samples,
         misses,
         violation_upper,
+        first_step_pairs: first.len() as u64,
+        first_step_samples: first.iter().map(|(_, e)| e.samples).sum(),
+        first_step_misses: first.iter().map(|(_, e)| e.misses).sum(),
         observed,
     })
 }
 
 /// The union bound on leaving the predictions along the worst abstract path from `starts`
 /// when the controller pair of each cell `q` misses with probability `miss(q)` (capped at
-/// 1), and the most steps of such a path. `reach` is [`reachable`] from `starts`.
+/// 1), and the most steps of such a path. `reach` is [`reachable`] from `starts`. A start
+/// cell's first step misses with probability `first_miss(q)` where that is given.
 pub fn violation_along_paths(
     abs: &Abstraction,
     spec: &AbstractSpec,
@@ -159,6 +218,7 @@ pub fn violation_along_paths(
     starts: StartCells<'_>,
     reach: Vec<CellId>,
     miss: impl Fn(CellId) -> f64,
+    first_miss: impl Fn(CellId) -> Option<f64>,
 ) -> (f64, u64) {
     // Cells in increasing value: every successor of a cell comes first (values strictly
     // decrease along the closed loop).
@@ -170,6 +230,8 @@ pub fn violation_along_paths(
             .then(a.cmp(b))
     });
     let mut leave = vec![0.0f64; abs.num_cells()];
+    // The worst `leave` of a cell's successors: what comes after its first step.
+    let mut after = vec![0.0f64; abs.num_cells()];
     let mut steps = vec![0u64; abs.num_cells()];
     for &q in &order {
         let action = solution
@@ -183,14 +245,17 @@ pub fn violation_along_paths(
             }
         }
         leave[q.index()] = (miss(q) + later).min(1.0);
+        after[q.index()] = later;
         steps[q.index()] = 1 + most;
     }
     let open = || starts.cells().iter().filter(|c| !spec.is_target(**c));
+    let from = |c: &CellId| match first_miss(*c) {
+        Some(p) => (p + after[c.index()]).min(1.0),
+        None => leave[c.index()],
+    };
     let violation = match starts {
-        StartCells::Worst(_) => open().map(|c| leave[c.index()]).fold(0.0, f64::max),
-        StartCells::Uniform(cells) => {
-            open().map(|c| leave[c.index()]).sum::<f64>() / cells.len() as f64
-        }
+        StartCells::Worst(_) => open().map(from).fold(0.0, f64::max),
+        StartCells::Uniform(cells) => open().map(from).sum::<f64>() / cells.len() as f64,
     };
     (
         violation,
@@ -297,6 +362,7 @@ mod tests {
                 &evidence,
                 confidence,
                 StartCells::Worst(&spec.initial),
+                None,
             )
             .unwrap();
             assert_eq!((c.steps, c.pairs), (u64::from(n), u64::from(n)));
@@ -332,7 +398,7 @@ mod tests {
             })
             .collect();
         let starts = StartCells::Worst(&spec.initial);
-        certificate(&abs, &spec, &solution, &evidence, 0.95, starts)
+        certificate(&abs, &spec, &solution, &evidence, 0.95, starts, None)
             .unwrap()
             .violation_upper
     }
@@ -363,7 +429,7 @@ mod tests {
         ];
         let certify = |solution: &Solution, confidence| {
             let starts = StartCells::Worst(&spec.initial);
-            certificate(&abs, &spec, solution, &evidence, confidence, starts)
+            certificate(&abs, &spec, solution, &evidence, confidence, starts, None)
         };
         assert_eq!(certify(&solution, 1.0), Err(PacError::BadConfidence(1.0)));
         solution.value[0] = f64::INFINITY;

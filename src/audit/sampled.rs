@@ -5,7 +5,9 @@
 use super::pac::{
     PacCertificate, PairEvidence, StartCells, certificate, reachable, samples_for_target,
 };
-use crate::abstraction::sampled::{first_unsafe, stream_seed, uniform_in};
+use super::pair_flow::{PairFlow, Scratch};
+use super::point::{PointOutcome, follow_point};
+use crate::abstraction::sampled::{stream_seed, uniform_in};
 use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound, SampleStats, Sampled};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
@@ -120,6 +122,11 @@ pub struct SampledAudit {
     /// when it is infeasible).
     #[serde(default)]
     pub pac: Option<PacCertificate>,
+    /// A one-point I: the one trajectory from it under the controller, followed step by step
+    /// against the abstraction's predictions (then `pac` is the bound for states uniform in
+    /// I's cells, kept beside it).
+    #[serde(default)]
+    pub from_point: Option<PointOutcome>,
     /// The certificate for runs from a uniformly drawn cell of the controller's domain.
     #[serde(default)]
     pub pac_domain: Option<PacCertificate>,
@@ -186,6 +193,7 @@ fn validate_pair<S, const N: usize, const M: usize>(
     sampled: &Abstraction,
     cell: CellId,
     action: ActionId,
+    region: &Hyperbox<N>,
     on_controller: bool,
     samples: u32,
     stream: u64,
@@ -195,19 +203,9 @@ fn validate_pair<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    let (input, t) = actions.split(action);
-    let substeps = schedule.substeps_to_timestep()[t];
-    let mut states = Vec::new();
-    let mut snapshots = vec![[0.0; N]; schedule.len()];
-    let terms = system.input_terms(&actions.inputs()[input]);
-    // The exact flow, where there is one, prepared once for every sample of the pair: at
-    // every substep under `avoid`, at the pair's timestep otherwise.
-    let pass = match safe {
-        Some(_) => schedule.exact_pass(system, &terms, true),
-        None => schedule.exact_pass_to(system, &terms, t),
-    };
+    let flow = PairFlow::new(system, actions, schedule, action, safe);
+    let mut scratch = Scratch::default();
     let successors = sampled.successors(cell, action);
-    let b = grid.cell_box(cell);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream);
     let mut out = PairValidation {
         misses: 0,
@@ -216,25 +214,8 @@ where
         witnesses: Vec::new(),
     };
     for k in 0..samples {
-        let x0: State<N> = uniform_in(&mut rng, &b);
-        let (end, between_samples) = match safe {
-            None => (
-                schedule.flow_to_true(system, &terms, pass.as_ref(), &x0, t),
-                None,
-            ),
-            Some(safe) => {
-                schedule.flow_dense_true(
-                    system,
-                    &terms,
-                    pass.as_ref(),
-                    &x0,
-                    &mut states,
-                    &mut snapshots,
-                );
-                let failed = first_unsafe(safe, &states[..=substeps]);
-                (snapshots[t], failed.map(|f| states[f.substep].to_vec()))
-            }
-        };
+        let x0: State<N> = uniform_in(&mut rng, region);
+        let (end, between_samples) = flow.end(&x0, &mut scratch);
         let reached = grid.cell_of(&end);
         let hit = reached.is_some_and(|c| successors.contains(c));
         out.crossings += u32::from(between_samples.is_some());
@@ -270,6 +251,7 @@ pub fn audit_sampled<S, const N: usize, const M: usize>(
     stats: &SampleStats,
     growth: &Abstraction,
     spec: &AbstractSpec,
+    initial: &Hyperbox<N>,
     cost: &(dyn Fn(CellId, ActionId) -> f64 + Sync),
     solution: &Solution,
     options: &ValidationOptions,
@@ -339,26 +321,29 @@ where
     let controller_cells: Vec<(CellId, ActionId)> = (0..grid.num_cells() as u32)
         .filter_map(|c| solution.action(CellId(c)).map(|a| (CellId(c), a)))
         .collect();
-    let validate_with = |cell, action, on_controller, stream, samples, keep| {
-        validate_pair(
-            system,
-            grid,
-            actions,
-            &schedule,
-            sampled,
-            cell,
-            action,
-            on_controller,
-            samples,
-            stream,
-            keep,
-            safe,
-        )
-    };
-    let validate = |cell, action, on_controller, stream| {
+    let validate_with =
+        |cell: CellId, action, region: &Hyperbox<N>, on_controller, stream, samples, keep| {
+            validate_pair(
+                system,
+                grid,
+                actions,
+                &schedule,
+                sampled,
+                cell,
+                action,
+                region,
+                on_controller,
+                samples,
+                stream,
+                keep,
+                safe,
+            )
+        };
+    let validate = |cell: CellId, action, on_controller, stream| {
         validate_with(
             cell,
             action,
+            &grid.cell_box(cell),
             on_controller,
             stream,
             options.samples,
@@ -387,10 +372,51 @@ where
         .filter_map(|&cell| {
             let action = solution.action(cell)?;
             let stream = stream_seed(pac_base, cell, action.index());
-            let r = validate_with(cell, action, true, stream, options.pac_samples, 0);
+            let region = grid.cell_box(cell);
+            let r = validate_with(cell, action, &region, true, stream, options.pac_samples, 0);
             Some((cell, evidence_of(options.pac_samples, &r)))
         })
         .collect();
+    // Where I does not fill a start cell, that cell's first step gets fresh samples of its
+    // own, uniform in I and the cell (a stream of their own again). A one-point I has one
+    // trajectory, followed instead.
+    let first_base = stream_seed(
+        mix_seed(options.seed ^ 0xf157),
+        CellId(u32::MAX),
+        usize::MAX,
+    );
+    let first_step: Vec<(CellId, PairEvidence)> = if initial.is_point() {
+        Vec::new()
+    } else {
+        from_initial
+            .par_iter()
+            .filter(|c| spec.initial.contains(c))
+            .filter_map(|&cell| {
+                let action = solution.action(cell)?;
+                let cell_box = grid.cell_box(cell);
+                let region = initial.intersection(&cell_box)?;
+                if region == cell_box {
+                    return None; // I fills the cell: its own samples are I's
+                }
+                let stream = stream_seed(first_base, cell, action.index());
+                let r = validate_with(cell, action, &region, true, stream, options.pac_samples, 0);
+                Some((cell, evidence_of(options.pac_samples, &r)))
+            })
+            .collect()
+    };
+    let from_point = (initial.is_point() && solution.guarantee(spec).is_some()).then(|| {
+        follow_point(
+            system,
+            grid,
+            actions,
+            &schedule,
+            sampled,
+            spec,
+            solution,
+            &initial.lower,
+            safe,
+        )
+    });
 
     // Held-out validation on random available pairs, drawn with replacement.
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix_seed(options.seed));
@@ -438,7 +464,11 @@ where
     for &(cell, e) in &pac_results {
         evidence[cell.index()] = evidence[cell.index()].map(|v| v + e);
     }
-    let certify = |starts| {
+    let mut first = vec![None; grid.num_cells()];
+    for &(cell, e) in &first_step {
+        first[cell.index()] = Some(e);
+    }
+    let certify = |starts, first: Option<&[Option<PairEvidence>]>| {
         certificate(
             sampled,
             spec,
@@ -446,12 +476,16 @@ where
             &evidence,
             options.pac_confidence,
             starts,
+            first,
         )
         .ok()
     };
-    let pac = certify(StartCells::Worst(&spec.initial));
+    let pac = certify(
+        StartCells::Worst(&spec.initial),
+        (!first_step.is_empty()).then_some(&first[..]),
+    );
     let domain: Vec<CellId> = controller_cells.iter().map(|&(c, _)| c).collect();
-    let pac_domain = certify(StartCells::Uniform(&domain));
+    let pac_domain = certify(StartCells::Uniform(&domain), None);
     let pac_samples_needed = pac
         .as_ref()
         .and_then(|c| samples_for_target(c.steps, c.pairs, c.confidence, options.pac_target));
@@ -494,6 +528,7 @@ where
         certified_guarantee,
         certified_share: ratio(certified_cells as u64, controller_cells.len() as u64),
         pac,
+        from_point,
         pac_domain,
         pac_samples_needed,
         pac_target: options.pac_target,

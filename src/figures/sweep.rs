@@ -40,17 +40,20 @@ fn failure_shares(
         .unzip()
 }
 
-/// The certificate's violation bound [%] of each row, from I or over the domain.
+/// The certificate's violation bound [%] of each row, from I or over the domain. From a
+/// one-point I the row has an exact outcome instead: 100% where its trajectory leaves the
+/// predictions, 0% where it stays.
 fn bounds(rows: &[&FigureRow], domain: bool) -> Vec<(f64, f64)> {
     rows.iter()
         .filter_map(|r| {
             let a = &r.result.sampled.as_ref()?.audit;
-            let c = if domain {
-                a.pac_domain.as_ref()
-            } else {
-                a.pac.as_ref()
-            }?;
-            Some((samples(r), 100.0 * c.violation_upper))
+            if domain {
+                return Some((samples(r), 100.0 * a.pac_domain.as_ref()?.violation_upper));
+            }
+            match &a.from_point {
+                Some(p) => Some((samples(r), if p.leaves() { 100.0 } else { 0.0 })),
+                None => Some((samples(r), 100.0 * a.pac.as_ref()?.violation_upper)),
+            }
         })
         .collect()
 }
@@ -190,9 +193,20 @@ pub fn render(input: &FigureInput, title: &str) -> Result<String, FigureError> {
                 Mark::Line(series_colour(FAILURES_INITIAL)),
                 "closed-loop runs from I that fail (band: 95% CI)".into(),
             ));
+            let exact = rows.iter().any(|r| {
+                r.result
+                    .sampled
+                    .as_ref()
+                    .is_some_and(|s| s.audit.from_point.is_some())
+            });
             legend.push((
                 Mark::Line(series_colour(BOUND_INITIAL)),
-                "probabilistic bound on leaving the predictions, from I".into(),
+                if exact {
+                    "from the one-point I: its trajectory leaves the predictions (100%) or not (0%)"
+                        .into()
+                } else {
+                    "probabilistic bound on leaving the predictions, from I".into()
+                },
             ));
             legend.push((
                 Mark::Line(series_colour(BOUND_DOMAIN)),

@@ -110,6 +110,9 @@ pub const CSV_COLUMNS: &[&str] = &[
     "pac_misses",
     "pac_domain_violation_upper",
     "pac_check",
+    "pac_from_initial",
+    "pac_initial_outcome",
+    "pac_first_step_pairs",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -290,6 +293,13 @@ impl RowResult {
                 .map_or(String::new(), |c| format!("{:.6e}", c.violation_upper)),
         );
         fields.push(self.pac_check().map_or(String::new(), |c| c.text()));
+        fields.push(self.pac_from_initial().unwrap_or_default().to_string());
+        fields.push(
+            audit
+                .and_then(|a| a.from_point.as_ref())
+                .map_or(String::new(), |p| p.text()),
+        );
+        fields.push(pac.map_or(String::new(), |c| c.first_step_pairs.to_string()));
         fields
     }
 }

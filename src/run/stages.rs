@@ -197,6 +197,7 @@ where
             stats,
             &growth,
             &self.setup.spec,
+            &self.plan.spec.initial,
             &|c, a| self.transition_cost(c, a),
             &synthesized.solution,
             validation,
