@@ -51,7 +51,8 @@ pub enum IntervalError {
 
 impl fmt::Display for Interval {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "[{}, {}]", self.lo, self.hi)
+        // Shortest round-trip forms: `5e-324`, not 324 digits.
+        write!(f, "[{:?}, {:?}]", self.lo, self.hi)
     }
 }
 
@@ -73,6 +74,16 @@ fn up_by(mut x: f64, n: u32) -> f64 {
 
 type Result<T> = std::result::Result<T, IntervalError>;
 
+impl std::ops::Neg for Interval {
+    type Output = Interval;
+    fn neg(self) -> Interval {
+        Interval::exact(-self.hi, -self.lo)
+    }
+}
+
+// `add`, `sub`, `mul` and `div` can fail (overflow, a divisor holding 0), so they return a
+// Result, which the operator traits cannot.
+#[allow(clippy::should_implement_trait)]
 impl Interval {
     /// `[lo, hi]`; the caller guarantees `lo <= hi`.
     pub fn new(lo: f64, hi: f64) -> Self {
@@ -127,10 +138,6 @@ impl Interval {
     /// An exact result (negation, `abs`, `min`, `max` of exact bounds).
     fn exact(lo: f64, hi: f64) -> Self {
         Self { lo, hi }
-    }
-
-    pub fn neg(self) -> Self {
-        Self::exact(-self.hi, -self.lo)
     }
 
     pub fn add(self, o: Self) -> Result<Self> {
@@ -387,7 +394,7 @@ impl Interval {
         if self.lo >= 0.0 {
             self
         } else if self.hi <= 0.0 {
-            self.neg()
+            -self
         } else {
             Self::exact(0.0, self.mag())
         }

@@ -91,7 +91,7 @@ fn pendulum_of(exp: &Experiment) -> Pendulum {
             jacobian_bound,
             ..
         } => pendulum(*g, *l, *jacobian_bound),
-        SystemConfig::Vehicle { .. } => panic!("not a pendulum experiment"),
+        _ => panic!("not a pendulum experiment"),
     }
 }
 

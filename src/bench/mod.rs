@@ -7,8 +7,8 @@ mod problems;
 mod targets;
 
 pub use problems::{
-    SCALING_CELLS, build_row, build_row_under, pendulum_problem, scaled_vehicle, solve_time,
-    vehicle_closed_loop, vehicle_problem,
+    SCALING_CELLS, as_equations, build_row, build_row_under, pendulum_problem, scaled_vehicle,
+    solve_time, vehicle_closed_loop, vehicle_problem,
 };
 pub use targets::{ScalingPoint, reproduce_target};
 
@@ -16,8 +16,8 @@ use crate::plan::ConfigError;
 use std::path::Path;
 use std::time::Instant;
 use targets::{
-    GrowthBoundLimits, avoid_target, growth_bound_target, monte_carlo_target, pendulum_target,
-    sampled_target, scaling_target,
+    GrowthBoundLimits, avoid_target, equations_target, growth_bound_target, monte_carlo_target,
+    pendulum_target, sampled_target, scaling_target,
 };
 
 /// One measured figure beside its target.
@@ -68,12 +68,13 @@ impl Measurement {
 }
 
 /// The targets, in the order `tempo bench` runs them.
-pub const TARGETS: [&str; 8] = [
+pub const TARGETS: [&str; 9] = [
     "reference",
     "avoid",
     "temporal",
     "sampled",
     "pendulum",
+    "equations",
     "monte_carlo",
     "scaling",
     "reproduce",
@@ -156,6 +157,7 @@ pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
         "pendulum" => pendulum_target()?,
         "monte_carlo" => monte_carlo_target()?,
         "reproduce" => reproduce_target(Path::new("experiments"), Path::new("results"))?,
+        "equations" => equations_target()?,
         "scaling" => {
             let (measurements, scaling) = scaling_target()?;
             return Ok(TargetReport {

@@ -30,6 +30,56 @@ pub fn pendulum_problem(quick: bool) -> Result<Problem<2, 1>, BenchError> {
     Ok(Problem::new(&exp, quick)?)
 }
 
+/// The vehicle and the pendulum written as equations, as `[system]` sections.
+const VEHICLE_EQUATIONS: &str = r#"[system]
+kind = "ode"
+states = ["x", "y", "theta"]
+inputs = ["speed", "steer"]
+definitions = { alpha = "atan(tan(steer) / 2)" }
+f = [
+  "speed / cos(alpha) * cos(alpha + theta)",
+  "speed / cos(alpha) * sin(alpha + theta)",
+  "speed * tan(steer)",
+]
+"#;
+const PENDULUM_EQUATIONS: &str = r#"[system]
+kind = "ode"
+states = ["theta", "omega"]
+inputs = ["u"]
+parameters = { g = 9.81, l = 1.0 }
+f = ["omega", "-(g / l) * sin(theta) + u"]
+"#;
+
+/// A benchmark problem with its built-in system written as equations, every other setting
+/// the same: `vehicle` chooses `bench_vehicle.toml`, else `bench_pendulum.toml`.
+pub fn as_equations(vehicle: bool) -> Result<Experiment, BenchError> {
+    let (file, text, builtin, equations) = if vehicle {
+        (
+            VEHICLE_FILE,
+            include_str!("../../experiments/bench_vehicle.toml"),
+            "[system]\nkind = \"vehicle\"\n",
+            VEHICLE_EQUATIONS,
+        )
+    } else {
+        (
+            PENDULUM_FILE,
+            include_str!("../../experiments/bench_pendulum.toml"),
+            "[system]\nkind = \"pendulum\"\ng = 9.81\nl = 1.0\n",
+            PENDULUM_EQUATIONS,
+        )
+    };
+    if !text.contains(builtin) {
+        return Err(BenchError::Build(
+            "equations",
+            format!("{file} no longer starts its [system] section as expected"),
+        ));
+    }
+    Ok(Experiment::parse(
+        Path::new(file),
+        &text.replacen(builtin, equations, 1),
+    )?)
+}
+
 /// The growth-bound abstraction of a row, as a run builds it.
 pub fn build_row<S, const N: usize, const M: usize>(
     system: &S,

@@ -1,19 +1,19 @@
 //! The performance targets, one function each.
 
 use super::problems::{
-    SCALING_CELLS, build_row, build_row_under, pendulum_problem, scaled_vehicle, solve_time,
-    vehicle_closed_loop, vehicle_problem,
+    SCALING_CELLS, as_equations, build_row, build_row_under, pendulum_problem, scaled_vehicle,
+    solve_time, vehicle_closed_loop, vehicle_problem,
 };
 use super::{BenchError, Measurement, best_of, mb, peak_rss_bytes};
 use crate::abstraction::{Abstraction, ActionSet};
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
 use crate::plan::estimate::estimate_row_bytes;
-use crate::plan::{Experiment, RowMethod};
+use crate::plan::{Experiment, Problem, RowMethod};
 use crate::run::row_setup::RowSetup;
 use crate::simulate::Starts;
 use crate::spec::BetweenSamples;
-use crate::system::{ControlSystem, Pendulum, Vehicle};
+use crate::system::{ControlSystem, Ode, Pendulum, Vehicle};
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -101,6 +101,54 @@ pub(super) fn growth_bound_target(
             ),
         ),
     ])
+}
+
+/// The growth-bound build of the reference problem and of the pendulum with their systems
+/// written as equations, against the built-in systems, on the same integrator, best of 3
+/// each, in one process.
+pub(super) fn equations_target() -> Result<Vec<Measurement>, BenchError> {
+    let mut out = Vec::new();
+    for vehicle in [true, false] {
+        let exp = as_equations(vehicle)?;
+        let model = exp
+            .config
+            .system
+            .equations()
+            .ok_or(BenchError::Build(
+                "equations",
+                "not a system of equations".into(),
+            ))?
+            .map_err(|e| BenchError::Build("equations", e.to_string()))?;
+        let (name, builtin_s, equations_s, same) = if vehicle {
+            let problem = vehicle_problem(false)?;
+            let equations = Problem::<3, 2>::new(&exp, false)?;
+            let ode = Ode::<3, 2>::new(model);
+            let (a, built) = best_of(3, || build_row(&Vehicle, &problem, 0));
+            let (b, derived) = best_of(3, || build_row(&ode, &equations, 0));
+            let same = built?.1.num_transitions() == derived?.1.num_transitions();
+            ("reference (vehicle)", a, b, same)
+        } else {
+            let problem = pendulum_problem(false)?;
+            let equations = Problem::<2, 1>::new(&exp, false)?;
+            let ode = Ode::<2, 1>::new(model);
+            let (a, built) = best_of(3, || build_row(&Pendulum::new(9.81, 1.0), &problem, 0));
+            let (b, derived) = best_of(3, || build_row(&ode, &equations, 0));
+            let same = built?.1.num_transitions() == derived?.1.num_transitions();
+            ("pendulum", a, b, same)
+        };
+        out.push(Measurement::at_most(
+            &format!("{name} as equations: growth-bound build / built-in"),
+            equations_s / builtin_s,
+            1.5,
+            "x",
+            format!(
+                "best of 3 each: equations {equations_s:.3} s, built-in {builtin_s:.3} s; \
+                 {} transitions",
+                if same { "the same" } else { "different" }
+            ),
+        ));
+    }
+    Ok(out)
 }
 
 pub(super) fn sampled_target() -> Result<Vec<Measurement>, BenchError> {

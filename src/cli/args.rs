@@ -153,6 +153,13 @@ pub enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Show what is derived from a system written as equations: the Jacobian, the growth
+    /// bound L(u) over X at the input box's corners, the invariant dimensions, and the
+    /// sampled-Jacobian check, run on the spot.
+    System {
+        /// The experiment file (TOML) with `[system] kind = "ode"`.
+        file: PathBuf,
+    },
     /// List the experiments of a folder and their rows.
     List {
         /// Folder of the experiment files.

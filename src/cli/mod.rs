@@ -4,6 +4,7 @@ mod args;
 mod bench;
 mod check;
 mod run_files;
+mod system;
 
 pub use args::Cli;
 
@@ -144,6 +145,7 @@ pub fn run(cli: Cli) -> Result<()> {
             shards,
             force,
         } => check::check(&files, quick, &set, shards, force),
+        Command::System { file } => system::system(&file),
         Command::List { experiments } => {
             for file in experiment_files(&experiments)
                 .with_context(|| format!("cannot read folder {}", experiments.display()))?

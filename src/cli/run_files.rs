@@ -146,6 +146,7 @@ pub fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
         rows: output.rows,
         figures: output.figures,
         sensitivity: exp.config.sensitivity.as_ref().map(|s| s.within.clone()),
+        twin: exp.config.twin.clone(),
         tune: output.tune.map(|t| {
             (
                 exp.config

@@ -82,7 +82,7 @@ fn scene<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>, spec: &ReachAvo
         initial: plane(&spec.initial),
         targets: spec.targets.iter().map(plane).collect(),
         obstacles: spec.obstacles.iter().map(plane).collect(),
-        axes: axes.map(String::from),
+        axes,
         cost,
     }
 }

@@ -8,6 +8,7 @@ use super::findings::{between_samples_findings, local_bound_findings, measured};
 use super::sensitivity_report::sensitivity_section;
 use super::tables::md_row;
 use super::tune::tune_table;
+use super::twins::twin_section;
 use crate::figures::DrawnFigure;
 use crate::row_result::{PaperValue, RowResult};
 use crate::tune_result::TuneOutcome;
@@ -27,6 +28,8 @@ pub struct ReportSection {
     pub sensitivity: Option<Vec<String>>,
     /// The timestep search of a `[tune]` section and the label of the row it searched from.
     pub tune: Option<(String, TuneOutcome)>,
+    /// The experiment whose rows these re-run with the system given another way.
+    pub twin: Option<String>,
 }
 
 fn paper(r: &RowResult) -> String {
@@ -218,6 +221,14 @@ pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std
         } else {
             out += &main_table(&s.rows);
             out.push('\n');
+        }
+        if let Some(twin) = &s.twin {
+            match sections.iter().find(|t| &t.name == twin) {
+                Some(t) => out += &twin_section(twin, &s.rows, &t.rows),
+                None => {
+                    let _ = writeln!(out, "Its twin `{twin}` is not in this report.\n");
+                }
+            }
         }
         if let Some((base, outcome)) = &s.tune {
             out += &tune_section(base, outcome, &s.rows);

@@ -5,7 +5,8 @@
 
 use super::models::pendulum;
 use super::schema::SystemConfig;
-use crate::system::{ControlSystem, Vehicle};
+use crate::equations::Model;
+use crate::system::{ControlSystem, Ode, Vehicle};
 
 /// Work generic over the system and its dimensions, run by [`with_system`].
 pub trait SystemTask {
@@ -25,7 +26,29 @@ pub fn with_system<T: SystemTask>(config: &SystemConfig, task: T) -> T::Output {
             ..
         } => task.run::<_, 2, 1>(&pendulum(*g, *l, *jacobian_bound)),
         SystemConfig::Vehicle { .. } => task.run::<_, 3, 2>(&Vehicle),
+        SystemConfig::Ode { .. } => {
+            let model = match config.equations() {
+                Some(Ok(model)) => model,
+                _ => unreachable!("equations are checked when their file is read"),
+            };
+            with_equations(model, task)
+        }
     }
+}
+
+/// The pipeline for every pair of dimensions a system of equations may have
+/// ([`super::schema::ODE_STATES`] x [`super::schema::ODE_INPUTS`]).
+fn with_equations<T: SystemTask>(model: Model, task: T) -> T::Output {
+    macro_rules! dims {
+        ($($n:literal, $m:literal);*) => {
+            match (model.states.len(), model.inputs.len()) {
+                $(($n, $m) => task.run::<_, $n, $m>(&Ode::<$n, $m>::new(model)),)*
+                (n, m) => unreachable!("{n} states and {m} inputs are refused when read"),
+            }
+        };
+    }
+    dims!(1, 1; 1, 2; 1, 3; 1, 4; 2, 1; 2, 2; 2, 3; 2, 4; 3, 1; 3, 2; 3, 3; 3, 4;
+          4, 1; 4, 2; 4, 3; 4, 4; 5, 1; 5, 2; 5, 3; 5, 4; 6, 1; 6, 2; 6, 3; 6, 4)
 }
 
 /// The state and input dimensions of a system.

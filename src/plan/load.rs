@@ -127,6 +127,15 @@ impl Experiment {
         }
         let origins = super::sweep::expand_rows(file, &mut table)?;
         let config: ExperimentConfig = typed(file, toml::Value::Table(table))?;
+        // Before anything else reads the system: equations parse, dimensions are in range.
+        config
+            .system
+            .check()
+            .map_err(|(key, reason)| ConfigError::Invalid {
+                file: file.to_path_buf(),
+                key,
+                reason,
+            })?;
         let name = config.name.clone().unwrap_or_else(|| {
             file.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

@@ -11,6 +11,7 @@ use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::Schedule;
+use crate::interval::Interval;
 use crate::spec::{BetweenSamples, ReachAvoid};
 
 /// The settings of an experiment, checked: the file's state box and specification (which
@@ -116,6 +117,21 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         }
         positive(exp, "integration.max_substep", max_substep)?;
         let input_box = boxed::<M>(exp, "input", &c.input.lower, &c.input.upper, system)?;
+        if let Some(Ok(model)) = c.system.equations() {
+            // Every enclosure the builders will ask for lies within this one.
+            let intervals = |lo: &[f64], hi: &[f64]| -> Vec<Interval> {
+                lo.iter()
+                    .zip(hi)
+                    .map(|(&a, &b)| Interval::new(a, b))
+                    .collect()
+            };
+            model
+                .check_over(
+                    &intervals(&domain.lower, &domain.upper),
+                    &intervals(&input_box.lower, &input_box.upper),
+                )
+                .map_err(|e| exp.invalid(e.key.clone(), e.to_string()))?;
+        }
         let file_spec = SpecParts::of_file(exp);
         let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?;
         if c.rows.is_empty() {

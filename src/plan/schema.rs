@@ -2,9 +2,11 @@
 //! any work is done. Every error names the file and the key.
 
 use crate::abstraction::BoundScope;
+use crate::equations::{Equations, Model, ModelError};
 pub use crate::figures::config::{FigureConfig, FigureKind};
 pub use crate::row_result::PaperValue;
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// An experiment file as written.
@@ -19,6 +21,9 @@ pub struct ExperimentConfig {
     pub paper: bool,
     /// Text for the report, after the experiment's tables: what the numbers mean.
     pub notes: Option<String>,
+    /// The experiment whose rows this one re-runs with its system given another way: the
+    /// report puts the rows side by side.
+    pub twin: Option<String>,
     pub system: SystemConfig,
     pub state: StateConfig,
     pub input: InputConfig,
@@ -94,7 +99,29 @@ pub enum SystemConfig {
         #[serde(default)]
         growth_bound: BoundScope,
     },
+    /// A system written as equations: `xdot_i = f[i](states, inputs)`.
+    Ode {
+        /// State names, in the order of the state box's dimensions (1 to 6).
+        states: Vec<String>,
+        /// Input names, in the order of the input box's dimensions (1 to 4).
+        inputs: Vec<String>,
+        /// Named numbers the expressions may use.
+        #[serde(default)]
+        parameters: BTreeMap<String, f64>,
+        /// Named sub-expressions; one may use another that does not use it back.
+        #[serde(default)]
+        definitions: BTreeMap<String, String>,
+        /// One expression per state.
+        f: Vec<String>,
+        #[serde(default)]
+        growth_bound: BoundScope,
+    },
 }
+
+/// The state and input counts a system written as equations may have: the dispatch
+/// instantiates the pipeline for each pair.
+pub const ODE_STATES: std::ops::RangeInclusive<usize> = 1..=6;
+pub const ODE_INPUTS: std::ops::RangeInclusive<usize> = 1..=4;
 
 impl SystemConfig {
     /// The system's name in messages: "the pendulum has 2 state dimensions".
@@ -102,33 +129,84 @@ impl SystemConfig {
         match self {
             SystemConfig::Pendulum { .. } => "pendulum",
             SystemConfig::Vehicle { .. } => "vehicle",
+            SystemConfig::Ode { .. } => "system of equations",
+        }
+    }
+
+    /// The equations of an `ode` system, parsed, with its Jacobian; `None` for a built-in
+    /// system. The error names the key, the expression and the column.
+    pub fn equations(&self) -> Option<Result<Model, ModelError>> {
+        match self {
+            SystemConfig::Ode {
+                states,
+                inputs,
+                parameters,
+                definitions,
+                f,
+                ..
+            } => Some(Model::new(&Equations {
+                states,
+                inputs,
+                parameters,
+                definitions,
+                f,
+            })),
+            _ => None,
         }
     }
 
     /// The parameters' own checks, before anything is built: the key and why it is wrong.
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
-        let positive = |key, v: f64| {
+    pub fn check(&self) -> Result<(), (String, String)> {
+        let positive = |key: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err((key, format!("must be positive and finite, found {v}")))
+                Err((
+                    key.to_string(),
+                    format!("must be positive and finite, found {v}"),
+                ))
             }
         };
-        match *self {
+        match self {
             SystemConfig::Pendulum { g, l, .. } => {
-                positive("system.g", g)?;
-                positive("system.l", l)
+                positive("system.g", *g)?;
+                positive("system.l", *l)
             }
             SystemConfig::Vehicle { .. } => Ok(()),
+            SystemConfig::Ode { states, inputs, .. } => {
+                let count = |key: &str, n: usize, range: &std::ops::RangeInclusive<usize>| {
+                    if range.contains(&n) {
+                        Ok(())
+                    } else {
+                        Err((
+                            key.to_string(),
+                            format!("{n} names: tempo runs {} to {}", range.start(), range.end()),
+                        ))
+                    }
+                };
+                count("system.states", states.len(), &ODE_STATES)?;
+                count("system.inputs", inputs.len(), &ODE_INPUTS)?;
+                match self.equations() {
+                    Some(Err(e)) => Err((e.key.clone(), e.to_string())),
+                    _ => Ok(()),
+                }
+            }
         }
     }
 
     /// What the figures call the state plane's axes (dimensions 0 and 1), with units, and
     /// the unit of the effort cost.
-    pub fn plane_axes(&self) -> ([&'static str; 2], &'static str) {
+    pub fn plane_axes(&self) -> ([String; 2], String) {
+        let owned =
+            |[a, b]: [&str; 2], unit: &str| ([a.to_string(), b.to_string()], unit.to_string());
         match self {
-            SystemConfig::Pendulum { .. } => (["θ [rad]", "ω [rad/s]"], "rad²/s³"),
-            SystemConfig::Vehicle { .. } => (["x [m]", "y [m]"], "(m/s)²·s"),
+            SystemConfig::Pendulum { .. } => owned(["θ [rad]", "ω [rad/s]"], "rad²/s³"),
+            SystemConfig::Vehicle { .. } => owned(["x [m]", "y [m]"], "(m/s)²·s"),
+            // The file's names, without units (the file gives none).
+            SystemConfig::Ode { states, .. } => {
+                let name = |i: usize| states[i.min(states.len() - 1)].clone();
+                ([name(0), name(1)], "input units² · s".to_string())
+            }
         }
     }
 
@@ -136,7 +214,8 @@ impl SystemConfig {
     pub fn growth_bound(&self) -> BoundScope {
         match self {
             SystemConfig::Pendulum { growth_bound, .. }
-            | SystemConfig::Vehicle { growth_bound } => *growth_bound,
+            | SystemConfig::Vehicle { growth_bound }
+            | SystemConfig::Ode { growth_bound, .. } => *growth_bound,
         }
     }
 
@@ -145,7 +224,8 @@ impl SystemConfig {
         let mut out = self.clone();
         match &mut out {
             SystemConfig::Pendulum { growth_bound, .. }
-            | SystemConfig::Vehicle { growth_bound } => *growth_bound = bound,
+            | SystemConfig::Vehicle { growth_bound }
+            | SystemConfig::Ode { growth_bound, .. } => *growth_bound = bound,
         }
         out
     }

@@ -1,8 +1,10 @@
 //! Continuous-time control systems `xdot = f(x, u)` and their growth bounds.
 
+mod ode;
 mod pendulum;
 mod vehicle;
 
+pub use ode::{Ode, OdeTerms};
 pub use pendulum::{JacobianBound, Pendulum};
 pub use vehicle::Vehicle;
 

@@ -1,0 +1,297 @@
+//! Systems written as equations: an experiment file gives `xdot = f(x, u)` as text, and
+//! everything soundness needs is derived from it: the Jacobian by symbolic differentiation,
+//! enclosures of `f` and of every Jacobian entry over any box in outward-rounded interval
+//! arithmetic, the Metzler growth bound, and the dimensions `f` does not read.
+
+pub mod diff;
+pub mod eval;
+pub mod expr;
+pub mod parse;
+pub mod tape;
+
+use crate::interval::{Interval, IntervalError};
+use expr::{Expr, Named, Var};
+use parse::{ParseError, Scope, Syntax};
+use std::collections::BTreeMap;
+
+/// Why equations were refused: the key of the experiment file, the expression and the
+/// column where it applies.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{}", self.describe())]
+pub struct ModelError {
+    pub key: String,
+    pub expression: Option<String>,
+    pub column: Option<usize>,
+    pub message: String,
+}
+
+impl ModelError {
+    fn describe(&self) -> String {
+        match (&self.expression, self.column) {
+            (Some(e), Some(c)) => format!("`{e}`, column {c}: {}", self.message),
+            (Some(e), None) => format!("`{e}`: {}", self.message),
+            _ => self.message.clone(),
+        }
+    }
+
+    fn at(key: String, text: &str, e: ParseError) -> Self {
+        Self {
+            key,
+            expression: Some(text.to_string()),
+            column: Some(e.column),
+            message: e.message,
+        }
+    }
+
+    fn plain(key: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            key: key.into(),
+            expression: None,
+            column: None,
+            message: message.into(),
+        }
+    }
+}
+
+/// The equations as an experiment file writes them.
+#[derive(Clone, Copy, Debug)]
+pub struct Equations<'a> {
+    pub states: &'a [String],
+    pub inputs: &'a [String],
+    pub parameters: &'a BTreeMap<String, f64>,
+    pub definitions: &'a BTreeMap<String, String>,
+    pub f: &'a [String],
+}
+
+/// A system of equations, parsed, with its Jacobian.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub states: Vec<String>,
+    pub inputs: Vec<String>,
+    /// `f_i`, definitions inlined and parameters folded.
+    pub f: Vec<Expr>,
+    /// `jacobian[i][j] = d f_i / d x_j`.
+    pub jacobian: Vec<Vec<Expr>>,
+    /// The text of each `f_i`, for messages.
+    pub f_text: Vec<String>,
+}
+
+fn is_name(s: &str) -> bool {
+    let mut chars = s.chars();
+    chars.next().is_some_and(|c| c.is_alphabetic() || c == '_')
+        && chars.all(|c| c.is_alphanumeric() || c == '_')
+}
+
+impl Model {
+    pub fn new(eq: &Equations<'_>) -> Result<Self, ModelError> {
+        // Names: distinct, well formed, and neither a function nor `pi`.
+        let mut seen: Vec<(&str, &str)> = Vec::new();
+        let groups: [(&str, Vec<&String>); 4] = [
+            ("system.states", eq.states.iter().collect()),
+            ("system.inputs", eq.inputs.iter().collect()),
+            ("system.parameters", eq.parameters.keys().collect()),
+            ("system.definitions", eq.definitions.keys().collect()),
+        ];
+        for (key, names) in &groups {
+            for name in names {
+                if !is_name(name) {
+                    return Err(ModelError::plain(
+                        *key,
+                        format!(
+                            "`{name}` is not a name (letters, digits and `_`, not first a digit)"
+                        ),
+                    ));
+                }
+                if expr::Func::by_name(name).is_some()
+                    || ["min", "max", "pi"].contains(&name.as_str())
+                {
+                    return Err(ModelError::plain(
+                        *key,
+                        format!("`{name}` is a built-in name"),
+                    ));
+                }
+                if let Some((_, other)) = seen.iter().find(|(n, _)| n == name) {
+                    return Err(ModelError::plain(
+                        *key,
+                        format!("`{name}` is also named in {other}"),
+                    ));
+                }
+                seen.push((name, key));
+            }
+        }
+        if eq.states.is_empty() || eq.inputs.is_empty() {
+            return Err(ModelError::plain(
+                if eq.states.is_empty() {
+                    "system.states"
+                } else {
+                    "system.inputs"
+                },
+                "at least one name is needed",
+            ));
+        }
+        if eq.f.len() != eq.states.len() {
+            return Err(ModelError::plain(
+                "system.f",
+                format!(
+                    "{} expressions for {} states ({}): one per state",
+                    eq.f.len(),
+                    eq.states.len(),
+                    eq.states.join(", ")
+                ),
+            ));
+        }
+        for (name, v) in eq.parameters {
+            if !v.is_finite() {
+                return Err(ModelError::plain(
+                    format!("system.parameters.{name}"),
+                    format!("{v} is not finite"),
+                ));
+            }
+        }
+        let mut scope = Scope {
+            states: eq.states.to_vec(),
+            inputs: eq.inputs.to_vec(),
+            parameters: eq.parameters.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+            definitions: Default::default(),
+        };
+        // Definitions in the order their dependencies allow (a definition may use any
+        // other that does not use it back).
+        let mut parsed: Vec<(String, String, Syntax)> = Vec::new();
+        for (name, text) in eq.definitions {
+            let key = format!("system.definitions.{name}");
+            let tree = parse::parse(text).map_err(|e| ModelError::at(key, text, e))?;
+            parsed.push((name.clone(), text.clone(), tree));
+        }
+        while !parsed.is_empty() {
+            let ready = parsed.iter().position(|(_, _, tree)| {
+                let mut names = Vec::new();
+                tree.names(&mut names);
+                names
+                    .iter()
+                    .all(|(n, _)| !parsed.iter().any(|(d, _, _)| d == n))
+            });
+            let Some(k) = ready else {
+                let names: Vec<&str> = parsed.iter().map(|(n, _, _)| n.as_str()).collect();
+                return Err(ModelError::plain(
+                    "system.definitions",
+                    format!(
+                        "definitions {} refer to each other in a circle",
+                        names.join(", ")
+                    ),
+                ));
+            };
+            let (name, text, tree) = parsed.remove(k);
+            let key = format!("system.definitions.{name}");
+            let e = parse::resolve(&tree, &scope).map_err(|e| ModelError::at(key, &text, e))?;
+            scope.definitions.insert(name, e);
+        }
+        let mut f = Vec::with_capacity(eq.f.len());
+        for (i, text) in eq.f.iter().enumerate() {
+            let key = format!("system.f[{i}]");
+            let tree = parse::parse(text).map_err(|e| ModelError::at(key.clone(), text, e))?;
+            f.push(parse::resolve(&tree, &scope).map_err(|e| ModelError::at(key, text, e))?);
+        }
+        let n = f.len();
+        let jacobian = f
+            .iter()
+            .map(|fi| (0..n).map(|j| diff::derivative(fi, j)).collect())
+            .collect();
+        Ok(Self {
+            states: eq.states.to_vec(),
+            inputs: eq.inputs.to_vec(),
+            f,
+            jacobian,
+            f_text: eq.f.to_vec(),
+        })
+    }
+
+    /// `expr` with this model's names.
+    pub fn show<'a>(&'a self, expr: &'a Expr) -> Named<'a> {
+        Named {
+            expr,
+            states: &self.states,
+            inputs: &self.inputs,
+        }
+    }
+
+    /// The states neither `f` nor its Jacobian reads: shifting along them shifts a whole
+    /// trajectory.
+    pub fn invariant_dims(&self) -> Vec<bool> {
+        (0..self.states.len())
+            .map(|j| {
+                let v = Var::State(j);
+                !self.f.iter().any(|e| e.reads(v))
+                    && !self.jacobian.iter().flatten().any(|e| e.reads(v))
+            })
+            .collect()
+    }
+
+    /// Checks that `f` and every Jacobian entry have a bounded, defined enclosure over the
+    /// states `x` for every input in `u`: the error names `f_i` (or its derivative) and why.
+    pub fn check_over(&self, x: &[Interval], u: &[Interval]) -> Result<(), ModelError> {
+        for (i, fi) in self.f.iter().enumerate() {
+            let key = format!("system.f[{i}]");
+            let text = &self.f_text[i];
+            eval::enclose(fi, x, u).map_err(|e| self.refusal(&key, text, None, e))?;
+            for (j, dij) in self.jacobian[i].iter().enumerate() {
+                eval::enclose(dij, x, u)
+                    .map_err(|e| self.refusal(&key, text, Some((j, dij)), e))?;
+            }
+        }
+        Ok(())
+    }
+
+    fn refusal(
+        &self,
+        key: &str,
+        text: &str,
+        derivative: Option<(usize, &Expr)>,
+        e: IntervalError,
+    ) -> ModelError {
+        let what = match derivative {
+            None => "its enclosure over X and the input box".to_string(),
+            Some((j, d)) => format!(
+                "the enclosure of its derivative in {} ({}) over X and the input box",
+                self.states[j],
+                self.show(d)
+            ),
+        };
+        ModelError {
+            key: key.into(),
+            expression: Some(text.into()),
+            column: None,
+            message: format!("{what} is undefined or unbounded: {e}"),
+        }
+    }
+
+    /// The Metzler bound of the Jacobian over the states `x` at inputs `u`:
+    /// `L_ii = sup d f_i / d x_i`, `L_ij = sup |d f_i / d x_j|`.
+    pub fn growth_bound(
+        &self,
+        x: &[Interval],
+        u: &[Interval],
+    ) -> Result<Vec<Vec<f64>>, IntervalError> {
+        self.jacobian
+            .iter()
+            .enumerate()
+            .map(|(i, row)| {
+                row.iter()
+                    .enumerate()
+                    .map(|(j, d)| {
+                        let r = eval::enclose(d, x, u)?;
+                        Ok(if i == j { r.hi } else { r.mag() })
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// An enclosure of `f` over the states `x` at inputs `u`.
+    pub fn field_enclosure(
+        &self,
+        x: &[Interval],
+        u: &[Interval],
+    ) -> Result<Vec<Interval>, IntervalError> {
+        self.f.iter().map(|e| eval::enclose(e, x, u)).collect()
+    }
+}

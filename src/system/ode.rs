@@ -1,0 +1,106 @@
+//! A system written as equations ([`crate::equations`]): the vector field is a compiled
+//! tape with its input-only terms computed once per input, and the growth bound, the field
+//! enclosure and the invariant dimensions are derived from the equations.
+//!
+//! Over any box inside the state box X the enclosures are defined and bounded: the
+//! experiment file's check refuses equations for which they are not over X and the input
+//! box. Outside X (a reach tube that leaves it under `ignore`) an enclosure may fail; then
+//! the bound is infinite, and the pair's successors leave X, which makes it unavailable:
+//! conservative, never unsound.
+
+use super::{ControlSystem, GrowthMatrix, Input, State};
+use crate::equations::Model;
+use crate::equations::tape::{MAX_TERMS, Tape};
+use crate::geometry::Hyperbox;
+use crate::interval::Interval;
+use std::sync::Arc;
+
+/// A system of `N` states and `M` inputs given by equations.
+#[derive(Clone, Debug)]
+pub struct Ode<const N: usize, const M: usize> {
+    model: Arc<Model>,
+    tape: Arc<Tape>,
+    invariant: [bool; N],
+}
+
+/// The input and its input-only terms.
+#[derive(Clone, Copy, Debug)]
+pub struct OdeTerms<const M: usize> {
+    u: Input<M>,
+    terms: [f64; MAX_TERMS],
+}
+
+impl<const N: usize, const M: usize> Ode<N, M> {
+    /// The system of `model`, which has `N` states and `M` inputs.
+    pub fn new(model: Model) -> Self {
+        assert_eq!(
+            (model.states.len(), model.inputs.len()),
+            (N, M),
+            "the dispatch instantiates the model's own dimensions"
+        );
+        let invariant = model.invariant_dims();
+        Self {
+            tape: Arc::new(Tape::new(&model.f)),
+            invariant: std::array::from_fn(|i| invariant[i]),
+            model: Arc::new(model),
+        }
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+}
+
+fn intervals<const K: usize>(b: &Hyperbox<K>) -> [Interval; K] {
+    std::array::from_fn(|i| Interval::new(b.lower[i], b.upper[i]))
+}
+
+fn points<const K: usize>(u: &Input<K>) -> [Interval; K] {
+    std::array::from_fn(|i| Interval::point(u[i]))
+}
+
+impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
+    type InputTerms = OdeTerms<M>;
+    type ExactPass = ();
+
+    fn name(&self) -> &'static str {
+        "system of equations"
+    }
+
+    fn input_terms(&self, u: &Input<M>) -> OdeTerms<M> {
+        OdeTerms {
+            u: *u,
+            terms: self.tape.terms(u),
+        }
+    }
+
+    fn vector_field_with(&self, x: &State<N>, t: &OdeTerms<M>) -> State<N> {
+        let mut out = [0.0; N];
+        self.tape.eval(x, &t.u, &t.terms, &mut out);
+        out
+    }
+
+    fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N> {
+        match self.model.growth_bound(&intervals(states), &points(u)) {
+            Ok(l) => GrowthMatrix::<N>::from_fn(|i, j| l[i][j]),
+            Err(_) => GrowthMatrix::<N>::from_element(f64::INFINITY),
+        }
+    }
+
+    fn field_enclosure(&self, u: &Input<M>, region: &Hyperbox<N>) -> Hyperbox<N> {
+        match self.model.field_enclosure(&intervals(region), &points(u)) {
+            Ok(f) => Hyperbox {
+                lower: std::array::from_fn(|i| f[i].lo),
+                upper: std::array::from_fn(|i| f[i].hi),
+            },
+            Err(_) => Hyperbox {
+                lower: [f64::NEG_INFINITY; N],
+                upper: [f64::INFINITY; N],
+            },
+        }
+    }
+
+    fn invariant_dims(&self) -> [bool; N] {
+        self.invariant
+    }
+}
