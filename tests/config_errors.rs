@@ -31,40 +31,14 @@ timesteps = [0.1, 0.2]
 input_step = [1.5]
 "#;
 
-/// The error message for `GOOD` with `from` replaced by `to`. The same file is also given
-/// to `tempo run` and `tempo check`: both print that message, once, on one line.
+/// The error message for `GOOD` with `from` replaced by `to`, from the library and from
+/// `tempo run` and `tempo check` (see [`common::refusal`]).
 fn error_for(from: &str, to: &str) -> String {
     assert!(
         GOOD.contains(from),
         "the test edits a line that exists: {from}"
     );
-    let text = GOOD.replacen(from, to, 1);
-    let file = Path::new("experiments/broken.toml");
-    let message = match Experiment::parse(file, &text) {
-        Err(e) => common::chain(&e),
-        Ok(exp) => match validate(&exp, false, false) {
-            Err(e) => common::chain(&e),
-            Ok(()) => panic!("accepted a bad file: {from} -> {to}"),
-        },
-    };
-    let dir = common::scratch(&format!(
-        "config-error-{:016x}",
-        tempo::plan::schema::fnv1a(text.as_bytes())
-    ));
-    let path = dir.join("broken.toml");
-    std::fs::write(&path, &text).unwrap();
-    let shown = path.display().to_string();
-    let expected = format!(
-        "error: {}",
-        message.replace("experiments/broken.toml", &shown)
-    );
-    let out = dir.join("results").display().to_string();
-    let run = common::cli_error(&["run", &shown, "--out", &out]);
-    let check = common::cli_error(&["check", &shown]);
-    assert_eq!(run, expected, "`tempo run` says what the library says");
-    assert_eq!(check, run, "`tempo check` fails with `run`'s message");
-    let _ = std::fs::remove_dir_all(&dir);
-    message
+    common::refusal("broken.toml", &GOOD.replacen(from, to, 1))
 }
 
 fn assert_names(message: &str, words: &[&str]) {

@@ -43,38 +43,13 @@ input_step = [1.5]
 "#;
 
 /// The message for `PENDULUM` with `from` replaced by `to`, from the library and from
-/// `tempo check` (which must say the same, once).
+/// `tempo run` and `tempo check` (see [`common::refusal`]).
 fn error_for(from: &str, to: &str) -> String {
     assert!(
         PENDULUM.contains(from),
         "the test edits a line that exists: {from}"
     );
-    let text = PENDULUM.replacen(from, to, 1);
-    let file = Path::new("experiments/broken_ode.toml");
-    let message = match Experiment::parse(file, &text) {
-        Err(e) => common::chain(&e),
-        Ok(exp) => match validate(&exp, false, false) {
-            Err(e) => common::chain(&e),
-            Ok(()) => panic!("accepted: {from} -> {to}"),
-        },
-    };
-    let dir = common::scratch(&format!(
-        "ode-error-{:016x}",
-        tempo::plan::schema::fnv1a(text.as_bytes())
-    ));
-    let path = dir.join("broken_ode.toml");
-    std::fs::write(&path, &text).unwrap();
-    let shown = path.display().to_string();
-    let cli = common::cli_error(&["check", &shown]);
-    assert_eq!(
-        cli,
-        format!(
-            "error: {}",
-            message.replace("experiments/broken_ode.toml", &shown)
-        )
-    );
-    let _ = std::fs::remove_dir_all(&dir);
-    message
+    common::refusal("broken_ode.toml", &PENDULUM.replacen(from, to, 1))
 }
 
 fn assert_names(message: &str, words: &[&str]) {
@@ -386,29 +361,11 @@ fn the_derived_vehicle_has_the_hand_written_invariant_dimensions_and_jacobian() 
     }
 }
 
-const VEHICLE_EQUATIONS: &str = r#"[system]
-kind = "ode"
-states = ["x", "y", "theta"]
-inputs = ["speed", "steer"]
-definitions = { alpha = "atan(tan(steer) / 2)" }
-f = [
-  "speed / cos(alpha) * cos(alpha + theta)",
-  "speed / cos(alpha) * sin(alpha + theta)",
-  "speed * tan(steer)",
-]
-"#;
-
-/// The reference problem (`bench_vehicle.toml`) with its system written as equations.
+/// The reference problem (`bench_vehicle.toml`), and the same with its system written as
+/// equations (what `tempo bench` compares).
 fn reference_as_equations() -> (Experiment, Experiment) {
-    let file = Path::new("experiments/bench_vehicle.toml");
-    let text = std::fs::read_to_string(file).unwrap();
-    let builtin = Experiment::parse(file, &text).unwrap();
-    let as_equations = text.replacen("[system]\nkind = \"vehicle\"\n", VEHICLE_EQUATIONS, 1);
-    assert_ne!(
-        as_equations, text,
-        "the file's [system] section is replaced"
-    );
-    (builtin, Experiment::parse(file, &as_equations).unwrap())
+    let builtin = Experiment::load(Path::new("experiments/bench_vehicle.toml")).unwrap();
+    (builtin, tempo::bench::as_equations(true).unwrap())
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Evaluating an expression at a point, and enclosing its range over a box of states with
 //! the inputs fixed (or over a box of inputs) in outward-rounded interval arithmetic.
 
-use super::expr::{Expr, Func, Var};
+use super::expr::{Expr, Func, Var, sign};
 use crate::interval::{Interval, IntervalError};
 
 /// `e` at states `x` and inputs `u`.
@@ -21,16 +21,7 @@ pub fn eval(e: &Expr, x: &[f64], u: &[f64]) -> f64 {
         Expr::Call(f, a) => f.apply(v(a)),
         Expr::Min(a, b) => v(a).min(v(b)),
         Expr::Max(a, b) => v(a).max(v(b)),
-        Expr::Sign(a) => {
-            let s = v(a);
-            if s > 0.0 {
-                1.0
-            } else if s < 0.0 {
-                -1.0
-            } else {
-                0.0
-            }
-        }
+        Expr::Sign(a) => sign(v(a)),
         Expr::Choose {
             a,
             b,
@@ -89,15 +80,6 @@ pub fn enclose(e: &Expr, x: &[Interval], u: &[Interval]) -> Result<Interval, Int
         Expr::Max(a, b) => v(a)?.max(v(b)?),
         Expr::Sign(a) => {
             let a = v(a)?;
-            let sign = |s: f64| {
-                if s > 0.0 {
-                    1.0
-                } else if s < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            };
             Interval::new(sign(a.lo), sign(a.hi))
         }
         Expr::Choose {

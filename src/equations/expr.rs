@@ -288,3 +288,14 @@ impl fmt::Display for Named<'_> {
         }
     }
 }
+
+/// -1, 0 or 1 by the sign of `v` (0 for 0 and NaN).
+pub fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}

@@ -4,7 +4,7 @@
 //! own, evaluated once per input (as the hand-written systems' `InputTerms` are): the state
 //! tape reads them as terms.
 
-use super::expr::{Expr, Func, Var};
+use super::expr::{Expr, Func, Var, sign};
 use std::collections::HashMap;
 
 /// At most this many input-only values are computed once per input; further ones are
@@ -176,16 +176,7 @@ fn run(ops: &[Op], s: &mut [f64], x: &[f64], u: &[f64], terms: &[f64]) {
             Op::Call(f, a) => f.apply(g(a)),
             Op::Min(a, b) => g(a).min(g(b)),
             Op::Max(a, b) => g(a).max(g(b)),
-            Op::Sign(a) => {
-                let v = g(a);
-                if v > 0.0 {
-                    1.0
-                } else if v < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            }
+            Op::Sign(a) => sign(g(a)),
             Op::Choose(a, b, p, q) => {
                 if g(a) < g(b) {
                     g(p)

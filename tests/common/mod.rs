@@ -164,3 +164,34 @@ pub fn cli_error(args: &[&str]) -> String {
     assert!(repeated.is_empty(), "`{line}` repeats {repeated:?}");
     line
 }
+
+/// The message with which `text`, read as `experiments/<name>`, is refused (by loading or
+/// by the whole check), and the same file given to `tempo run` and `tempo check`: both
+/// print that message, once, on one line. Panics if the file is accepted.
+pub fn refusal(name: &str, text: &str) -> String {
+    use tempo::plan::{Experiment, validate};
+    let shown_in_library = format!("experiments/{name}");
+    let file = std::path::Path::new(&shown_in_library);
+    let message = match Experiment::parse(file, text) {
+        Err(e) => chain(&e),
+        Ok(exp) => match validate(&exp, false, false) {
+            Err(e) => chain(&e),
+            Ok(()) => panic!("accepted a bad file:\n{text}"),
+        },
+    };
+    let dir = scratch(&format!(
+        "refusal-{:016x}",
+        tempo::plan::schema::fnv1a(text.as_bytes())
+    ));
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    let shown = path.display().to_string();
+    let expected = format!("error: {}", message.replace(&shown_in_library, &shown));
+    let out = dir.join("results").display().to_string();
+    let run = cli_error(&["run", &shown, "--out", &out]);
+    let check = cli_error(&["check", &shown]);
+    assert_eq!(run, expected, "`tempo run` says what the library says");
+    assert_eq!(check, run, "`tempo check` fails with `run`'s message");
+    let _ = std::fs::remove_dir_all(&dir);
+    message
+}
