@@ -149,16 +149,16 @@ impl Interval {
     }
 
     pub fn mul(self, o: Self) -> Result<Self> {
+        // 0 x anything is 0 exactly: no ulp to add where a factor is the point 0.
+        if self == Self::point(0.0) || o == Self::point(0.0) {
+            return Ok(Self::point(0.0));
+        }
         let p = [
             self.lo * o.lo,
             self.lo * o.hi,
             self.hi * o.lo,
             self.hi * o.hi,
         ];
-        // 0 x anything is 0 exactly: no ulp to add where a factor is the point 0.
-        if self == Self::point(0.0) || o == Self::point(0.0) {
-            return Ok(Self::point(0.0));
-        }
         let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         Self::rounded("*", self, lo, hi)

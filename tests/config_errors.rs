@@ -5,50 +5,25 @@ mod common;
 use std::path::Path;
 use tempo::plan::{Experiment, validate};
 
-const GOOD: &str = r#"
+const GOOD: &str = concat!(
+    r#"
 title = "test"
 [system]
 kind = "pendulum"
 g = 9.81
 l = 1.0
-[state]
-lower = [-3.2, -10.0]
-upper = [6.3, 10.0]
-cell_size = [0.2, 0.2]
-[input]
-lower = [-6.0]
-upper = [6.0]
-[integration]
-max_substep = 0.01
-[spec]
-initial = { lower = [-0.1, -0.5], upper = [0.1, 0.5] }
-targets = [{ lower = [2.8, -1.0], upper = [3.4, 1.0] }]
-[cost]
-kind = "effort"
-epsilon = 1e-9
-[[rows]]
-timesteps = [0.1, 0.2]
-input_step = [1.5]
-"#;
+"#,
+    crate::pendulum_problem!()
+);
 
 /// The error message for `GOOD` with `from` replaced by `to`, from the library and from
-/// `tempo run` and `tempo check` (see [`common::refusal`]).
+/// `tempo run` and `tempo check`.
 fn error_for(from: &str, to: &str) -> String {
-    assert!(
-        GOOD.contains(from),
-        "the test edits a line that exists: {from}"
-    );
-    common::refusal("broken.toml", &GOOD.replacen(from, to, 1))
+    common::edited_refusal(GOOD, "broken.toml", from, to)
 }
 
 fn assert_names(message: &str, words: &[&str]) {
-    assert!(
-        message.contains("experiments/broken.toml"),
-        "no file in: {message}"
-    );
-    for w in words {
-        assert!(message.contains(w), "`{w}` missing from: {message}");
-    }
+    common::assert_names(message, "broken.toml", words)
 }
 
 #[test]

@@ -14,7 +14,8 @@ use tempo::interval::Interval;
 use tempo::plan::{Experiment, experiment_files, validate};
 use tempo::system::{ControlSystem, GrowthMatrix, Input, Ode, State};
 
-const PENDULUM: &str = r#"
+const PENDULUM: &str = concat!(
+    r#"
 title = "test"
 [system]
 kind = "ode"
@@ -22,44 +23,18 @@ states = ["theta", "omega"]
 inputs = ["u"]
 parameters = { g = 9.81, l = 1.0 }
 f = ["omega", "-(g / l) * sin(theta) + u"]
-[state]
-lower = [-3.2, -10.0]
-upper = [6.3, 10.0]
-cell_size = [0.2, 0.2]
-[input]
-lower = [-6.0]
-upper = [6.0]
-[integration]
-max_substep = 0.01
-[spec]
-initial = { lower = [-0.1, -0.5], upper = [0.1, 0.5] }
-targets = [{ lower = [2.8, -1.0], upper = [3.4, 1.0] }]
-[cost]
-kind = "effort"
-epsilon = 1e-9
-[[rows]]
-timesteps = [0.1, 0.2]
-input_step = [1.5]
-"#;
+"#,
+    crate::pendulum_problem!()
+);
 
 /// The message for `PENDULUM` with `from` replaced by `to`, from the library and from
-/// `tempo run` and `tempo check` (see [`common::refusal`]).
+/// `tempo run` and `tempo check`.
 fn error_for(from: &str, to: &str) -> String {
-    assert!(
-        PENDULUM.contains(from),
-        "the test edits a line that exists: {from}"
-    );
-    common::refusal("broken_ode.toml", &PENDULUM.replacen(from, to, 1))
+    common::edited_refusal(PENDULUM, "broken_ode.toml", from, to)
 }
 
 fn assert_names(message: &str, words: &[&str]) {
-    assert!(
-        message.contains("experiments/broken_ode.toml"),
-        "no file: {message}"
-    );
-    for w in words {
-        assert!(message.contains(w), "`{w}` missing from: {message}");
-    }
+    common::assert_names(message, "broken_ode.toml", words)
 }
 
 #[test]

@@ -7,8 +7,8 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
 use tempo::output::console::align_columns;
-use tempo::plan::estimate::{RowSummary, row_summaries, work_units};
-use tempo::plan::shards::{Shard, ShardRun};
+use tempo::plan::estimate::{RowSummary, row_summaries, work_units_of};
+use tempo::plan::shards::{Shard, assign};
 use tempo::plan::{Experiment, Override, validate};
 
 /// `writeln!` into a `String`, which cannot fail.
@@ -31,27 +31,29 @@ pub fn check(
         validate(&exp, quick, force)?;
         experiments.push(exp);
     }
+    let summaries: Vec<Vec<RowSummary>> = experiments
+        .iter()
+        .map(|exp| row_summaries(exp, quick))
+        .collect::<Result<_, _>>()?;
     // shard_of[e][r]: the shard that runs row r of experiment e; the last entry is the
-    // shard of the timestep search (and its tuned row) where there is one.
+    // shard of the timestep search (and its tuned row) where there is one. The same
+    // assignment every shard of a run computes.
     let shard_of: Option<Vec<Vec<u32>>> = match shards {
         Some(count) => {
-            let units = work_units(&experiments, quick)?;
+            Shard::new(1, count)?; // a count a run would accept
+            let units = work_units_of(&experiments, &summaries);
             let mut owner: Vec<Vec<u32>> = experiments
                 .iter()
                 .map(|e| vec![0; e.config.rows.len() + 1])
                 .collect();
-            for index in 1..=count {
-                let shard = Shard::new(index, count)?;
-                for (e, run) in ShardRun::plan(&units, experiments.len(), shard)
-                    .iter()
-                    .enumerate()
-                {
-                    for &r in &run.rows {
-                        owner[e][r] = index;
-                    }
-                    if run.tune {
-                        *owner[e].last_mut().expect("one slot for the search") = index;
-                    }
+            for (unit, index) in units.iter().zip(assign(&units, count)) {
+                for &r in &unit.rows {
+                    owner[unit.experiment][r] = index;
+                }
+                if unit.tune {
+                    *owner[unit.experiment]
+                        .last_mut()
+                        .expect("one slot for the search") = index;
                 }
             }
             Some(owner)
@@ -60,8 +62,7 @@ pub fn check(
     };
     let mut out = String::new();
     let mut total_rows = 0;
-    for (e, exp) in experiments.iter().enumerate() {
-        let rows = row_summaries(exp, quick)?;
+    for (e, (exp, rows)) in experiments.iter().zip(&summaries).enumerate() {
         total_rows += rows.len();
         outln!(
             out,

@@ -159,9 +159,18 @@ pub fn row_summaries(exp: &Experiment, quick: bool) -> Result<Vec<RowSummary>, C
 ///
 /// [`ShardRun::plan`]: super::shards::ShardRun::plan
 pub fn work_units(experiments: &[Experiment], quick: bool) -> Result<Vec<WorkUnit>, ConfigError> {
+    let summaries: Vec<Vec<RowSummary>> = experiments
+        .iter()
+        .map(|exp| row_summaries(exp, quick))
+        .collect::<Result<_, _>>()?;
+    Ok(work_units_of(experiments, &summaries))
+}
+
+/// [`work_units`] from the experiments' row summaries, already computed.
+pub fn work_units_of(experiments: &[Experiment], summaries: &[Vec<RowSummary>]) -> Vec<WorkUnit> {
     let mut units = Vec::new();
-    for (e, exp) in experiments.iter().enumerate() {
-        let costs: Vec<f64> = row_summaries(exp, quick)?.iter().map(|r| r.cost).collect();
+    for (e, (exp, rows)) in experiments.iter().zip(summaries).enumerate() {
+        let costs: Vec<f64> = rows.iter().map(|r| r.cost).collect();
         if exp.config.tune.is_some() {
             units.push(WorkUnit {
                 experiment: e,
@@ -178,7 +187,7 @@ pub fn work_units(experiments: &[Experiment], quick: bool) -> Result<Vec<WorkUni
             }));
         }
     }
-    Ok(units)
+    units
 }
 
 /// The cost of a row is what its abstraction and audit grow with: cells x actions x (1 + N

@@ -91,9 +91,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
     /// Checks and converts an experiment; `quick` applies its `[quick]` overrides.
     pub fn new(exp: &Experiment, quick: bool) -> Result<Self, ConfigError> {
         let c = &exp.config;
-        c.system
-            .check()
-            .map_err(|(key, reason)| exp.invalid(key, reason))?;
+        // The system's own parameters were checked when the file was read.
         let system = c.system.name();
         if let CostConfig::Effort { epsilon } = c.cost
             && !(epsilon.is_finite() && epsilon > 0.0)

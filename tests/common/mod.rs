@@ -195,3 +195,50 @@ pub fn refusal(name: &str, text: &str) -> String {
     let _ = std::fs::remove_dir_all(&dir);
     message
 }
+
+/// A small pendulum problem after its `[system]` section (state box, inputs, integration,
+/// specification, cost, one row): the refusal tests write a title and a system before it.
+#[macro_export]
+macro_rules! pendulum_problem {
+    () => {
+        r#"[state]
+lower = [-3.2, -10.0]
+upper = [6.3, 10.0]
+cell_size = [0.2, 0.2]
+[input]
+lower = [-6.0]
+upper = [6.0]
+[integration]
+max_substep = 0.01
+[spec]
+initial = { lower = [-0.1, -0.5], upper = [0.1, 0.5] }
+targets = [{ lower = [2.8, -1.0], upper = [3.4, 1.0] }]
+[cost]
+kind = "effort"
+epsilon = 1e-9
+[[rows]]
+timesteps = [0.1, 0.2]
+input_step = [1.5]
+"#
+    };
+}
+
+/// `base` with `from` replaced by `to`, refused as `experiments/<name>` (see [`refusal`]).
+pub fn edited_refusal(base: &str, name: &str, from: &str, to: &str) -> String {
+    assert!(
+        base.contains(from),
+        "the test edits a line that exists: {from}"
+    );
+    refusal(name, &base.replacen(from, to, 1))
+}
+
+/// `message` names `experiments/<name>` and every word of `words`.
+pub fn assert_names(message: &str, name: &str, words: &[&str]) {
+    assert!(
+        message.contains(&format!("experiments/{name}")),
+        "no file in: {message}"
+    );
+    for w in words {
+        assert!(message.contains(w), "`{w}` missing from: {message}");
+    }
+}
