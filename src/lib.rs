@@ -28,6 +28,7 @@ pub mod plan;
 pub mod row_result;
 pub mod run;
 pub mod safe_set;
+pub mod signal;
 pub mod simulate;
 pub mod spec;
 pub mod stats;

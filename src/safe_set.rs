@@ -8,6 +8,7 @@
 //! only a box whose bins hold an obstacle is tested against the obstacle boxes exactly.
 
 use crate::geometry::Hyperbox;
+use crate::spec::{Condition, may_hold_over};
 
 /// Bins per constrained dimension of the summed-area table, at most.
 const MAX_BINS_PER_DIM: usize = 512;
@@ -24,6 +25,8 @@ pub struct SafeSet<const N: usize> {
     obstacles: Vec<Hyperbox<N>>,
     table: Option<BinTable<N>>,
     points: Option<PointBins<N>>,
+    /// Per obstacle, the inequalities that cut it down from its box (`None`: the box).
+    conditions: Vec<Condition>,
 }
 
 /// Bins per dimension of the point index, at most; obstacles it indexes, at most (one bit
@@ -122,11 +125,37 @@ impl<const N: usize> SafeSet<N> {
         let table = BinTable::new(&domain, &obstacles);
         let points = PointBins::new(&domain, &obstacles);
         Self {
+            conditions: vec![None; obstacles.len()],
             domain,
             obstacles,
             table,
             points,
         }
+    }
+
+    /// The same set with obstacle `k` cut down to the points of its box that satisfy
+    /// `conditions[k]`.
+    pub fn with_conditions(mut self, conditions: Vec<Condition>) -> Self {
+        assert_eq!(conditions.len(), self.obstacles.len(), "one per obstacle");
+        self.conditions = conditions;
+        self
+    }
+
+    /// Whether obstacle `k` holds the point `x`.
+    fn obstacle_holds(&self, k: usize, x: &[f64; N]) -> bool {
+        self.obstacles[k].contains_point(x)
+            && self.conditions[k].as_ref().is_none_or(|c| c.hold_at(x))
+    }
+
+    /// Whether obstacle `k` may meet the box `b`: its box does and interval evaluation does
+    /// not prove its inequalities false over the part of `b` inside it.
+    fn obstacle_may_meet(&self, k: usize, b: &Hyperbox<N>) -> bool {
+        let o = &self.obstacles[k];
+        o.meets(b)
+            && match (&self.conditions[k], o.intersection(b)) {
+                (Some(c), Some(part)) => may_hold_over(c, &part),
+                _ => true,
+            }
     }
 
     pub fn domain(&self) -> &Hyperbox<N> {
@@ -150,14 +179,14 @@ impl<const N: usize> SafeSet<N> {
                 let mut mask = p.mask(&self.domain, x);
                 while mask != 0 {
                     let bit = mask.trailing_zeros() as usize;
-                    if self.obstacles[bit].contains_point(x) {
+                    if self.obstacle_holds(bit, x) {
                         return true;
                     }
                     mask &= mask - 1;
                 }
                 false
             }
-            _ => self.obstacles.iter().any(|o| o.contains_point(x)),
+            _ => (0..self.obstacles.len()).any(|k| self.obstacle_holds(k, x)),
         }
     }
 
@@ -176,7 +205,7 @@ impl<const N: usize> SafeSet<N> {
         {
             return false;
         }
-        self.obstacles.iter().any(|o| o.meets(b))
+        (0..self.obstacles.len()).any(|k| self.obstacle_may_meet(k, b))
     }
 }
 

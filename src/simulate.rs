@@ -15,9 +15,10 @@ use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::rk4_step;
 use crate::safe_set::SafeSet;
+use crate::signal::RunNoise;
 use crate::spec::{BetweenSamples, ReachAvoid};
 use crate::stats::clopper_pearson;
-use crate::system::{ControlSystem, State};
+use crate::system::{ControlSystem, Disturbed, State};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -214,17 +215,28 @@ where
         }
     }
 
-    /// Runs the closed loop from `x0`; `record` keeps the trajectory.
+    /// Runs the closed loop from `x0`; `record` keeps the trajectory. A disturbance and a
+    /// measurement error, where the system has them, are those of run 0 of seed 0.
     pub fn run(&self, x0: &State<N>, record: bool) -> Run {
-        self.run_in(x0, record, &self.batch())
+        let noise = RunNoise::new(self.system.uncertainty(), 0, 0);
+        self.run_in(x0, record, &self.batch(), noise)
     }
 
-    /// [`ClosedLoop::run`] with what a batch of runs shares.
-    fn run_in(&self, x0: &State<N>, record: bool, batch: &Batch<S, N, M>) -> Run {
+    /// [`ClosedLoop::run`] with what a batch of runs shares and the run's own draws of the
+    /// disturbance and the measurement error ([`crate::signal`]).
+    fn run_in(
+        &self,
+        x0: &State<N>,
+        record: bool,
+        batch: &Batch<S, N, M>,
+        mut noise: RunNoise<N>,
+    ) -> Run {
         let safe = &batch.safe;
+        // What the controller reads; the true state `x` is what is judged.
+        let mut measured = noise.measure(x0);
         let bound = self
             .grid
-            .cell_of(x0)
+            .cell_of(&measured)
             .map_or(f64::INFINITY, |c| self.value[c.index()]);
         let mut run = Run {
             start: x0.to_vec(),
@@ -267,7 +279,11 @@ where
                 push_final(&mut run, &x);
                 return run;
             }
-            let Some(cell) = self.grid.cell_of(&x) else {
+            let Some(cell) = self
+                .grid
+                .cell_of(&measured)
+                .filter(|_| self.grid.domain().contains_point(&x))
+            else {
                 run.outcome = Outcome::LeftDomain;
                 push_final(&mut run, &x);
                 return run;
@@ -298,6 +314,9 @@ where
             // The true system: each fine state from the sampling instant by the exact flow
             // where there is one (prepared once per action and batch), else RK4 steps.
             let pass = batch.passes[action.index()].get_or_init(|| {
+                if noise.has_disturbance() {
+                    return None;
+                }
                 let times: Vec<f64> = (1..=substeps)
                     .map(|k| if k == substeps { tau } else { h * f64::from(k) })
                     .collect();
@@ -310,6 +329,13 @@ where
             for k in 0..substeps {
                 x = match pass {
                     Some(_) => fine[k as usize],
+                    None if noise.has_disturbance() => {
+                        let disturbed = Disturbed {
+                            system: self.system,
+                            value: noise.disturbance(),
+                        };
+                        rk4_step(&disturbed, &terms, &x, h)
+                    }
                     None => rk4_step(self.system, &terms, &x, h),
                 };
                 let between = k + 1 < substeps;
@@ -347,8 +373,9 @@ where
                 push_final(&mut run, &x);
                 return run;
             }
+            measured = noise.measure(&x);
             if let Some(abs) = self.abstraction {
-                let reached = self.grid.cell_of(&x);
+                let reached = self.grid.cell_of(&measured);
                 if let Some(next) = reached
                     && !abs.successors(cell, action).contains(next)
                 {
@@ -368,6 +395,12 @@ where
                 }
             }
         }
+    }
+
+    /// The disturbance and measurement draws of run `k` of a batch.
+    fn noise(&self, starts: Starts, seed: u64, k: u64) -> RunNoise<N> {
+        let batch = seed.wrapping_add(u64::from(starts == Starts::Domain));
+        RunNoise::new(self.system.uncertainty(), batch, k)
     }
 
     /// The start state of run `k` of a batch of `runs`.
@@ -420,7 +453,7 @@ where
     /// when there is nowhere to start (`Starts::Domain` with an empty domain).
     pub fn recorded_run(&self, starts: Starts, runs: u64, k: u64, seed: u64) -> Option<Run> {
         self.start(starts, &self.domain(seed), runs, k, seed)
-            .map(|x0| self.run(&x0, true))
+            .map(|x0| self.run_in(&x0, true, &self.batch(), self.noise(starts, seed, k)))
     }
 
     /// The start states of a batch, for checking where runs start.
@@ -451,7 +484,7 @@ where
             .filter_map(|k| {
                 let run = self
                     .start(starts, &domain, runs, k, seed)
-                    .map(|x0| self.run_in(&x0, false, &batch));
+                    .map(|x0| self.run_in(&x0, false, &batch, self.noise(starts, seed, k)));
                 progress(1);
                 run
             })

@@ -1,7 +1,44 @@
 //! Reach-avoid specifications `[I, F, O]`, concrete and abstract.
 
+use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
+use crate::interval::Interval;
+use std::sync::Arc;
+
+/// The inequalities (`where`) that cut a set of the specification down from its box;
+/// `None`: the whole box.
+pub type Condition = Option<Arc<Conditions>>;
+
+/// The `where` conditions of a specification's sets, indexed like its boxes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SetConditions {
+    pub initial: Condition,
+    pub targets: Vec<Condition>,
+    pub obstacles: Vec<Condition>,
+}
+
+fn intervals<const N: usize>(b: &Hyperbox<N>) -> [Interval; N] {
+    std::array::from_fn(|i| Interval::new(b.lower[i], b.upper[i]))
+}
+
+/// Whether the box `b` may hold a point satisfying `c`.
+pub fn may_hold_over<const N: usize>(c: &Conditions, b: &Hyperbox<N>) -> bool {
+    c.may_hold_over(&intervals(b))
+}
+
+/// Whether `c` holds at every point of the box `b`.
+pub fn proved_over<const N: usize>(c: &Conditions, b: &Hyperbox<N>) -> bool {
+    c.proved_over(&intervals(b))
+}
+
+fn holds<const N: usize>(c: &Condition, x: &[f64; N]) -> bool {
+    c.as_ref().is_none_or(|c| c.hold_at(x))
+}
+
+fn condition(list: &[Condition], k: usize) -> &Condition {
+    list.get(k).unwrap_or(&None)
+}
 
 /// What the specification constrains between two sampling instants.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -33,20 +70,38 @@ pub struct ReachAvoid<const N: usize> {
     pub initial: Hyperbox<N>,
     pub targets: Vec<Hyperbox<N>>,
     pub obstacles: Vec<Hyperbox<N>>,
+    /// Inequalities that cut the boxes down (`where`); none by default.
+    pub conditions: SetConditions,
 }
 
 impl<const N: usize> ReachAvoid<N> {
     /// Where trajectories must stay under [`BetweenSamples::Avoid`].
     pub fn safe_set(&self, domain: Hyperbox<N>) -> crate::safe_set::SafeSet<N> {
-        crate::safe_set::SafeSet::new(domain, self.obstacles.clone())
+        let conditions = (0..self.obstacles.len())
+            .map(|k| condition(&self.conditions.obstacles, k).clone())
+            .collect();
+        crate::safe_set::SafeSet::new(domain, self.obstacles.clone()).with_conditions(conditions)
     }
 
+    /// Whether `x` is in the target: in a target box and satisfying its inequalities,
+    /// evaluated exactly at the point.
     pub fn in_target(&self, x: &[f64; N]) -> bool {
-        self.targets.iter().any(|t| t.contains_point(x))
+        self.targets
+            .iter()
+            .enumerate()
+            .any(|(k, t)| t.contains_point(x) && holds(condition(&self.conditions.targets, k), x))
     }
 
     pub fn in_obstacle(&self, x: &[f64; N]) -> bool {
-        self.obstacles.iter().any(|o| o.contains_point(x))
+        self.obstacles
+            .iter()
+            .enumerate()
+            .any(|(k, o)| o.contains_point(x) && holds(condition(&self.conditions.obstacles, k), x))
+    }
+
+    /// Whether `x` is in the initial set.
+    pub fn in_initial(&self, x: &[f64; N]) -> bool {
+        self.initial.contains_point(x) && holds(&self.conditions.initial, x)
     }
 }
 
@@ -62,26 +117,69 @@ pub struct AbstractSpec {
 
 impl AbstractSpec {
     pub fn new<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>) -> Self {
+        Self::under(grid, spec, &[0.0; N])
+    }
+
+    /// The abstract specification for a controller that reads the state with an error up to
+    /// `z` (zero: [`AbstractSpec::new`]). The true state is within `z` of the cell it
+    /// reads, so each test is made on the cell grown by `z`: a target cell's grown box lies
+    /// in the target (interval evaluation proves its inequalities over it), an obstacle
+    /// cell's grown box may meet an obstacle (its inequalities are not refuted), an initial
+    /// cell's grown box may meet `I`. Reaching a target cell then puts the true state in the
+    /// target, and a cell free of obstacles holds no true state in one (SCOTS's aircraft
+    /// target is built the same way).
+    pub fn under<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>, z: &[f64; N]) -> Self {
         let n = grid.num_cells();
+        let grow = |b: &Hyperbox<N>| Hyperbox {
+            lower: std::array::from_fn(|i| b.lower[i] - z[i]),
+            upper: std::array::from_fn(|i| b.upper[i] + z[i]),
+        };
+        let shrink = |b: &Hyperbox<N>| {
+            let lower: [f64; N] = std::array::from_fn(|i| b.lower[i] + z[i]);
+            let upper: [f64; N] = std::array::from_fn(|i| b.upper[i] - z[i]);
+            (0..N)
+                .all(|i| lower[i] <= upper[i])
+                .then_some(Hyperbox { lower, upper })
+        };
         let mut target = vec![false; n];
         let mut obstacle = vec![false; n];
-        for t in &spec.targets {
-            if let Some(range) = grid.cells_inside(t) {
+        for (k, t) in spec.targets.iter().enumerate() {
+            let cond = condition(&spec.conditions.targets, k);
+            if let Some(range) = shrink(t).and_then(|inner| grid.cells_inside(&inner)) {
                 for c in grid.cells_in(&range) {
-                    target[c.index()] = true;
+                    target[c.index()] = cond
+                        .as_ref()
+                        .is_none_or(|q| proved_over(q, &grow(&grid.cell_box(c))))
+                        || target[c.index()];
                 }
             }
         }
-        for o in &spec.obstacles {
-            if let Some(range) = grid.cells_meeting(o) {
+        for (k, o) in spec.obstacles.iter().enumerate() {
+            let cond = condition(&spec.conditions.obstacles, k);
+            if let Some(range) = grid.cells_meeting(&grow(o)) {
                 for c in grid.cells_in(&range) {
-                    obstacle[c.index()] = true;
+                    obstacle[c.index()] = obstacle[c.index()]
+                        || cond.as_ref().is_none_or(|q| {
+                            grow(&grid.cell_box(c))
+                                .intersection(o)
+                                .is_some_and(|part| may_hold_over(q, &part))
+                        });
                 }
             }
         }
         let initial = grid
-            .cells_meeting(&spec.initial)
-            .map(|r| grid.cells_in(&r).collect())
+            .cells_meeting(&grow(&spec.initial))
+            .map(|r| {
+                grid.cells_in(&r)
+                    .filter(|&c| {
+                        spec.conditions.initial.as_ref().is_none_or(|q| {
+                            grow(&grid.cell_box(c))
+                                .intersection(&spec.initial)
+                                .is_some_and(|part| may_hold_over(q, &part))
+                        })
+                    })
+                    .collect()
+            })
             .unwrap_or_default();
         Self {
             initial,
@@ -118,6 +216,7 @@ mod tests {
             initial: Hyperbox::new([0.5, 0.5], [0.5, 0.5]).unwrap(),
             targets: vec![Hyperbox::new([2.5, 2.0], [4.0, 4.0]).unwrap()],
             obstacles: vec![Hyperbox::new([1.0, 0.0], [1.5, 1.0]).unwrap()],
+            conditions: SetConditions::default(),
         };
         let a = AbstractSpec::new(&grid, &spec);
         assert_eq!(a.initial, vec![CellId(0)]);

@@ -43,6 +43,7 @@ fn pendulum_case() -> PendulumCase {
         initial: Hyperbox::new([-0.0873, -0.5], [0.0873, 0.5]).unwrap(),
         targets: vec![Hyperbox::new([2.8362, -1.0], [3.4470, 1.0]).unwrap()],
         obstacles: vec![],
+        conditions: Default::default(),
     };
     let abs = GrowthBound::new(0.03)
         .build(&Pendulum::new(9.81, 1.0), &grid, &actions, &|_| {})
@@ -297,6 +298,7 @@ fn stress_runs_start_all_over_the_domain() {
         initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
         targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
         obstacles: Vec::new(),
+        conditions: Default::default(),
     };
     // A controller on every cell: the starts, not the synthesis, are under test.
     let controller = vec![Some(tempo::abstraction::ActionId(0)); grid.num_cells()];

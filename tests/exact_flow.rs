@@ -6,7 +6,7 @@ mod common;
 use tempo::abstraction::{AbstractionBuilder, OutOfDomain, Sampled};
 use tempo::integrate::{Schedule, rk4_step};
 use tempo::safe_set::SafeSet;
-use tempo::system::{ControlSystem, Pendulum, State, Vehicle};
+use tempo::system::{ControlSystem, Pendulum, State, Uncertainty, Vehicle};
 
 /// RK4 from `x` over `t` in steps of at most `h`.
 fn fine_rk4(
@@ -144,7 +144,7 @@ fn sampled_rows_with_the_exact_flow_do_not_depend_on_the_thread_count() {
     // end state.
     let abs = builder.build(&Vehicle, &grid, &actions, &|_| {}).unwrap();
     let cell = grid.cell_of(&[5.0, 5.0, 0.1]).unwrap();
-    let x0 = builder.start_points(&grid, cell, 4)[0];
+    let x0 = builder.start_points(&grid, &Uncertainty::none(), cell, 4)[0];
     let terms = Vehicle.input_terms(&actions.inputs()[4]);
     let end = Vehicle.exact_flow(&x0, &terms, 1.1).unwrap();
     let action = actions.action(4, 1);

@@ -71,6 +71,7 @@ fn problem() -> Problem {
             initial,
             targets: vec![Hyperbox::new([10.0], [CELLS as f64]).unwrap()],
             obstacles: vec![],
+            conditions: Default::default(),
         },
     );
     Problem {

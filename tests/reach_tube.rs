@@ -17,7 +17,7 @@ use tempo::integrate::{Schedule, rk4_step};
 use tempo::simulate::{ClosedLoop, SimulationOptions, Starts};
 use tempo::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
-use tempo::system::{ControlSystem, Pendulum, State, Vehicle};
+use tempo::system::{ControlSystem, Pendulum, State, Uncertainty, Vehicle};
 
 /// Random sub-boxes of `states`; `f` at random points of each stays in the enclosure.
 fn enclosure_holds<S, const N: usize, const M: usize>(
@@ -219,6 +219,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
         initial: Hyperbox::new([0.9, 0.9, 0.0], [0.9, 0.9, 0.0]).unwrap(),
         targets: vec![Hyperbox::new([4.6, 0.4, -3.5], [5.4, 1.4, 3.5]).unwrap()],
         obstacles: vec![Hyperbox::new([2.88, 0.0, -3.5], [2.92, 2.0, 3.5]).unwrap()],
+        conditions: Default::default(),
     };
     let abstract_spec = AbstractSpec::new(&grid, &spec);
     let safe = spec.safe_set(domain);
@@ -323,7 +324,7 @@ fn sampled_avoid_keeps_no_action_whose_samples_cross() {
     for cell in grid.cells() {
         for (input, u) in actions.inputs().iter().enumerate() {
             let terms = Vehicle.input_terms(u);
-            for x0 in builder.start_points(&grid, cell, input) {
+            for x0 in builder.start_points(&grid, &Uncertainty::none(), cell, input) {
                 schedule.flow_dense(&Vehicle, &terms, &x0, &mut states, &mut snaps);
                 for t in 0..actions.timesteps().len() {
                     if !abs.is_available(cell, actions.action(input, t)) {

@@ -31,6 +31,7 @@ fn pendulum_problem() -> (Pendulum, Grid<2>, ActionSet<1>, AbstractSpec) {
             initial: Hyperbox::new([-0.087, -0.5], [0.087, 0.5]).unwrap(),
             targets: vec![Hyperbox::new([2.836, -1.0], [3.447, 1.0]).unwrap()],
             obstacles: vec![],
+            conditions: Default::default(),
         },
     );
     (Pendulum::new(9.81, 1.0), grid, actions, spec)

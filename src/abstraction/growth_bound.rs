@@ -8,7 +8,7 @@ use super::{
 };
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, CellRange, Grid};
-use crate::integrate::{Schedule, Trace, growth_radius};
+use crate::integrate::{Schedule, Trace, disturbed_growth_radius};
 use crate::safe_set::SafeSet;
 use crate::system::{ControlSystem, State};
 use rayon::prelude::*;
@@ -188,7 +188,8 @@ where
     S: ControlSystem<N, M>,
 {
     let u = &actions.inputs()[input];
-    let r0 = grid.half_cell();
+    let r0 = start_radius(system, grid);
+    let w = system.uncertainty().disturbance;
     actions
         .timesteps()
         .iter()
@@ -198,10 +199,24 @@ where
             let Some(region) = tube.hull_of(steps) else {
                 return *global;
             };
-            let local = growth_radius(&system.growth_bound(u, &region), tau, &r0);
+            let local = disturbed_growth_radius(&system.growth_bound(u, &region), tau, &r0, &w);
             std::array::from_fn(|i| local[i].min(global[i]))
         })
         .collect()
+}
+
+/// The radius around a cell's centre that holds every true state the controller may be in
+/// when it reads that cell: half the cell, plus the measurement error (SCOTS's
+/// `eta / 2 + z`). Exactly half the cell without one.
+pub fn start_radius<S, const N: usize, const M: usize>(system: &S, grid: &Grid<N>) -> State<N>
+where
+    S: ControlSystem<N, M>,
+{
+    add(&grid.half_cell(), &system.uncertainty().measurement_error)
+}
+
+fn add<const N: usize>(a: &State<N>, b: &State<N>) -> State<N> {
+    std::array::from_fn(|i| a[i] + b[i])
 }
 
 /// What a builder needs to know about one action, computed once per action, never per cell.
@@ -222,8 +237,9 @@ impl GrowthBound {
         }
     }
 
-    /// The radius `r(tau) = exp(L(u) tau) r0` of every action, indexed like the action set.
-    /// Computed per (u, tau): a radius is never reused across timesteps.
+    /// The radius `r(tau) = exp(L(u) tau) r0` of every action, indexed like the action set,
+    /// plus the disturbance's integral term where the system has one ([`start_radius`] for
+    /// `r0`). Computed per (u, tau): a radius is never reused across timesteps.
     pub fn radii<S, const N: usize, const M: usize>(
         system: &S,
         grid: &Grid<N>,
@@ -232,12 +248,13 @@ impl GrowthBound {
     where
         S: ControlSystem<N, M>,
     {
-        let r0 = grid.half_cell();
+        let r0 = start_radius(system, grid);
+        let w = system.uncertainty().disturbance;
         let mut out = Vec::with_capacity(actions.len());
         for u in actions.inputs() {
             let l = system.growth_bound(u, grid.domain());
             for &tau in actions.timesteps() {
-                out.push(growth_radius(&l, tau, &r0));
+                out.push(disturbed_growth_radius(&l, tau, &r0, &w));
             }
         }
         out
@@ -300,7 +317,15 @@ impl GrowthBound {
             radii: actions
                 .inputs()
                 .iter()
-                .map(|u| TubeRadii::new(system, grid.domain(), u, &grid.half_cell(), &schedule))
+                .map(|u| {
+                    TubeRadii::new(
+                        system,
+                        grid.domain(),
+                        u,
+                        &start_radius(system, grid),
+                        &schedule,
+                    )
+                })
                 .collect(),
             substeps_to: schedule.substeps_to_timestep().to_vec(),
             margin: grid.cell_size().map(|e| TUBE_MARGIN * e),
@@ -332,6 +357,7 @@ impl GrowthBound {
         };
         let cells: Vec<CellId> = grid.cells().collect();
         let domain = grid.domain();
+        let z = system.uncertainty().measurement_error;
         let blocks = if self.explicit_lists {
             None
         } else {
@@ -411,7 +437,9 @@ impl GrowthBound {
                             emit(None);
                             continue;
                         }
-                        let reach = Hyperbox::around(end, radius);
+                        // The controller reads the next state with an error up to `z`:
+                        // every cell the reading may fall in is a successor.
+                        let reach = Hyperbox::around(end, &add(radius, &z));
                         // An action whose reachable box leaves X is unavailable here.
                         if !domain.contains_box(&reach) {
                             emit(None);

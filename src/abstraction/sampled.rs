@@ -9,7 +9,7 @@ use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
 use crate::safe_set::SafeSet;
-use crate::system::{ControlSystem, State};
+use crate::system::{ControlSystem, Disturbed, State, Uncertainty};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
@@ -130,6 +130,62 @@ impl SampleStats {
     }
 }
 
+/// What a sample draws besides its start: one disturbance value held over the whole step
+/// (uniform in `[-w, w]`), and the error of the reading at its end (uniform in `[-z, z]`).
+/// Constant disturbances are all a sample explores: a signal that switches within the step
+/// can reach farther, which only the growth bound covers. Nothing is drawn for an exact
+/// system, whose samples are then those of a build without uncertainty.
+#[derive(Clone, Copy, Debug)]
+pub struct SampleNoise<const N: usize> {
+    pub disturbance: Option<State<N>>,
+    pub error: Option<State<N>>,
+}
+
+impl<const N: usize> SampleNoise<N> {
+    /// No disturbance, no reading error: an exact system's sample.
+    pub fn none() -> Self {
+        Self {
+            disturbance: None,
+            error: None,
+        }
+    }
+
+    pub fn draw(rng: &mut Xoshiro256PlusPlus, uncertainty: &Uncertainty<N>) -> Self {
+        let mut symmetric = |bound: &State<N>| -> State<N> {
+            std::array::from_fn(|i| {
+                let t: f64 = rng.random();
+                bound[i] * (2.0 * t - 1.0)
+            })
+        };
+        Self {
+            disturbance: uncertainty
+                .has_disturbance()
+                .then(|| symmetric(&uncertainty.disturbance)),
+            error: uncertainty
+                .has_measurement_error()
+                .then(|| symmetric(&uncertainty.measurement_error)),
+        }
+    }
+
+    /// The system under this sample's disturbance, if it has one.
+    pub fn disturbed<'a, S>(&self, system: &'a S) -> Option<Disturbed<'a, S, N>> {
+        self.disturbance.map(|value| Disturbed { system, value })
+    }
+
+    /// What the controller reads where the sample ends.
+    pub fn read(&self, end: &State<N>) -> State<N> {
+        match self.error {
+            Some(e) => std::array::from_fn(|i| end[i] + e[i]),
+            None => *end,
+        }
+    }
+}
+
+/// The stream a (cell, input)'s samples draw their noise from, apart from their starts'.
+pub fn noise_stream(seed: u64, cell: CellId, input: usize) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed ^ 0xbb67_ae85_84ca_a73b, cell, input))
+}
+
 impl Sampled {
     pub fn points_per_pair<const N: usize>(&self) -> u32 {
         self.samples + if self.corners { 1 + (1 << N) } else { 0 }
@@ -140,10 +196,12 @@ impl Sampled {
     pub fn start_points<const N: usize>(
         &self,
         grid: &Grid<N>,
+        uncertainty: &Uncertainty<N>,
         cell: CellId,
         input: usize,
     ) -> Vec<State<N>> {
-        let b = grid.cell_box(cell);
+        // Every true state the controller may be in when it reads this cell.
+        let b = uncertainty.inflate(&grid.cell_box(cell));
         let mut points = Vec::with_capacity(self.points_per_pair::<N>() as usize);
         if self.corners {
             points.push(b.centre());
@@ -191,14 +249,25 @@ impl Sampled {
         let mut snapshots = vec![[0.0; N]; timesteps];
         let mut states = Vec::new();
         let substeps_to = schedule.substeps_to_timestep();
-        for x0 in self.start_points(grid, cell, input) {
-            let failure = match safe {
-                None => {
+        let uncertainty = system.uncertainty();
+        let mut noise_rng = noise_stream(self.seed, cell, input);
+        for x0 in self.start_points(grid, &uncertainty, cell, input) {
+            let noise = SampleNoise::draw(&mut noise_rng, &uncertainty);
+            let failure = match (safe, noise.disturbed(system)) {
+                (None, None) => {
                     schedule.flow_true(system, terms, pass, &x0, &mut snapshots);
                     None
                 }
-                Some(safe) => {
+                (None, Some(d)) => {
+                    schedule.flow(&d, terms, &x0, &mut snapshots);
+                    None
+                }
+                (Some(safe), None) => {
                     schedule.flow_dense_true(system, terms, pass, &x0, &mut states, &mut snapshots);
+                    first_unsafe(safe, &states)
+                }
+                (Some(safe), Some(d)) => {
+                    schedule.flow_dense(&d, terms, &x0, &mut states, &mut snapshots);
                     first_unsafe(safe, &states)
                 }
             };
@@ -214,7 +283,7 @@ impl Sampled {
                     }
                     _ => {}
                 }
-                match grid.cell_of(end) {
+                match grid.cell_of(&noise.read(end)) {
                     Some(c) => out.hits[t].push(c),
                     None => out.left[t] += 1,
                 }

@@ -24,7 +24,7 @@
 //! shows that the boxes at the substeps alone (without the segments between them) miss.
 
 use crate::geometry::Hyperbox;
-use crate::integrate::{Schedule, growth_radius};
+use crate::integrate::{Schedule, disturbed_growth_radius};
 use crate::system::{ControlSystem, Input, State};
 
 /// Inflation rounds of the a priori region before a segment is given up (then the action is
@@ -59,13 +59,14 @@ impl<const N: usize> TubeRadii<N> {
         S: ControlSystem<N, M>,
     {
         let l = system.growth_bound(u, domain);
+        let w = system.uncertainty().disturbance;
         let mut radius = Vec::with_capacity(schedule.steps() as usize + 1);
         radius.push(*r0);
         radius.extend(
             schedule
                 .substep_times()
                 .into_iter()
-                .map(|t| growth_radius(&l, t, r0)),
+                .map(|t| disturbed_growth_radius(&l, t, r0, &w)),
         );
         Self {
             radius,
@@ -103,7 +104,7 @@ impl<const N: usize> Tube<N> {
             let Some(region) = a_priori_region(system, u, &start, h) else {
                 break;
             };
-            let f = system.field_enclosure(u, &region);
+            let f = disturbed_enclosure(system, u, &region);
             let mut segment = region;
             for (i, pad) in margin.iter().enumerate() {
                 let (q, p) = (f.lower[i], f.upper[i]);
@@ -172,7 +173,7 @@ where
     S: ControlSystem<N, M>,
 {
     let reach = |region: &Hyperbox<N>| {
-        let f = system.field_enclosure(u, region);
+        let f = disturbed_enclosure(system, u, region);
         Hyperbox {
             lower: std::array::from_fn(|i| start.lower[i] + h * f.lower[i].min(0.0)),
             upper: std::array::from_fn(|i| start.upper[i] + h * f.upper[i].max(0.0)),
@@ -215,6 +216,24 @@ pub fn highest_between(a: f64, b: f64, q: f64, p: f64, h: f64) -> f64 {
         }
     }
     best
+}
+
+/// An enclosure of `f(x, u) + d` over `region` for every disturbance `|d_i| <= w_i`: what
+/// a disturbed trajectory's velocity may be.
+fn disturbed_enclosure<S, const N: usize, const M: usize>(
+    system: &S,
+    u: &Input<M>,
+    region: &Hyperbox<N>,
+) -> Hyperbox<N>
+where
+    S: ControlSystem<N, M>,
+{
+    let f = system.field_enclosure(u, region);
+    let w = system.uncertainty().disturbance;
+    Hyperbox {
+        lower: std::array::from_fn(|i| f.lower[i] - w[i]),
+        upper: std::array::from_fn(|i| f.upper[i] + w[i]),
+    }
 }
 
 #[cfg(test)]

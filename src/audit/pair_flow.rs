@@ -2,7 +2,7 @@
 //! integrate a sample: the exact flow where the system has one (prepared once per pair),
 //! RK4 otherwise; under `avoid` every substep is checked against the safe set.
 
-use crate::abstraction::sampled::first_unsafe;
+use crate::abstraction::sampled::{SampleNoise, first_unsafe};
 use crate::abstraction::{ActionId, ActionSet};
 use crate::integrate::Schedule;
 use crate::safe_set::SafeSet;
@@ -42,28 +42,40 @@ impl<'a, S: ControlSystem<N, M>, const N: usize, const M: usize> PairFlow<'a, S,
         }
     }
 
-    /// Where `x0` is at the pair's timestep, and under `avoid` the first state between the
-    /// sampling instants that met an obstacle or left the state box.
+    /// Where `x0` is at the pair's timestep under the sample's disturbance (held over the
+    /// step), and under `avoid` the first state between the sampling instants that met an
+    /// obstacle or left the state box.
     pub(crate) fn end(
         &self,
+        x0: &State<N>,
+        noise: &SampleNoise<N>,
+        scratch: &mut Scratch<N>,
+    ) -> (State<N>, Option<Vec<f64>>) {
+        if let Some(disturbed) = noise.disturbed(self.system) {
+            return self.end_of(&disturbed, &self.terms, None, x0, scratch);
+        }
+        self.end_of(self.system, &self.terms, self.pass.as_ref(), x0, scratch)
+    }
+
+    fn end_of<T: ControlSystem<N, M>>(
+        &self,
+        system: &T,
+        terms: &T::InputTerms,
+        pass: Option<&T::ExactPass>,
         x0: &State<N>,
         scratch: &mut Scratch<N>,
     ) -> (State<N>, Option<Vec<f64>>) {
         let t = self.timestep;
         match self.safe {
-            None => (
-                self.schedule
-                    .flow_to_true(self.system, &self.terms, self.pass.as_ref(), x0, t),
-                None,
-            ),
+            None => (self.schedule.flow_to_true(system, terms, pass, x0, t), None),
             Some(safe) => {
                 if scratch.snapshots.len() != self.schedule.len() {
                     scratch.snapshots = vec![[0.0; N]; self.schedule.len()];
                 }
                 self.schedule.flow_dense_true(
-                    self.system,
-                    &self.terms,
-                    self.pass.as_ref(),
+                    system,
+                    terms,
+                    pass,
                     x0,
                     &mut scratch.states,
                     &mut scratch.snapshots,

@@ -4,6 +4,7 @@
 //! step by step, against the abstraction's predictions.
 
 use super::pair_flow::{PairFlow, Scratch};
+use crate::abstraction::sampled::SampleNoise;
 use crate::abstraction::{Abstraction, ActionSet};
 use crate::grid::Grid;
 use crate::integrate::Schedule;
@@ -93,7 +94,7 @@ where
             unreachable!("a cell on the predicted closed loop has an action")
         };
         let flow = PairFlow::new(system, actions, schedule, action, safe);
-        let (end, between_samples) = flow.end(&x, &mut scratch);
+        let (end, between_samples) = flow.end(&x, &SampleNoise::none(), &mut scratch);
         let reached = grid.cell_of(&end);
         let predicted = reached.is_some_and(|c| abs.successors(cell, action).contains(c));
         if !predicted || between_samples.is_some() {

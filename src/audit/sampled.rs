@@ -7,7 +7,7 @@ use super::pac::{
 };
 use super::pair_flow::{PairFlow, Scratch};
 use super::point::{PointOutcome, follow_point};
-use crate::abstraction::sampled::{stream_seed, uniform_in};
+use crate::abstraction::sampled::{SampleNoise, stream_seed, uniform_in};
 use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound, SampleStats, Sampled};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
@@ -213,10 +213,12 @@ where
         first_missed: false,
         witnesses: Vec::new(),
     };
+    let uncertainty = system.uncertainty();
     for k in 0..samples {
         let x0: State<N> = uniform_in(&mut rng, region);
-        let (end, between_samples) = flow.end(&x0, &mut scratch);
-        let reached = grid.cell_of(&end);
+        let noise = SampleNoise::draw(&mut rng, &uncertainty);
+        let (end, between_samples) = flow.end(&x0, &noise, &mut scratch);
+        let reached = grid.cell_of(&noise.read(&end));
         let hit = reached.is_some_and(|c| successors.contains(c));
         out.crossings += u32::from(between_samples.is_some());
         if !hit || between_samples.is_some() {
@@ -268,6 +270,8 @@ where
     // recomputed (centre flow and radius) so that pairs the growth bound declares
     // unavailable are checked too.
     let radii = GrowthBound::radii(system, grid, actions);
+    let uncertainty = system.uncertainty();
+    let z = uncertainty.measurement_error;
     let inclusion_violations: u64 = (0..grid.num_cells() as u32)
         .into_par_iter()
         .map(|c| {
@@ -288,7 +292,10 @@ where
                         schedule.flow(system, &terms, &centre, &mut ends);
                         integrated = true;
                     }
-                    let reach = Hyperbox::around(&ends[t], &radii[action.index()]);
+                    // As the growth-bound builder: the reading's error widens the box.
+                    let radius = radii[action.index()];
+                    let reach =
+                        Hyperbox::around(&ends[t], &std::array::from_fn(|i| radius[i] + z[i]));
                     let range = grid.cells_meeting(&reach);
                     let inside =
                         |s: CellId| range.is_some_and(|r| r.contains(&grid.multi_index(s)));
@@ -343,7 +350,7 @@ where
         validate_with(
             cell,
             action,
-            &grid.cell_box(cell),
+            &uncertainty.inflate(&grid.cell_box(cell)),
             on_controller,
             stream,
             options.samples,
@@ -372,7 +379,7 @@ where
         .filter_map(|&cell| {
             let action = solution.action(cell)?;
             let stream = stream_seed(pac_base, cell, action.index());
-            let region = grid.cell_box(cell);
+            let region = uncertainty.inflate(&grid.cell_box(cell));
             let r = validate_with(cell, action, &region, true, stream, options.pac_samples, 0);
             Some((cell, evidence_of(options.pac_samples, &r)))
         })
@@ -385,7 +392,10 @@ where
         CellId(u32::MAX),
         usize::MAX,
     );
-    let first_step: Vec<(CellId, PairEvidence)> = if initial.is_point() {
+    // Under a disturbance or a measurement error a point has many outcomes: it is then
+    // sampled like any other part of I.
+    let exact_point = initial.is_point() && uncertainty.is_none();
+    let first_step: Vec<(CellId, PairEvidence)> = if exact_point {
         Vec::new()
     } else {
         from_initial
@@ -393,9 +403,9 @@ where
             .filter(|c| spec.initial.contains(c))
             .filter_map(|&cell| {
                 let action = solution.action(cell)?;
-                let cell_box = grid.cell_box(cell);
+                let cell_box = uncertainty.inflate(&grid.cell_box(cell));
                 let region = initial.intersection(&cell_box)?;
-                if region == cell_box {
+                if region == cell_box && uncertainty.is_none() {
                     return None; // I fills the cell: its own samples are I's
                 }
                 let stream = stream_seed(first_base, cell, action.index());
@@ -404,7 +414,7 @@ where
             })
             .collect()
     };
-    let from_point = (initial.is_point() && solution.guarantee(spec).is_some()).then(|| {
+    let from_point = (exact_point && solution.guarantee(spec).is_some()).then(|| {
         follow_point(
             system,
             grid,

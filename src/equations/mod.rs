@@ -6,6 +6,7 @@
 pub mod diff;
 pub mod eval;
 pub mod expr;
+pub mod inequality;
 pub mod parse;
 pub mod tape;
 

@@ -3,14 +3,17 @@
 //! the controller's domain (cell id, cell centre, value, input, timestep).
 
 use crate::abstraction::{ActionId, ActionSet};
+use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::plan::schema::{CostConfig, SystemConfig};
-use crate::spec::{BetweenSamples, ReachAvoid};
+use crate::signal::SIGNAL_DESCRIPTION;
+use crate::spec::{AbstractSpec, BetweenSamples, Condition, ReachAvoid, SetConditions};
 use crate::synthesis::Solution;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 pub const FORMAT: &str = "tempo-controller/1";
 
@@ -18,6 +21,9 @@ pub const FORMAT: &str = "tempo-controller/1";
 pub struct BoxJson {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
+    /// The inequalities that cut the box down, as the experiment file wrote them.
+    #[serde(default, rename = "where", skip_serializing_if = "Vec::is_empty")]
+    pub conditions: Vec<String>,
 }
 
 impl<const N: usize> From<&Hyperbox<N>> for BoxJson {
@@ -25,8 +31,29 @@ impl<const N: usize> From<&Hyperbox<N>> for BoxJson {
         Self {
             lower: b.lower.to_vec(),
             upper: b.upper.to_vec(),
+            conditions: Vec::new(),
         }
     }
+}
+
+impl BoxJson {
+    fn with(b: &BoxJson, condition: &Condition) -> Self {
+        Self {
+            conditions: condition
+                .as_ref()
+                .map(|c| c.text.clone())
+                .unwrap_or_default(),
+            ..b.clone()
+        }
+    }
+}
+
+fn boxes<const N: usize>(boxes: &[Hyperbox<N>], conditions: &[Condition]) -> Vec<BoxJson> {
+    boxes
+        .iter()
+        .enumerate()
+        .map(|(k, b)| BoxJson::with(&b.into(), conditions.get(k).unwrap_or(&None)))
+        .collect()
 }
 
 /// The self-describing header.
@@ -56,6 +83,10 @@ pub struct ControllerHeader {
     /// The closed-loop simulation the row's controller was checked with.
     #[serde(default)]
     pub simulation: Option<SimulationHeader>,
+    /// How the closed loop draws the disturbance signal and the measurement errors, where
+    /// the system has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty_signals: Option<String>,
     /// `L(C1)` on the abstraction the controller came from.
     pub guarantee: Option<f64>,
     /// The table's file name, beside the header.
@@ -132,11 +163,12 @@ pub fn write_controller<const N: usize, const M: usize>(
         counts: grid.counts().to_vec(),
         inputs: actions.inputs().iter().map(|u| u.to_vec()).collect(),
         timesteps: actions.timesteps().to_vec(),
-        initial: (&spec.initial).into(),
-        targets: spec.targets.iter().map(BoxJson::from).collect(),
-        obstacles: spec.obstacles.iter().map(BoxJson::from).collect(),
+        initial: BoxJson::with(&(&spec.initial).into(), &spec.conditions.initial),
+        targets: boxes(&spec.targets, &spec.conditions.targets),
+        obstacles: boxes(&spec.obstacles, &spec.conditions.obstacles),
         between_samples,
         simulation: Some(simulation),
+        uncertainty_signals: has_uncertainty(system).then(|| SIGNAL_DESCRIPTION.to_string()),
         guarantee,
         table: table.clone(),
         columns: columns.clone(),
@@ -191,6 +223,32 @@ pub fn read_header(path: &Path) -> Result<ControllerHeader, ControllerFileError>
         });
     }
     Ok(header)
+}
+
+/// Whether a system carries a disturbance or a measurement error.
+fn has_uncertainty(system: &SystemConfig) -> bool {
+    system
+        .uncertainty_bounds()
+        .is_ok_and(|(w, z)| w.iter().chain(&z).any(|&v| v != 0.0))
+}
+
+/// The inequalities of a box of the header, parsed over the header's system.
+fn conditions_of(
+    path: &Path,
+    system: &SystemConfig,
+    what: &str,
+    b: &BoxJson,
+) -> Result<Condition, ControllerFileError> {
+    if b.conditions.is_empty() {
+        return Ok(None);
+    }
+    let (names, parameters) = system.state_names();
+    Conditions::parse(what, &b.conditions, &names, &parameters)
+        .map(|c| Some(Arc::new(c)))
+        .map_err(|e| ControllerFileError::Header {
+            path: path.to_path_buf(),
+            message: format!("{}: {e}", e.key),
+        })
 }
 
 fn to_box<const K: usize>(
@@ -259,6 +317,15 @@ pub fn load_controller<const N: usize, const M: usize>(
             .iter()
             .map(|b| to_box::<N>(path, "obstacles", b))
             .collect::<Result<_, _>>()?,
+        conditions: SetConditions {
+            initial: conditions_of(path, &header.system, "initial", &header.initial)?,
+            targets: (header.targets.iter())
+                .map(|b| conditions_of(path, &header.system, "targets", b))
+                .collect::<Result<_, _>>()?,
+            obstacles: (header.obstacles.iter())
+                .map(|b| conditions_of(path, &header.system, "obstacles", b))
+                .collect::<Result<_, _>>()?,
+        },
     };
     let table = path.with_file_name(&header.table);
     let text = std::fs::read_to_string(&table).map_err(|error| ControllerFileError::Io {
@@ -267,12 +334,16 @@ pub fn load_controller<const N: usize, const M: usize>(
     })?;
     let mut controller = vec![None; grid.num_cells()];
     let mut value = vec![f64::INFINITY; grid.num_cells()];
-    // Target cells have value 0 and no action.
-    for t in &spec.targets {
-        if let Some(range) = grid.cells_inside(t) {
-            for c in grid.cells_in(&range) {
-                value[c.index()] = 0.0;
-            }
+    // Target cells have value 0 and no action: the cells the abstraction called targets,
+    // under the file's measurement error.
+    let z = match header.system.uncertainty_bounds() {
+        Ok((_, z)) if z.len() == N => std::array::from_fn(|i| z[i]),
+        _ => [0.0; N],
+    };
+    let targets = AbstractSpec::under(&grid, &spec, &z);
+    for c in grid.cells() {
+        if targets.is_target(c) {
+            value[c.index()] = 0.0;
         }
     }
     let width = 1 + N + 1 + M + 1;

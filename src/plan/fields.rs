@@ -4,9 +4,11 @@
 
 use super::load::Experiment;
 use super::schema::{BoxConfig, ConfigError};
+use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
-use crate::spec::ReachAvoid;
+use crate::spec::{Condition, ReachAvoid, SetConditions};
+use std::sync::Arc;
 
 pub(super) fn check_grid<const N: usize>(
     exp: &Experiment,
@@ -140,6 +142,20 @@ pub(super) fn spec<const N: usize>(
         Hyperbox::new(full.lower, full.upper)
             .map_err(|e| exp.invalid(format!("{key}.lower"), e.to_string()))
     };
+    let (names, parameters) = exp.config.system.state_names();
+    let conditions_of = |key: &str, b: &BoxConfig| -> Result<Condition, ConfigError> {
+        if b.conditions.is_empty() {
+            return Ok(None);
+        }
+        let key = format!("{key}.where");
+        Conditions::parse(&key, &b.conditions, &names, &parameters)
+            .map(|c| Some(Arc::new(c)))
+            .map_err(|e| exp.invalid(e.key.clone(), e.to_string()))
+    };
+    let mut conditions = SetConditions {
+        initial: conditions_of(&format!("{prefix}.initial"), s.initial)?,
+        ..SetConditions::default()
+    };
     let initial = lift(&format!("{prefix}.initial"), s.initial)?;
     if !domain.contains_box(&initial) {
         return Err(exp.invalid(
@@ -161,19 +177,29 @@ pub(super) fn spec<const N: usize>(
             return Err(exp.invalid(key, format!("the target {t} is not inside the state box")));
         }
         targets.push(t);
+        conditions.targets.push(conditions_of(&key, &s.targets[i])?);
     }
     let mut obstacles = Vec::new();
     for (i, o) in s.obstacles.iter().enumerate() {
         let key = format!("{prefix}.obstacles[{i}]");
+        let condition = conditions_of(&key, o)?;
         let o = lift(&key, o)?;
-        if let Some(t) = targets.iter().find(|t| t.meets(&o)) {
-            return Err(exp.invalid(key, format!("the obstacle {o} meets the target {t}")));
+        // Boxes cut down by inequalities may meet while the sets do not: only plain boxes
+        // are compared.
+        if let Some(t) = targets
+            .iter()
+            .zip(&conditions.targets)
+            .find(|(t, c)| c.is_none() && condition.is_none() && t.meets(&o))
+        {
+            return Err(exp.invalid(key, format!("the obstacle {o} meets the target {}", t.0)));
         }
         obstacles.push(o);
+        conditions.obstacles.push(condition);
     }
     Ok(ReachAvoid {
         initial,
         targets,
         obstacles,
+        conditions,
     })
 }

@@ -115,6 +115,12 @@ pub enum SystemConfig {
         f: Vec<String>,
         #[serde(default)]
         growth_bound: BoundScope,
+        /// `w`: an additive disturbance, `xdot = f(x, u) + d(t)` with `|d_i(t)| <= w_i`.
+        #[serde(default)]
+        disturbance: Option<Vec<f64>>,
+        /// `z`: the controller reads `x + e` with `|e_i| <= z_i`.
+        #[serde(default)]
+        measurement_error: Option<Vec<f64>>,
     },
 }
 
@@ -186,12 +192,62 @@ impl SystemConfig {
                 };
                 count("system.states", states.len(), &ODE_STATES)?;
                 count("system.inputs", inputs.len(), &ODE_INPUTS)?;
+                self.uncertainty_bounds()?;
                 match self.equations() {
                     Some(Err(e)) => Err((e.key.clone(), e.to_string())),
                     _ => Ok(()),
                 }
             }
         }
+    }
+
+    /// The names a `where` inequality may use for the states, and the named numbers it may
+    /// use.
+    pub fn state_names(&self) -> (Vec<String>, BTreeMap<String, f64>) {
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
+        match self {
+            SystemConfig::Pendulum { .. } => (names(&["theta", "omega"]), BTreeMap::new()),
+            SystemConfig::Vehicle { .. } => (names(&["x", "y", "theta"]), BTreeMap::new()),
+            SystemConfig::Ode {
+                states, parameters, ..
+            } => (states.clone(), parameters.clone()),
+        }
+    }
+
+    /// The disturbance and measurement error bounds, one per state (zeros where the file
+    /// gives none), or the key and what is wrong with it.
+    pub fn uncertainty_bounds(&self) -> Result<(Vec<f64>, Vec<f64>), (String, String)> {
+        let SystemConfig::Ode {
+            states,
+            disturbance,
+            measurement_error,
+            ..
+        } = self
+        else {
+            return Ok((Vec::new(), Vec::new()));
+        };
+        let bound = |key: &str, given: &Option<Vec<f64>>| -> Result<Vec<f64>, (String, String)> {
+            let Some(v) = given else {
+                return Ok(vec![0.0; states.len()]);
+            };
+            if v.len() != states.len() {
+                return Err((
+                    key.to_string(),
+                    format!("{} numbers for {} states", v.len(), states.len()),
+                ));
+            }
+            if let Some(bad) = v.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+                return Err((
+                    key.to_string(),
+                    format!("every bound must be finite and not negative, found {bad}"),
+                ));
+            }
+            Ok(v.clone())
+        };
+        Ok((
+            bound("system.disturbance", disturbance)?,
+            bound("system.measurement_error", measurement_error)?,
+        ))
     }
 
     /// What the figures call the state plane's axes (dimensions 0 and 1), with units, and
@@ -266,6 +322,9 @@ pub struct IntegrationConfig {
 pub struct BoxConfig {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
+    /// Inequalities over the states that cut the box down: `["v * sin(gamma) >= -0.91"]`.
+    #[serde(default, rename = "where")]
+    pub conditions: Vec<String>,
 }
 
 #[derive(Clone, Debug, Deserialize)]

@@ -1,9 +1,11 @@
 //! Continuous-time control systems `xdot = f(x, u)` and their growth bounds.
 
+mod disturbed;
 mod ode;
 mod pendulum;
 mod vehicle;
 
+pub use disturbed::{Disturbed, Uncertainty};
 pub use ode::{Ode, OdeTerms};
 pub use pendulum::{JacobianBound, Pendulum};
 pub use vehicle::Vehicle;
@@ -56,6 +58,13 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
     /// read would be wrong, which `tests/jacobian_bounds.rs` checks. None by default.
     fn invariant_dims(&self) -> [bool; N] {
         [false; N]
+    }
+
+    /// The bounds of the additive disturbance `w` (`xdot = f(x, u) + w`, `|w_i| <= w_i` at
+    /// every time) and of the measurement error (the controller reads `x + e`,
+    /// `|e_i| <= z_i`). Zero by default: the hand-written systems are exact.
+    fn uncertainty(&self) -> Uncertainty<N> {
+        Uncertainty::none()
     }
 
     /// What the exact flow of one input needs at a list of times, computed once and used

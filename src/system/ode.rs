@@ -8,7 +8,7 @@
 //! the bound is infinite, and the pair's successors leave X, which makes it unavailable:
 //! conservative, never unsound.
 
-use super::{ControlSystem, GrowthMatrix, Input, State};
+use super::{ControlSystem, GrowthMatrix, Input, State, Uncertainty};
 use crate::equations::Model;
 use crate::equations::tape::{MAX_TERMS, Tape};
 use crate::geometry::Hyperbox;
@@ -21,6 +21,7 @@ pub struct Ode<const N: usize, const M: usize> {
     model: Arc<Model>,
     tape: Arc<Tape>,
     invariant: [bool; N],
+    uncertainty: Uncertainty<N>,
 }
 
 /// The input and its input-only terms.
@@ -43,7 +44,14 @@ impl<const N: usize, const M: usize> Ode<N, M> {
             tape: Arc::new(Tape::new(&model.f)),
             invariant: std::array::from_fn(|i| invariant[i]),
             model: Arc::new(model),
+            uncertainty: Uncertainty::none(),
         }
+    }
+
+    /// The same system under a disturbance and a measurement error.
+    pub fn with_uncertainty(mut self, uncertainty: Uncertainty<N>) -> Self {
+        self.uncertainty = uncertainty;
+        self
     }
 
     pub fn model(&self) -> &Model {
@@ -102,5 +110,9 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
 
     fn invariant_dims(&self) -> [bool; N] {
         self.invariant
+    }
+
+    fn uncertainty(&self) -> Uncertainty<N> {
+        self.uncertainty
     }
 }

@@ -61,6 +61,7 @@ pub fn small_vehicle_maze() -> (Grid<3>, ActionSet<2>, ReachAvoid<3>) {
         initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
         targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
         obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.4, 6.0, 3.5]).unwrap()],
+        conditions: Default::default(),
     };
     (grid, actions, spec)
 }
