@@ -103,10 +103,16 @@ impl<const N: usize> RunNoise<N> {
         if !self.uncertainty.has_measurement_error() {
             return *x;
         }
+        let e = self.error();
+        std::array::from_fn(|i| x[i] + e[i])
+    }
+
+    /// One draw of the measurement error.
+    pub fn error(&mut self) -> State<N> {
         let z = self.uncertainty.measurement_error;
         let extreme = self.kind == SignalKind::Extreme;
         std::array::from_fn(|i| {
-            x[i] + if extreme {
+            if extreme {
                 vertex(&mut self.rng, z[i])
             } else {
                 uniform(&mut self.rng, z[i])

@@ -219,21 +219,34 @@ where
     /// measurement error, where the system has them, are those of run 0 of seed 0.
     pub fn run(&self, x0: &State<N>, record: bool) -> Run {
         let noise = RunNoise::new(self.system.uncertainty(), 0, 0);
-        self.run_in(x0, record, &self.batch(), noise)
+        self.run_in(x0, record, &self.batch(), noise, false)
     }
 
     /// [`ClosedLoop::run`] with what a batch of runs shares and the run's own draws of the
-    /// disturbance and the measurement error ([`crate::signal`]).
+    /// disturbance and the measurement error ([`crate::signal`]). With `reading`, `x0` is
+    /// what the controller first reads, and the true state is `x0` minus a drawn error
+    /// (kept in the state box): the stress runs over the domain start from readings, the
+    /// cells the controller's values are claims about.
     fn run_in(
         &self,
         x0: &State<N>,
         record: bool,
         batch: &Batch<S, N, M>,
         mut noise: RunNoise<N>,
+        reading: bool,
     ) -> Run {
         let safe = &batch.safe;
         // What the controller reads; the true state `x` is what is judged.
-        let mut measured = noise.measure(x0);
+        let (start, mut measured) = if reading && self.system.uncertainty().has_measurement_error()
+        {
+            let e = noise.error();
+            let d = self.grid.domain();
+            let x: State<N> = std::array::from_fn(|i| (x0[i] - e[i]).clamp(d.lower[i], d.upper[i]));
+            (x, *x0)
+        } else {
+            (*x0, noise.measure(x0))
+        };
+        let x0 = &start;
         let bound = self
             .grid
             .cell_of(&measured)
@@ -453,7 +466,10 @@ where
     /// when there is nowhere to start (`Starts::Domain` with an empty domain).
     pub fn recorded_run(&self, starts: Starts, runs: u64, k: u64, seed: u64) -> Option<Run> {
         self.start(starts, &self.domain(seed), runs, k, seed)
-            .map(|x0| self.run_in(&x0, true, &self.batch(), self.noise(starts, seed, k)))
+            .map(|x0| {
+                let noise = self.noise(starts, seed, k);
+                self.run_in(&x0, true, &self.batch(), noise, starts == Starts::Domain)
+            })
     }
 
     /// The start states of a batch, for checking where runs start.
@@ -482,9 +498,10 @@ where
         let results: Vec<Run> = (0..runs)
             .into_par_iter()
             .filter_map(|k| {
-                let run = self
-                    .start(starts, &domain, runs, k, seed)
-                    .map(|x0| self.run_in(&x0, false, &batch, self.noise(starts, seed, k)));
+                let run = self.start(starts, &domain, runs, k, seed).map(|x0| {
+                    let noise = self.noise(starts, seed, k);
+                    self.run_in(&x0, false, &batch, noise, starts == Starts::Domain)
+                });
                 progress(1);
                 run
             })
