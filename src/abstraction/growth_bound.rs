@@ -473,12 +473,16 @@ impl GrowthBound {
                         at += 2 * N;
                     });
                 });
+            // A cell's block is its class's shifted along the invariant dimensions (up to
+            // rounding, which the synthesis checks): the hint that lets it enumerate
+            // predecessors.
             return Ok(Abstraction::from_blocks(
                 grid.num_cells(),
                 actions.len(),
                 Abstraction::timesteps_of(actions),
                 BlockStore::new(shape, bounds),
-            ));
+            )
+            .repeating_along(&system.invariant_dims()));
         }
         let chunks: Vec<(Vec<u32>, Vec<CellId>)> = cells
             .par_chunks(CELLS_PER_CHUNK)

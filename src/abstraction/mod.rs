@@ -11,7 +11,9 @@ pub use actions::{
 };
 pub use growth_bound::{BoundScope, GrowthBound};
 pub use sampled::{OutOfDomain, SampleStats, Sampled};
-pub use successors::{BlockShape, BlockStore, CellBlock, SuccessorIter, Successors};
+pub use successors::{
+    BlockShape, BlockStore, CellBlock, MAX_BLOCK_DIMS, SuccessorIter, Successors,
+};
 
 use crate::grid::{CellId, Grid};
 use crate::integrate::ScheduleError;
@@ -46,6 +48,10 @@ pub struct Abstraction {
     num_timesteps: usize,
     store: Store,
     num_transitions: u64,
+    /// Dimensions along which successor blocks repeat, shifted with their cell (the
+    /// system's invariant dimensions, for a growth-bound build that replayed them): a hint
+    /// that lets the synthesis enumerate predecessors instead of inverting every set.
+    repeats_along: Vec<bool>,
 }
 
 /// The successor sets of every pair, in pair order.
@@ -137,6 +143,24 @@ impl Abstraction {
             num_timesteps,
             store,
             num_transitions,
+            repeats_along: Vec::new(),
+        }
+    }
+
+    /// The same abstraction with the hint that its blocks repeat along `dims`.
+    pub fn repeating_along(mut self, dims: &[bool]) -> Self {
+        self.repeats_along = dims.to_vec();
+        self
+    }
+
+    /// The dimensions along which successor blocks repeat, when stored as blocks and some
+    /// do: with the block store.
+    pub fn repeating_blocks(&self) -> Option<(&BlockStore, &[bool])> {
+        match &self.store {
+            Store::Blocks(b) if self.repeats_along.contains(&true) => {
+                Some((b, &self.repeats_along))
+            }
+            _ => None,
         }
     }
 

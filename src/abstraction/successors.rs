@@ -42,12 +42,26 @@ impl BlockShape {
         })
     }
 
+    pub fn dims(&self) -> usize {
+        self.dims
+    }
+
+    /// Cells per dimension, the first [`BlockShape::dims`] entries.
+    pub fn counts(&self) -> &[u32] {
+        &self.counts[..self.dims]
+    }
+
+    /// Id strides per dimension, the first [`BlockShape::dims`] entries.
+    pub fn strides(&self) -> &[u32] {
+        &self.strides[..self.dims]
+    }
+
     /// Cells in one slab (the id stride of the last dimension).
     pub fn slab_cells(&self) -> u32 {
         self.strides[self.dims - 1]
     }
 
-    fn index_of(&self, cell: CellId) -> [u32; MAX_BLOCK_DIMS] {
+    pub fn index_of(&self, cell: CellId) -> [u32; MAX_BLOCK_DIMS] {
         let mut rest = cell.0;
         let mut index = [0u32; MAX_BLOCK_DIMS];
         for (k, &n) in index.iter_mut().zip(&self.counts).take(self.dims) {
@@ -125,11 +139,13 @@ pub struct CellBlock<'a> {
 }
 
 impl CellBlock<'_> {
-    fn lo(&self, d: usize) -> u32 {
+    /// The lowest index of the block along `d`.
+    pub fn lo(&self, d: usize) -> u32 {
         u32::from(self.bounds[d])
     }
 
-    fn hi(&self, d: usize) -> u32 {
+    /// The highest index of the block along `d`.
+    pub fn hi(&self, d: usize) -> u32 {
         u32::from(self.bounds[self.shape.dims + d])
     }
 
@@ -147,7 +163,11 @@ impl CellBlock<'_> {
     }
 
     pub fn contains(&self, cell: CellId) -> bool {
-        let index = self.shape.index_of(cell);
+        self.contains_index(&self.shape.index_of(cell))
+    }
+
+    /// [`CellBlock::contains`] for a cell given by its multi-index.
+    pub fn contains_index(&self, index: &[u32; MAX_BLOCK_DIMS]) -> bool {
         (0..self.shape.dims).all(|d| self.lo(d) <= index[d] && index[d] <= self.hi(d))
     }
 
