@@ -445,9 +445,8 @@ impl<const N: usize> Trace<N> {
     }
 }
 
-/// `exp(A)` by scaling and squaring with a Taylor polynomial: `A / 2^s` is scaled to norm at
-/// most 1/2, where 20 Taylor terms are exact to machine precision, then squared `s` times.
-pub fn matrix_exp<const N: usize>(a: &GrowthMatrix<N>) -> GrowthMatrix<N> {
+/// How many squarings bring `a` to norm at most 1/2, and the scale `2^-s` that does.
+fn scaling<const N: usize>(a: &GrowthMatrix<N>) -> (u32, f64) {
     let norm = a.abs().row_sum().max();
     let mut squarings = 0;
     let mut scale = 1.0;
@@ -455,6 +454,13 @@ pub fn matrix_exp<const N: usize>(a: &GrowthMatrix<N>) -> GrowthMatrix<N> {
         scale *= 0.5;
         squarings += 1;
     }
+    (squarings, scale)
+}
+
+/// `exp(A)` by scaling and squaring with a Taylor polynomial: `A / 2^s` is scaled to norm at
+/// most 1/2, where 20 Taylor terms are exact to machine precision, then squared `s` times.
+pub fn matrix_exp<const N: usize>(a: &GrowthMatrix<N>) -> GrowthMatrix<N> {
+    let (squarings, scale) = scaling(a);
     let scaled = a * scale;
     let mut term = GrowthMatrix::<N>::identity();
     let mut sum = term;
@@ -492,13 +498,7 @@ pub fn disturbed_growth_radius<const N: usize>(
         return growth_radius(l, t, r0);
     }
     let a = l * t;
-    let norm = a.abs().row_sum().max();
-    let mut squarings = 0;
-    let mut scale = 1.0;
-    while norm * scale > 0.5 {
-        scale *= 0.5;
-        squarings += 1;
-    }
+    let (squarings, scale) = scaling(&a);
     let scaled = a * scale;
     // Phi = sum scaled^k / k!, Gamma = (t scale) sum scaled^k / (k + 1)!.
     let identity = GrowthMatrix::<N>::identity();

@@ -5,13 +5,14 @@
 use std::path::Path;
 use tempo::abstraction::{Abstraction, GrowthBound};
 use tempo::grid::CellId;
-use tempo::plan::dispatch::{SystemTask, with_system};
+use tempo::plan::dispatch::SystemTask;
+use tempo::plan::schema::SystemConfig;
 use tempo::plan::{Experiment, Problem, RowMethod};
 use tempo::spec::{AbstractSpec, BetweenSamples};
 use tempo::synthesis::enumerated::Enumerated;
 use tempo::synthesis::predecessors::Predecessors;
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
-use tempo::system::ControlSystem;
+use tempo::system::{ControlSystem, Ode, Uncertainty, Vehicle};
 
 /// Every cell's enumerated usable pairs equal its inverted list.
 fn same_predecessors(abs: &Abstraction, what: &str) {
@@ -90,7 +91,22 @@ fn check_file(file: &str, betweens: &[BetweenSamples]) {
             }
         }
     }
-    with_system(&exp.config.system, Rows(&exp, betweens, file));
+    // The two systems are named here, not dispatched: a test crate that dispatches
+    // instantiates the pipeline for every pair of dimensions.
+    match &exp.config.system {
+        SystemConfig::Vehicle { .. } => Rows(&exp, betweens, file).run(&Vehicle),
+        SystemConfig::Ode { .. } => {
+            let model = exp.config.system.equations().unwrap().unwrap();
+            let (_, z) = exp.config.system.uncertainty_bounds().unwrap();
+            let (w, _) = exp.config.system.uncertainty_bounds().unwrap();
+            let ode = Ode::<3, 2>::new(model).with_uncertainty(Uncertainty {
+                disturbance: [w[0], w[1], w[2]],
+                measurement_error: [z[0], z[1], z[2]],
+            });
+            Rows(&exp, betweens, file).run(&ode)
+        }
+        _ => panic!("{file}: not a vehicle or a three-state system of equations"),
+    }
 }
 
 #[test]

@@ -16,8 +16,8 @@ use crate::plan::ConfigError;
 use std::path::Path;
 use std::time::Instant;
 use targets::{
-    GrowthBoundLimits, avoid_target, equations_target, growth_bound_target, monte_carlo_target,
-    pendulum_target, sampled_target, scaling_target,
+    GrowthBoundLimits, aircraft_target, avoid_target, equations_target, growth_bound_target,
+    monte_carlo_target, pendulum_target, sampled_target, scaling_target,
 };
 
 /// One measured figure beside its target.
@@ -68,7 +68,7 @@ impl Measurement {
 }
 
 /// The targets, in the order `tempo bench` runs them.
-pub const TARGETS: [&str; 9] = [
+pub const TARGETS: [&str; 10] = [
     "reference",
     "avoid",
     "temporal",
@@ -78,6 +78,7 @@ pub const TARGETS: [&str; 9] = [
     "monte_carlo",
     "scaling",
     "reproduce",
+    "aircraft",
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -158,6 +159,7 @@ pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
         "monte_carlo" => monte_carlo_target()?,
         "reproduce" => reproduce_target(Path::new("experiments"), Path::new("results"))?,
         "equations" => equations_target()?,
+        "aircraft" => aircraft_target()?,
         "scaling" => {
             let (measurements, scaling) = scaling_target()?;
             return Ok(TargetReport {

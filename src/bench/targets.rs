@@ -13,7 +13,7 @@ use crate::plan::{Experiment, Problem, RowMethod};
 use crate::run::row_setup::RowSetup;
 use crate::simulate::Starts;
 use crate::spec::BetweenSamples;
-use crate::system::{ControlSystem, Ode, Pendulum, Vehicle};
+use crate::system::{ControlSystem, Ode, Pendulum, Uncertainty, Vehicle};
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -97,6 +97,72 @@ pub(super) fn growth_bound_target(
                 "VmHWM of the process; {:.0} MB after the build; the abstraction's arrays \
                  alone {:.0} MB",
                 mb(build_peak),
+                mb(abs.memory_bytes() as u64)
+            ),
+        ),
+    ])
+}
+
+/// SCOTS's aircraft landing on its full grid (8,147,535 cells, 16 inputs, tau = 0.25 s, its
+/// disturbance, measurement error and sink-rate target): the growth-bound build plus the
+/// solve, once, against the 45 s SCOTS v0.2 took here on a grid 1.5 times coarser (it ran
+/// out of memory on this one), and the peak memory.
+pub(super) fn aircraft_target() -> Result<Vec<Measurement>, BenchError> {
+    let exp = Experiment::parse(
+        Path::new("experiments/aircraft.toml"),
+        include_str!("../../experiments/aircraft.toml"),
+    )?;
+    let problem = Problem::<3, 2>::new(&exp, false)?;
+    let system = &exp.config.system;
+    let model = system
+        .equations()
+        .ok_or(BenchError::Build(
+            "aircraft",
+            "not a system of equations".into(),
+        ))?
+        .map_err(|e| BenchError::Build("aircraft", e.to_string()))?;
+    let (w, z) = system
+        .uncertainty_bounds()
+        .map_err(|(k, e)| BenchError::Build("aircraft", format!("{k}: {e}")))?;
+    let ode = Ode::<3, 2>::new(model).with_uncertainty(Uncertainty {
+        disturbance: [w[0], w[1], w[2]],
+        measurement_error: [z[0], z[1], z[2]],
+    });
+    let plan = &problem.rows[0];
+    let setup = RowSetup::new(plan);
+    let start = std::time::Instant::now();
+    let abs = setup
+        .growth_bound(&ode, plan, &|_| {})
+        .map_err(|e| BenchError::Build("aircraft", e.to_string()))?;
+    let build_s = start.elapsed().as_secs_f64();
+    let cost = crate::plan::models::cost_model::<3, 2>(&exp.config.cost);
+    let solution = setup.solve(&abs, cost.as_ref(), &|_| {});
+    let total_s = start.elapsed().as_secs_f64();
+    let guarantee = solution
+        .guarantee(&setup.spec)
+        .map_or("infeasible".into(), |g| format!("{g:.2} s"));
+    Ok(vec![
+        Measurement::at_most(
+            "aircraft (SCOTS's full grid): growth-bound build + solve",
+            total_s,
+            45.0,
+            "s",
+            format!(
+                "once; build {build_s:.1} s, solve {:.1} s; {} cells x {} actions, {}                  transitions, {} cells in the domain, guarantee {guarantee}",
+                total_s - build_s,
+                setup.grid.num_cells(),
+                setup.actions.len(),
+                abs.num_transitions(),
+                solution.domain_size()
+            ),
+        ),
+        Measurement::at_most(
+            "aircraft (SCOTS's full grid): peak memory, build and solve",
+            mb(peak_rss_bytes()),
+            4096.0,
+            "MB",
+            format!(
+                "VmHWM of the process (aim 4 GB, at most 8 GB); the abstraction's arrays                  alone {:.0} MB",
                 mb(abs.memory_bytes() as u64)
             ),
         ),

@@ -147,6 +147,7 @@ pub fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
         figures: output.figures,
         sensitivity: exp.config.sensitivity.as_ref().map(|s| s.within.clone()),
         twin: exp.config.twin.clone(),
+        reference_bound: tempo::output::reference_bound::reference_bound_section(&exp.config),
         tune: output.tune.map(|t| {
             (
                 exp.config

@@ -149,5 +149,8 @@ pub fn system(file: &Path) -> Result<()> {
     for line in with_system(&exp.config.system, Check { exp: &exp }) {
         println!("{line}");
     }
+    if let Some(section) = tempo::output::reference_bound::reference_bound_section(&exp.config) {
+        println!("\n{section}");
+    }
     Ok(())
 }

@@ -11,6 +11,7 @@ pub mod figures;
 mod findings;
 pub mod finished;
 pub mod provenance;
+pub mod reference_bound;
 pub mod report;
 pub mod results;
 pub mod rows;

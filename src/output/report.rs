@@ -30,6 +30,8 @@ pub struct ReportSection {
     pub tune: Option<(String, TuneOutcome)>,
     /// The experiment whose rows these re-run with the system given another way.
     pub twin: Option<String>,
+    /// The derived growth bound beside a hand-written one, rendered.
+    pub reference_bound: Option<String>,
 }
 
 fn paper(r: &RowResult) -> String {
@@ -229,6 +231,9 @@ pub fn write_report(path: &Path, sections: &[ReportSection], quick: bool) -> std
                     let _ = writeln!(out, "Its twin `{twin}` is not in this report.\n");
                 }
             }
+        }
+        if let Some(r) = &s.reference_bound {
+            out += r;
         }
         if let Some((base, outcome)) = &s.tune {
             out += &tune_section(base, outcome, &s.rows);

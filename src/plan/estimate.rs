@@ -15,7 +15,8 @@ use crate::system::ControlSystem;
 /// pair its successor block (`4 N` bytes) and the synthesis its counter (4 bytes); a
 /// sampled one per pair a list offset and a counter (12 bytes), per transition the
 /// successor id and its copy while chunks are merged (8 bytes). Both hold per transition a
-/// predecessor entry, at most the LEB128 length of the largest pair id. Successors per pair
+/// predecessor entry, at most the LEB128 length of the largest pair id (unless the blocks
+/// repeat along invariant dimensions, below). Successors per pair
 /// are bounded by the cells the growth-bound box of each action can span, which bounds a
 /// sampled abstraction's too; a sampled row also holds the growth-bound abstraction of its
 /// audit.
@@ -29,28 +30,53 @@ where
     let grid = plan.grid();
     let actions = plan.actions();
     let eta = grid.cell_size();
-    let per_cell: f64 = GrowthBound::radii(system, &grid, &actions)
+    let radii = GrowthBound::radii(system, &grid, &actions);
+    // The successor box is the radius grown by the reading's error.
+    let z = system.uncertainty().measurement_error;
+    let span = |r: &[f64; N], i: usize| {
+        ((2.0 * (r[i] + z[i]) / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i]))
+    };
+    let per_cell: f64 = radii
+        .iter()
+        .map(|r| (0..N).map(|i| span(r, i)).product::<f64>())
+        .sum();
+    // Where the blocks repeat along invariant dimensions the synthesis keeps per class of
+    // cells an envelope per action (32 bytes) and its place in the lists of the classes it
+    // covers (4 bytes each), instead of a predecessor entry per transition.
+    let invariant = system.invariant_dims();
+    let classes: f64 = (0..N)
+        .filter(|&i| !invariant[i])
+        .map(|i| f64::from(grid.counts()[i]))
+        .product();
+    let class_spans: f64 = radii
         .iter()
         .map(|r| {
             (0..N)
-                .map(|i| ((2.0 * r[i] / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i])))
+                .filter(|&i| !invariant[i])
+                .map(|i| span(r, i))
                 .product::<f64>()
         })
         .sum();
+    let enumerated = classes * (actions.len() as f64 * 32.0 + class_spans * 4.0);
     let cells = grid.num_cells() as f64;
+    // Per cell the synthesis keeps its value, action, flags and the obstacle prefix count,
+    // and the checks after it as much again: about 40 bytes.
+    let per_cell_arrays = cells * 40.0;
     let pairs = cells * actions.len() as f64;
     let transitions = cells * per_cell;
     let predecessor = (pairs.max(2.0).log2() / 7.0).ceil();
     let lists = pairs * 12.0 + transitions * (8.0 + predecessor);
     // A grid too long for two-byte block bounds keeps growth-bound successors in lists.
     let growth_bound = match BlockShape::of(&grid) {
+        Some(_) if invariant.contains(&true) => pairs * (4.0 * N as f64 + 4.0) + enumerated,
         Some(_) => pairs * (4.0 * N as f64 + 4.0) + transitions * predecessor,
         None => lists,
     };
-    let total = match plan.method {
-        RowMethod::GrowthBound => growth_bound,
-        RowMethod::Sampled { .. } => growth_bound + lists,
-    };
+    let total = per_cell_arrays
+        + match plan.method {
+            RowMethod::GrowthBound => growth_bound,
+            RowMethod::Sampled { .. } => growth_bound + lists,
+        };
     total as u64
 }
 

@@ -136,6 +136,15 @@ impl Experiment {
                 key,
                 reason,
             })?;
+        if let Some(reference) = &config.reference_bound {
+            reference
+                .entries(&config.system)
+                .map_err(|(key, reason)| ConfigError::Invalid {
+                    file: file.to_path_buf(),
+                    key,
+                    reason,
+                })?;
+        }
         let name = config.name.clone().unwrap_or_else(|| {
             file.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

@@ -9,6 +9,7 @@ pub mod key_path;
 pub mod load;
 pub mod models;
 pub mod problem;
+pub mod reference_bound;
 mod sampling;
 pub mod schema;
 pub mod search;

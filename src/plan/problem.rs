@@ -12,7 +12,7 @@ use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::Schedule;
 use crate::interval::Interval;
-use crate::spec::{BetweenSamples, ReachAvoid};
+use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 
 /// The settings of an experiment, checked: the file's state box and specification (which
 /// rows may override), the input box, the Monte Carlo, and every row's plan.
@@ -64,9 +64,17 @@ pub struct RowPlan<const N: usize, const M: usize> {
     pub domain: Hyperbox<N>,
     pub cell_size: [f64; N],
     pub spec: ReachAvoid<N>,
+    /// The system's measurement error bound `z` (zero without one): the abstract
+    /// specification tests each cell grown by it.
+    pub measurement_error: [f64; N],
 }
 
 impl<const N: usize, const M: usize> RowPlan<N, M> {
+    /// The abstract specification on `grid` under the system's measurement error.
+    pub fn abstract_spec(&self, grid: &Grid<N>) -> AbstractSpec {
+        AbstractSpec::under(grid, &self.spec, &self.measurement_error)
+    }
+
     pub fn grid(&self) -> Grid<N> {
         Grid::new(self.domain, self.cell_size).expect("checked in Problem::new")
     }
@@ -322,6 +330,10 @@ fn row_plan<const N: usize, const M: usize>(
         domain,
         cell_size,
         spec,
+        measurement_error: match c.system.uncertainty_bounds() {
+            Ok((_, z)) if z.len() == N => std::array::from_fn(|i| z[i]),
+            _ => [0.0; N],
+        },
     })
 }
 

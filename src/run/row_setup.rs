@@ -34,7 +34,7 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
         let grid = plan.grid();
         Self {
             actions: plan.actions(),
-            spec: AbstractSpec::new(&grid, &plan.spec),
+            spec: plan.abstract_spec(&grid),
             safe: (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain)),
             grid,
         }

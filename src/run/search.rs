@@ -29,7 +29,7 @@ use crate::plan::{Experiment, Problem, RowPlan, SystemTask, with_system};
 use crate::cost::CostModel;
 use crate::geometry::Hyperbox;
 use crate::grid::CellId;
-use crate::spec::{AbstractSpec, BetweenSamples};
+use crate::spec::BetweenSamples;
 use crate::synthesis::{SynthesisOptions, worst_case_value_restricted};
 use crate::system::ControlSystem;
 use std::time::Instant;
@@ -74,7 +74,7 @@ where
     check_settings(settings, M).map_err(|(_, e)| e)?;
     let candidates = &settings.candidates;
     let grid = plan.grid();
-    let spec = AbstractSpec::new(&grid, &plan.spec);
+    let spec = plan.abstract_spec(&grid);
     let safe =
         (plan.between_samples == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain));
     let builder = GrowthBound {
