@@ -12,7 +12,7 @@ use tempo::spec::{AbstractSpec, BetweenSamples};
 use tempo::synthesis::enumerated::Enumerated;
 use tempo::synthesis::predecessors::Predecessors;
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
-use tempo::system::{ControlSystem, Ode, Uncertainty, Vehicle};
+use tempo::system::{ControlSystem, Ode, Vehicle};
 
 /// Every cell's enumerated usable pairs equal its inverted list.
 fn same_predecessors(abs: &Abstraction, what: &str) {
@@ -97,12 +97,7 @@ fn check_file(file: &str, betweens: &[BetweenSamples]) {
         SystemConfig::Vehicle { .. } => Rows(&exp, betweens, file).run(&Vehicle),
         SystemConfig::Ode { .. } => {
             let model = exp.config.system.equations().unwrap().unwrap();
-            let (_, z) = exp.config.system.uncertainty_bounds().unwrap();
-            let (w, _) = exp.config.system.uncertainty_bounds().unwrap();
-            let ode = Ode::<3, 2>::new(model).with_uncertainty(Uncertainty {
-                disturbance: [w[0], w[1], w[2]],
-                measurement_error: [z[0], z[1], z[2]],
-            });
+            let ode = Ode::<3, 2>::new(model).with_uncertainty(exp.config.system.uncertainty());
             Rows(&exp, betweens, file).run(&ode)
         }
         _ => panic!("{file}: not a vehicle or a three-state system of equations"),

@@ -13,7 +13,7 @@ use crate::plan::{Experiment, Problem, RowMethod};
 use crate::run::row_setup::RowSetup;
 use crate::simulate::Starts;
 use crate::spec::BetweenSamples;
-use crate::system::{ControlSystem, Ode, Pendulum, Uncertainty, Vehicle};
+use crate::system::{ControlSystem, Ode, Pendulum, Vehicle};
 use rayon::prelude::*;
 use std::path::Path;
 
@@ -121,13 +121,7 @@ pub(super) fn aircraft_target() -> Result<Vec<Measurement>, BenchError> {
             "not a system of equations".into(),
         ))?
         .map_err(|e| BenchError::Build("aircraft", e.to_string()))?;
-    let (w, z) = system
-        .uncertainty_bounds()
-        .map_err(|(k, e)| BenchError::Build("aircraft", format!("{k}: {e}")))?;
-    let ode = Ode::<3, 2>::new(model).with_uncertainty(Uncertainty {
-        disturbance: [w[0], w[1], w[2]],
-        measurement_error: [z[0], z[1], z[2]],
-    });
+    let ode = Ode::<3, 2>::new(model).with_uncertainty(system.uncertainty());
     let plan = &problem.rows[0];
     let setup = RowSetup::new(plan);
     let start = std::time::Instant::now();

@@ -336,10 +336,7 @@ pub fn load_controller<const N: usize, const M: usize>(
     let mut value = vec![f64::INFINITY; grid.num_cells()];
     // Target cells have value 0 and no action: the cells the abstraction called targets,
     // under the file's measurement error.
-    let z = match header.system.uncertainty_bounds() {
-        Ok((_, z)) if z.len() == N => std::array::from_fn(|i| z[i]),
-        _ => [0.0; N],
-    };
+    let z = header.system.uncertainty::<N>().measurement_error;
     let targets = AbstractSpec::under(&grid, &spec, &z);
     for c in grid.cells() {
         if targets.is_target(c) {

@@ -6,7 +6,7 @@
 use super::models::pendulum;
 use super::schema::SystemConfig;
 use crate::equations::Model;
-use crate::system::{ControlSystem, Ode, Uncertainty, Vehicle};
+use crate::system::{ControlSystem, Ode, Vehicle};
 
 /// Work generic over the system and its dimensions, run by [`with_system`].
 pub trait SystemTask {
@@ -27,31 +27,24 @@ pub fn with_system<T: SystemTask>(config: &SystemConfig, task: T) -> T::Output {
         } => task.run::<_, 2, 1>(&pendulum(*g, *l, *jacobian_bound)),
         SystemConfig::Vehicle { .. } => task.run::<_, 3, 2>(&Vehicle),
         SystemConfig::Ode { .. } => {
-            let (model, bounds) = match (config.equations(), config.uncertainty_bounds()) {
-                (Some(Ok(model)), Ok(bounds)) => (model, bounds),
+            let model = match config.equations() {
+                Some(Ok(model)) => model,
                 _ => unreachable!("equations are checked when their file is read"),
             };
-            with_equations(model, bounds, task)
+            with_equations(config, model, task)
         }
     }
 }
 
 /// The pipeline for every pair of dimensions a system of equations may have
 /// ([`super::schema::ODE_STATES`] x [`super::schema::ODE_INPUTS`]).
-fn with_equations<T: SystemTask>(
-    model: Model,
-    (disturbance, measurement_error): (Vec<f64>, Vec<f64>),
-    task: T,
-) -> T::Output {
+fn with_equations<T: SystemTask>(config: &SystemConfig, model: Model, task: T) -> T::Output {
     macro_rules! dims {
         ($($n:literal, $m:literal);*) => {
             match (model.states.len(), model.inputs.len()) {
-                $(($n, $m) => task.run::<_, $n, $m>(&Ode::<$n, $m>::new(model).with_uncertainty(
-                    Uncertainty {
-                        disturbance: std::array::from_fn(|i| disturbance[i]),
-                        measurement_error: std::array::from_fn(|i| measurement_error[i]),
-                    },
-                )),)*
+                $(($n, $m) => task.run::<_, $n, $m>(
+                    &Ode::<$n, $m>::new(model).with_uncertainty(config.uncertainty()),
+                ),)*
                 (n, m) => unreachable!("{n} states and {m} inputs are refused when read"),
             }
         };

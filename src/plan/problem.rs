@@ -330,10 +330,7 @@ fn row_plan<const N: usize, const M: usize>(
         domain,
         cell_size,
         spec,
-        measurement_error: match c.system.uncertainty_bounds() {
-            Ok((_, z)) if z.len() == N => std::array::from_fn(|i| z[i]),
-            _ => [0.0; N],
-        },
+        measurement_error: c.system.uncertainty::<N>().measurement_error,
     })
 }
 

@@ -5,6 +5,7 @@ use crate::abstraction::BoundScope;
 use crate::equations::{Equations, Model, ModelError};
 pub use crate::figures::config::{FigureConfig, FigureKind};
 pub use crate::row_result::PaperValue;
+use crate::system::Uncertainty;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -250,6 +251,18 @@ impl SystemConfig {
             bound("system.disturbance", disturbance)?,
             bound("system.measurement_error", measurement_error)?,
         ))
+    }
+
+    /// The bounds as the typed system carries them (zeros for a built-in system; the file's
+    /// check has refused bounds of the wrong length).
+    pub fn uncertainty<const N: usize>(&self) -> Uncertainty<N> {
+        match self.uncertainty_bounds() {
+            Ok((w, z)) if w.len() == N && z.len() == N => Uncertainty {
+                disturbance: std::array::from_fn(|i| w[i]),
+                measurement_error: std::array::from_fn(|i| z[i]),
+            },
+            _ => Uncertainty::none(),
+        }
     }
 
     /// What the figures call the state plane's axes (dimensions 0 and 1), with units, and
