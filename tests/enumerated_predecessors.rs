@@ -1,41 +1,50 @@
-//! Predecessors enumerated from per-class envelopes (for blocks that repeat along invariant
-//! dimensions) are the inverted lists, pair for pair, on the vehicle and on the aircraft;
-//! the values and controllers they give are the same bit for bit.
+//! Completions counted by slices (for blocks that repeat along invariant dimensions) are
+//! those of the inverted lists, cell by cell, on the vehicle and on the aircraft; the
+//! values and controllers they give are the same bit for bit.
 
+use rand::RngExt;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
 use std::path::Path;
-use tempo::abstraction::{Abstraction, GrowthBound};
-use tempo::grid::CellId;
+use tempo::abstraction::{Abstraction, BlockShape, BlockStore, GrowthBound};
+use tempo::geometry::Hyperbox;
+use tempo::grid::{CellId, CellRange, Grid};
 use tempo::plan::dispatch::SystemTask;
 use tempo::plan::schema::SystemConfig;
 use tempo::plan::{Experiment, Problem, RowMethod};
 use tempo::spec::{AbstractSpec, BetweenSamples};
-use tempo::synthesis::enumerated::Enumerated;
-use tempo::synthesis::predecessors::Predecessors;
+use tempo::synthesis::completions::Completions;
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
 use tempo::system::{ControlSystem, Ode, Vehicle};
 
-/// Every cell's enumerated usable pairs equal its inverted list.
-fn same_predecessors(abs: &Abstraction, what: &str) {
+/// Settling every cell in a shuffled order, the slices complete the same pairs after each
+/// cell as the inverted lists, and every usable pair completes once.
+fn same_completions(abs: &Abstraction, what: &str) {
     let remaining: Vec<u32> = (0..abs.num_pairs())
         .map(|p| abs.successors_of(tempo::abstraction::PairId(p)).len() as u32)
         .collect();
-    let lists = Predecessors::new(abs, &remaining);
-    let enumerated = Enumerated::new(abs, &remaining).expect("the blocks repeat");
-    let mut listed = 0u64;
-    for c in 0..abs.num_cells() as u32 {
+    let usable = remaining.iter().filter(|&&r| r > 0).count();
+    let mut lists = Completions::lists(abs, remaining.clone());
+    let mut sliced = Completions::new(abs, remaining);
+    assert!(
+        matches!(sliced, Completions::Enumerated(_)),
+        "{what}: the blocks repeat"
+    );
+    let mut order: Vec<u32> = (0..abs.num_cells() as u32).collect();
+    order.shuffle(&mut StdRng::seed_from_u64(7));
+    let mut completed = 0;
+    for &c in &order {
         let (mut a, mut b) = (Vec::new(), Vec::new());
-        lists.for_each(CellId(c), |p| a.push(p.0));
-        enumerated.for_each(CellId(c), |p| {
-            if remaining[p.0 as usize] > 0 {
-                b.push(p.0);
-            }
-        });
+        lists.settle(CellId(c), |s, u| a.push((s, u)));
+        sliced.settle(CellId(c), |s, u| b.push((s, u)));
+        a.sort_unstable();
         b.sort_unstable();
-        assert_eq!(a, b, "{what}: cell {c}");
-        listed += a.len() as u64;
+        assert_eq!(a, b, "{what}: after cell {c}");
+        completed += a.len();
     }
-    assert_eq!(listed, abs.num_transitions(), "{what}");
-    assert!(listed > 0, "{what}");
+    assert_eq!(completed, usable, "{what}");
+    assert!(completed > 0, "{what}");
 }
 
 fn check_file(file: &str, betweens: &[BetweenSamples]) {
@@ -62,7 +71,7 @@ fn check_file(file: &str, betweens: &[BetweenSamples]) {
                         .build_within(system, &grid, &actions, safe.as_ref(), &|_| {})
                         .unwrap();
                     let what = format!("{} row {} ({between:?})", self.2, plan.label);
-                    same_predecessors(&abs, &what);
+                    same_completions(&abs, &what);
                     // The sweep over either gives the same values and controllers.
                     let spec = AbstractSpec::under(
                         &grid,
@@ -105,7 +114,7 @@ fn check_file(file: &str, betweens: &[BetweenSamples]) {
 }
 
 #[test]
-fn enumerated_predecessors_are_the_inverted_lists_on_the_vehicle() {
+fn slices_complete_what_the_lists_complete_on_the_vehicle() {
     check_file(
         "experiments/path_planning.toml",
         &[BetweenSamples::Ignore, BetweenSamples::Avoid],
@@ -113,6 +122,95 @@ fn enumerated_predecessors_are_the_inverted_lists_on_the_vehicle() {
 }
 
 #[test]
-fn enumerated_predecessors_are_the_inverted_lists_on_the_aircraft() {
+fn slices_complete_what_the_lists_complete_on_the_aircraft() {
     check_file("experiments/aircraft.toml", &[BetweenSamples::Ignore]);
+}
+
+/// Blocks that repeat along dimensions 0 and 2 of a 7 x 5 x 6 grid, except where a
+/// pair's block is moved by a cell (odd) or clipped at the grid's edge; some pairs are
+/// not usable. Settling the cells in a shuffled order, the slices complete the same
+/// pairs after every cell as the inverted lists.
+#[test]
+fn slices_complete_what_the_lists_complete_with_odd_and_clipped_blocks() {
+    let grid = Grid::new(Hyperbox::new([0.0; 3], [7.0, 5.0, 6.0]).unwrap(), [1.0; 3]).unwrap();
+    let shape = BlockShape::of(&grid).unwrap();
+    let actions = 3usize;
+    let mut rng = StdRng::seed_from_u64(11);
+    // Per (class = index along dimension 1, action), a relative block.
+    let windows: Vec<([i32; 3], [i32; 3])> = (0..5 * actions)
+        .map(|_| {
+            let lo = [
+                rng.random_range(-2..=0),
+                rng.random_range(0..3),
+                rng.random_range(-1..=0),
+            ];
+            let hi = [
+                lo[0] + rng.random_range(0..3),
+                lo[1] + rng.random_range(0..3),
+                lo[2] + rng.random_range(0..2),
+            ];
+            (lo, hi)
+        })
+        .collect();
+    let mut bounds = Vec::new();
+    let mut remaining = Vec::new();
+    let mut moved = 0;
+    for c in 0..grid.num_cells() as u32 {
+        let index = shape.index_of(CellId(c));
+        for a in 0..actions {
+            let (mut lo, hi) = windows[index[1] as usize * actions + a];
+            if rng.random_bool(0.15) {
+                lo[0] -= 1; // an odd block
+                moved += 1;
+            }
+            let mut range = CellRange {
+                lo: [0u32; 3],
+                hi: [0u32; 3],
+            };
+            for d in 0..3 {
+                let shift = if d == 1 { 0 } else { index[d] as i32 };
+                let last = shape.counts()[d] as i32 - 1;
+                range.lo[d] = (lo[d] + shift).clamp(0, last) as u32;
+                range.hi[d] = (hi[d] + shift).clamp(0, last) as u32;
+            }
+            let mut slot = [0u16; 6];
+            if rng.random_bool(0.1) {
+                BlockStore::write_empty(&mut slot);
+                remaining.push(0);
+            } else {
+                BlockStore::write(&mut slot, &range);
+                // Some usable-looking pairs are not usable (an obstacle successor).
+                let usable = !rng.random_bool(0.1);
+                let len: u32 = (0..3).map(|d| range.hi[d] - range.lo[d] + 1).product();
+                remaining.push(if usable { len } else { 0 });
+            }
+            bounds.extend_from_slice(&slot);
+        }
+    }
+    assert!(moved > 0);
+    let abs = Abstraction::from_blocks(
+        grid.num_cells(),
+        actions,
+        vec![0; actions],
+        BlockStore::new(shape, bounds),
+    )
+    .repeating_along(&[true, false, true]);
+    let mut lists = Completions::lists(&abs, remaining.clone());
+    let Completions::Enumerated(mut sliced) = Completions::new(&abs, remaining.clone()) else {
+        panic!("the blocks repeat");
+    };
+    assert!(sliced.odd_pairs() > 0, "odd pairs are exercised");
+    let mut order: Vec<u32> = (0..grid.num_cells() as u32).collect();
+    order.shuffle(&mut rng);
+    let mut completed = 0;
+    for &c in &order {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        lists.settle(CellId(c), |s, u| a.push((s, u)));
+        sliced.settle(CellId(c), |s, u| b.push((s, u)));
+        a.sort_unstable();
+        b.sort_unstable();
+        assert_eq!(a, b, "after cell {c}");
+        completed += a.len();
+    }
+    assert_eq!(completed, remaining.iter().filter(|&&r| r > 0).count());
 }

@@ -41,8 +41,10 @@ where
         .map(|r| (0..N).map(|i| span(r, i)).product::<f64>())
         .sum();
     // Where the blocks repeat along invariant dimensions the synthesis keeps per class of
-    // cells an envelope per action (32 bytes) and its place in the lists of the classes it
-    // covers (4 bytes each), instead of a predecessor entry per transition.
+    // cells a window per action (32 bytes) and its place in the lists of the classes it
+    // covers (12 bytes each), per pair a slice counter besides its own (4 bytes), and
+    // inverted lists for the odd pairs only, whose block is not their class's window:
+    // 1.2% of the pairs on the reference vehicle, none on the aircraft; 2% are counted.
     let invariant = system.invariant_dims();
     let classes: f64 = (0..N)
         .filter(|&i| !invariant[i])
@@ -57,7 +59,7 @@ where
                 .product::<f64>()
         })
         .sum();
-    let enumerated = classes * (actions.len() as f64 * 32.0 + class_spans * 4.0);
+    let enumerated = classes * (actions.len() as f64 * 32.0 + class_spans * 12.0);
     let cells = grid.num_cells() as f64;
     // Per cell the synthesis keeps its value, action, flags and the obstacle prefix count,
     // and the checks after it as much again: about 40 bytes.
@@ -68,7 +70,9 @@ where
     let lists = pairs * 12.0 + transitions * (8.0 + predecessor);
     // A grid too long for two-byte block bounds keeps growth-bound successors in lists.
     let growth_bound = match BlockShape::of(&grid) {
-        Some(_) if invariant.contains(&true) => pairs * (4.0 * N as f64 + 4.0) + enumerated,
+        Some(_) if invariant.contains(&true) => {
+            pairs * (4.0 * N as f64 + 8.0) + enumerated + 0.02 * transitions * predecessor
+        }
         Some(_) => pairs * (4.0 * N as f64 + 4.0) + transitions * predecessor,
         None => lists,
     };

@@ -1,207 +1,410 @@
-//! Predecessors enumerated instead of inverted, for an abstraction whose successor blocks
-//! repeat along some dimensions (a system invariant along them: the aircraft's altitude,
-//! the vehicle's position).
+//! Completions counted by slices, for an abstraction whose successor blocks repeat along
+//! some dimensions (a system invariant along them: the aircraft's altitude, the vehicle's
+//! position). No predecessor is stored per transition.
 //!
 //! Cells that differ only along the repeating dimensions form a *class*. For each (class,
-//! action) an *envelope* is kept: along the other dimensions the union of its usable
-//! cells' block ranges (the same for all of them), along the repeating ones the union of
-//! their ranges relative to the cell. The predecessors of a cell are then found from its
-//! class's list of (class, action) envelopes that cover it: the source cells whose
-//! relative range reaches it. Where every usable cell of a (class, action) has the same
-//! relative range the envelope is exact; elsewhere (rounding moved a block edge by a cell)
-//! each candidate's own block is tested. The pairs visited are exactly those of the
-//! inverted lists (tested), in another order, which the sweep does not depend on; the
-//! memory is per class, not per transition.
+//! action) the most common block among its usable cells, relative to the cell along the
+//! repeating dimensions, is its *window*: a box `B` along the other dimensions (absolute)
+//! times a range `[lo, hi]` along the repeating ones. The cells of such a block come in
+//! *slices* `B x {t}`, one per index `t` along the repeating dimensions, and every source
+//! cell `s` of the class whose block is the window covers the slices `t` in `s + [lo, hi]`.
+//! So the sweep counts twice:
+//! - per slice (class, action, t), the cells of `B x {t}` not settled yet, stored where the
+//!   pair of cell (class, t) and the action is: the slices a settled cell decrements are
+//!   those of nearby classes at its own `t`, a few cache lines;
+//! - per pair, the slices of its window not complete yet, stored class by class and action
+//!   by action, so the pairs a completed slice decrements lie side by side.
+//!
+//! A usable pair whose block is not its class's window (rounding moved an edge by a cell)
+//! is *odd*: its transitions are counted one by one through inverted lists of the odd pairs
+//! alone. A pair completes when its last successor settles in either scheme, which is all
+//! the sweep uses: the values and controllers are those of inverted lists, bit for bit
+//! (tested), and the completions after each settled cell are the same pairs.
 
-use crate::abstraction::{Abstraction, BlockStore, MAX_BLOCK_DIMS, PairId};
+use super::predecessors::Predecessors;
+use crate::abstraction::{Abstraction, ActionId, BlockStore, CellBlock, MAX_BLOCK_DIMS};
 use crate::grid::CellId;
 use rayon::prelude::*;
 
-/// A (class, action)'s envelope: `lo` and `hi` per dimension (absolute along the other
-/// dimensions, relative to the source cell along the repeating ones), and whether every
-/// usable cell's block equals it.
-#[derive(Clone, Copy, Debug)]
-struct Envelope {
+/// The counter of an odd pair carries this bit: its low bits count transitions, and the
+/// slices leave it alone.
+const ODD: u32 = 1 << 31;
+
+/// A (class, action)'s window: `lo` and `hi` per dimension, absolute along the other
+/// dimensions, relative to the source cell along the repeating ones.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Window {
     lo: [i32; MAX_BLOCK_DIMS],
     hi: [i32; MAX_BLOCK_DIMS],
-    exact: bool,
 }
 
-impl Envelope {
-    const NONE: Envelope = Envelope {
+impl Window {
+    const NONE: Window = Window {
         lo: [i32::MAX; MAX_BLOCK_DIMS],
         hi: [i32::MIN; MAX_BLOCK_DIMS],
-        exact: true,
     };
 
     fn is_empty(&self) -> bool {
         self.lo[0] > self.hi[0]
     }
+
+    /// The block of a source cell with multi-index `at`, relative along `repeats`.
+    fn of_block(
+        block: &CellBlock<'_>,
+        at: &[u32; MAX_BLOCK_DIMS],
+        repeats: &[bool; MAX_BLOCK_DIMS],
+        dims: usize,
+    ) -> Window {
+        let mut w = Window::NONE;
+        for d in 0..dims {
+            let shift = if repeats[d] { at[d] as i32 } else { 0 };
+            w.lo[d] = block.lo(d) as i32 - shift;
+            w.hi[d] = block.hi(d) as i32 - shift;
+        }
+        w
+    }
+
+    /// Cells of the window along the dimensions `along` (those set).
+    fn extent(&self, along: &[bool; MAX_BLOCK_DIMS], dims: usize) -> u32 {
+        (0..dims)
+            .filter(|&d| along[d])
+            .map(|d| (self.hi[d] - self.lo[d] + 1) as u32)
+            .product()
+    }
 }
 
-pub struct Enumerated<'a> {
-    store: &'a BlockStore,
+/// The grid's layout into classes and positions along the repeating dimensions.
+struct Layout {
     dims: usize,
     counts: [u32; MAX_BLOCK_DIMS],
     strides: [u32; MAX_BLOCK_DIMS],
     repeats: [bool; MAX_BLOCK_DIMS],
-    /// Class index strides per dimension (0 along the repeating ones).
+    /// The other dimensions: `!repeats`.
+    others: [bool; MAX_BLOCK_DIMS],
+    /// Class index strides along the other dimensions (0 along the repeating ones).
     class_strides: [u32; MAX_BLOCK_DIMS],
-    actions: u32,
-    /// The cell id of each class with index 0 along the repeating dimensions.
+    /// Position strides within a class along the repeating dimensions (0 along the others).
+    position_strides: [u32; MAX_BLOCK_DIMS],
+    /// The first repeating dimension, and the dimensions a row along it holds fixed (the
+    /// others and itself).
+    first_repeat: usize,
+    row_fixed: [bool; MAX_BLOCK_DIMS],
+    classes: u32,
+    /// Cells per class: the product of the counts along the repeating dimensions.
+    per_class: u32,
+    /// The cell id of each class's cell at position 0.
     class_base: Vec<u32>,
-    envelopes: Vec<Envelope>,
-    /// Per target class, the (class, action) ids whose envelope covers it.
-    offsets: Vec<u32>,
-    ids: Vec<u32>,
 }
 
-impl<'a> Enumerated<'a> {
-    /// The envelopes of `abs`'s usable pairs (`remaining[p] > 0`), or `None` when its
-    /// blocks are not known to repeat.
-    pub fn new(abs: &'a Abstraction, remaining: &[u32]) -> Option<Self> {
-        let (store, along) = abs.repeating_blocks()?;
+impl Layout {
+    fn new(store: &BlockStore, along: &[bool]) -> Self {
         let shape = store.shape();
         let dims = shape.dims();
         let mut counts = [1u32; MAX_BLOCK_DIMS];
         let mut strides = [0u32; MAX_BLOCK_DIMS];
         let mut repeats = [false; MAX_BLOCK_DIMS];
+        let mut others = [false; MAX_BLOCK_DIMS];
         let mut class_strides = [0u32; MAX_BLOCK_DIMS];
-        let mut classes = 1u32;
+        let mut position_strides = [0u32; MAX_BLOCK_DIMS];
+        let (mut classes, mut per_class) = (1u32, 1u32);
         for d in 0..dims {
             counts[d] = shape.counts()[d];
             strides[d] = shape.strides()[d];
             repeats[d] = along.get(d).copied().unwrap_or(false);
-            if !repeats[d] {
+            others[d] = !repeats[d];
+            if repeats[d] {
+                position_strides[d] = per_class;
+                per_class *= counts[d];
+            } else {
                 class_strides[d] = classes;
                 classes *= counts[d];
             }
         }
-        let actions = abs.num_actions() as u32;
-        let class_index = |class: u32, d: usize| (class / class_strides[d]) % counts[d];
-        let class_base: Vec<u32> = (0..classes)
+        let class_base = (0..classes)
             .map(|c| {
                 (0..dims)
-                    .filter(|&d| !repeats[d])
-                    .map(|d| class_index(c, d) * strides[d])
+                    .filter(|&d| others[d])
+                    .map(|d| (c / class_strides[d]) % counts[d] * strides[d])
                     .sum()
             })
             .collect();
-        // The cells of a class: its base plus every combination along the repeating dims.
-        let repeating: Vec<usize> = (0..dims).filter(|&d| repeats[d]).collect();
-        let per_class: u32 = repeating.iter().map(|&d| counts[d]).product();
-        let envelopes: Vec<Envelope> = (0..classes)
-            .into_par_iter()
-            .flat_map_iter(|class| {
-                let mut env = vec![Envelope::NONE; actions as usize];
-                let mut first = vec![true; actions as usize];
-                for k in 0..per_class {
-                    let mut rest = k;
-                    let mut cell = class_base[class as usize];
-                    let mut offset = [0i32; MAX_BLOCK_DIMS];
-                    for &d in &repeating {
-                        let i = rest % counts[d];
-                        rest /= counts[d];
-                        cell += i * strides[d];
-                        offset[d] = i as i32;
-                    }
-                    for a in 0..actions {
-                        let p = u64::from(cell) * u64::from(actions) + u64::from(a);
-                        if remaining[p as usize] == 0 {
-                            continue;
-                        }
-                        let block = store.block(p as usize);
-                        let e = &mut env[a as usize];
-                        let mut same = true;
-                        for (d, &shift) in offset.iter().enumerate().take(dims) {
-                            let lo = block.lo(d) as i32 - shift;
-                            let hi = block.hi(d) as i32 - shift;
-                            same &= first[a as usize] || (lo == e.lo[d] && hi == e.hi[d]);
-                            e.lo[d] = e.lo[d].min(lo);
-                            e.hi[d] = e.hi[d].max(hi);
-                        }
-                        e.exact &= same;
-                        first[a as usize] = false;
-                    }
-                }
-                env
-            })
-            .collect();
-        // Inverted per target class: count, then fill, in id order.
-        let cover = |e: &Envelope, mut f: Box<dyn FnMut(u32) + '_>| {
-            if e.is_empty() {
-                return;
-            }
-            let mut ranges = [(0u32, 0u32); MAX_BLOCK_DIMS];
-            for d in 0..dims {
-                if !repeats[d] {
-                    ranges[d] = (
-                        e.lo[d].max(0) as u32,
-                        e.hi[d].min(counts[d] as i32 - 1) as u32,
-                    );
-                }
-            }
-            odometer(dims, &repeats, &ranges, |index| {
-                f((0..dims)
-                    .filter(|&d| !repeats[d])
-                    .map(|d| index[d] * class_strides[d])
-                    .sum())
-            });
-        };
-        let mut offsets = vec![0u32; classes as usize + 1];
-        for e in &envelopes {
-            cover(e, Box::new(|tc| offsets[tc as usize + 1] += 1));
-        }
-        for c in 0..classes as usize {
-            offsets[c + 1] += offsets[c];
-        }
-        let mut ids = vec![0u32; offsets[classes as usize] as usize];
-        let mut at = offsets.clone();
-        for (id, e) in envelopes.iter().enumerate() {
-            cover(
-                e,
-                Box::new(|tc| {
-                    ids[at[tc as usize] as usize] = id as u32;
-                    at[tc as usize] += 1;
-                }),
-            );
-        }
-        Some(Self {
-            store,
+        let first_repeat = (0..dims).find(|&d| repeats[d]).unwrap_or(0);
+        let mut row_fixed = others;
+        row_fixed[first_repeat] = true;
+        Self {
             dims,
             counts,
             strides,
             repeats,
+            others,
+            first_repeat,
+            row_fixed,
             class_strides,
-            actions,
+            position_strides,
+            classes,
+            per_class,
             class_base,
-            envelopes,
+        }
+    }
+
+    /// A cell's multi-index.
+    fn index_of(&self, cell: CellId) -> [u32; MAX_BLOCK_DIMS] {
+        let mut index = [0u32; MAX_BLOCK_DIMS];
+        for (d, i) in index.iter_mut().enumerate().take(self.dims) {
+            *i = cell.0 / self.strides[d] % self.counts[d];
+        }
+        index
+    }
+
+    /// The class of a cell's multi-index.
+    fn class_of(&self, index: &[u32; MAX_BLOCK_DIMS]) -> u32 {
+        index.iter().zip(&self.class_strides).map(|(i, s)| i * s).sum()
+    }
+
+    /// The cell offset from its class base of a position within the class.
+    fn offset_of(&self, position: u32) -> u32 {
+        (0..self.dims)
+            .filter(|&d| self.repeats[d])
+            .map(|d| position / self.position_strides[d] % self.counts[d] * self.strides[d])
+            .sum()
+    }
+
+    /// The cell offset from its class base of a multi-index along the repeating dimensions.
+    fn offset_of_index(&self, index: &[u32; MAX_BLOCK_DIMS]) -> u32 {
+        (0..self.dims)
+            .filter(|&d| self.repeats[d])
+            .map(|d| index[d] * self.strides[d])
+            .sum()
+    }
+}
+
+pub struct Enumerated {
+    layout: Layout,
+    actions: u32,
+    /// Per (class, action), its window (empty when no cell of the class uses the action).
+    windows: Vec<Window>,
+    /// Per target class, the (class, action) windows that cover it along the other
+    /// dimensions, in (class, action) order.
+    offsets: Vec<u32>,
+    covers: Vec<Cover>,
+    /// Per slice, its cells not settled yet, at the pair id of (class base + t, action).
+    slice_left: Vec<u32>,
+    /// Per pair: the window's slices not complete yet, or for an odd pair [`ODD`] plus its
+    /// successors not settled yet; 0 for a pair that is not usable.
+    left: Vec<u32>,
+    /// The inverted lists of the odd pairs, when there are any.
+    odd: Option<Predecessors>,
+    odd_pairs: u64,
+}
+
+/// A (class, action) window in a target class's list, with what the sweep needs of it at
+/// hand (a division per entry would cost more than its counting).
+#[derive(Clone, Copy, Debug)]
+struct Cover {
+    /// The cell id of the class's cell at position 0.
+    base: u32,
+    action: u32,
+    /// The index of its window.
+    window: u32,
+}
+
+/// Positions of a class whose blocks choose its windows: any choice is correct (the other
+/// blocks are odd), and the most common block among a few hundred spread over the class is
+/// the most common of all unless the variants are nearly even.
+const WINDOW_SAMPLES: u32 = 256;
+
+impl Enumerated {
+    /// The counters for `abs`'s usable pairs, from `remaining` (per pair its successor
+    /// count, 0 for a pair that is not usable), or `remaining` back when its blocks are not
+    /// known to repeat.
+    pub fn new(abs: &Abstraction, mut remaining: Vec<u32>) -> Result<Self, Vec<u32>> {
+        let Some((store, along)) = abs.repeating_blocks() else {
+            return Err(remaining);
+        };
+        let layout = Layout::new(store, along);
+        let actions = abs.num_actions() as u32;
+        let own_window = |cell: u32, index: &[u32; MAX_BLOCK_DIMS], a: u32| {
+            let p = u64::from(cell) * u64::from(actions) + u64::from(a);
+            Window::of_block(
+                &store.block(p as usize),
+                index,
+                &layout.repeats,
+                layout.dims,
+            )
+        };
+        // Per class and action, the most common block among the sampled positions (the
+        // first of equal counts, in position order: the choice does not depend on the
+        // threads).
+        let step = layout.per_class.div_ceil(WINDOW_SAMPLES).max(1);
+        let remaining_ref = &remaining;
+        let windows: Vec<Window> = (0..layout.classes)
+            .into_par_iter()
+            .flat_map_iter(|class| {
+                let mut seen: Vec<Vec<(Window, u32)>> = vec![Vec::new(); actions as usize];
+                for position in (0..layout.per_class).step_by(step as usize) {
+                    let cell = layout.class_base[class as usize] + layout.offset_of(position);
+                    let index = layout.index_of(CellId(cell));
+                    for a in 0..actions {
+                        let p = u64::from(cell) * u64::from(actions) + u64::from(a);
+                        if remaining_ref[p as usize] == 0 {
+                            continue;
+                        }
+                        let w = own_window(cell, &index, a);
+                        let variants = &mut seen[a as usize];
+                        match variants.iter_mut().find(|(v, _)| *v == w) {
+                            Some((_, n)) => *n += 1,
+                            None => variants.push((w, 1)),
+                        }
+                    }
+                }
+                seen.into_iter().map(|variants| {
+                    let mut best = (Window::NONE, 0);
+                    for (w, n) in variants {
+                        if n > best.1 {
+                            best = (w, n);
+                        }
+                    }
+                    best.0
+                })
+            })
+            .collect();
+        // The successor counts become slice counts where the block is the window; the
+        // other usable pairs are odd.
+        let odd_ids: Vec<Vec<u64>> = remaining
+            .par_chunks_mut(actions as usize)
+            .enumerate()
+            .map(|(cell, counters)| {
+                let cell = cell as u32;
+                let index = layout.index_of(CellId(cell));
+                let class = layout.class_of(&index);
+                let mut odd = Vec::new();
+                for (a, count) in (0..actions).zip(counters.iter_mut()) {
+                    if *count == 0 {
+                        continue;
+                    }
+                    let window = &windows[(class * actions + a) as usize];
+                    if own_window(cell, &index, a) == *window {
+                        *count = window.extent(&layout.repeats, layout.dims);
+                    } else {
+                        odd.push(u64::from(cell) * u64::from(actions) + u64::from(a));
+                        *count |= ODD;
+                    }
+                }
+                odd
+            })
+            .collect();
+        let left = remaining;
+        let odd_pairs: u64 = odd_ids.iter().map(|v| v.len() as u64).sum();
+        let odd = (odd_pairs > 0).then(|| {
+            let mut is_odd = vec![0u64; (abs.num_pairs() as usize).div_ceil(64)];
+            for &p in odd_ids.iter().flatten() {
+                is_odd[(p / 64) as usize] |= 1 << (p % 64);
+            }
+            Predecessors::new(abs, |p| is_odd[(p / 64) as usize] & (1 << (p % 64)) != 0)
+        });
+        drop(odd_ids);
+        // Per target class, the ids whose window covers it: count, then fill, in id order.
+        let cover = |w: &Window, f: &mut dyn FnMut(u32)| {
+            if w.is_empty() {
+                return;
+            }
+            let ranges: [(u32, u32); MAX_BLOCK_DIMS] = std::array::from_fn(|d| {
+                if layout.others[d] && d < layout.dims {
+                    (w.lo[d] as u32, w.hi[d] as u32)
+                } else {
+                    (0, 0)
+                }
+            });
+            odometer(layout.dims, &layout.repeats, &ranges, |index| {
+                f(layout.class_of(index))
+            });
+        };
+        let mut offsets = vec![0u32; layout.classes as usize + 1];
+        for w in &windows {
+            cover(w, &mut |tc| offsets[tc as usize + 1] += 1);
+        }
+        for c in 0..layout.classes as usize {
+            offsets[c + 1] += offsets[c];
+        }
+        let none = Cover {
+            base: 0,
+            action: 0,
+            window: 0,
+        };
+        let mut covers = vec![none; offsets[layout.classes as usize] as usize];
+        let mut at = offsets.clone();
+        for (id, w) in windows.iter().enumerate() {
+            let id = id as u32;
+            let entry = Cover {
+                base: layout.class_base[(id / actions) as usize],
+                action: id % actions,
+                window: id,
+            };
+            cover(w, &mut |tc| {
+                covers[at[tc as usize] as usize] = entry;
+                at[tc as usize] += 1;
+            });
+        }
+        // Every slice of a window starts with the cells of `B`.
+        let slice_cells: Vec<u32> = windows
+            .iter()
+            .map(|w| {
+                if w.is_empty() {
+                    0
+                } else {
+                    w.extent(&layout.others, layout.dims)
+                }
+            })
+            .collect();
+        let mut slice_left = vec![0u32; abs.num_pairs() as usize];
+        slice_left
+            .par_chunks_mut(actions as usize)
+            .enumerate()
+            .for_each(|(cell, counters)| {
+                let index = layout.index_of(CellId(cell as u32));
+                let class = layout.class_of(&index) as usize;
+                let a = actions as usize;
+                counters.copy_from_slice(&slice_cells[class * a..(class + 1) * a]);
+            });
+        Ok(Self {
+            layout,
+            actions,
+            windows,
             offsets,
-            ids,
+            covers,
+            slice_left,
+            left,
+            odd,
+            odd_pairs,
         })
     }
 
-    /// Calls `f` for every usable pair with `cell` among its successors, and for pairs that
-    /// are not usable whose envelope reaches it (the sweep skips those: they have no
-    /// remaining successors).
-    pub fn for_each(&self, cell: CellId, mut f: impl FnMut(PairId)) {
-        let index = self.store.shape().index_of(cell);
-        let class: u32 = (0..self.dims)
-            .filter(|&d| !self.repeats[d])
-            .map(|d| index[d] * self.class_strides[d])
-            .sum();
-        let ids = &self.ids
+    /// Counts `cell` as settled and calls `f(cell, action)` for every usable pair whose
+    /// last unsettled successor it was.
+    pub fn settle(&mut self, cell: CellId, mut f: impl FnMut(CellId, ActionId)) {
+        let layout = &self.layout;
+        let actions = u64::from(self.actions);
+        let index = layout.index_of(cell);
+        let class = layout.class_of(&index);
+        let offset = cell.0 - layout.class_base[class as usize];
+        let covers = &self.covers
             [self.offsets[class as usize] as usize..self.offsets[class as usize + 1] as usize];
-        for &id in ids {
-            let (source, action) = (id / self.actions, id % self.actions);
-            let e = &self.envelopes[id as usize];
-            // Source indices along the repeating dimensions: target minus the relative range.
+        for cover in covers {
+            let (base, action) = (cover.base, u64::from(cover.action));
+            let slice = (u64::from(base + offset) * actions + action) as usize;
+            self.slice_left[slice] -= 1;
+            if self.slice_left[slice] > 0 {
+                continue;
+            }
+            // The slice at this cell's position is complete: the sources whose window
+            // covers it are the position minus the window's range.
+            let w = &self.windows[cover.window as usize];
             let mut ranges = [(0u32, 0u32); MAX_BLOCK_DIMS];
             let mut empty = false;
-            for d in 0..self.dims {
-                if self.repeats[d] {
-                    let lo = (index[d] as i32 - e.hi[d]).max(0);
-                    let hi = (index[d] as i32 - e.lo[d]).min(self.counts[d] as i32 - 1);
+            for d in 0..layout.dims {
+                if layout.repeats[d] {
+                    let lo = (index[d] as i32 - w.hi[d]).max(0);
+                    let hi = (index[d] as i32 - w.lo[d]).min(layout.counts[d] as i32 - 1);
                     empty |= lo > hi;
                     ranges[d] = (lo.max(0) as u32, hi.max(0) as u32);
                 }
@@ -209,26 +412,54 @@ impl<'a> Enumerated<'a> {
             if empty {
                 continue;
             }
-            let base = self.class_base[source as usize];
-            let inverse: [bool; MAX_BLOCK_DIMS] = std::array::from_fn(|d| !self.repeats[d]);
-            odometer(self.dims, &inverse, &ranges, |s| {
-                let cell_id: u32 = base
-                    + (0..self.dims)
-                        .filter(|&d| self.repeats[d])
-                        .map(|d| s[d] * self.strides[d])
-                        .sum::<u32>();
-                let p = u64::from(cell_id) * u64::from(self.actions) + u64::from(action);
-                if e.exact || self.store.block(p as usize).contains_index(&index) {
-                    f(PairId(p));
+            // Rows along the first repeating dimension, one step of its stride apart.
+            let d0 = layout.first_repeat;
+            let (lo0, hi0) = ranges[d0];
+            let stride0 = layout.strides[d0];
+            let left = &mut self.left;
+            odometer(layout.dims, &layout.row_fixed, &ranges, |s| {
+                let mut source = base + layout.offset_of_index(s) + lo0 * stride0;
+                for _ in lo0..=hi0 {
+                    let count = &mut left[(u64::from(source) * actions + action) as usize];
+                    if *count != 0 && *count & ODD == 0 {
+                        // Usable, and counted by its slices.
+                        *count -= 1;
+                        if *count == 0 {
+                            f(CellId(source), ActionId(cover.action));
+                        }
+                    }
+                    source += stride0;
+                }
+            });
+        }
+        if let Some(odd) = &self.odd {
+            odd.for_each(cell, |p| {
+                let count = &mut self.left[p.0 as usize];
+                *count -= 1;
+                if *count == ODD {
+                    f(
+                        CellId((p.0 / actions) as u32),
+                        ActionId((p.0 % actions) as u32),
+                    );
                 }
             });
         }
     }
 
-    /// Bytes the envelopes and the per-class lists take.
+    /// Usable pairs whose block is not their class's window, counted by their transitions.
+    pub fn odd_pairs(&self) -> u64 {
+        self.odd_pairs
+    }
+
+    /// Bytes the windows, per-class lists and counters take.
     pub fn memory_bytes(&self) -> usize {
-        self.envelopes.len() * std::mem::size_of::<Envelope>()
-            + (self.ids.len() + self.offsets.len() + self.class_base.len()) * 4
+        self.windows.len() * std::mem::size_of::<Window>()
+            + self.covers.len() * std::mem::size_of::<Cover>()
+            + (self.offsets.len()
+                + self.layout.class_base.len()
+                + self.slice_left.len()
+                + self.left.len())
+                * 4
     }
 }
 

@@ -5,14 +5,14 @@
 //! Usable pairs: an action is usable in a cell that is neither a target nor an obstacle when
 //! it is available there and none of its successors is an obstacle cell.
 
+pub mod completions;
 pub mod enumerated;
 pub mod predecessors;
 
-use crate::abstraction::{Abstraction, ActionId, PairId, Progress};
+use crate::abstraction::{Abstraction, ActionId, Progress};
 use crate::grid::CellId;
 use crate::spec::AbstractSpec;
-use enumerated::Enumerated;
-use predecessors::Predecessors;
+use completions::Completions;
 use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -204,37 +204,15 @@ fn sweep(
                 }
             }
         });
-    let preds = match Enumerated::new(abs, &remaining) {
-        Some(e) => Preds::Enumerated(e),
-        None => Preds::Lists(Predecessors::new(abs, &remaining)),
-    };
-    sweep_with(abs, spec, cost, preds, remaining, options, progress)
-}
-
-/// Where the sweep finds the pairs a settled cell completes: the inverted lists, or (for
-/// blocks that repeat along invariant dimensions) enumerated from per-class envelopes.
-pub enum Preds<'a> {
-    Lists(Predecessors),
-    Enumerated(Enumerated<'a>),
-}
-
-impl Preds<'_> {
-    /// Calls `f` for every usable pair with `cell` among its successors (enumeration may
-    /// add pairs that are not usable, which have no remaining successors).
-    pub fn for_each(&self, cell: CellId, f: impl FnMut(PairId)) {
-        match self {
-            Preds::Lists(l) => l.for_each(cell, f),
-            Preds::Enumerated(e) => e.for_each(cell, f),
-        }
-    }
+    let completions = Completions::new(abs, remaining);
+    sweep_with(abs, spec, cost, completions, options, progress)
 }
 
 fn sweep_with(
     abs: &Abstraction,
     spec: &AbstractSpec,
     cost: impl Fn(CellId, ActionId) -> f64,
-    preds: Preds<'_>,
-    mut remaining: Vec<u32>,
+    mut completions: Completions,
     options: SynthesisOptions,
     progress: Progress<'_>,
 ) -> Solution {
@@ -274,17 +252,7 @@ fn sweep_with(
                 break;
             }
         }
-        preds.for_each(cell, |pair| {
-            // The counter first: most visits stop there, before the division of `split`.
-            let p = pair.0 as usize;
-            if remaining[p] == 0 {
-                return; // not usable (enumeration offers those too)
-            }
-            remaining[p] -= 1;
-            if remaining[p] > 0 {
-                return;
-            }
-            let (from, action) = abs.split(pair);
+        completions.settle(cell, |from, action| {
             if settled[from.index()] {
                 return;
             }

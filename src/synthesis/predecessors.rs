@@ -30,9 +30,10 @@ pub struct Predecessors {
 }
 
 impl Predecessors {
-    /// The predecessors through the usable pairs, those with `remaining[p] > 0`. The lists do not depend on the
-    /// chunking or the number of threads: each is the sorted set of its pairs.
-    pub fn new(abs: &Abstraction, remaining: &[u32]) -> Self {
+    /// The predecessors through the pairs `listed(p)` (the usable ones, say). The lists do
+    /// not depend on the chunking or the number of threads: each is the sorted set of its
+    /// pairs.
+    pub fn new(abs: &Abstraction, listed: impl Fn(u64) -> bool + Sync) -> Self {
         let cells = abs.num_cells() as u32;
         let slab = abs.slab_cells().max(1);
         let slabs = cells.div_ceil(slab);
@@ -48,7 +49,7 @@ impl Predecessors {
                 let (mut lo, mut hi) = (u32::MAX, 0u32);
                 let (from, to) = slab_pairs(g, slab, cells, actions);
                 for p in from..to {
-                    if remaining[p as usize] > 0
+                    if listed(p)
                         && let Some((first, last)) = abs.successors_of(PairId(p)).first_last()
                     {
                         lo = lo.min(first);
@@ -71,7 +72,7 @@ impl Predecessors {
                     .collect();
                 let visit = Visit {
                     abs,
-                    remaining,
+                    listed: &listed,
                     sources: &sources,
                     slab,
                     cells,
@@ -127,9 +128,9 @@ impl Predecessors {
 
 /// What one chunk visits: the usable pairs of its source slabs, each transition into its
 /// target range.
-struct Visit<'a> {
+struct Visit<'a, L> {
     abs: &'a Abstraction,
-    remaining: &'a [u32],
+    listed: &'a L,
     sources: &'a [u32],
     slab: u32,
     cells: u32,
@@ -137,7 +138,7 @@ struct Visit<'a> {
     range: (u32, u32),
 }
 
-impl Visit<'_> {
+impl<L: Fn(u64) -> bool> Visit<'_, L> {
     /// Calls `f(cell - range.0, pair)` for every transition into the range, in increasing
     /// pair order.
     fn run(&self, mut f: impl FnMut(usize, u64)) {
@@ -145,7 +146,7 @@ impl Visit<'_> {
         for &g in self.sources {
             let (from, to) = slab_pairs(g, self.slab, self.cells, self.actions);
             for p in from..to {
-                if self.remaining[p as usize] > 0 {
+                if (self.listed)(p) {
                     self.abs.successors_of(PairId(p)).for_each_run_in(
                         self.range,
                         self.slab,
@@ -229,7 +230,7 @@ mod tests {
         let remaining: Vec<u32> = (0..12)
             .map(|p| if usable[p] { lists[p].len() as u32 } else { 0 })
             .collect();
-        let preds = Predecessors::new(&abs, &remaining);
+        let preds = Predecessors::new(&abs, |p| remaining[p as usize] > 0);
         for c in 0..6u32 {
             let mut got = Vec::new();
             preds.for_each(CellId(c), |p| got.push(p.0));
