@@ -128,10 +128,22 @@ fn slices_complete_what_the_lists_complete_on_the_aircraft() {
 
 /// Blocks that repeat along dimensions 0 and 2 of a 7 x 5 x 6 grid, except where a
 /// pair's block is moved by a cell (odd) or clipped at the grid's edge; some pairs are
-/// not usable. Settling the cells in a shuffled order, the slices complete the same
-/// pairs after every cell as the inverted lists.
+/// not usable. Read as repeating along `repeats` (along dimension 1 most blocks are then
+/// odd), and the cells settled in a shuffled order, the slices complete the same pairs
+/// after every cell as the inverted lists.
 #[test]
 fn slices_complete_what_the_lists_complete_with_odd_and_clipped_blocks() {
+    // Two repeating dimensions, one, and three (the general odometer).
+    for repeats in [
+        [true, false, true],
+        [false, false, true],
+        [true, true, true],
+    ] {
+        odd_and_clipped_blocks(repeats);
+    }
+}
+
+fn odd_and_clipped_blocks(repeats: [bool; 3]) {
     let grid = Grid::new(Hyperbox::new([0.0; 3], [7.0, 5.0, 6.0]).unwrap(), [1.0; 3]).unwrap();
     let shape = BlockShape::of(&grid).unwrap();
     let actions = 3usize;
@@ -168,6 +180,7 @@ fn slices_complete_what_the_lists_complete_with_odd_and_clipped_blocks() {
                 hi: [0u32; 3],
             };
             for d in 0..3 {
+                // Relative along 0 and 2; along 1 as per the class (absolute).
                 let shift = if d == 1 { 0 } else { index[d] as i32 };
                 let last = shape.counts()[d] as i32 - 1;
                 range.lo[d] = (lo[d] + shift).clamp(0, last) as u32;
@@ -194,12 +207,15 @@ fn slices_complete_what_the_lists_complete_with_odd_and_clipped_blocks() {
         vec![0; actions],
         BlockStore::new(shape, bounds),
     )
-    .repeating_along(&[true, false, true]);
+    .repeating_along(&repeats);
     let mut lists = Completions::lists(&abs, remaining.clone());
     let Completions::Enumerated(mut sliced) = Completions::new(&abs, remaining.clone()) else {
         panic!("the blocks repeat");
     };
-    assert!(sliced.odd_pairs() > 0, "odd pairs are exercised");
+    assert!(
+        sliced.odd_pairs() > 0,
+        "{repeats:?}: odd pairs are exercised"
+    );
     let mut order: Vec<u32> = (0..grid.num_cells() as u32).collect();
     order.shuffle(&mut rng);
     let mut completed = 0;
@@ -209,7 +225,7 @@ fn slices_complete_what_the_lists_complete_with_odd_and_clipped_blocks() {
         sliced.settle(CellId(c), |s, u| b.push((s, u)));
         a.sort_unstable();
         b.sort_unstable();
-        assert_eq!(a, b, "after cell {c}");
+        assert_eq!(a, b, "{repeats:?}: after cell {c}");
         completed += a.len();
     }
     assert_eq!(completed, remaining.iter().filter(|&&r| r > 0).count());

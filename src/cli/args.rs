@@ -115,13 +115,13 @@ pub enum Command {
         out: PathBuf,
     },
     /// Measure the performance targets, each in a process of its own, and write
-    /// results/bench.md with the scaling figure.
+    /// results/bench.md, bench.json (the same measurements) and the scaling figure.
     Bench {
-        /// Also write the measurements as JSON: a list of
-        /// {"target", "measured", "limit", "unit", "met"}.
+        /// Also write this run's measurements as JSON here (with --targets, say: bench.json
+        /// is written only when every target runs).
         #[arg(long)]
         json: Option<PathBuf>,
-        /// Folder for bench.md and scaling.svg (written when every target runs).
+        /// Folder for bench.md, bench.json and scaling.svg (written when every target runs).
         #[arg(long, default_value = "results")]
         out: PathBuf,
         /// Run only these targets (comma-separated).

@@ -89,6 +89,9 @@ struct Layout {
     /// others and itself).
     first_repeat: usize,
     row_fixed: [bool; MAX_BLOCK_DIMS],
+    /// How many dimensions repeat, and the second of them when exactly two do.
+    repeating: usize,
+    second_repeat: Option<usize>,
     classes: u32,
     /// Cells per class: the product of the counts along the repeating dimensions.
     per_class: u32,
@@ -131,6 +134,10 @@ impl Layout {
         let first_repeat = (0..dims).find(|&d| repeats[d]).unwrap_or(0);
         let mut row_fixed = others;
         row_fixed[first_repeat] = true;
+        let repeating = repeats.iter().filter(|&&r| r).count();
+        let second_repeat = (repeating == 2)
+            .then(|| (first_repeat + 1..dims).find(|&d| repeats[d]))
+            .flatten();
         Self {
             dims,
             counts,
@@ -139,6 +146,8 @@ impl Layout {
             others,
             first_repeat,
             row_fixed,
+            repeating,
+            second_repeat,
             class_strides,
             position_strides,
             classes,
@@ -158,7 +167,11 @@ impl Layout {
 
     /// The class of a cell's multi-index.
     fn class_of(&self, index: &[u32; MAX_BLOCK_DIMS]) -> u32 {
-        index.iter().zip(&self.class_strides).map(|(i, s)| i * s).sum()
+        index
+            .iter()
+            .zip(&self.class_strides)
+            .map(|(i, s)| i * s)
+            .sum()
     }
 
     /// The cell offset from its class base of a position within the class.
@@ -397,40 +410,59 @@ impl Enumerated {
                 continue;
             }
             // The slice at this cell's position is complete: the sources whose window
-            // covers it are the position minus the window's range.
+            // covers it are the position minus the window's range, in rows along the first
+            // repeating dimension (written out for one or two repeating dimensions).
             let w = &self.windows[cover.window as usize];
-            let mut ranges = [(0u32, 0u32); MAX_BLOCK_DIMS];
-            let mut empty = false;
-            for d in 0..layout.dims {
-                if layout.repeats[d] {
-                    let lo = (index[d] as i32 - w.hi[d]).max(0);
-                    let hi = (index[d] as i32 - w.lo[d]).min(layout.counts[d] as i32 - 1);
-                    empty |= lo > hi;
-                    ranges[d] = (lo.max(0) as u32, hi.max(0) as u32);
-                }
-            }
-            if empty {
+            let range = |d: usize| {
+                let lo = (index[d] as i32 - w.hi[d]).max(0);
+                let hi = (index[d] as i32 - w.lo[d]).min(layout.counts[d] as i32 - 1);
+                (lo, hi)
+            };
+            let d0 = layout.first_repeat;
+            let (lo0, hi0) = range(d0);
+            if lo0 > hi0 {
                 continue;
             }
-            // Rows along the first repeating dimension, one step of its stride apart.
-            let d0 = layout.first_repeat;
-            let (lo0, hi0) = ranges[d0];
+            let (lo0, len0) = (lo0 as u32, (hi0 - lo0 + 1) as u32);
             let stride0 = layout.strides[d0];
+            let row = Row {
+                len: len0,
+                stride: stride0,
+                actions,
+                action: cover.action,
+            };
             let left = &mut self.left;
-            odometer(layout.dims, &layout.row_fixed, &ranges, |s| {
-                let mut source = base + layout.offset_of_index(s) + lo0 * stride0;
-                for _ in lo0..=hi0 {
-                    let count = &mut left[(u64::from(source) * actions + action) as usize];
-                    if *count != 0 && *count & ODD == 0 {
-                        // Usable, and counted by its slices.
-                        *count -= 1;
-                        if *count == 0 {
-                            f(CellId(source), ActionId(cover.action));
-                        }
-                    }
-                    source += stride0;
+            match layout.second_repeat {
+                None if layout.repeating == 1 => {
+                    row.count(left, base + lo0 * stride0, &mut f);
                 }
-            });
+                Some(d1) => {
+                    let (lo1, hi1) = range(d1);
+                    for j in lo1..=hi1 {
+                        let start = base + j as u32 * layout.strides[d1] + lo0 * stride0;
+                        row.count(left, start, &mut f);
+                    }
+                }
+                None => {
+                    // An empty range along any repeating dimension shows as (1, 0).
+                    let ranges: [(u32, u32); MAX_BLOCK_DIMS] =
+                        std::array::from_fn(|d| match layout.repeats[d].then(|| range(d)) {
+                            Some((lo, hi)) if lo > hi => (1, 0),
+                            Some((lo, hi)) => (lo as u32, hi as u32),
+                            None => (0, 0),
+                        });
+                    if ranges.iter().any(|r| r.0 > r.1) {
+                        continue;
+                    }
+                    odometer(layout.dims, &layout.row_fixed, &ranges, |s| {
+                        row.count(
+                            left,
+                            base + layout.offset_of_index(s) + lo0 * stride0,
+                            &mut f,
+                        );
+                    });
+                }
+            }
         }
         if let Some(odd) = &self.odd {
             odd.for_each(cell, |p| {
@@ -460,6 +492,34 @@ impl Enumerated {
                 + self.slice_left.len()
                 + self.left.len())
                 * 4
+    }
+}
+
+/// A row of source cells whose counters a completed slice decrements: `len` cells `stride`
+/// ids apart, the pairs of one action.
+struct Row {
+    len: u32,
+    stride: u32,
+    actions: u64,
+    action: u32,
+}
+
+impl Row {
+    /// Counts one more complete slice for each usable pair of the row counted by slices
+    /// (not the odd ones), and calls `f` for those it completes.
+    #[inline]
+    fn count(&self, left: &mut [u32], mut source: u32, f: &mut impl FnMut(CellId, ActionId)) {
+        for _ in 0..self.len {
+            let count =
+                &mut left[(u64::from(source) * self.actions + u64::from(self.action)) as usize];
+            if *count != 0 && *count & ODD == 0 {
+                *count -= 1;
+                if *count == 0 {
+                    f(CellId(source), ActionId(self.action));
+                }
+            }
+            source += self.stride;
+        }
     }
 }
 
