@@ -20,6 +20,7 @@ pub mod equations;
 pub mod figures;
 pub mod geometry;
 pub mod grid;
+pub mod growth_radius;
 pub mod integrate;
 pub mod interval;
 pub mod machine;

@@ -18,21 +18,17 @@ use tempo::synthesis::completions::Completions;
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
 use tempo::system::{ControlSystem, Ode, Vehicle};
 
-/// Settling every cell in a shuffled order, the slices complete the same pairs after each
-/// cell as the inverted lists, and every usable pair completes once.
-fn same_completions(abs: &Abstraction, what: &str) {
-    let remaining: Vec<u32> = (0..abs.num_pairs())
-        .map(|p| abs.successors_of(tempo::abstraction::PairId(p)).len() as u32)
-        .collect();
-    let usable = remaining.iter().filter(|&&r| r > 0).count();
-    let mut lists = Completions::lists(abs, remaining.clone());
-    let mut sliced = Completions::new(abs, remaining);
-    assert!(
-        matches!(sliced, Completions::Enumerated(_)),
-        "{what}: the blocks repeat"
-    );
-    let mut order: Vec<u32> = (0..abs.num_cells() as u32).collect();
-    order.shuffle(&mut StdRng::seed_from_u64(7));
+/// Settles every cell in a shuffled order, asserting that both counters complete the same
+/// pairs after each cell; returns how many pairs completed.
+fn settle_shuffled(
+    lists: &mut Completions,
+    sliced: &mut Completions,
+    num_cells: usize,
+    rng: &mut StdRng,
+    what: &str,
+) -> usize {
+    let mut order: Vec<u32> = (0..num_cells as u32).collect();
+    order.shuffle(rng);
     let mut completed = 0;
     for &c in &order {
         let (mut a, mut b) = (Vec::new(), Vec::new());
@@ -43,6 +39,30 @@ fn same_completions(abs: &Abstraction, what: &str) {
         assert_eq!(a, b, "{what}: after cell {c}");
         completed += a.len();
     }
+    completed
+}
+
+/// Settling every cell in a shuffled order, the slices complete the same pairs after each
+/// cell as the inverted lists, and every usable pair completes once.
+fn same_completions(abs: &Abstraction, what: &str) {
+    let remaining: Vec<u32> = (0..abs.num_pairs())
+        .map(|p| abs.successors_of(tempo::abstraction::PairId(p)).len() as u32)
+        .collect();
+    let usable = remaining.iter().filter(|&&r| r > 0).count();
+    let count = |c, a| remaining[abs.pair(c, a).0 as usize];
+    let mut lists = Completions::lists(abs, count);
+    let mut sliced = Completions::new(abs, count);
+    assert!(
+        matches!(sliced, Completions::Enumerated(_)),
+        "{what}: the blocks repeat"
+    );
+    let completed = settle_shuffled(
+        &mut lists,
+        &mut sliced,
+        abs.num_cells(),
+        &mut StdRng::seed_from_u64(7),
+        what,
+    );
     assert_eq!(completed, usable, "{what}");
     assert!(completed > 0, "{what}");
 }
@@ -208,25 +228,17 @@ fn odd_and_clipped_blocks(repeats: [bool; 3]) {
         BlockStore::new(shape, bounds),
     )
     .repeating_along(&repeats);
-    let mut lists = Completions::lists(&abs, remaining.clone());
-    let Completions::Enumerated(mut sliced) = Completions::new(&abs, remaining.clone()) else {
+    let count = |c, a| remaining[abs.pair(c, a).0 as usize];
+    let mut lists = Completions::lists(&abs, count);
+    let mut sliced = Completions::new(&abs, count);
+    let Completions::Enumerated(enumerated) = &sliced else {
         panic!("the blocks repeat");
     };
     assert!(
-        sliced.odd_pairs() > 0,
+        enumerated.odd_pairs() > 0,
         "{repeats:?}: odd pairs are exercised"
     );
-    let mut order: Vec<u32> = (0..grid.num_cells() as u32).collect();
-    order.shuffle(&mut rng);
-    let mut completed = 0;
-    for &c in &order {
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        lists.settle(CellId(c), |s, u| a.push((s, u)));
-        sliced.settle(CellId(c), |s, u| b.push((s, u)));
-        a.sort_unstable();
-        b.sort_unstable();
-        assert_eq!(a, b, "{repeats:?}: after cell {c}");
-        completed += a.len();
-    }
+    let what = format!("{repeats:?}");
+    let completed = settle_shuffled(&mut lists, &mut sliced, grid.num_cells(), &mut rng, &what);
     assert_eq!(completed, remaining.iter().filter(|&&r| r > 0).count());
 }

@@ -8,7 +8,8 @@ use super::{
 };
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, CellRange, Grid};
-use crate::integrate::{Schedule, Trace, disturbed_growth_radius};
+use crate::growth_radius::disturbed_growth_radius;
+use crate::integrate::{Schedule, Trace};
 use crate::safe_set::SafeSet;
 use crate::system::{ControlSystem, State};
 use rayon::prelude::*;

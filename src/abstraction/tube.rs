@@ -24,7 +24,8 @@
 //! shows that the boxes at the substeps alone (without the segments between them) miss.
 
 use crate::geometry::Hyperbox;
-use crate::integrate::{Schedule, disturbed_growth_radius};
+use crate::growth_radius::disturbed_growth_radius;
+use crate::integrate::Schedule;
 use crate::system::{ControlSystem, Input, State};
 
 /// Inflation rounds of the a priori region before a segment is given up (then the action is

@@ -15,6 +15,7 @@ pub mod schema;
 pub mod search;
 pub mod shards;
 pub mod sweep;
+mod system_config;
 mod validate;
 
 pub use dispatch::{SystemTask, with_system};

@@ -5,6 +5,7 @@ use super::enumerated::Enumerated;
 use super::predecessors::Predecessors;
 use crate::abstraction::{Abstraction, ActionId};
 use crate::grid::CellId;
+use rayon::prelude::*;
 
 pub enum Completions {
     /// Inverted lists and a counter per pair of its successors not settled yet.
@@ -18,21 +19,32 @@ pub enum Completions {
 }
 
 impl Completions {
-    /// The counters for the usable pairs, `remaining[p]` being pair `p`'s successor count
-    /// (0 for a pair that is not usable): slices where the blocks repeat, lists elsewhere.
-    pub fn new(abs: &Abstraction, remaining: Vec<u32>) -> Self {
-        match Enumerated::new(abs, remaining) {
-            Ok(e) => Completions::Enumerated(Box::new(e)),
-            Err(remaining) => Self::lists(abs, remaining),
+    /// The counters for the usable pairs, `count(cell, action)` being a pair's successor
+    /// count (0 for a pair that is not usable): slices where the blocks repeat, lists
+    /// elsewhere.
+    pub fn new(abs: &Abstraction, count: impl Fn(CellId, ActionId) -> u32 + Sync) -> Self {
+        match Enumerated::new(abs, &count) {
+            Some(e) => Completions::Enumerated(Box::new(e)),
+            None => Self::lists(abs, count),
         }
     }
 
     /// The counters by inverted lists, whatever the blocks.
-    pub fn lists(abs: &Abstraction, remaining: Vec<u32>) -> Self {
+    pub fn lists(abs: &Abstraction, count: impl Fn(CellId, ActionId) -> u32 + Sync) -> Self {
+        let actions = abs.num_actions();
+        let mut remaining = vec![0u32; abs.num_pairs() as usize];
+        remaining
+            .par_chunks_mut(actions)
+            .enumerate()
+            .for_each(|(c, counts)| {
+                for (a, n) in counts.iter_mut().enumerate() {
+                    *n = count(CellId(c as u32), ActionId(a as u32));
+                }
+            });
         Completions::Lists {
             preds: Predecessors::new(abs, |p| remaining[p as usize] > 0),
             remaining,
-            actions: abs.num_actions() as u64,
+            actions: actions as u64,
         }
     }
 

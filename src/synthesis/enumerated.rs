@@ -227,13 +227,11 @@ struct Cover {
 const WINDOW_SAMPLES: u32 = 256;
 
 impl Enumerated {
-    /// The counters for `abs`'s usable pairs, from `remaining` (per pair its successor
-    /// count, 0 for a pair that is not usable), or `remaining` back when its blocks are not
+    /// The counters for `abs`'s usable pairs, `count(cell, action)` being a pair's
+    /// successor count (0 for a pair that is not usable), or `None` when its blocks are not
     /// known to repeat.
-    pub fn new(abs: &Abstraction, mut remaining: Vec<u32>) -> Result<Self, Vec<u32>> {
-        let Some((store, along)) = abs.repeating_blocks() else {
-            return Err(remaining);
-        };
+    pub fn new(abs: &Abstraction, count: impl Fn(CellId, ActionId) -> u32 + Sync) -> Option<Self> {
+        let (store, along) = abs.repeating_blocks()?;
         let layout = Layout::new(store, along);
         let actions = abs.num_actions() as u32;
         let own_window = |cell: u32, index: &[u32; MAX_BLOCK_DIMS], a: u32| {
@@ -249,7 +247,6 @@ impl Enumerated {
         // first of equal counts, in position order: the choice does not depend on the
         // threads).
         let step = layout.per_class.div_ceil(WINDOW_SAMPLES).max(1);
-        let remaining_ref = &remaining;
         let windows: Vec<Window> = (0..layout.classes)
             .into_par_iter()
             .flat_map_iter(|class| {
@@ -259,8 +256,8 @@ impl Enumerated {
                     let index = layout.index_of(CellId(cell));
                     for a in 0..actions {
                         let p = u64::from(cell) * u64::from(actions) + u64::from(a);
-                        if remaining_ref[p as usize] == 0 {
-                            continue;
+                        if store.block(p as usize).is_empty() {
+                            continue; // unavailable
                         }
                         let w = own_window(cell, &index, a);
                         let variants = &mut seen[a as usize];
@@ -281,9 +278,10 @@ impl Enumerated {
                 })
             })
             .collect();
-        // The successor counts become slice counts where the block is the window; the
-        // other usable pairs are odd.
-        let odd_ids: Vec<Vec<u64>> = remaining
+        // Per usable pair, its slice count where its block is the window; the other usable
+        // pairs are odd, counted by their successors.
+        let mut left = vec![0u32; abs.num_pairs() as usize];
+        let odd_ids: Vec<Vec<u64>> = left
             .par_chunks_mut(actions as usize)
             .enumerate()
             .map(|(cell, counters)| {
@@ -291,22 +289,22 @@ impl Enumerated {
                 let index = layout.index_of(CellId(cell));
                 let class = layout.class_of(&index);
                 let mut odd = Vec::new();
-                for (a, count) in (0..actions).zip(counters.iter_mut()) {
-                    if *count == 0 {
+                for (a, counter) in (0..actions).zip(counters.iter_mut()) {
+                    let successors = count(CellId(cell), ActionId(a));
+                    if successors == 0 {
                         continue;
                     }
                     let window = &windows[(class * actions + a) as usize];
                     if own_window(cell, &index, a) == *window {
-                        *count = window.extent(&layout.repeats, layout.dims);
+                        *counter = window.extent(&layout.repeats, layout.dims);
                     } else {
                         odd.push(u64::from(cell) * u64::from(actions) + u64::from(a));
-                        *count |= ODD;
+                        *counter = ODD | successors;
                     }
                 }
                 odd
             })
             .collect();
-        let left = remaining;
         let odd_pairs: u64 = odd_ids.iter().map(|v| v.len() as u64).sum();
         let odd = (odd_pairs > 0).then(|| {
             let mut is_odd = vec![0u64; (abs.num_pairs() as usize).div_ceil(64)];
@@ -379,7 +377,7 @@ impl Enumerated {
                 let a = actions as usize;
                 counters.copy_from_slice(&slice_cells[class * a..(class + 1) * a]);
             });
-        Ok(Self {
+        Some(Self {
             layout,
             actions,
             windows,

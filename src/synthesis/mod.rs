@@ -13,7 +13,6 @@ use crate::abstraction::{Abstraction, ActionId, Progress};
 use crate::grid::CellId;
 use crate::spec::AbstractSpec;
 use completions::Completions;
-use rayon::prelude::*;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -176,35 +175,24 @@ fn sweep(
     for (c, &o) in spec.obstacle.iter().enumerate() {
         obstacles_before.push(obstacles_before[c] + u32::from(o));
     }
-    // Per usable pair, its successors not settled yet; 0 marks a pair that is not usable
-    // (it never completes, and the predecessor lists leave it out).
-    let actions = abs.num_actions() as u32;
-    let mut remaining = vec![0u32; abs.num_pairs() as usize];
-    remaining
-        .par_chunks_mut(actions as usize)
-        .enumerate()
-        .for_each(|(c, counts)| {
-            let cell = CellId(c as u32);
-            if spec.is_target(cell) || spec.is_obstacle(cell) {
-                return;
-            }
-            for (a, count) in counts.iter_mut().enumerate() {
-                let action = ActionId(a as u32);
-                if !allowed(cell, action) {
-                    continue;
-                }
-                let succ = abs.successors(cell, action);
-                let mut clear = true;
-                succ.for_each_run(|first, len| {
-                    let (first, last) = (first as usize, (first + len) as usize);
-                    clear &= obstacles_before[last] == obstacles_before[first];
-                });
-                if clear {
-                    *count = succ.len() as u32;
-                }
-            }
-        });
-    let completions = Completions::new(abs, remaining);
+    // Per pair, its successor count if it is usable, else 0 (it never completes). Without
+    // obstacles every available pair is usable.
+    let any_obstacle = spec.obstacle.iter().any(|&o| o);
+    let usable_successors = |cell: CellId, action: ActionId| -> u32 {
+        if spec.is_target(cell) || spec.is_obstacle(cell) || !allowed(cell, action) {
+            return 0;
+        }
+        let succ = abs.successors(cell, action);
+        let mut clear = true;
+        if any_obstacle {
+            succ.for_each_run(|first, len| {
+                let (first, last) = (first as usize, (first + len) as usize);
+                clear &= obstacles_before[last] == obstacles_before[first];
+            });
+        }
+        if clear { succ.len() as u32 } else { 0 }
+    };
+    let completions = Completions::new(abs, usable_successors);
     sweep_with(abs, spec, cost, completions, options, progress)
 }
 
