@@ -191,3 +191,40 @@ fn no_outcome_or_bound_from_i_lies_below_the_failures_of_its_runs() {
         "{exact} exact outcomes, {bounds} bounds"
     );
 }
+
+/// `results/bench.json` and `results/bench.md` come from the same `tempo bench` run: the
+/// JSON's start time and commit are the ones bench.md names, and every measurement of the
+/// JSON is a row of bench.md with the same value (to the table's three significant digits),
+/// limit and verdict.
+#[test]
+fn bench_json_and_bench_md_are_one_run() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+    let md = std::fs::read_to_string(dir.join("bench.md")).expect("bench.md is committed");
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("bench.json")).expect("bench.json is committed"),
+    )
+    .expect("bench.json parses");
+    for key in ["generated", "commit"] {
+        let value = json[key].as_str().unwrap_or_else(|| panic!("bench.json: no {key}"));
+        assert!(md.contains(value), "bench.md does not name the {key} {value}");
+    }
+    let measurements = json["measurements"].as_array().expect("measurements");
+    assert!(!measurements.is_empty());
+    let close = |table: &str, value: f64| {
+        let shown: f64 = table.parse().unwrap_or_else(|_| panic!("{table}"));
+        (shown - value).abs() <= 5e-3 * value.abs().max(1e-3)
+    };
+    for m in measurements {
+        let target = m["target"].as_str().expect("a target");
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| {target} |")))
+            .unwrap_or_else(|| panic!("bench.md has no row for {target}"));
+        let cells: Vec<&str> = row.split(" | ").collect();
+        let (measured, limit) = (m["measured"].as_f64().unwrap(), m["limit"].as_f64().unwrap());
+        assert!(close(cells[1], measured), "{target}: {} vs {measured}", cells[1]);
+        assert!(close(cells[2], limit), "{target}: limit {} vs {limit}", cells[2]);
+        let met = if m["met"].as_bool().unwrap() { "yes" } else { "**no**" };
+        assert_eq!(cells[4], met, "{target}");
+    }
+}
