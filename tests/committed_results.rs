@@ -205,8 +205,13 @@ fn bench_json_and_bench_md_are_one_run() {
     )
     .expect("bench.json parses");
     for key in ["generated", "commit"] {
-        let value = json[key].as_str().unwrap_or_else(|| panic!("bench.json: no {key}"));
-        assert!(md.contains(value), "bench.md does not name the {key} {value}");
+        let value = json[key]
+            .as_str()
+            .unwrap_or_else(|| panic!("bench.json: no {key}"));
+        assert!(
+            md.contains(value),
+            "bench.md does not name the {key} {value}"
+        );
     }
     let measurements = json["measurements"].as_array().expect("measurements");
     assert!(!measurements.is_empty());
@@ -221,10 +226,25 @@ fn bench_json_and_bench_md_are_one_run() {
             .find(|l| l.starts_with(&format!("| {target} |")))
             .unwrap_or_else(|| panic!("bench.md has no row for {target}"));
         let cells: Vec<&str> = row.split(" | ").collect();
-        let (measured, limit) = (m["measured"].as_f64().unwrap(), m["limit"].as_f64().unwrap());
-        assert!(close(cells[1], measured), "{target}: {} vs {measured}", cells[1]);
-        assert!(close(cells[2], limit), "{target}: limit {} vs {limit}", cells[2]);
-        let met = if m["met"].as_bool().unwrap() { "yes" } else { "**no**" };
+        let (measured, limit) = (
+            m["measured"].as_f64().unwrap(),
+            m["limit"].as_f64().unwrap(),
+        );
+        assert!(
+            close(cells[1], measured),
+            "{target}: {} vs {measured}",
+            cells[1]
+        );
+        assert!(
+            close(cells[2], limit),
+            "{target}: limit {} vs {limit}",
+            cells[2]
+        );
+        let met = if m["met"].as_bool().unwrap() {
+            "yes"
+        } else {
+            "**no**"
+        };
         assert_eq!(cells[4], met, "{target}");
     }
 }

@@ -505,7 +505,9 @@ pub fn reproduce_target(
         group.1 += 1;
     }
     if builtin.1 == 0 {
-        return Err(unmeasured("no paper experiment of a built-in system".into()));
+        return Err(unmeasured(
+            "no paper experiment of a built-in system".into(),
+        ));
     }
     Ok(vec![Measurement::at_most(
         "full reproduce: wall clock, the paper's systems",
