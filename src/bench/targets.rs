@@ -221,7 +221,8 @@ pub(super) fn sampled_target() -> Result<Vec<Measurement>, BenchError> {
     };
     let setup = RowSetup::new(plan);
     let (grid, actions) = (&setup.grid, &setup.actions);
-    let (build_s, built) = best_of(1, || setup.sampled(&Vehicle, builder, &|_| {}));
+    // Best of 3, as the other builds: one 4 s run varied by 30% between runs here.
+    let (build_s, built) = best_of(3, || setup.sampled(&Vehicle, builder, &|_| {}));
     let (abs, _) = built.map_err(|e| BenchError::Build("sampled", e.to_string()))?;
     Ok(vec![Measurement::at_most(
         "sampled: build, N = 100, 5 timesteps x 9 inputs",
@@ -229,7 +230,7 @@ pub(super) fn sampled_target() -> Result<Vec<Measurement>, BenchError> {
         2.0,
         "s",
         format!(
-            "one run; {} cells x {} actions x {} samples, {} transitions",
+            "best of 3; {} cells x {} actions x {} samples, {} transitions",
             grid.num_cells(),
             actions.len() / actions.timesteps().len(),
             builder.samples,
