@@ -194,7 +194,7 @@ fn no_outcome_or_bound_from_i_lies_below_the_failures_of_its_runs() {
 
 /// `results/bench.json` and `results/bench.md` come from the same `tempo bench` run: the
 /// JSON's start time and commit are the ones bench.md names, and every measurement of the
-/// JSON is a row of bench.md with the same value (to the table's three significant digits),
+/// JSON is a row of bench.md with the same value (as the table rounds it),
 /// limit and verdict.
 #[test]
 fn bench_json_and_bench_md_are_one_run() {
@@ -215,9 +215,13 @@ fn bench_json_and_bench_md_are_one_run() {
     }
     let measurements = json["measurements"].as_array().expect("measurements");
     assert!(!measurements.is_empty());
+    // The value as the table rounds it: within half a unit of its last digit shown.
     let close = |table: &str, value: f64| {
         let shown: f64 = table.parse().unwrap_or_else(|_| panic!("{table}"));
-        (shown - value).abs() <= 5e-3 * value.abs().max(1e-3)
+        let (mantissa, exponent) = table.split_once('e').unwrap_or((table, "0"));
+        let decimals = mantissa.split_once('.').map_or(0, |(_, d)| d.len()) as i32;
+        let exponent: i32 = exponent.parse().unwrap_or_else(|_| panic!("{table}"));
+        (shown - value).abs() <= 0.5 * 10f64.powi(exponent - decimals) * (1.0 + 1e-9)
     };
     for m in measurements {
         let target = m["target"].as_str().expect("a target");
