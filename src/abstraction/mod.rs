@@ -24,6 +24,16 @@ use crate::system::ControlSystem;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct PairId(pub u64);
 
+impl PairId {
+    /// The cell and action of the pair, in an abstraction of `actions` actions.
+    pub fn split(self, actions: u64) -> (CellId, ActionId) {
+        (
+            CellId((self.0 / actions) as u32),
+            ActionId((self.0 % actions) as u32),
+        )
+    }
+}
+
 /// Why an abstraction could not be built.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum AbstractionError {
@@ -223,8 +233,7 @@ impl Abstraction {
     }
 
     pub fn split(&self, pair: PairId) -> (CellId, ActionId) {
-        let a = self.num_actions as u64;
-        (CellId((pair.0 / a) as u32), ActionId((pair.0 % a) as u32))
+        pair.split(self.num_actions as u64)
     }
 
     /// The successor cells of a pair (empty: the action is unavailable there).

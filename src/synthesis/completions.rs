@@ -60,10 +60,8 @@ impl Completions {
                 let count = &mut remaining[pair.0 as usize];
                 *count -= 1;
                 if *count == 0 {
-                    f(
-                        CellId((pair.0 / *actions) as u32),
-                        ActionId((pair.0 % *actions) as u32),
-                    );
+                    let (from, action) = pair.split(*actions);
+                    f(from, action);
                 }
             }),
             Completions::Enumerated(e) => e.settle(cell, f),

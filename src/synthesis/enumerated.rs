@@ -256,10 +256,11 @@ impl Enumerated {
                     let index = layout.index_of(CellId(cell));
                     for a in 0..actions {
                         let p = u64::from(cell) * u64::from(actions) + u64::from(a);
-                        if store.block(p as usize).is_empty() {
+                        let block = store.block(p as usize);
+                        if block.is_empty() {
                             continue; // unavailable
                         }
-                        let w = own_window(cell, &index, a);
+                        let w = Window::of_block(&block, &index, &layout.repeats, layout.dims);
                         let variants = &mut seen[a as usize];
                         match variants.iter_mut().find(|(v, _)| *v == w) {
                             Some((_, n)) => *n += 1,
@@ -278,27 +279,46 @@ impl Enumerated {
                 })
             })
             .collect();
-        // Per usable pair, its slice count where its block is the window; the other usable
-        // pairs are odd, counted by their successors.
+        // Every slice of a window starts with the cells of `B`.
+        let slice_cells: Vec<u32> = windows
+            .iter()
+            .map(|w| {
+                if w.is_empty() {
+                    0
+                } else {
+                    w.extent(&layout.others, layout.dims)
+                }
+            })
+            .collect();
+        // One pass over the cells fills both counters of each pair: its slices' cells not
+        // settled yet, and (usable pairs) its slice count where its block is the window.
+        // The other usable pairs are odd, counted by their successors.
+        let a = actions as usize;
         let mut left = vec![0u32; abs.num_pairs() as usize];
+        let mut slice_left = vec![0u32; abs.num_pairs() as usize];
         let odd_ids: Vec<Vec<u64>> = left
-            .par_chunks_mut(actions as usize)
+            .par_chunks_mut(a)
+            .zip(slice_left.par_chunks_mut(a))
             .enumerate()
-            .map(|(cell, counters)| {
+            .map(|(cell, (counters, slices))| {
                 let cell = cell as u32;
                 let index = layout.index_of(CellId(cell));
                 let class = layout.class_of(&index);
+                let class_windows = class as usize * a..(class as usize + 1) * a;
+                slices.copy_from_slice(&slice_cells[class_windows.clone()]);
                 let mut odd = Vec::new();
-                for (a, counter) in (0..actions).zip(counters.iter_mut()) {
-                    let successors = count(CellId(cell), ActionId(a));
+                for ((action, counter), window) in (0..actions)
+                    .zip(counters.iter_mut())
+                    .zip(&windows[class_windows])
+                {
+                    let successors = count(CellId(cell), ActionId(action));
                     if successors == 0 {
                         continue;
                     }
-                    let window = &windows[(class * actions + a) as usize];
-                    if own_window(cell, &index, a) == *window {
+                    if own_window(cell, &index, action) == *window {
                         *counter = window.extent(&layout.repeats, layout.dims);
                     } else {
-                        odd.push(u64::from(cell) * u64::from(actions) + u64::from(a));
+                        odd.push(u64::from(cell) * u64::from(actions) + u64::from(action));
                         *counter = ODD | successors;
                     }
                 }
@@ -356,27 +376,6 @@ impl Enumerated {
                 at[tc as usize] += 1;
             });
         }
-        // Every slice of a window starts with the cells of `B`.
-        let slice_cells: Vec<u32> = windows
-            .iter()
-            .map(|w| {
-                if w.is_empty() {
-                    0
-                } else {
-                    w.extent(&layout.others, layout.dims)
-                }
-            })
-            .collect();
-        let mut slice_left = vec![0u32; abs.num_pairs() as usize];
-        slice_left
-            .par_chunks_mut(actions as usize)
-            .enumerate()
-            .for_each(|(cell, counters)| {
-                let index = layout.index_of(CellId(cell as u32));
-                let class = layout.class_of(&index) as usize;
-                let a = actions as usize;
-                counters.copy_from_slice(&slice_cells[class * a..(class + 1) * a]);
-            });
         Some(Self {
             layout,
             actions,
@@ -467,10 +466,8 @@ impl Enumerated {
                 let count = &mut self.left[p.0 as usize];
                 *count -= 1;
                 if *count == ODD {
-                    f(
-                        CellId((p.0 / actions) as u32),
-                        ActionId((p.0 % actions) as u32),
-                    );
+                    let (from, action) = p.split(actions);
+                    f(from, action);
                 }
             });
         }
