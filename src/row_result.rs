@@ -56,6 +56,11 @@ pub struct RowResult {
     /// Where the growth bound bounds the Jacobian: `global` or `local`.
     #[serde(default = "global_bound")]
     pub growth_bound: String,
+    /// The row whose build pass this row's abstraction came from, both rows' abstractions
+    /// from one pass (`ignore` and `avoid` of the same settings): `build_s` is then that
+    /// pass's time, the same in both rows. `None`: built on its own.
+    #[serde(default)]
+    pub build_shared_with: Option<String>,
 }
 
 fn global_bound() -> String {

@@ -110,7 +110,10 @@ struct BinTable<const N: usize> {
     dims: [usize; N],
     /// Bins along each constrained dimension (index `j < k`).
     bins: [usize; N],
-    width: [f64; N],
+    /// `1 / bin width`: a box's bins by products. A product may be an ulp or two off the
+    /// quotient, far inside [`BIN_SLACK`]; the obstacles are marked by the same products,
+    /// and the table only screens (a box whose bins hold a mark is tested exactly).
+    inverse_width: [f64; N],
     /// `sums[i]`: marked bins with every index below or equal to bin `i`'s, over the
     /// `(bins + 1)`-sized table with a zero border first.
     sums: Vec<u32>,
@@ -156,6 +159,11 @@ impl<const N: usize> SafeSet<N> {
                 (Some(c), Some(part)) => may_hold_over(c, &part),
                 _ => true,
             }
+    }
+
+    /// Whether every obstacle is its whole box (none is cut down by inequalities).
+    pub fn obstacles_are_boxes(&self) -> bool {
+        self.conditions.iter().all(Option::is_none)
     }
 
     pub fn domain(&self) -> &Hyperbox<N> {
@@ -244,7 +252,7 @@ impl<const N: usize> BinTable<N> {
             k,
             dims,
             bins,
-            width,
+            inverse_width: width.map(|w| 1.0 / w),
             sums: vec![0; size],
             strides,
         };
@@ -281,8 +289,8 @@ impl<const N: usize> BinTable<N> {
             if b.upper[d] < domain.lower[d] || b.lower[d] > domain.upper[d] {
                 return None;
             }
-            let from = (b.lower[d] - domain.lower[d]) / self.width[j] - BIN_SLACK;
-            let to = (b.upper[d] - domain.lower[d]) / self.width[j] + BIN_SLACK;
+            let from = (b.lower[d] - domain.lower[d]) * self.inverse_width[j] - BIN_SLACK;
+            let to = (b.upper[d] - domain.lower[d]) * self.inverse_width[j] + BIN_SLACK;
             let last = self.bins[j] as f64 - 1.0;
             lo[j] = clamped_bin(from, last) + 1;
             hi[j] = clamped_bin(to, last) + 1;

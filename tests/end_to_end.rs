@@ -57,6 +57,7 @@ fn run_options(out: PathBuf, rows: Option<Vec<usize>>, resume: bool) -> RunOptio
         rows,
         resume,
         shard: None,
+        share_builds: true,
     }
 }
 

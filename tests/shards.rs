@@ -22,6 +22,7 @@ fn options(out: &Path, shard: Option<ShardRun>) -> RunOptions {
         rows: None,
         resume: false,
         shard,
+        share_builds: true,
     }
 }
 

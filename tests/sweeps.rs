@@ -431,6 +431,7 @@ fn options(out: PathBuf, resume: bool) -> RunOptions {
         rows: None,
         resume,
         shard: None,
+        share_builds: true,
     }
 }
 

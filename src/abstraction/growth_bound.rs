@@ -1,7 +1,8 @@
 //! The sound abstraction of Reissig et al.: successors of `(q, (u, tau))` are the cells that
 //! meet `phi(tau, c, u) +- exp(L(u) tau) r0`, `c` the centre of `q` and `r0` half its size.
 
-use super::tube::{TUBE_MARGIN, Tube, TubeRadii};
+use super::tube::{TUBE_MARGIN, Tube, TubeRadii, shifted};
+use super::tube_screen::TubeScreen;
 use super::{
     Abstraction, AbstractionBuilder, AbstractionError, ActionSet, BlockShape, BlockStore, Progress,
     check_actions,
@@ -152,6 +153,33 @@ impl<const N: usize> Traces<N> {
             .collect()
     }
 
+    /// The screen of every (class, input) tube against `safe`: each class's shifts are its
+    /// cells' centres minus its traced start, along the invariant dimensions.
+    fn screens(&self, grid: &Grid<N>, tubes: &[Tube<N>], safe: &SafeSet<N>) -> Vec<TubeScreen<N>> {
+        let classes = self.traces.len() / self.inputs;
+        let shifts: Vec<[Option<Vec<f64>>; N]> = (0..classes)
+            .map(|class| {
+                let start = self.traces[class * self.inputs].states()[0];
+                std::array::from_fn(|d| {
+                    self.invariant[d].then(|| {
+                        (0..grid.counts()[d])
+                            .map(|i| {
+                                let mut index = [0u32; N];
+                                index[d] = i;
+                                grid.centre(grid.cell_at(&index))[d] - start[d]
+                            })
+                            .collect()
+                    })
+                })
+            })
+            .collect();
+        tubes
+            .par_iter()
+            .enumerate()
+            .map(|(k, tube)| TubeScreen::new(tube, &shifts[k / self.inputs], safe))
+            .collect()
+    }
+
     /// How far `centre` (of a cell of `class`) is from its class's traced start.
     fn shift(&self, class: usize, centre: &State<N>) -> State<N> {
         let start = self.traces[class * self.inputs].states()[0];
@@ -218,6 +246,43 @@ where
 
 fn add<const N: usize>(a: &State<N>, b: &State<N>) -> State<N> {
     std::array::from_fn(|i| a[i] + b[i])
+}
+
+/// What the build pass finds for one (cell, action).
+#[derive(Clone, Copy)]
+struct PairBlock<const N: usize> {
+    /// The successor block; `None` where the end box leaves X, or where the tube is unsafe
+    /// and the pass does not keep unsafe blocks.
+    range: Option<CellRange<N>>,
+    /// Whether the reach tube up to the timestep stays in the safe set (always, without
+    /// one).
+    tube_safe: bool,
+}
+
+impl<const N: usize> PairBlock<N> {
+    const UNAVAILABLE: Self = Self {
+        range: None,
+        tube_safe: false,
+    };
+
+    /// The block when its tube is safe: the pair's successors under the pass's own
+    /// specification.
+    fn available(self) -> Option<CellRange<N>> {
+        self.range.filter(|_| self.tube_safe)
+    }
+
+    /// What the first abstraction of a pass holds: every block when the pass gives both
+    /// (the first is the `ignore` one), else the available ones.
+    fn first(self, both: bool) -> Option<CellRange<N>> {
+        if both { self.range } else { self.available() }
+    }
+}
+
+/// The abstractions of one (grid, actions) under both between-samples specifications.
+#[derive(Debug)]
+pub struct BetweenSamplesPair {
+    pub ignore: Abstraction,
+    pub avoid: Abstraction,
 }
 
 /// What a builder needs to know about one action, computed once per action, never per cell.
@@ -293,6 +358,47 @@ impl GrowthBound {
     where
         S: ControlSystem<N, M>,
     {
+        let (abstraction, _) = self.pass(system, grid, actions, safe, false, progress)?;
+        Ok(abstraction)
+    }
+
+    /// The abstractions under `ignore` and under `avoid` (the reach tube kept in `safe`)
+    /// from one pass: the `avoid` one is the `ignore` one's blocks without the pairs whose
+    /// tube is unsafe, so each is the same bit for bit as its own build (tested), for the
+    /// cost of one `avoid` build.
+    pub fn build_both<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        safe: &SafeSet<N>,
+        progress: Progress<'_>,
+    ) -> Result<BetweenSamplesPair, AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        let (ignore, avoid) = self.pass(system, grid, actions, Some(safe), true, progress)?;
+        Ok(BetweenSamplesPair {
+            ignore,
+            avoid: avoid.expect("a pass that keeps unsafe blocks gives both"),
+        })
+    }
+
+    /// The build pass: with `both`, the blocks of pairs whose tube is unsafe are kept in the
+    /// first abstraction (`ignore`) and dropped from the second (`avoid`); without, the one
+    /// abstraction drops them where `safe` is given.
+    fn pass<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        safe: Option<&SafeSet<N>>,
+        both: bool,
+        progress: Progress<'_>,
+    ) -> Result<(Abstraction, Option<Abstraction>), AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
         check_actions(actions)?;
         let schedule = Schedule::new(actions.timesteps(), self.max_substep)?;
         let radii = Self::radii(system, grid, actions);
@@ -335,6 +441,10 @@ impl GrowthBound {
             (Some(t), Some(g)) => t.tubes(system, actions, &g.radii, &g.margin),
             _ => Vec::new(),
         };
+        let screens = match (&traces, safe) {
+            (Some(t), Some(safe)) => t.screens(grid, &class_tubes, safe),
+            _ => Vec::new(),
+        };
         // With traces, a class's local radii serve every cell of it: shifting a region along
         // dimensions the field does not read leaves the Jacobian's supremum over it as it is.
         let class_local: Vec<Vec<State<N>>> = match (&tubes, local) {
@@ -364,9 +474,10 @@ impl GrowthBound {
         } else {
             BlockShape::of(grid)
         };
-        // The successor block of every (cell, action) of a chunk, `None` where unavailable,
-        // in pair order.
-        let ranges_of = |chunk: &[CellId], emit: &mut dyn FnMut(Option<CellRange<N>>)| {
+        // The successor block of every (cell, action) of a chunk and whether its tube is
+        // safe, in pair order. Unless the pass gives `both`, an unsafe pair's block is not
+        // computed.
+        let ranges_of = |chunk: &[CellId], emit: &mut dyn FnMut(PairBlock<N>)| {
             let mut snapshots = vec![[0.0; N]; taus];
             let mut states = Vec::new();
             for &cell in chunk {
@@ -387,10 +498,18 @@ impl GrowthBound {
                             t.replay(class, input, &centre, &mut snapshots);
                             let k = class * per_input.len() + input;
                             if let Some(safe) = safe {
-                                safe_substeps = class_tubes[k]
-                                    .safe_segments(&t.shift(class, &centre), |b| {
-                                        safe.contains_box(b)
-                                    });
+                                // The screen answers by the cell's index; the safe set only
+                                // where an obstacle is cut down by inequalities.
+                                let index = grid.multi_index(cell);
+                                let screen = &screens[k];
+                                safe_substeps = class_tubes[k].safe_segments(|part, b| {
+                                    screen.clear(part, &index)
+                                        || (!screen.is_exact()
+                                            && safe.contains_box(&shifted(
+                                                b,
+                                                &t.shift(class, &centre),
+                                            )))
+                                });
                             }
                             if local {
                                 radii = &class_local[k];
@@ -412,8 +531,7 @@ impl GrowthBound {
                                 &g.margin,
                             );
                             if let Some(safe) = safe {
-                                safe_substeps =
-                                    tube.safe_segments(&[0.0; N], |b| safe.contains_box(b));
+                                safe_substeps = tube.safe_segments(|_, b| safe.contains_box(b));
                             }
                             if local {
                                 cell_local = local_radii(
@@ -432,24 +550,22 @@ impl GrowthBound {
                     for (t, (end, radius)) in snapshots.iter().zip(radii).enumerate() {
                         // Under `avoid`, an action whose tube meets an obstacle or leaves
                         // X before its timestep is unavailable here.
-                        if let Some(g) = &tubes
-                            && g.substeps_to[t] > safe_substeps
-                        {
-                            emit(None);
+                        let tube_safe = tubes
+                            .as_ref()
+                            .is_none_or(|g| g.substeps_to[t] <= safe_substeps);
+                        if !tube_safe && !both {
+                            emit(PairBlock::UNAVAILABLE);
                             continue;
                         }
                         // The controller reads the next state with an error up to `z`:
                         // every cell the reading may fall in is a successor.
                         let reach = Hyperbox::around(end, &add(radius, &z));
                         // An action whose reachable box leaves X is unavailable here.
-                        if !domain.contains_box(&reach) {
-                            emit(None);
-                            continue;
-                        }
-                        let range = grid
-                            .cells_meeting(&reach)
-                            .expect("a box inside the domain meets the grid");
-                        emit(Some(range));
+                        let range = domain.contains_box(&reach).then(|| {
+                            grid.cells_meeting(&reach)
+                                .expect("a box inside the domain meets the grid")
+                        });
+                        emit(PairBlock { range, tube_safe });
                     }
                 }
             }
@@ -459,49 +575,84 @@ impl GrowthBound {
             // Every pair's bounds have the same width, so each chunk of cells writes its own
             // slice of the final array (no per-chunk copies to merge).
             let width = actions.len() * 2 * N;
-            let mut bounds = vec![0u16; cells.len() * width];
-            bounds
-                .par_chunks_mut(CELLS_PER_CHUNK * width)
-                .zip(cells.par_chunks(CELLS_PER_CHUNK))
-                .for_each(|(out, chunk)| {
-                    let mut at = 0;
-                    ranges_of(chunk, &mut |range| {
-                        let slot = &mut out[at..at + 2 * N];
-                        match range {
-                            Some(r) => BlockStore::write(slot, &r),
-                            None => BlockStore::write_empty(slot),
-                        }
-                        at += 2 * N;
-                    });
+            let chunk_len = CELLS_PER_CHUNK * width;
+            let write = |slot: &mut [u16], range: Option<CellRange<N>>| match range {
+                Some(r) => BlockStore::write(slot, &r),
+                None => BlockStore::write_empty(slot),
+            };
+            // Each chunk of cells writes its slice of the first array and, with `both`, of
+            // the second (`avoid`).
+            let fill = |chunk: &[CellId], first: &mut [u16], mut second: Option<&mut [u16]>| {
+                let mut at = 0;
+                ranges_of(chunk, &mut |pair| {
+                    write(&mut first[at..at + 2 * N], pair.first(both));
+                    if let Some(second) = second.as_deref_mut() {
+                        write(&mut second[at..at + 2 * N], pair.available());
+                    }
+                    at += 2 * N;
                 });
+            };
+            let mut bounds = vec![0u16; cells.len() * width];
+            let mut avoid_bounds = Vec::new();
+            if both {
+                avoid_bounds = vec![0u16; cells.len() * width];
+                bounds
+                    .par_chunks_mut(chunk_len)
+                    .zip(avoid_bounds.par_chunks_mut(chunk_len))
+                    .zip(cells.par_chunks(CELLS_PER_CHUNK))
+                    .for_each(|((first, second), chunk)| fill(chunk, first, Some(second)));
+            } else {
+                bounds
+                    .par_chunks_mut(chunk_len)
+                    .zip(cells.par_chunks(CELLS_PER_CHUNK))
+                    .for_each(|(first, chunk)| fill(chunk, first, None));
+            }
             // A cell's block is its class's shifted along the invariant dimensions (up to
             // rounding, which the synthesis checks): the hint that lets it enumerate
             // predecessors.
-            return Ok(Abstraction::from_blocks(
-                grid.num_cells(),
-                actions.len(),
-                Abstraction::timesteps_of(actions),
-                BlockStore::new(shape, bounds),
-            )
-            .repeating_along(&system.invariant_dims()));
+            let abstraction = |bounds| {
+                Abstraction::from_blocks(
+                    grid.num_cells(),
+                    actions.len(),
+                    Abstraction::timesteps_of(actions),
+                    BlockStore::new(shape.clone(), bounds),
+                )
+                .repeating_along(&system.invariant_dims())
+            };
+            return Ok((abstraction(bounds), both.then(|| abstraction(avoid_bounds))));
         }
-        let chunks: Vec<(Vec<u32>, Vec<CellId>)> = cells
+        type Lists = (Vec<u32>, Vec<CellId>);
+        let push = |(counts, succ): &mut Lists, range: Option<CellRange<N>>| match range {
+            Some(r) => {
+                let before = succ.len();
+                grid.push_cells_in(&r, succ);
+                counts.push((succ.len() - before) as u32);
+            }
+            None => counts.push(0),
+        };
+        let chunks: Vec<(Lists, Option<Lists>)> = cells
             .par_chunks(CELLS_PER_CHUNK)
             .map(|chunk| {
-                let mut counts = Vec::with_capacity(chunk.len() * actions.len());
-                let mut succ = Vec::new();
-                ranges_of(chunk, &mut |range| match range {
-                    Some(r) => {
-                        let before = succ.len();
-                        grid.push_cells_in(&r, &mut succ);
-                        counts.push((succ.len() - before) as u32);
+                let lists = || (Vec::with_capacity(chunk.len() * actions.len()), Vec::new());
+                let mut first = lists();
+                let mut second = both.then(lists);
+                ranges_of(chunk, &mut |pair| {
+                    push(&mut first, pair.first(both));
+                    if let Some(second) = &mut second {
+                        push(second, pair.available());
                     }
-                    None => counts.push(0),
                 });
-                (counts, succ)
+                (first, second)
             })
             .collect();
-        Ok(Abstraction::from_chunks(grid.num_cells(), actions, chunks))
+        let (first, second): (Vec<Lists>, Vec<Option<Lists>>) = chunks.into_iter().unzip();
+        Ok((
+            Abstraction::from_chunks(grid.num_cells(), actions, first),
+            both.then(|| {
+                let second = second.into_iter().flatten().collect();
+                Abstraction::from_chunks(grid.num_cells(), actions, second)
+            }),
+        ))
     }
 }
 

@@ -5,11 +5,12 @@ pub mod growth_bound;
 pub mod sampled;
 mod successors;
 pub mod tube;
+mod tube_screen;
 
 pub use actions::{
     ActionId, ActionSet, InputGridError, InputSpacing, check_input_list, input_values,
 };
-pub use growth_bound::{BoundScope, GrowthBound};
+pub use growth_bound::{BetweenSamplesPair, BoundScope, GrowthBound};
 pub use sampled::{OutOfDomain, SampleStats, Sampled};
 pub use successors::{
     BlockShape, BlockStore, CellBlock, MAX_BLOCK_DIMS, SuccessorIter, Successors,

@@ -129,28 +129,35 @@ impl<const N: usize> Tube<N> {
         hull(&self.segments[..segments])
     }
 
-    /// The number of leading segments whose boxes, shifted by `shift`, satisfy `safe`; the
-    /// tube is safe up to timestep `tau` when that count reaches the substeps to `tau`.
+    /// The number of leading segments that satisfy `safe`; the tube is safe up to
+    /// timestep `tau` when that count reaches the substeps to `tau`. `safe` is told which
+    /// part it is asked about (`None` the hull, `Some(k)` segment `k`) and given its box,
+    /// unshifted: a caller that shifts the tube shifts the box ([`shifted`]) only where it
+    /// needs it.
     pub fn safe_segments(
         &self,
-        shift: &State<N>,
-        mut safe: impl FnMut(&Hyperbox<N>) -> bool,
+        mut safe: impl FnMut(Option<usize>, &Hyperbox<N>) -> bool,
     ) -> usize {
-        let moved = |b: &Hyperbox<N>| Hyperbox {
-            lower: std::array::from_fn(|i| b.lower[i] + shift[i]),
-            upper: std::array::from_fn(|i| b.upper[i] + shift[i]),
-        };
         // Most tubes are safe as a whole: one query for their hull first.
         if let Some(hull) = &self.hull
             && self.segments.len() > 1
-            && safe(&moved(hull))
+            && safe(None, hull)
         {
             return self.segments.len();
         }
         self.segments
             .iter()
-            .position(|s| !safe(&moved(s)))
+            .enumerate()
+            .position(|(k, s)| !safe(Some(k), s))
             .unwrap_or(self.segments.len())
+    }
+}
+
+/// `b` moved by `shift`: a class's tube box where a cell of the class has it.
+pub fn shifted<const N: usize>(b: &Hyperbox<N>, shift: &State<N>) -> Hyperbox<N> {
+    Hyperbox {
+        lower: std::array::from_fn(|i| b.lower[i] + shift[i]),
+        upper: std::array::from_fn(|i| b.upper[i] + shift[i]),
     }
 }
 

@@ -177,6 +177,11 @@ pub struct Common {
     /// and run only the others.
     #[arg(long)]
     pub resume: bool,
+    /// Build every row on its own, so that each row's build time is its own build's: by
+    /// default rows that differ only in `between_samples` (ignore, avoid) share one pass,
+    /// the same abstractions bit for bit, and both report that pass's time.
+    #[arg(long)]
+    pub build_rows_apart: bool,
     /// Results folder.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,

@@ -88,6 +88,7 @@ pub fn check(
             "cells",
             "cell size",
             "between",
+            "pass",
             "bound",
             "substep",
             "memory",
@@ -169,6 +170,9 @@ fn row_cells(r: usize, row: &RowSummary) -> Vec<String> {
         row.cells.to_string(),
         list(&row.cell_size),
         row.between_samples.to_string(),
+        // A run builds this row in one pass with its twin (unless --build-rows-apart).
+        row.shares_build_with
+            .map_or("own".to_string(), |twin| format!("with {}", twin + 1)),
         row.growth_bound.to_string(),
         format!("{}", row.max_substep),
         format!("{:.1} MiB", row.bytes as f64 / 1048576.0),

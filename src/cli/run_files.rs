@@ -73,6 +73,7 @@ pub fn run_files(
         rows,
         resume: common.resume,
         shard: None,
+        share_builds: !common.build_rows_apart,
     };
     // A shard's share of every experiment, from the same assignment every shard computes.
     let shards = match &common.shard {

@@ -113,6 +113,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "pac_from_initial",
     "pac_initial_outcome",
     "pac_first_step_pairs",
+    "build_shared_with",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -300,6 +301,7 @@ impl RowResult {
                 .map_or(String::new(), |p| p.text()),
         );
         fields.push(pac.map_or(String::new(), |c| c.first_step_pairs.to_string()));
+        fields.push(self.build_shared_with.clone().unwrap_or_default());
         fields
     }
 }

@@ -6,6 +6,7 @@ use super::load::Experiment;
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::schema::ConfigError;
 use super::shards::WorkUnit;
+use super::sharing::shared_builds;
 use crate::abstraction::{BlockShape, BoundScope, GrowthBound};
 use crate::machine::meminfo;
 use crate::spec::BetweenSamples;
@@ -129,6 +130,8 @@ pub struct RowSummary {
     pub bytes: u64,
     /// [`row_cost`]: what shards are balanced by.
     pub cost: f64,
+    /// The row whose build pass this row shares ([`shared_builds`]), 0-based.
+    pub shares_build_with: Option<usize>,
 }
 
 impl RowSummary {
@@ -154,6 +157,7 @@ impl RowSummary {
             setting: plan.setting.clone(),
             bytes: estimate_row_bytes(system, plan),
             cost: row_cost(plan),
+            shares_build_with: None,
         }
     }
 }
@@ -173,19 +177,25 @@ pub fn row_summaries(exp: &Experiment, quick: bool) -> Result<Vec<RowSummary>, C
             S: ControlSystem<N, M>,
         {
             let problem = Problem::<N, M>::new(self.exp, self.quick)?;
-            Ok(problem
+            let mut rows: Vec<RowSummary> = problem
                 .rows
                 .iter()
                 .map(|plan| RowSummary::of(system, plan))
-                .collect())
+                .collect();
+            for pair in shared_builds(&problem.rows) {
+                rows[pair.ignore].shares_build_with = Some(pair.avoid);
+                rows[pair.avoid].shares_build_with = Some(pair.ignore);
+            }
+            Ok(rows)
         }
     }
     with_system(&exp.config.system, Summaries { exp, quick })
 }
 
-/// The run's rows as units of work for [`ShardRun::plan`]: each row of each experiment,
-/// except that an experiment with a timestep search is one unit (its tuned row needs the
-/// search), whose cost counts its rows' cost once more.
+/// The run's rows as units of work for [`ShardRun::plan`]: each row of each experiment, or
+/// each pair of rows that share a build pass, except that an experiment with a timestep
+/// search is one unit (its tuned row needs the search), whose cost counts its rows' cost
+/// once more.
 ///
 /// [`ShardRun::plan`]: super::shards::ShardRun::plan
 pub fn work_units(experiments: &[Experiment], quick: bool) -> Result<Vec<WorkUnit>, ConfigError> {
@@ -209,12 +219,22 @@ pub fn work_units_of(experiments: &[Experiment], summaries: &[Vec<RowSummary>]) 
                 cost: 2.0 * costs.iter().sum::<f64>(),
             });
         } else {
-            units.extend(costs.iter().enumerate().map(|(r, &cost)| WorkUnit {
-                experiment: e,
-                rows: vec![r],
-                tune: false,
-                cost,
-            }));
+            // A pair that shares a pass goes to one shard whole, as one unit at its first
+            // row; its cost stays the sum of both rows' (each still solves, checks and
+            // simulates its own).
+            for (r, row) in rows.iter().enumerate() {
+                let (unit_rows, cost) = match row.shares_build_with {
+                    Some(twin) if twin < r => continue,
+                    Some(twin) => (vec![r, twin], costs[r] + costs[twin]),
+                    None => (vec![r], costs[r]),
+                };
+                units.push(WorkUnit {
+                    experiment: e,
+                    rows: unit_rows,
+                    tune: false,
+                    cost,
+                });
+            }
         }
     }
     units

@@ -14,6 +14,7 @@ mod sampling;
 pub mod schema;
 pub mod search;
 pub mod shards;
+pub mod sharing;
 pub mod sweep;
 mod system_config;
 mod validate;

@@ -5,8 +5,8 @@ use super::error::RunError;
 use super::options::{RunOptions, results_dir};
 use super::search::search_timesteps;
 use super::shards::{ShardRecord, fragment_path, record_path, shards_dir, write_record};
-use super::stages::run_row;
-use crate::machine::Machine;
+use super::stages::{Built, run_row, shared_build};
+use crate::machine::{Machine, meminfo};
 use crate::output::ExperimentOutput;
 use crate::output::figures::draw_figures;
 use crate::output::finished::{FinishedRow, load_finished, write_finished};
@@ -14,8 +14,10 @@ use crate::output::provenance::{Provenance, Seeds, git_commit, now_utc};
 use crate::output::rows::RowWitnesses;
 use crate::output::tune::read_tune;
 use crate::output::write_results;
+use crate::plan::estimate::estimate_row_bytes;
 use crate::plan::models::cost_model;
 use crate::plan::schema::fnv1a;
+use crate::plan::sharing::{SharedBuild, shared_builds};
 use crate::plan::{Experiment, Problem, RowMethod, RowPlan, SystemTask, with_system};
 use crate::spec::BetweenSamples;
 use crate::system::ControlSystem;
@@ -177,8 +179,32 @@ where
         let path = record_path(&dir, r.shard);
         write_record(&dir, r).map_err(io_error(&path))?;
     }
+    // Rows of a shared pass run one after the other, the second right after the first, so
+    // that only one extra abstraction is held at a time; the results keep the file's order.
+    let to_run = |i: usize| given[i] && !previous.iter().any(|f| f.key == keys[i]);
+    let shared = if options.share_builds {
+        shared_passes(exp, system, &problem, &to_run)
+    } else {
+        Vec::new()
+    };
+    let mut order = Vec::with_capacity(problem.rows.len());
+    for index in 0..problem.rows.len() {
+        if shared
+            .iter()
+            .any(|p| p.first() != index && p.twin_of(index).is_some())
+        {
+            continue; // runs right after its pair's first row
+        }
+        order.push(index);
+        if let Some(twin) = shared.iter().find_map(|p| p.twin_of(index)) {
+            order.push(twin);
+        }
+    }
+    let mut prebuilt: Option<(usize, Built)> = None;
     let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
-    for (index, plan) in problem.rows.iter().enumerate() {
+    let mut finished_rows: Vec<usize> = Vec::with_capacity(problem.rows.len());
+    for index in order {
+        let plan = &problem.rows[index];
         let key = &keys[index];
         let row = if let Some(done) = previous.iter().find(|f| &f.key == key) {
             // A resumed shard keeps only its own rows.
@@ -189,7 +215,33 @@ where
         } else if !given[index] {
             continue;
         } else {
-            let row = run_row(exp, system, &problem, index, plan, cost.as_ref(), options)?;
+            let built = match prebuilt.take() {
+                Some((row, built)) if row == index => Some(built),
+                _ => match shared.iter().find(|p| p.first() == index) {
+                    Some(&pair) => {
+                        let (ignore, avoid) = shared_build(exp, system, &problem, pair, options)?;
+                        let (own, twin) = if index == pair.ignore {
+                            (ignore, avoid)
+                        } else {
+                            (avoid, ignore)
+                        };
+                        let other = pair.twin_of(index).expect("the pair's first row");
+                        prebuilt = Some((other, twin));
+                        Some(own)
+                    }
+                    None => None,
+                },
+            };
+            let row = run_row(
+                exp,
+                system,
+                &problem,
+                index,
+                plan,
+                cost.as_ref(),
+                options,
+                built,
+            )?;
             let has_witnesses = !row.witnesses.is_empty() || row.result.sampled.is_some();
             FinishedRow {
                 key: key.clone(),
@@ -203,7 +255,9 @@ where
                 result: row.result,
             }
         };
-        finished.push(row);
+        let at = finished_rows.partition_point(|&r| r < index);
+        finished_rows.insert(at, index);
+        finished.insert(at, row);
         provenance.finished = now_utc();
         provenance.rows_finished = finished.len();
         match &mut record {
@@ -236,6 +290,47 @@ where
         tune: exp.config.tune.as_ref().and_then(|_| read_tune(&dir)),
     })
 }
+
+/// The pairs of rows this run builds in one pass each: both rows still to run, and both
+/// abstractions with one row's synthesis within the memory the machine has now. A pair
+/// that would not fit is built row by row, with a message.
+fn shared_passes<S, const N: usize, const M: usize>(
+    exp: &Experiment,
+    system: &S,
+    problem: &Problem<N, M>,
+    to_run: &dyn Fn(usize) -> bool,
+) -> Vec<SharedBuild>
+where
+    S: ControlSystem<N, M>,
+{
+    let available = meminfo("MemAvailable");
+    shared_builds(&problem.rows)
+        .into_iter()
+        .filter(|p| to_run(p.ignore) && to_run(p.avoid))
+        .filter(|p| {
+            let Some(available) = available else {
+                return true; // not Linux: nothing to compare with
+            };
+            let (a, b) = (&problem.rows[p.ignore], &problem.rows[p.avoid]);
+            let needed = estimate_row_bytes(system, a) + estimate_row_bytes(system, b);
+            let fits = needed as f64 <= 0.9 * available as f64;
+            if !fits {
+                eprintln!(
+                    "{}: rows `{}` and `{}` are built one by one: one pass for both would need \
+                     up to {:.1} GiB, and {:.1} GiB are available",
+                    exp.name,
+                    a.label,
+                    b.label,
+                    needed as f64 / GIB,
+                    available as f64 / GIB
+                );
+            }
+            fits
+        })
+        .collect()
+}
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
 /// The seeds of a run's rows, for `run.json`.
 pub(super) fn seeds_of<const N: usize, const M: usize>(

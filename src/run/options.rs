@@ -18,6 +18,9 @@ pub struct RunOptions {
     pub resume: bool,
     /// Run only this shard's rows and leave them for `--merge` (`None`: every row).
     pub shard: Option<ShardRun>,
+    /// Build rows that differ only between samples (`ignore`, `avoid`) in one pass; off,
+    /// every row is built on its own (each row's `build_s` its own build's time).
+    pub share_builds: bool,
 }
 
 /// `<out_dir>/<experiment>`, created if missing.

@@ -3,7 +3,8 @@
 //! benchmark that calls them measures what a run does.
 
 use crate::abstraction::{
-    Abstraction, AbstractionError, ActionId, ActionSet, GrowthBound, Progress, SampleStats, Sampled,
+    Abstraction, AbstractionError, ActionId, ActionSet, BetweenSamplesPair, GrowthBound, Progress,
+    SampleStats, Sampled,
 };
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
@@ -64,17 +65,40 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
     where
         S: ControlSystem<N, M>,
     {
-        GrowthBound {
-            bound: plan.growth_bound,
-            ..GrowthBound::new(plan.max_substep)
-        }
-        .build_within(
+        Self::builder(plan).build_within(
             system,
             &self.grid,
             &self.actions,
             self.safe.as_ref(),
             progress,
         )
+    }
+
+    /// The growth-bound abstractions of the row under `ignore` and under `avoid` from one
+    /// pass, for a setup under `avoid` (the safe set the row's own: its obstacles and state
+    /// box).
+    pub fn growth_bound_both<S>(
+        &self,
+        system: &S,
+        plan: &RowPlan<N, M>,
+        progress: Progress<'_>,
+    ) -> Result<BetweenSamplesPair, AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        let safe = self
+            .safe
+            .as_ref()
+            .expect("a pass for both specifications is set up under avoid");
+        Self::builder(plan).build_both(system, &self.grid, &self.actions, safe, progress)
+    }
+
+    /// The growth-bound builder of a row: its substep and growth-bound scope.
+    fn builder(plan: &RowPlan<N, M>) -> GrowthBound {
+        GrowthBound {
+            bound: plan.growth_bound,
+            ..GrowthBound::new(plan.max_substep)
+        }
     }
 
     /// The sampled abstraction of the row by `builder`.

@@ -10,6 +10,7 @@ use crate::audit::{EscapeReport, ValidationOptions, Witness, audit_sampled, grow
 use crate::cost::CostModel;
 use crate::grid::CellId;
 use crate::output::controller_file::{SimulationHeader, write_controller};
+use crate::plan::sharing::SharedBuild;
 use crate::plan::{Experiment, Problem, RowMethod, RowPlan};
 use crate::row_result::{RowResult, SampledSummary};
 use crate::simulate::{ClosedLoop, MonteCarlo, RecordedRun, RunOrigin, SimulationOptions, Starts};
@@ -43,10 +44,12 @@ struct RowContext<'a, S, const N: usize, const M: usize> {
 
 /// The abstraction a row's controller is synthesized on, and for sampled rows what the
 /// audit needs of its build.
-struct Built {
+pub(super) struct Built {
     abstraction: Abstraction,
     build_s: f64,
     sampled: Option<(Sampled, ValidationOptions, SampleStats)>,
+    /// The label of the row whose pass built this abstraction too.
+    shared_with: Option<String>,
 }
 
 /// [`Built`] with the worst-case value and controller.
@@ -124,6 +127,7 @@ where
                     abstraction,
                     build_s,
                     sampled: None,
+                    shared_with: None,
                 })
             }
             RowMethod::Sampled {
@@ -144,6 +148,7 @@ where
                     abstraction,
                     build_s: started.elapsed().as_secs_f64(),
                     sampled: Some((*builder, *validation, stats)),
+                    shared_with: None,
                 })
             }
         }
@@ -373,6 +378,7 @@ where
             setting: self.plan.setting.clone(),
             max_substep: self.plan.max_substep,
             growth_bound: self.plan.growth_bound.name().into(),
+            build_shared_with: built.shared_with,
         };
         Ok(RowOutput {
             result,
@@ -393,8 +399,46 @@ where
     }
 }
 
+/// The abstractions of a pair of rows that differ only between samples, from one pass
+/// (`ignore` first): each as its own build would give it, `build_s` the pass's time.
+pub(super) fn shared_build<S, const N: usize, const M: usize>(
+    exp: &Experiment,
+    system: &S,
+    problem: &Problem<N, M>,
+    pair: SharedBuild,
+    options: &RunOptions,
+) -> Result<(Built, Built), RunError>
+where
+    S: ControlSystem<N, M>,
+{
+    let (ignore, avoid) = (&problem.rows[pair.ignore], &problem.rows[pair.avoid]);
+    let label = format!("{} + {}", ignore.label, avoid.label);
+    let bar = progress_bar(exp, &label, options.show_progress);
+    let setup = RowSetup::new(avoid);
+    stage(&bar, "abstraction: cells", setup.grid.num_cells() as u64);
+    let started = Instant::now();
+    let both = setup
+        .growth_bound_both(system, avoid, &|n| bar.inc(n))
+        .map_err(|source| RunError::Abstraction {
+            experiment: exp.name.clone(),
+            row: label.clone(),
+            source,
+        })?;
+    let build_s = started.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    let built = |abstraction, twin: &RowPlan<N, M>| Built {
+        abstraction,
+        build_s,
+        sampled: None,
+        shared_with: Some(twin.label.clone()),
+    };
+    Ok((built(both.ignore, avoid), built(both.avoid, ignore)))
+}
+
 /// One row through the pipeline: build, synthesize, check, simulate, finish; each stage
-/// takes the previous one's value.
+/// takes the previous one's value. `prebuilt` is the row's abstraction when a pass shared
+/// with another row has built it already.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn run_row<S, const N: usize, const M: usize>(
     exp: &Experiment,
     system: &S,
@@ -403,6 +447,7 @@ pub(super) fn run_row<S, const N: usize, const M: usize>(
     plan: &RowPlan<N, M>,
     cost: &dyn CostModel<N, M>,
     options: &RunOptions,
+    prebuilt: Option<Built>,
 ) -> Result<RowOutput, RunError>
 where
     S: ControlSystem<N, M>,
@@ -418,7 +463,10 @@ where
         setup: RowSetup::new(plan),
         bar: progress_bar(exp, &plan.label, options.show_progress),
     };
-    let built = ctx.build()?;
+    let built = match prebuilt {
+        Some(built) => built,
+        None => ctx.build()?,
+    };
     let synthesized = ctx.synthesize(built);
     let checked = ctx.check(synthesized)?;
     let simulated = ctx.simulate(checked);

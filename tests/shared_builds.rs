@@ -1,0 +1,226 @@
+//! Rows that differ only in what the specification says between samples share one build
+//! pass: the pass gives the `ignore` and the `avoid` abstraction, each the same bit for bit
+//! as its own build, and a run with shared passes writes what a row-by-row run writes in
+//! every column but timings.
+
+mod common;
+use common::{scratch, split_csv};
+use std::path::{Path, PathBuf};
+use tempo::abstraction::{Abstraction, ActionSet, BoundScope, GrowthBound, InputSpacing};
+use tempo::geometry::Hyperbox;
+use tempo::grid::Grid;
+use tempo::plan::sharing::shared_builds;
+use tempo::plan::{Experiment, Problem};
+use tempo::run::{RunOptions, run_experiment};
+use tempo::safe_set::SafeSet;
+use tempo::system::{ControlSystem, Pendulum, Vehicle};
+
+/// The one-pass pair against the two builds, for one builder.
+fn assert_pass_matches<S: ControlSystem<N, M>, const N: usize, const M: usize>(
+    system: &S,
+    builder: GrowthBound,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    safe: &SafeSet<N>,
+    what: &str,
+) {
+    let both = builder
+        .build_both(system, grid, actions, safe, &|_| {})
+        .unwrap();
+    let ignore: Abstraction = builder
+        .build_within(system, grid, actions, None, &|_| {})
+        .unwrap();
+    let avoid = builder
+        .build_within(system, grid, actions, Some(safe), &|_| {})
+        .unwrap();
+    assert!(
+        both.ignore == ignore,
+        "{what}: the ignore abstraction differs"
+    );
+    assert!(both.avoid == avoid, "{what}: the avoid abstraction differs");
+    // Both specifications must be exercised: the tube drops pairs the end box keeps.
+    let (kept, dropped) = (avoid.num_transitions(), ignore.num_transitions());
+    assert!(kept > 0 && kept < dropped, "{what}: {kept} of {dropped}");
+}
+
+#[test]
+fn one_pass_gives_both_abstractions_bit_for_bit() {
+    for file in [
+        "experiments/path_planning.toml",
+        "experiments/path_planning_local.toml",
+    ] {
+        let exp = Experiment::load(Path::new(file)).unwrap();
+        let quick = Problem::<3, 2>::new(&exp, true).unwrap();
+        let pairs = shared_builds(&quick.rows);
+        assert!(pairs.len() >= 4, "{file}: {} pairs", pairs.len());
+        for pair in pairs {
+            let plan = &quick.rows[pair.avoid];
+            let (grid, actions) = (plan.grid(), plan.actions());
+            let safe = plan.spec.safe_set(plan.domain);
+            let fast = GrowthBound {
+                bound: plan.growth_bound,
+                ..GrowthBound::new(plan.max_substep)
+            };
+            // The traced replay, the plain integration (a tube per cell) and explicit
+            // lists are three paths through the pass.
+            for (builder, path) in [
+                (fast, "replay"),
+                (
+                    GrowthBound {
+                        replay_invariant: false,
+                        ..fast
+                    },
+                    "plain",
+                ),
+                (
+                    GrowthBound {
+                        explicit_lists: true,
+                        ..fast
+                    },
+                    "lists",
+                ),
+            ] {
+                let what = format!("{file}, {}, {path}", plan.label);
+                assert_pass_matches(&Vehicle, builder, &grid, &actions, &safe, &what);
+            }
+        }
+    }
+    // A system without invariant dimensions, with local bounds, and a wall of its own.
+    let grid = Grid::new(common::pendulum_box(), [0.2, 0.2]).unwrap();
+    let inputs = Hyperbox::new([-6.0], [6.0]).unwrap();
+    let actions = ActionSet::grid(&inputs, &[InputSpacing::Step(3.0)], vec![0.1, 0.3]).unwrap();
+    let wall = Hyperbox::new([0.5, -2.0], [0.7, 4.0]).unwrap();
+    let safe = SafeSet::new(*grid.domain(), vec![wall]);
+    for bound in [BoundScope::Global, BoundScope::Local] {
+        let builder = GrowthBound {
+            bound,
+            ..GrowthBound::new(0.05)
+        };
+        let what = format!("pendulum, {}", bound.name());
+        assert_pass_matches(
+            &Pendulum::new(9.81, 1.0),
+            builder,
+            &grid,
+            &actions,
+            &safe,
+            &what,
+        );
+    }
+}
+
+/// Columns that are measured times, and the column that names a shared pass: the only
+/// ones a shared run may differ in.
+const NOT_COMPARED: [&str; 6] = [
+    "build_s",
+    "synth_s",
+    "gb_build_s",
+    "audit_s",
+    "sim_s",
+    "build_shared_with",
+];
+
+fn options(out: &Path, share_builds: bool, rows: Option<Vec<usize>>, resume: bool) -> RunOptions {
+    RunOptions {
+        quick: true,
+        out_dir: out.to_path_buf(),
+        show_progress: false,
+        rows,
+        resume,
+        shard: None,
+        share_builds,
+    }
+}
+
+fn table(dir: &Path, name: &str) -> Vec<Vec<String>> {
+    let path: PathBuf = dir.join(name).join("rows.csv");
+    std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .map(split_csv)
+        .collect()
+}
+
+/// Both runs' rows.csv, equal row for row and column for column but [`NOT_COMPARED`]; the
+/// controller files equal byte for byte. Returns the shared run's `build_shared_with`.
+fn assert_same_rows(apart: &Path, shared: &Path, name: &str) -> Vec<String> {
+    let (a, b) = (table(apart, name), table(shared, name));
+    assert_eq!(a.len(), b.len(), "{name}: rows");
+    assert_eq!(a[0], b[0], "{name}: columns");
+    for (x, y) in a.iter().zip(&b).skip(1) {
+        for (k, column) in a[0].iter().enumerate() {
+            if !NOT_COMPARED.contains(&column.as_str()) {
+                assert_eq!(x[k], y[k], "{name}: row {}, column {column}", x[1]);
+            }
+        }
+    }
+    let controllers = |dir: &Path| -> Vec<(String, Vec<u8>)> {
+        let folder = dir.join(name).join("controllers");
+        let Ok(entries) = std::fs::read_dir(&folder) else {
+            return Vec::new();
+        };
+        let mut files: Vec<(String, Vec<u8>)> = entries
+            .map(|e| {
+                let path = e.unwrap().path();
+                let bytes = std::fs::read(&path).unwrap();
+                (path.file_name().unwrap().to_string_lossy().into(), bytes)
+            })
+            .collect();
+        files.sort();
+        files
+    };
+    assert!(
+        controllers(apart) == controllers(shared),
+        "{name}: controller files"
+    );
+    let column = b[0].iter().position(|c| c == "build_shared_with").unwrap();
+    b.iter().skip(1).map(|r| r[column].clone()).collect()
+}
+
+#[test]
+fn shared_and_row_by_row_runs_write_the_same_rows() {
+    let dir = scratch("shared-builds");
+    // path_planning: written-out twins; path_planning_local: a sweep with the between axis
+    // innermost, local bounds among its rows.
+    for (file, name) in [
+        ("experiments/path_planning.toml", "path_planning"),
+        (
+            "experiments/path_planning_local.toml",
+            "path_planning_local",
+        ),
+    ] {
+        let exp = Experiment::load(Path::new(file)).unwrap();
+        let (apart, shared) = (dir.join("apart"), dir.join("shared"));
+        run_experiment(&exp, &options(&apart, false, None, false)).unwrap();
+        run_experiment(&exp, &options(&shared, true, None, false)).unwrap();
+        let with = assert_same_rows(&apart, &shared, name);
+        let pairs = shared_builds(&Problem::<3, 2>::new(&exp, true).unwrap().rows).len();
+        assert_eq!(
+            with.iter().filter(|w| !w.is_empty()).count(),
+            2 * pairs,
+            "{name}: every row of a pair names its twin"
+        );
+        // Row by row, no row names one.
+        assert!(
+            assert_same_rows(&shared, &apart, name)
+                .iter()
+                .all(String::is_empty)
+        );
+    }
+}
+
+#[test]
+fn a_resumed_run_builds_alone_the_twin_of_a_finished_row() {
+    let dir = scratch("shared-resume");
+    let exp = Experiment::load(Path::new("experiments/path_planning.toml")).unwrap();
+    let quick = Problem::<3, 2>::new(&exp, true).unwrap();
+    let pair = shared_builds(&quick.rows)[0];
+    let (apart, shared) = (dir.join("apart"), dir.join("shared"));
+    run_experiment(&exp, &options(&apart, false, None, false)).unwrap();
+    // The first run does the pair's `ignore` row only; the resumed one the rest.
+    let first = options(&shared, true, Some(vec![pair.ignore + 1]), false);
+    run_experiment(&exp, &first).unwrap();
+    let output = run_experiment(&exp, &options(&shared, true, None, true)).unwrap();
+    assert_eq!(output.rows[pair.avoid].build_shared_with, None);
+    assert_eq!(output.rows[pair.ignore].build_shared_with, None);
+    assert_same_rows(&apart, &shared, "path_planning");
+}
