@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Compares two results folders (say the committed results/ and a fresh reproduce --out DIR):
 
-- every rows.csv column but the measured times, row by row;
+- every rows.csv column but the measured times (and which rows shared a build pass), row
+  by row; columns the newer folder adds at the end are listed, not compared;
 - tune.csv but its times;
 - table.md, table.tex, witnesses.csv and every SVG figure, byte for byte;
 - REPORT.md line by line, where a line may differ only in the cells of table columns that
@@ -19,6 +20,8 @@ import re
 import sys
 
 TIMINGS = {"build_s", "synth_s", "gb_build_s", "audit_s", "sim_s", "pass_build_s", "solve_s"}
+# Which rows shared a build pass: how the run was done, not what it found.
+PASS = {"build_shared_with"}
 BYTE_FILES = ["table.md", "table.tex", "witnesses.csv"]
 
 
@@ -29,10 +32,15 @@ def read_csv(path):
 
 def compare_csv(name, old, new, differences):
     (old_header, old_rows), (new_header, new_rows) = read_csv(old), read_csv(new)
-    if old_header != new_header:
+    # Columns a newer version adds at the end are reported, not counted as differences;
+    # a column that is gone or moved is.
+    if new_header[: len(old_header)] != old_header:
         differences.append(f"{name}: columns differ")
         return
-    kept = [i for i, h in enumerate(old_header) if h not in TIMINGS]
+    added = new_header[len(old_header):]
+    if added:
+        print(f"{name}: new columns {added}")
+    kept = [i for i, h in enumerate(old_header) if h not in TIMINGS | PASS]
     if len(old_rows) != len(new_rows):
         differences.append(f"{name}: {len(old_rows)} rows against {len(new_rows)}")
         return
