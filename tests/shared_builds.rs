@@ -224,3 +224,93 @@ fn a_resumed_run_builds_alone_the_twin_of_a_finished_row() {
     assert_eq!(output.rows[pair.ignore].build_shared_with, None);
     assert_same_rows(&apart, &shared, "path_planning");
 }
+
+/// Only rows that differ in `between_samples` alone are paired: another substep, another
+/// input grid or a sampled method keeps a row on its own, and each row is in one pair.
+#[test]
+fn only_rows_that_differ_only_between_samples_are_paired() {
+    let text = r#"
+title = "pairs"
+[system]
+kind = "pendulum"
+g = 9.81
+l = 1.0
+[state]
+lower = [-3.2, -10.0]
+upper = [6.3, 10.0]
+cell_size = [0.2, 0.2]
+[input]
+lower = [-6.0]
+upper = [6.0]
+[integration]
+max_substep = 0.01
+[spec]
+between_samples = "ignore"
+initial = { lower = [-0.1, -0.5], upper = [0.1, 0.5] }
+targets = [{ lower = [2.8, -1.0], upper = [3.4, 1.0] }]
+obstacles = [{ lower = [1.0, -10.0], upper = [1.2, -5.0] }]
+[cost]
+kind = "time"
+[sampling]
+policy = "conservative"
+seed = 1
+
+[[rows]]
+label = "a"
+timesteps = [0.1]
+input_step = [3.0]
+
+[[rows]]
+label = "a avoid, other substep"
+timesteps = [0.1]
+input_step = [3.0]
+max_substep = 0.02
+between_samples = "avoid"
+
+[[rows]]
+label = "a avoid"
+timesteps = [0.1]
+input_step = [3.0]
+between_samples = "avoid"
+
+[[rows]]
+label = "a again"
+timesteps = [0.1]
+input_step = [3.0]
+
+[[rows]]
+label = "b avoid, other inputs"
+timesteps = [0.1]
+input_step = [6.0]
+between_samples = "avoid"
+
+[[rows]]
+label = "sampled"
+method = "sampled"
+timesteps = [0.1]
+input_step = [3.0]
+samples = 4
+
+[[rows]]
+label = "sampled avoid"
+method = "sampled"
+timesteps = [0.1]
+input_step = [3.0]
+samples = 4
+between_samples = "avoid"
+"#;
+    let exp = Experiment::parse(Path::new("experiments/pairs.toml"), text).unwrap();
+    let problem = Problem::<2, 1>::new(&exp, false).unwrap();
+    let pairs = shared_builds(&problem.rows);
+    assert_eq!(pairs.len(), 1, "{pairs:?}");
+    assert_eq!((pairs[0].ignore, pairs[0].avoid), (0, 2));
+    assert_eq!(pairs[0].twin_of(2), Some(0));
+    assert_eq!(pairs[0].twin_of(3), None);
+    // A shard takes the pair as one unit, the other rows one each.
+    let units = tempo::plan::estimate::work_units(&[exp], false).unwrap();
+    let rows: Vec<Vec<usize>> = units.iter().map(|u| u.rows.clone()).collect();
+    assert_eq!(
+        rows,
+        [vec![0, 2], vec![1], vec![3], vec![4], vec![5], vec![6]]
+    );
+}
