@@ -314,3 +314,53 @@ between_samples = "avoid"
         [vec![0, 2], vec![1], vec![3], vec![4], vec![5], vec![6]]
     );
 }
+
+/// The traced `avoid` build answers its tube queries by the per-dimension screen; the plain
+/// build (a tube per cell) asks the safe set. They agree bit for bit with the maze's walls
+/// (the screen exact) and with walls cut down by inequalities (the screen only says clear).
+#[test]
+fn the_screened_avoid_build_equals_the_plain_one_with_and_without_inequalities() {
+    use std::collections::BTreeMap;
+    use std::sync::Arc;
+    use tempo::equations::inequality::Conditions;
+    let exp = Experiment::load(Path::new("experiments/path_planning.toml")).unwrap();
+    let quick = Problem::<3, 2>::new(&exp, true).unwrap();
+    let plan = quick
+        .rows
+        .iter()
+        .find(|r| r.label == "0.2, 0.5, 0.8 (avoid)")
+        .unwrap();
+    let (grid, actions) = (plan.grid(), plan.actions());
+    let states = ["x".to_string(), "y".to_string(), "theta".to_string()];
+    let disc = Arc::new(
+        Conditions::parse(
+            "where",
+            &["(x - 4.7)^2 + (y - 5)^2 <= 4".to_string()],
+            &states,
+            &BTreeMap::new(),
+        )
+        .unwrap(),
+    );
+    let plain_walls = plan.spec.safe_set(plan.domain);
+    let obstacles = plain_walls.obstacles().to_vec();
+    let cut = SafeSet::new(plan.domain, obstacles.clone())
+        .with_conditions(vec![Some(disc); obstacles.len()]);
+    let fast = GrowthBound::new(plan.max_substep);
+    let plain = GrowthBound {
+        replay_invariant: false,
+        ..fast
+    };
+    let mut kept = Vec::new();
+    for (safe, what) in [(&plain_walls, "walls"), (&cut, "walls within a disc")] {
+        let screened = fast
+            .build_within(&Vehicle, &grid, &actions, Some(safe), &|_| {})
+            .unwrap();
+        let asked = plain
+            .build_within(&Vehicle, &grid, &actions, Some(safe), &|_| {})
+            .unwrap();
+        assert!(screened == asked, "{what}: the builds differ");
+        kept.push(screened.num_transitions());
+    }
+    // The disc keeps only the walls' middle parts: more pairs stay available.
+    assert!(kept[0] < kept[1], "{kept:?}");
+}

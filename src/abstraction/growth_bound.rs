@@ -364,8 +364,9 @@ impl GrowthBound {
 
     /// The abstractions under `ignore` and under `avoid` (the reach tube kept in `safe`)
     /// from one pass: the `avoid` one is the `ignore` one's blocks without the pairs whose
-    /// tube is unsafe, so each is the same bit for bit as its own build (tested), for the
-    /// cost of one `avoid` build.
+    /// tube is unsafe, so each is the same bit for bit as its own build (tested). The pass
+    /// replays, tubes and screens once; it computes the blocks of unsafe pairs too, which an
+    /// `avoid` build alone skips.
     pub fn build_both<S, const N: usize, const M: usize>(
         &self,
         system: &S,

@@ -64,7 +64,7 @@ impl<const N: usize> BoxScreen<N> {
                 Span::ALL
             }
             Some(_) => span(
-                first_not(d, &|s| !(domain.lower[d] <= b.lower[d] + s)),
+                first_not(d, &|s| b.lower[d] + s < domain.lower[d]),
                 first_not(d, &|s| b.upper[d] + s <= domain.upper[d]),
             ),
         });
@@ -79,15 +79,18 @@ impl<const N: usize> BoxScreen<N> {
                         Span::ALL
                     }
                     Some(_) => span(
-                        first_not(d, &|s| !(o.lower[d] <= b.upper[d] + s)),
+                        first_not(d, &|s| b.upper[d] + s < o.lower[d]),
                         first_not(d, &|s| b.lower[d] + s <= o.upper[d]),
                     ),
                 });
                 meets.then_some(spans)
             })
             .collect();
+        // A box with a NaN bound is in no box (every comparison fails), and the strict
+        // comparisons above are the negated ones only without NaN: never clear.
+        let finite = b.lower.iter().chain(&b.upper).all(|x| !x.is_nan());
         Self {
-            inside: fixed_inside.then_some(inside),
+            inside: (fixed_inside && finite).then_some(inside),
             obstacles,
         }
     }
