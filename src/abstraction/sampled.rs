@@ -340,52 +340,56 @@ impl Sampled {
             .map(|t| schedule.exact_pass(system, t, safe.is_some()))
             .collect();
         let cells: Vec<CellId> = grid.cells().collect();
+        // Per worker, a mark per grid cell (0, once, more than once), all 0 between pairs:
+        // a pair's distinct hits and its singletons without sorting every hit.
         let chunks: Vec<(Vec<u32>, Vec<CellId>, SampleStats)> = cells
             .par_chunks(CELLS_PER_CHUNK)
-            .map(|chunk| {
-                let mut counts = Vec::with_capacity(chunk.len() * actions.len());
-                let mut succ = Vec::new();
-                let mut stats = SampleStats {
-                    points_per_pair: 0,
-                    singletons: vec![0; taus],
-                    available: vec![0; taus],
-                    left: vec![0; taus],
-                    crossed: vec![0; taus],
-                };
-                for &cell in chunk {
-                    for (input, (terms, pass)) in terms.iter().zip(&passes).enumerate() {
-                        let samples = self.sample_input(
-                            system,
-                            grid,
-                            &schedule,
-                            terms,
-                            pass.as_ref(),
-                            cell,
-                            input,
-                            safe,
-                        );
-                        for (t, mut hits) in samples.hits.into_iter().enumerate() {
-                            stats.left[t] += u64::from(samples.left[t]);
-                            stats.crossed[t] += u64::from(samples.crossed[t]);
-                            if hits.is_empty()
-                                || samples.crossed[t] > 0
-                                || (samples.left[t] > 0 && self.policy == OutOfDomain::Conservative)
-                            {
-                                counts.push(0);
-                                continue;
+            .map_init(
+                || vec![0u8; grid.num_cells()],
+                |seen, chunk| {
+                    let mut counts = Vec::with_capacity(chunk.len() * actions.len());
+                    let mut succ = Vec::new();
+                    let mut stats = SampleStats {
+                        points_per_pair: 0,
+                        singletons: vec![0; taus],
+                        available: vec![0; taus],
+                        left: vec![0; taus],
+                        crossed: vec![0; taus],
+                    };
+                    for &cell in chunk {
+                        for (input, (terms, pass)) in terms.iter().zip(&passes).enumerate() {
+                            let samples = self.sample_input(
+                                system,
+                                grid,
+                                &schedule,
+                                terms,
+                                pass.as_ref(),
+                                cell,
+                                input,
+                                safe,
+                            );
+                            for (t, mut hits) in samples.hits.into_iter().enumerate() {
+                                stats.left[t] += u64::from(samples.left[t]);
+                                stats.crossed[t] += u64::from(samples.crossed[t]);
+                                if hits.is_empty()
+                                    || samples.crossed[t] > 0
+                                    || (samples.left[t] > 0
+                                        && self.policy == OutOfDomain::Conservative)
+                                {
+                                    counts.push(0);
+                                    continue;
+                                }
+                                stats.singletons[t] += distinct_hits(&mut hits, seen);
+                                stats.available[t] += 1;
+                                counts.push(hits.len() as u32);
+                                succ.extend(hits);
                             }
-                            hits.sort_unstable();
-                            stats.singletons[t] += singletons(&hits);
-                            stats.available[t] += 1;
-                            hits.dedup();
-                            counts.push(hits.len() as u32);
-                            succ.extend(hits);
                         }
                     }
-                }
-                progress(chunk.len() as u64);
-                (counts, succ, stats)
-            })
+                    progress(chunk.len() as u64);
+                    (counts, succ, stats)
+                },
+            )
             .collect();
         let mut stats = SampleStats {
             points_per_pair: self.points_per_pair::<N>(),
@@ -409,7 +413,27 @@ impl Sampled {
     }
 }
 
-/// Number of values that occur exactly once in a sorted slice.
+/// Leaves in `hits` its distinct cells, sorted, and returns how many occurred exactly once
+/// (the Good-Turing count). `seen` has a mark per grid cell, all 0, and is left so: the first
+/// hit of each cell is kept in draw order and only those few are sorted, the same list as
+/// sorting every hit and removing repeats.
+fn distinct_hits(hits: &mut Vec<CellId>, seen: &mut [u8]) -> u64 {
+    hits.retain(|c| {
+        let mark = &mut seen[c.index()];
+        *mark = (*mark + 1).min(2);
+        *mark == 1
+    });
+    let once = hits.iter().filter(|c| seen[c.index()] == 1).count();
+    for c in hits.iter() {
+        seen[c.index()] = 0;
+    }
+    hits.sort_unstable();
+    once as u64
+}
+
+/// Number of values that occur exactly once in a sorted slice: what [`distinct_hits`] is
+/// checked against.
+#[cfg(test)]
 fn singletons(sorted: &[CellId]) -> u64 {
     let mut count = 0;
     let mut i = 0;
@@ -449,6 +473,31 @@ mod tests {
         let s = [1, 1, 2, 3, 3, 3, 4].map(CellId);
         assert_eq!(singletons(&s), 2);
         assert_eq!(singletons(&[]), 0);
+    }
+
+    /// The marks give what sorting every hit gave: the same sorted distinct cells and
+    /// singletons, on random draws with many repeats, and leave every mark 0.
+    #[test]
+    fn distinct_hits_equal_sorting_every_hit() {
+        use rand::rngs::Xoshiro256PlusPlus;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let mut seen = vec![0u8; 64];
+        let mut singles = 0;
+        for _ in 0..2_000 {
+            let n = rng.random_range(0..40);
+            let hits: Vec<CellId> = (0..n).map(|_| CellId(rng.random_range(0..64))).collect();
+            let mut sorted = hits.clone();
+            sorted.sort_unstable();
+            let want = singletons(&sorted);
+            sorted.dedup();
+            let mut got = hits;
+            assert_eq!(distinct_hits(&mut got, &mut seen), want);
+            assert_eq!(got, sorted);
+            assert!(seen.iter().all(|&m| m == 0));
+            singles += want;
+        }
+        assert!(singles > 1_000, "{singles}");
     }
 
     #[test]
