@@ -1,6 +1,7 @@
 //! Finite abstractions: for every (cell, action) pair, the set of successor cells.
 
 mod actions;
+mod class_traces;
 pub mod growth_bound;
 pub mod sampled;
 mod successors;
