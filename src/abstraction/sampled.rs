@@ -83,6 +83,31 @@ pub struct InputSamples {
     pub crossed: Vec<u32>,
 }
 
+/// The (cell, input) whose samples [`Sampled::sample_input`] simulates.
+struct PairToSample<'a, T, P> {
+    terms: &'a T,
+    pass: Option<&'a P>,
+    cell: CellId,
+    input: usize,
+}
+
+/// The buffers one pair's sampling writes, kept by a build from pair to pair.
+struct SampleScratch<const N: usize> {
+    points: Vec<State<N>>,
+    snapshots: Vec<State<N>>,
+    states: Vec<State<N>>,
+}
+
+impl<const N: usize> Default for SampleScratch<N> {
+    fn default() -> Self {
+        Self {
+            points: Vec::new(),
+            snapshots: Vec::new(),
+            states: Vec::new(),
+        }
+    }
+}
+
 /// Where a sampled path first failed the `avoid` specification: the substep index (0 the
 /// start) and whether it was in an obstacle (else out of the state box).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -200,9 +225,24 @@ impl Sampled {
         cell: CellId,
         input: usize,
     ) -> Vec<State<N>> {
+        let mut points = Vec::with_capacity(self.points_per_pair::<N>() as usize);
+        self.start_points_into(grid, uncertainty, cell, input, &mut points);
+        points
+    }
+
+    /// [`Sampled::start_points`] written to `points` (cleared first), whose capacity a build
+    /// reuses from pair to pair.
+    fn start_points_into<const N: usize>(
+        &self,
+        grid: &Grid<N>,
+        uncertainty: &Uncertainty<N>,
+        cell: CellId,
+        input: usize,
+        points: &mut Vec<State<N>>,
+    ) {
+        points.clear();
         // Every true state the controller may be in when it reads this cell.
         let b = uncertainty.inflate(&grid.cell_box(cell));
-        let mut points = Vec::with_capacity(self.points_per_pair::<N>() as usize);
         if self.corners {
             points.push(b.centre());
             for k in 0..(1usize << N) {
@@ -217,58 +257,66 @@ impl Sampled {
         }
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(self.seed, cell, input));
         points.extend((0..self.samples).map(|_| uniform_in(&mut rng, &b)));
-        points
     }
 
     /// Simulates the points of one (cell, input) to every timestep, by the input's exact
     /// flow `pass` where the system has one (from [`Schedule::exact_pass`], dense under
     /// `avoid`), RK4 otherwise; with a safe set (`avoid`), every sample is also checked at
     /// every substep up to each timestep.
+    ///
+    /// Written to `out`, with the buffers of `scratch`: a build reuses both from pair to pair
+    /// instead of allocating a dozen vectors per pair.
     #[allow(clippy::too_many_arguments)]
-    pub fn sample_input<S, const N: usize, const M: usize>(
+    fn sample_input<S, const N: usize, const M: usize>(
         &self,
         system: &S,
         grid: &Grid<N>,
         schedule: &Schedule,
-        terms: &S::InputTerms,
-        pass: Option<&S::ExactPass>,
-        cell: CellId,
-        input: usize,
+        pair: &PairToSample<'_, S::InputTerms, S::ExactPass>,
         safe: Option<&SafeSet<N>>,
-    ) -> InputSamples
-    where
+        scratch: &mut SampleScratch<N>,
+        out: &mut InputSamples,
+    ) where
         S: ControlSystem<N, M>,
     {
         let timesteps = schedule.len();
-        let points = self.points_per_pair::<N>() as usize;
-        let mut out = InputSamples {
-            hits: (0..timesteps).map(|_| Vec::with_capacity(points)).collect(),
-            left: vec![0; timesteps],
-            crossed: vec![0; timesteps],
-        };
-        let mut snapshots = vec![[0.0; N]; timesteps];
-        let mut states = Vec::new();
+        let (terms, pass) = (pair.terms, pair.pass);
+        out.hits.resize_with(timesteps, Vec::new);
+        for hits in &mut out.hits {
+            hits.clear();
+        }
+        out.left.clear();
+        out.left.resize(timesteps, 0);
+        out.crossed.clear();
+        out.crossed.resize(timesteps, 0);
+        let SampleScratch {
+            points,
+            snapshots,
+            states,
+        } = scratch;
+        snapshots.resize(timesteps, [0.0; N]);
         let substeps_to = schedule.substeps_to_timestep();
         let uncertainty = system.uncertainty();
-        let mut noise_rng = noise_stream(self.seed, cell, input);
-        for x0 in self.start_points(grid, &uncertainty, cell, input) {
+        let mut noise_rng = noise_stream(self.seed, pair.cell, pair.input);
+        self.start_points_into(grid, &uncertainty, pair.cell, pair.input, points);
+        for &x0 in points.iter() {
             let noise = SampleNoise::draw(&mut noise_rng, &uncertainty);
             let failure = match (safe, noise.disturbed(system)) {
                 (None, None) => {
-                    schedule.flow_true(system, terms, pass, &x0, &mut snapshots);
+                    schedule.flow_true(system, terms, pass, &x0, snapshots);
                     None
                 }
                 (None, Some(d)) => {
-                    schedule.flow(&d, terms, &x0, &mut snapshots);
+                    schedule.flow(&d, terms, &x0, snapshots);
                     None
                 }
                 (Some(safe), None) => {
-                    schedule.flow_dense_true(system, terms, pass, &x0, &mut states, &mut snapshots);
-                    first_unsafe(safe, &states)
+                    schedule.flow_dense_true(system, terms, pass, &x0, states, snapshots);
+                    first_unsafe(safe, states)
                 }
                 (Some(safe), Some(d)) => {
-                    schedule.flow_dense(&d, terms, &x0, &mut states, &mut snapshots);
-                    first_unsafe(safe, &states)
+                    schedule.flow_dense(&d, terms, &x0, states, snapshots);
+                    first_unsafe(safe, states)
                 }
             };
             for (t, end) in snapshots.iter().enumerate() {
@@ -289,7 +337,6 @@ impl Sampled {
                 }
             }
         }
-        out
     }
 
     /// Builds the abstraction and the statistics the audit needs (`ignore`: samples are
@@ -349,6 +396,8 @@ impl Sampled {
                 |seen, chunk| {
                     let mut counts = Vec::with_capacity(chunk.len() * actions.len());
                     let mut succ = Vec::new();
+                    let mut scratch = SampleScratch::default();
+                    let mut samples = InputSamples::default();
                     let mut stats = SampleStats {
                         points_per_pair: 0,
                         singletons: vec![0; taus],
@@ -358,17 +407,22 @@ impl Sampled {
                     };
                     for &cell in chunk {
                         for (input, (terms, pass)) in terms.iter().zip(&passes).enumerate() {
-                            let samples = self.sample_input(
+                            let pair = PairToSample {
+                                terms,
+                                pass: pass.as_ref(),
+                                cell,
+                                input,
+                            };
+                            self.sample_input(
                                 system,
                                 grid,
                                 &schedule,
-                                terms,
-                                pass.as_ref(),
-                                cell,
-                                input,
+                                &pair,
                                 safe,
+                                &mut scratch,
+                                &mut samples,
                             );
-                            for (t, mut hits) in samples.hits.into_iter().enumerate() {
+                            for (t, hits) in samples.hits.iter_mut().enumerate() {
                                 stats.left[t] += u64::from(samples.left[t]);
                                 stats.crossed[t] += u64::from(samples.crossed[t]);
                                 if hits.is_empty()
@@ -379,10 +433,10 @@ impl Sampled {
                                     counts.push(0);
                                     continue;
                                 }
-                                stats.singletons[t] += distinct_hits(&mut hits, seen);
+                                stats.singletons[t] += distinct_hits(hits, seen);
                                 stats.available[t] += 1;
                                 counts.push(hits.len() as u32);
-                                succ.extend(hits);
+                                succ.extend_from_slice(hits);
                             }
                         }
                     }
