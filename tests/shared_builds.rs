@@ -176,36 +176,61 @@ fn assert_same_rows(apart: &Path, shared: &Path, name: &str) -> Vec<String> {
     b.iter().skip(1).map(|r| r[column].clone()).collect()
 }
 
+/// Every experiment `reproduce` runs, at its quick settings: run with shared passes, and
+/// where that paired rows, row by row too; the two write the same rows in every column but
+/// timings (sweeps with the between axis outermost or innermost, `avoid`, local bounds, the
+/// systems written as equations). Every row that names a twin is named back by it.
 #[test]
-fn shared_and_row_by_row_runs_write_the_same_rows() {
+fn shared_and_row_by_row_runs_write_the_same_rows_in_every_experiment() {
     let dir = scratch("shared-builds");
-    // path_planning: written-out twins; path_planning_local: a sweep with the between axis
-    // innermost, local bounds among its rows.
-    for (file, name) in [
-        ("experiments/path_planning.toml", "path_planning"),
-        (
-            "experiments/path_planning_local.toml",
-            "path_planning_local",
-        ),
-    ] {
-        let exp = Experiment::load(Path::new(file)).unwrap();
+    let mut files: Vec<PathBuf> = std::fs::read_dir("experiments")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    let mut with_twins = Vec::new();
+    for file in &files {
+        let exp = Experiment::load(file).unwrap();
+        if !exp.config.paper {
+            continue;
+        }
+        let name = exp.name.clone();
         let (apart, shared) = (dir.join("apart"), dir.join("shared"));
+        let output = run_experiment(&exp, &options(&shared, true, None, false)).unwrap();
+        let twins: Vec<(&str, &str)> = output
+            .rows
+            .iter()
+            .filter_map(|r| Some((r.row.as_str(), r.build_shared_with.as_deref()?)))
+            .collect();
+        for &(row, twin) in &twins {
+            assert!(
+                twins.contains(&(twin, row)),
+                "{name}: {row} names {twin}, which does not name it back"
+            );
+        }
+        if twins.is_empty() {
+            continue;
+        }
         run_experiment(&exp, &options(&apart, false, None, false)).unwrap();
-        run_experiment(&exp, &options(&shared, true, None, false)).unwrap();
-        let with = assert_same_rows(&apart, &shared, name);
-        let pairs = shared_builds(&Problem::<3, 2>::new(&exp, true).unwrap().rows).len();
-        assert_eq!(
-            with.iter().filter(|w| !w.is_empty()).count(),
-            2 * pairs,
-            "{name}: every row of a pair names its twin"
-        );
+        let with = assert_same_rows(&apart, &shared, &name);
+        assert_eq!(with.iter().filter(|w| !w.is_empty()).count(), twins.len());
         // Row by row, no row names one.
         assert!(
-            assert_same_rows(&shared, &apart, name)
+            assert_same_rows(&shared, &apart, &name)
                 .iter()
                 .all(String::is_empty)
         );
+        with_twins.push((name, twins.len()));
     }
+    // The vehicle files with `avoid` rows, the sensitivity sweep among them.
+    assert!(
+        with_twins.len() >= 6
+            && with_twins
+                .iter()
+                .any(|(n, k)| n == "path_planning_sensitivity" && *k >= 100),
+        "{with_twins:?}"
+    );
 }
 
 #[test]
