@@ -243,9 +243,11 @@ impl Enumerated {
                 layout.dims,
             )
         };
-        // Per class and action, the most common block among the sampled positions (the
-        // first of equal counts, in position order: the choice does not depend on the
-        // threads).
+        // Per class and action, the most common block among the sampled positions where
+        // the pair is usable (the first of equal counts, in position order: the choice does
+        // not depend on the threads). An action no sampled cell may use gets no window, so
+        // a solve restricted to some actions (a timestep search) does no slice work for the
+        // others.
         let step = layout.per_class.div_ceil(WINDOW_SAMPLES).max(1);
         let windows: Vec<Window> = (0..layout.classes)
             .into_par_iter()
@@ -257,8 +259,8 @@ impl Enumerated {
                     for a in 0..actions {
                         let p = u64::from(cell) * u64::from(actions) + u64::from(a);
                         let block = store.block(p as usize);
-                        if block.is_empty() {
-                            continue; // unavailable
+                        if block.is_empty() || count(CellId(cell), ActionId(a)) == 0 {
+                            continue; // unavailable or not usable
                         }
                         let w = Window::of_block(&block, &index, &layout.repeats, layout.dims);
                         let variants = &mut seen[a as usize];
