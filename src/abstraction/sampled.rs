@@ -72,15 +72,15 @@ pub fn uniform_in<const N: usize>(rng: &mut Xoshiro256PlusPlus, b: &Hyperbox<N>)
 
 /// What the samples of one (cell, input) reached.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct InputSamples {
+struct InputSamples {
     /// Per timestep, the cell reached by each sample that stayed in the state box.
-    pub hits: Vec<Vec<CellId>>,
+    hits: Vec<Vec<CellId>>,
     /// Per timestep, the number of samples that left the state box (at the timestep, or
     /// under `avoid` at any substep up to it).
-    pub left: Vec<u32>,
+    left: Vec<u32>,
     /// Per timestep, under `avoid`: the samples that met an obstacle at a substep up to it
     /// and stayed in the state box until then.
-    pub crossed: Vec<u32>,
+    crossed: Vec<u32>,
 }
 
 /// The (cell, input) whose samples [`Sampled::sample_input`] simulates.
@@ -91,21 +91,14 @@ struct PairToSample<'a, T, P> {
     input: usize,
 }
 
-/// The buffers one pair's sampling writes, kept by a build from pair to pair.
+/// The buffers one pair's sampling writes, and what it found, kept by a build from pair to
+/// pair.
+#[derive(Default)]
 struct SampleScratch<const N: usize> {
     points: Vec<State<N>>,
     snapshots: Vec<State<N>>,
     states: Vec<State<N>>,
-}
-
-impl<const N: usize> Default for SampleScratch<N> {
-    fn default() -> Self {
-        Self {
-            points: Vec::new(),
-            snapshots: Vec::new(),
-            states: Vec::new(),
-        }
-    }
+    samples: InputSamples,
 }
 
 /// Where a sampled path first failed the `avoid` specification: the substep index (0 the
@@ -264,9 +257,8 @@ impl Sampled {
     /// `avoid`), RK4 otherwise; with a safe set (`avoid`), every sample is also checked at
     /// every substep up to each timestep.
     ///
-    /// Written to `out`, with the buffers of `scratch`: a build reuses both from pair to pair
-    /// instead of allocating a dozen vectors per pair.
-    #[allow(clippy::too_many_arguments)]
+    /// Written to `scratch.samples`, with the buffers of `scratch`: a build reuses them from
+    /// pair to pair instead of allocating a dozen vectors per pair.
     fn sample_input<S, const N: usize, const M: usize>(
         &self,
         system: &S,
@@ -275,12 +267,17 @@ impl Sampled {
         pair: &PairToSample<'_, S::InputTerms, S::ExactPass>,
         safe: Option<&SafeSet<N>>,
         scratch: &mut SampleScratch<N>,
-        out: &mut InputSamples,
     ) where
         S: ControlSystem<N, M>,
     {
         let timesteps = schedule.len();
         let (terms, pass) = (pair.terms, pair.pass);
+        let SampleScratch {
+            points,
+            snapshots,
+            states,
+            samples: out,
+        } = scratch;
         out.hits.resize_with(timesteps, Vec::new);
         for hits in &mut out.hits {
             hits.clear();
@@ -289,11 +286,6 @@ impl Sampled {
         out.left.resize(timesteps, 0);
         out.crossed.clear();
         out.crossed.resize(timesteps, 0);
-        let SampleScratch {
-            points,
-            snapshots,
-            states,
-        } = scratch;
         snapshots.resize(timesteps, [0.0; N]);
         let substeps_to = schedule.substeps_to_timestep();
         let uncertainty = system.uncertainty();
@@ -397,7 +389,6 @@ impl Sampled {
                     let mut counts = Vec::with_capacity(chunk.len() * actions.len());
                     let mut succ = Vec::new();
                     let mut scratch = SampleScratch::default();
-                    let mut samples = InputSamples::default();
                     let mut stats = SampleStats {
                         points_per_pair: 0,
                         singletons: vec![0; taus],
@@ -413,15 +404,8 @@ impl Sampled {
                                 cell,
                                 input,
                             };
-                            self.sample_input(
-                                system,
-                                grid,
-                                &schedule,
-                                &pair,
-                                safe,
-                                &mut scratch,
-                                &mut samples,
-                            );
+                            self.sample_input(system, grid, &schedule, &pair, safe, &mut scratch);
+                            let samples = &mut scratch.samples;
                             for (t, hits) in samples.hits.iter_mut().enumerate() {
                                 stats.left[t] += u64::from(samples.left[t]);
                                 stats.crossed[t] += u64::from(samples.crossed[t]);
