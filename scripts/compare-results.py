@@ -19,7 +19,7 @@ import os
 import re
 import sys
 
-TIMINGS = {"build_s", "synth_s", "gb_build_s", "audit_s", "sim_s", "pass_build_s", "solve_s"}
+TIMINGS = {"build_s", "synth_s", "gb_build_s", "audit_s", "sim_s", "pass_build_s", "solve_s", "check_s", "certificate_s"}
 # Which rows shared a build pass: how the run was done, not what it found.
 PASS = {"build_shared_with"}
 BYTE_FILES = ["table.md", "table.tex", "witnesses.csv"]

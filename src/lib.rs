@@ -29,6 +29,7 @@ pub mod plan;
 pub mod row_result;
 pub mod run;
 pub mod safe_set;
+pub mod set_conditions;
 pub mod signal;
 pub mod simulate;
 pub mod spec;

@@ -4,6 +4,7 @@
 use crate::abstraction::AbstractionStats;
 use crate::audit::{EscapeReport, SampledAudit};
 use crate::simulate::MonteCarlo;
+use crate::synthesis::uncovered::UncoveredCell;
 use serde::Deserialize;
 
 /// Everything one row of an experiment measured.
@@ -61,6 +62,17 @@ pub struct RowResult {
     /// pass's time, the same in both rows. `None`: built on its own.
     #[serde(default)]
     pub build_shared_with: Option<String>,
+    /// Seconds of the checks after the synthesis: the soundness check of a growth-bound
+    /// row; the growth-bound build and solve, the audit and the certificate of a sampled
+    /// row.
+    #[serde(default)]
+    pub check_s: f64,
+    /// Initial cells with a finite value (of `initial_cells`).
+    #[serde(default)]
+    pub initial_in_domain: usize,
+    /// The initial cells without a value, each with its box and why.
+    #[serde(default)]
+    pub uncovered_initial: Vec<UncoveredCell>,
 }
 
 fn global_bound() -> String {

@@ -8,7 +8,7 @@
 //! only a box whose bins hold an obstacle is tested against the obstacle boxes exactly.
 
 use crate::geometry::Hyperbox;
-use crate::spec::{Condition, may_hold_over};
+use crate::set_conditions::{Condition, may_hold_over};
 
 /// Bins per constrained dimension of the summed-area table, at most.
 const MAX_BINS_PER_DIM: usize = 512;

@@ -1,14 +1,8 @@
 //! Reach-avoid specifications `[I, F, O]`, concrete and abstract.
 
-use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
-use crate::interval::Interval;
-use std::sync::Arc;
-
-/// The inequalities (`where`) that cut a set of the specification down from its box;
-/// `None`: the whole box.
-pub type Condition = Option<Arc<Conditions>>;
+pub use crate::set_conditions::{Condition, may_hold_over, proved_over};
 
 /// The `where` conditions of a specification's sets, indexed like its boxes.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -16,20 +10,6 @@ pub struct SetConditions {
     pub initial: Condition,
     pub targets: Vec<Condition>,
     pub obstacles: Vec<Condition>,
-}
-
-fn intervals<const N: usize>(b: &Hyperbox<N>) -> [Interval; N] {
-    std::array::from_fn(|i| Interval::new(b.lower[i], b.upper[i]))
-}
-
-/// Whether the box `b` may hold a point satisfying `c`.
-pub fn may_hold_over<const N: usize>(c: &Conditions, b: &Hyperbox<N>) -> bool {
-    c.may_hold_over(&intervals(b))
-}
-
-/// Whether `c` holds at every point of the box `b`.
-pub fn proved_over<const N: usize>(c: &Conditions, b: &Hyperbox<N>) -> bool {
-    c.proved_over(&intervals(b))
 }
 
 fn holds<const N: usize>(c: &Condition, x: &[f64; N]) -> bool {
@@ -130,59 +110,17 @@ impl AbstractSpec {
     /// target is built the same way).
     pub fn under<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>, z: &[f64; N]) -> Self {
         let n = grid.num_cells();
-        let grow = |b: &Hyperbox<N>| Hyperbox {
-            lower: std::array::from_fn(|i| b.lower[i] - z[i]),
-            upper: std::array::from_fn(|i| b.upper[i] + z[i]),
-        };
-        let shrink = |b: &Hyperbox<N>| {
-            let lower: [f64; N] = std::array::from_fn(|i| b.lower[i] + z[i]);
-            let upper: [f64; N] = std::array::from_fn(|i| b.upper[i] - z[i]);
-            (0..N)
-                .all(|i| lower[i] <= upper[i])
-                .then_some(Hyperbox { lower, upper })
-        };
+        let sets = SetCells { grid, spec, z };
         let mut target = vec![false; n];
         let mut obstacle = vec![false; n];
-        for (k, t) in spec.targets.iter().enumerate() {
-            let cond = condition(&spec.conditions.targets, k);
-            if let Some(range) = shrink(t).and_then(|inner| grid.cells_inside(&inner)) {
-                for c in grid.cells_in(&range) {
-                    target[c.index()] = cond
-                        .as_ref()
-                        .is_none_or(|q| proved_over(q, &grow(&grid.cell_box(c))))
-                        || target[c.index()];
-                }
-            }
+        for k in 0..spec.targets.len() {
+            sets.each_target_cell(k, &mut |c| target[c.index()] = true);
         }
-        for (k, o) in spec.obstacles.iter().enumerate() {
-            let cond = condition(&spec.conditions.obstacles, k);
-            if let Some(range) = grid.cells_meeting(&grow(o)) {
-                for c in grid.cells_in(&range) {
-                    obstacle[c.index()] = obstacle[c.index()]
-                        || cond.as_ref().is_none_or(|q| {
-                            grow(&grid.cell_box(c))
-                                .intersection(o)
-                                .is_some_and(|part| may_hold_over(q, &part))
-                        });
-                }
-            }
+        for k in 0..spec.obstacles.len() {
+            sets.each_obstacle_cell(k, &mut |c| obstacle[c.index()] = true);
         }
-        let initial = grid
-            .cells_meeting(&grow(&spec.initial))
-            .map(|r| {
-                grid.cells_in(&r)
-                    .filter(|&c| {
-                        spec.conditions.initial.as_ref().is_none_or(|q| {
-                            grow(&grid.cell_box(c))
-                                .intersection(&spec.initial)
-                                .is_some_and(|part| may_hold_over(q, &part))
-                        })
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
         Self {
-            initial,
+            initial: sets.initial_cells(),
             target,
             obstacle,
         }
@@ -202,6 +140,115 @@ impl AbstractSpec {
 
     pub fn num_obstacles(&self) -> usize {
         self.obstacle.iter().filter(|t| **t).count()
+    }
+}
+
+/// How many cells each set of a specification gives on a grid, counted set by set as
+/// [`AbstractSpec::under`] labels them: what `tempo check` warns about before a run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SetCellCounts {
+    pub initial: usize,
+    /// Cells inside each target box (proved to satisfy its inequalities).
+    pub targets: Vec<usize>,
+    /// Cells meeting each obstacle box (where its inequalities may hold).
+    pub obstacles: Vec<usize>,
+}
+
+impl SetCellCounts {
+    pub fn new<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>, z: &[f64; N]) -> Self {
+        let sets = SetCells { grid, spec, z };
+        let count = |each: &dyn Fn(&mut dyn FnMut(CellId))| {
+            let mut n = 0;
+            each(&mut |_| n += 1);
+            n
+        };
+        Self {
+            initial: sets.initial_cells().len(),
+            targets: (0..spec.targets.len())
+                .map(|k| count(&|f| sets.each_target_cell(k, f)))
+                .collect(),
+            obstacles: (0..spec.obstacles.len())
+                .map(|k| count(&|f| sets.each_obstacle_cell(k, f)))
+                .collect(),
+        }
+    }
+}
+
+/// The cells of each set of a specification on a grid, under a measurement error `z`.
+struct SetCells<'a, const N: usize> {
+    grid: &'a Grid<N>,
+    spec: &'a ReachAvoid<N>,
+    z: &'a [f64; N],
+}
+
+impl<const N: usize> SetCells<'_, N> {
+    fn grow(&self, b: &Hyperbox<N>) -> Hyperbox<N> {
+        Hyperbox {
+            lower: std::array::from_fn(|i| b.lower[i] - self.z[i]),
+            upper: std::array::from_fn(|i| b.upper[i] + self.z[i]),
+        }
+    }
+
+    fn shrink(&self, b: &Hyperbox<N>) -> Option<Hyperbox<N>> {
+        let lower: [f64; N] = std::array::from_fn(|i| b.lower[i] + self.z[i]);
+        let upper: [f64; N] = std::array::from_fn(|i| b.upper[i] - self.z[i]);
+        (0..N)
+            .all(|i| lower[i] <= upper[i])
+            .then_some(Hyperbox { lower, upper })
+    }
+
+    /// Calls `f` on every cell of target `k`: the cell grown by `z` lies in the box and
+    /// interval evaluation proves its inequalities over it.
+    fn each_target_cell(&self, k: usize, f: &mut dyn FnMut(CellId)) {
+        let (grid, t) = (self.grid, &self.spec.targets[k]);
+        let cond = condition(&self.spec.conditions.targets, k);
+        if let Some(range) = self.shrink(t).and_then(|inner| grid.cells_inside(&inner)) {
+            for c in grid.cells_in(&range) {
+                if cond
+                    .as_ref()
+                    .is_none_or(|q| proved_over(q, &self.grow(&grid.cell_box(c))))
+                {
+                    f(c);
+                }
+            }
+        }
+    }
+
+    /// Calls `f` on every cell of obstacle `k`: the cell grown by `z` meets the box where
+    /// interval evaluation cannot refute its inequalities.
+    fn each_obstacle_cell(&self, k: usize, f: &mut dyn FnMut(CellId)) {
+        let (grid, o) = (self.grid, &self.spec.obstacles[k]);
+        let cond = condition(&self.spec.conditions.obstacles, k);
+        if let Some(range) = grid.cells_meeting(&self.grow(o)) {
+            for c in grid.cells_in(&range) {
+                let hit = cond.as_ref().is_none_or(|q| {
+                    self.grow(&grid.cell_box(c))
+                        .intersection(o)
+                        .is_some_and(|part| may_hold_over(q, &part))
+                });
+                if hit {
+                    f(c);
+                }
+            }
+        }
+    }
+
+    /// The initial cells: the cell grown by `z` may meet I.
+    fn initial_cells(&self) -> Vec<CellId> {
+        let (grid, spec) = (self.grid, self.spec);
+        grid.cells_meeting(&self.grow(&spec.initial))
+            .map(|r| {
+                grid.cells_in(&r)
+                    .filter(|&c| {
+                        spec.conditions.initial.as_ref().is_none_or(|q| {
+                            self.grow(&grid.cell_box(c))
+                                .intersection(&spec.initial)
+                                .is_some_and(|part| may_hold_over(q, &part))
+                        })
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
     }
 }
 

@@ -276,7 +276,20 @@ fn an_exported_controller_reads_back_with_the_same_actions() {
     }
     assert_eq!(loaded.grid, case.grid);
     let printed = simulate_controller_file(&path, &[0.0, 0.0], 0.003, 10_000).unwrap();
-    assert!(printed.contains("outcome: Reached"), "{printed}");
+    assert_eq!(printed.outcome, tempo::simulate::Outcome::Reached);
+    let text = &printed.text;
+    assert!(text.contains("outcome: reached the target"), "{text}");
+    // The system's own names, in the table and in the trajectory.
+    assert!(text.contains("start theta = 0, omega = 0:"), "{text}");
+    assert!(
+        text.contains("\nstep,time,theta,omega,u,timestep,cost\n"),
+        "{text}"
+    );
+    let table = std::fs::read_to_string(path.with_extension("csv")).unwrap();
+    assert!(
+        table.starts_with("cell,theta,omega,value,u,timestep\n"),
+        "{table}"
+    );
     // Wrong dimension: an error, not a panic.
     assert!(simulate_controller_file(&path, &[0.0], 0.003, 10).is_err());
 }

@@ -58,6 +58,7 @@ fn run_options(out: PathBuf, rows: Option<Vec<usize>>, resume: bool) -> RunOptio
         resume,
         shard: None,
         share_builds: true,
+        controller_format: Default::default(),
     }
 }
 
@@ -314,6 +315,7 @@ fn resume_keeps_finished_rows_and_runs_the_rest_identically() {
             r.build_s = 0.0;
             r.synth_s = 0.0;
             r.sim_s = 0.0;
+            r.check_s = 0.0;
             r
         };
         assert_eq!(strip(a), strip(b));

@@ -409,6 +409,7 @@ fn trajectories_of_a_system_of_equations_stay_in_their_successors_and_tube() {
         resume: false,
         shard: None,
         share_builds: true,
+        controller_format: Default::default(),
     };
     let output = tempo::run::run_experiment(&exp, &options).unwrap();
     let mut avoid = 0;

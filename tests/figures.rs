@@ -90,6 +90,7 @@ fn row(label: &str, timesteps: &[f64], guarantee: Option<f64>) -> RowResult {
         max_substep: 0.01,
         growth_bound: "global".into(),
         build_shared_with: None,
+        ..RowResult::default()
     }
 }
 

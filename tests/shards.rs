@@ -12,7 +12,15 @@ use tempo::run::shards::record_path;
 use tempo::run::{RunOptions, merge_experiment, run_experiment};
 
 /// Columns that are measured times: the only ones a merge may differ in.
-const TIMINGS: [&str; 5] = ["build_s", "synth_s", "gb_build_s", "audit_s", "sim_s"];
+const TIMINGS: [&str; 7] = [
+    "build_s",
+    "synth_s",
+    "gb_build_s",
+    "audit_s",
+    "sim_s",
+    "check_s",
+    "certificate_s",
+];
 
 fn options(out: &Path, shard: Option<ShardRun>) -> RunOptions {
     RunOptions {
@@ -23,6 +31,7 @@ fn options(out: &Path, shard: Option<ShardRun>) -> RunOptions {
         resume: false,
         shard,
         share_builds: true,
+        controller_format: Default::default(),
     }
 }
 

@@ -110,12 +110,14 @@ fn one_pass_gives_both_abstractions_bit_for_bit() {
 
 /// Columns that are measured times, and the column that names a shared pass: the only
 /// ones a shared run may differ in.
-const NOT_COMPARED: [&str; 6] = [
+const NOT_COMPARED: [&str; 8] = [
     "build_s",
     "synth_s",
     "gb_build_s",
     "audit_s",
     "sim_s",
+    "check_s",
+    "certificate_s",
     "build_shared_with",
 ];
 
@@ -128,6 +130,7 @@ fn options(out: &Path, share_builds: bool, rows: Option<Vec<usize>>, resume: boo
         resume,
         shard: None,
         share_builds,
+        controller_format: Default::default(),
     }
 }
 

@@ -432,6 +432,7 @@ fn options(out: PathBuf, resume: bool) -> RunOptions {
         resume,
         shard: None,
         share_builds: true,
+        controller_format: Default::default(),
     }
 }
 
@@ -471,7 +472,15 @@ fn resume_after_an_override_reruns_the_rows_it_changed_and_only_those() {
 }
 
 /// Columns that are measured times: the only ones two runs may differ in.
-const TIMINGS: [&str; 5] = ["build_s", "synth_s", "gb_build_s", "audit_s", "sim_s"];
+const TIMINGS: [&str; 7] = [
+    "build_s",
+    "synth_s",
+    "gb_build_s",
+    "audit_s",
+    "sim_s",
+    "check_s",
+    "certificate_s",
+];
 
 #[test]
 fn the_sample_sweep_written_as_a_sweep_gives_the_rows_written_out() {

@@ -93,6 +93,7 @@ fn a_tune_section_runs_its_best_set_as_a_row() {
         resume: false,
         shard: None,
         share_builds: true,
+        controller_format: Default::default(),
     };
     let output = run_experiment(&exp, &options).unwrap_or_else(|e| panic!("{e}"));
     let tune = output.tune.expect("the search's outcome");

@@ -161,7 +161,7 @@ fi
 python3 - "$single" "$sharded" << 'PY'
 import csv, json, os, sys
 single, merged = sys.argv[1], sys.argv[2]
-timings = {"build_s", "synth_s", "gb_build_s", "audit_s", "sim_s"}
+timings = {"build_s", "synth_s", "gb_build_s", "audit_s", "sim_s", "check_s", "certificate_s"}
 experiments = sorted(e for e in os.listdir(single) if os.path.isdir(os.path.join(single, e)))
 assert experiments, "no experiment in " + single
 rows = 0

@@ -137,6 +137,10 @@ pub struct SampledAudit {
     /// The violation bound `pac_samples_needed` is for.
     #[serde(default = "default_pac_target")]
     pub pac_target: f64,
+    /// Seconds spent on the certificate within the audit: its own samples, the point
+    /// followed from a one-point I, and the bounds.
+    #[serde(default)]
+    pub certificate_s: f64,
     /// Share of the controller's cells where that worst case is finite.
     pub certified_share: f64,
     /// All misses found, and the first `max_witnesses` of them, controller pairs first.
@@ -364,6 +368,7 @@ where
 
     // The certificate's own samples, on the pairs a run from I can visit, from a stream of
     // their own (so that they are independent of the validation's).
+    let certificate_started = std::time::Instant::now();
     let pac_base = stream_seed(
         mix_seed(options.seed ^ 0x9ac0),
         CellId(u32::MAX),
@@ -428,6 +433,8 @@ where
         )
     });
 
+    let mut certificate_s = certificate_started.elapsed().as_secs_f64();
+
     // Held-out validation on random available pairs, drawn with replacement.
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(mix_seed(options.seed));
     let mut random_pairs = Vec::with_capacity(options.random_pairs as usize);
@@ -467,6 +474,7 @@ where
         .collect();
 
     // The probabilistic certificates, from every fresh sample of the controller's own pairs.
+    let certificate_started = std::time::Instant::now();
     let mut evidence = vec![None; grid.num_cells()];
     for (&(cell, _), r) in controller_cells.iter().zip(&controller_results) {
         evidence[cell.index()] = Some(evidence_of(options.samples, r));
@@ -499,6 +507,7 @@ where
     let pac_samples_needed = pac
         .as_ref()
         .and_then(|c| samples_for_target(c.steps, c.pairs, c.confidence, options.pac_target));
+    certificate_s += certificate_started.elapsed().as_secs_f64();
 
     // Certification: the sampled controller's worst case on the sound abstraction.
     let certified = evaluate_controller(growth, spec, cost, &solution.controller);
@@ -542,6 +551,7 @@ where
         pac_domain,
         pac_samples_needed,
         pac_target: options.pac_target,
+        certificate_s,
         misses_found: validation_misses + controller_misses,
         witnesses,
     }

@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use tempo::plan::Override;
 use tempo::plan::search::Search;
+use tempo::run::ControllerFormat;
 
 #[derive(Parser)]
 #[command(
@@ -185,6 +186,10 @@ pub struct Common {
     /// Results folder.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
+    /// `tempo` (JSON header + CSV table per row) or `scots`: also SCOTS v0.2's
+    /// StaticController file rowNN.scs, which SCOTS's C++ and MATLAB readers load.
+    #[arg(long, default_value = "tempo", value_parser = parse_controller_format)]
+    pub controller_format: ControllerFormat,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, allow_hyphen_values = true)]
     pub threads: Option<usize>,
@@ -197,6 +202,14 @@ pub struct Common {
     /// (and report) a single run writes, running nothing.
     #[arg(long)]
     pub merge: bool,
+}
+
+fn parse_controller_format(text: &str) -> Result<ControllerFormat, String> {
+    match text {
+        "tempo" => Ok(ControllerFormat::Tempo),
+        "scots" => Ok(ControllerFormat::Scots),
+        other => Err(format!("expected `tempo` or `scots`, found `{other}`")),
+    }
 }
 
 fn parse_search(text: &str) -> Result<Search, String> {

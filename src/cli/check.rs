@@ -92,7 +92,8 @@ pub fn check(
             "bound",
             "substep",
             "memory",
-            "cost",
+            "est. s",
+            "build/synth/check/MC s",
         ]
         .map(String::from)
         .to_vec();
@@ -116,6 +117,11 @@ pub fn check(
             .map(|h| matches!(h.as_str(), "label" | "method" | "setting"))
             .collect();
         out += &align_columns(&header, &body, &left);
+        for (r, row) in rows.iter().enumerate() {
+            for w in row.warnings() {
+                outln!(out, "warning: row {} `{}`: {w}", r + 1, row.label);
+            }
+        }
         if let Some(t) = &exp.config.tune {
             outln!(
                 out,
@@ -176,13 +182,30 @@ fn row_cells(r: usize, row: &RowSummary) -> Vec<String> {
         row.growth_bound.to_string(),
         format!("{}", row.max_substep),
         format!("{:.1} MiB", row.bytes as f64 / 1048576.0),
-        format!("{:.3e}", row.cost),
+        seconds(row.seconds.total()),
+        [
+            row.seconds.build,
+            row.seconds.synthesis,
+            row.seconds.check,
+            row.seconds.monte_carlo,
+        ]
+        .map(seconds)
+        .join("/"),
         row.setting
             .iter()
             .map(|(k, v)| format!("{k} = {v}"))
             .collect::<Vec<_>>()
             .join("; "),
     ]
+}
+
+/// Estimated seconds, to two significant digits: an estimate claims no more.
+fn seconds(s: f64) -> String {
+    if s < 1.0 {
+        format!("{s:.1}")
+    } else {
+        format!("{:.0}", format!("{s:.1e}").parse::<f64>().unwrap_or(s))
+    }
 }
 
 /// 0-based row indices as 1-based ranges: `1-3, 5`.

@@ -10,13 +10,22 @@ pub use args::Cli;
 
 use anyhow::{Context, Result, bail};
 use args::Command;
-use run_files::{paper_experiments, print_figures, run_files, section};
-use std::io::IsTerminal;
-use tempo::output::report::write_report;
+use run_files::{Invocation, paper_experiments, print_figures, run_files, section};
+use tempo::output::report::{ReportHeader, write_report};
 use tempo::output::{redraw_figures, tune::tune_table};
 use tempo::plan::schema::TuneConfig;
 use tempo::plan::{Experiment, experiment_files};
 use tempo::run::{simulate_controller_file, tune_experiment};
+
+/// A closed loop of `tempo simulate` that ended other than in the target within its bound:
+/// the command exits with [`SimulationFailed::EXIT_CODE`].
+#[derive(Debug, thiserror::Error)]
+#[error("the closed loop did not succeed")]
+pub struct SimulationFailed;
+
+impl SimulationFailed {
+    pub const EXIT_CODE: u8 = 3;
+}
 
 /// Runs the command the line names.
 pub fn run(cli: Cli) -> Result<()> {
@@ -27,12 +36,17 @@ pub fn run(cli: Cli) -> Result<()> {
             common,
         } => {
             let files = paper_experiments(&experiments)?;
-            let sections = run_files(&files, quick, None, &[], &common)?;
+            let sections = run_files(&files, quick, None, &[], &common, Invocation::Reproduce)?;
             if common.shard.is_some() {
                 return Ok(()); // the report is written by the merge
             }
             let report = common.out.join("REPORT.md");
-            write_report(&report, &sections, quick)
+            let header = ReportHeader {
+                command: format!("tempo reproduce{}", if quick { " --quick" } else { "" }),
+                quick,
+                single: false,
+            };
+            write_report(&report, &sections, &header)
                 .with_context(|| format!("cannot write {}", report.display()))?;
             println!("report written to {}", report.display());
             Ok(())
@@ -52,7 +66,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if rows.is_some() && (common.shard.is_some() || common.merge) {
                 bail!("--rows cannot be combined with --shard or --merge: shards split all rows");
             }
-            run_files(&files, quick, rows, &set, &common).map(|_| ())
+            run_files(&files, quick, rows, &set, &common, Invocation::Run).map(|_| ())
         }
         Command::Tune {
             file,
@@ -71,8 +85,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 candidates,
                 search,
             };
-            let outcome =
-                tune_experiment(&exp, &config, quick, &out, std::io::stderr().is_terminal())?;
+            let outcome = tune_experiment(&exp, &config, quick, &out, true)?;
             print!("{}", tune_table(&outcome));
             println!(
                 "search written to {}",
@@ -92,10 +105,16 @@ pub fn run(cli: Cli) -> Result<()> {
             if max_steps == 0 {
                 bail!("--max-steps must be at least 1");
             }
-            print!(
-                "{}",
-                simulate_controller_file(&controller, &from, substep, max_steps)?
-            );
+            let run = simulate_controller_file(&controller, &from, substep, max_steps)?;
+            print!("{}", run.text);
+            if run.outcome != tempo::simulate::Outcome::Reached {
+                // A script tells a run that failed from a command that could not run.
+                eprintln!(
+                    "the closed loop did not succeed: it {}",
+                    run.outcome.describe()
+                );
+                return Err(SimulationFailed.into());
+            }
             Ok(())
         }
         Command::Figures {
@@ -110,16 +129,36 @@ pub fn run(cli: Cli) -> Result<()> {
             } else {
                 files
             };
+            let quick_flag = if quick { " --quick" } else { "" };
             let mut sections = Vec::new();
             for file in &files {
                 let exp = Experiment::load(file)?;
                 let output = redraw_figures(&exp, &out, quick)?;
                 print_figures(&out, &exp, &output.figures);
-                sections.push(section(&exp, output));
+                let section = section(&exp, output);
+                // Each experiment's own report, beside its rows.
+                let report = out.join(&exp.name).join("REPORT.md");
+                let header = ReportHeader {
+                    command: format!(
+                        "tempo figures {}{quick_flag}, from the rows of an earlier run",
+                        file.display()
+                    ),
+                    quick,
+                    single: true,
+                };
+                write_report(&report, std::slice::from_ref(&section), &header)
+                    .with_context(|| format!("cannot write {}", report.display()))?;
+                println!("report written to {}", report.display());
+                sections.push(section);
             }
             if whole_report {
                 let report = out.join("REPORT.md");
-                write_report(&report, &sections, quick)
+                let header = ReportHeader {
+                    command: format!("tempo figures{quick_flag}, from the rows of an earlier run"),
+                    quick,
+                    single: false,
+                };
+                write_report(&report, &sections, &header)
                     .with_context(|| format!("cannot write {}", report.display()))?;
                 println!("report written to {}", report.display());
             }

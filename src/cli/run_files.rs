@@ -2,14 +2,13 @@
 
 use super::args::Common;
 use anyhow::{Context, Result, bail};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use tempo::figures::DrawnFigure;
 use tempo::output::ExperimentOutput;
 use tempo::output::console::{
-    render_closed_loop_table, render_sampled_table, render_summary, render_table,
+    render_closed_loop_table, render_sampled_table, render_summary, render_table, render_uncovered,
 };
-use tempo::output::report::ReportSection;
+use tempo::output::report::{ReportHeader, ReportSection, write_report};
 use tempo::plan::estimate::work_units;
 use tempo::plan::shards::{Shard, ShardRun};
 use tempo::plan::{Experiment, Override, experiment_files, validate};
@@ -34,12 +33,46 @@ pub fn paper_experiments(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
+/// The command behind a run, as a report's header names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Invocation {
+    Run,
+    Reproduce,
+}
+
+/// The command line that produced an experiment's results, as the reader would type it.
+fn command_line(
+    invocation: Invocation,
+    exp: &Experiment,
+    quick: bool,
+    rows: Option<&[usize]>,
+    overrides: &[Override],
+) -> String {
+    let mut line = match invocation {
+        Invocation::Reproduce => "tempo reproduce".to_string(),
+        Invocation::Run => format!("tempo run {}", exp.file.display()),
+    };
+    if quick {
+        line += " --quick";
+    }
+    if let Some(rows) = rows {
+        let list: Vec<String> = rows.iter().map(usize::to_string).collect();
+        line += &format!(" --rows {}", list.join(","));
+    }
+    for o in &exp.overrides {
+        line += &format!(" --set {o}");
+    }
+    let _ = overrides; // recorded in the experiment (`exp.overrides`), as run.json has them
+    line
+}
+
 pub fn run_files(
     files: &[PathBuf],
     quick: bool,
     rows: Option<Vec<usize>>,
     overrides: &[Override],
     common: &Common,
+    invocation: Invocation,
 ) -> Result<Vec<ReportSection>> {
     if let Some(n) = common.threads {
         if n == 0 {
@@ -69,11 +102,13 @@ pub fn run_files(
     let options = RunOptions {
         quick,
         out_dir: common.out.clone(),
-        show_progress: std::io::stderr().is_terminal(),
+        // A bar on a terminal, a line a minute in a log.
+        show_progress: true,
         rows,
         resume: common.resume,
         shard: None,
         share_builds: !common.build_rows_apart,
+        controller_format: common.controller_format,
     };
     // A shard's share of every experiment, from the same assignment every shard computes.
     let shards = match &common.shard {
@@ -114,6 +149,9 @@ pub fn run_files(
             if quick { " (quick settings)" } else { "" }
         );
         println!("{}", render_table(&title, rows));
+        if let Some(uncovered) = render_uncovered(rows) {
+            println!("{uncovered}");
+        }
         if let Some(audit) = render_sampled_table(rows) {
             println!("{audit}");
         }
@@ -125,8 +163,18 @@ pub fn run_files(
             options.out_dir.join(&exp.name).join("rows.csv").display()
         );
         print_figures(&options.out_dir, exp, &output.figures);
+        let section = section(exp, output);
+        let report = options.out_dir.join(&exp.name).join("REPORT.md");
+        let header = ReportHeader {
+            command: command_line(invocation, exp, quick, options.rows.as_deref(), overrides),
+            quick,
+            single: true,
+        };
+        write_report(&report, std::slice::from_ref(&section), &header)
+            .with_context(|| format!("cannot write {}", report.display()))?;
+        println!("report written to {}", report.display());
         println!();
-        sections.push(section(exp, output));
+        sections.push(section);
     }
     if sections.len() > 1 {
         let all: Vec<(String, Vec<_>)> = sections

@@ -37,6 +37,9 @@ pub enum FigureKind {
     /// The guarantee of every timestep set a `[tune]` search evaluated, in search order;
     /// `row` (optional) draws that row's guarantee as a reference line.
     TimestepSearch,
+    /// The initial cells of an infeasible row that have no value, coloured by the reason,
+    /// around I (drawn for every such row without being asked for).
+    UncoveredInitial,
 }
 
 impl FigureKind {
@@ -50,6 +53,7 @@ impl FigureKind {
             FigureKind::TimestepUsage => "timestep_usage",
             FigureKind::Sensitivity => "sensitivity",
             FigureKind::TimestepSearch => "timestep_search",
+            FigureKind::UncoveredInitial => "uncovered_initial",
         }
     }
 
@@ -67,7 +71,10 @@ impl FigureKind {
     pub fn shows_one_row(self) -> bool {
         matches!(
             self,
-            FigureKind::ValueMap | FigureKind::Maze | FigureKind::TimestepUsage
+            FigureKind::ValueMap
+                | FigureKind::Maze
+                | FigureKind::TimestepUsage
+                | FigureKind::UncoveredInitial
         )
     }
 }

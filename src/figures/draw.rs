@@ -2,7 +2,7 @@
 
 use super::config::{FigureConfig, FigureKind};
 use super::input::{DrawnFigure, FigureError, FigureInput};
-use super::{maze, sensitivity, sweep, timestep_range, tune, usage, value_map};
+use super::{maze, sensitivity, sweep, timestep_range, tune, uncovered, usage, value_map};
 use std::path::Path;
 
 /// The SVG text of one figure.
@@ -25,6 +25,10 @@ pub fn render(input: &FigureInput, figure: &FigureConfig) -> Result<String, Figu
             maze::render(&row.scene, row, &title)
         }
         FigureKind::TimestepUsage => usage::render(row()?, &title),
+        FigureKind::UncoveredInitial => {
+            let row = row()?;
+            uncovered::render(&row.scene, row, &title)
+        }
         FigureKind::TimestepRange => timestep_range::render_range(input, &title),
         FigureKind::Stutter => timestep_range::render_stutter(input, &title),
         FigureKind::Sweep => sweep::render(input, &title),

@@ -15,6 +15,7 @@ mod style;
 mod sweep;
 mod timestep_range;
 pub mod tune;
+mod uncovered;
 mod usage;
 mod value_map;
 

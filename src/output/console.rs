@@ -10,10 +10,13 @@ pub fn render_guarantee(g: Option<f64>) -> String {
         .unwrap_or_else(|| "infeasible".into())
 }
 
-/// A plain-text table of the rows, for the terminal.
+/// A plain-text table of the rows, for the terminal: what each row built and found, the
+/// seconds of each stage (build, synthesis, the checks after it with the certificate apart,
+/// the Monte Carlo) and the initial cells the domain covers.
 pub fn render_table(title: &str, rows: &[RowResult]) -> String {
     let header = [
-        "timesteps",
+        "row",
+        "method",
         "inputs",
         "actions",
         "cells",
@@ -21,14 +24,26 @@ pub fn render_table(title: &str, rows: &[RowResult]) -> String {
         "self-loop",
         "build s",
         "synth s",
+        "audit s",
+        "cert s",
+        "MC s",
+        "I covered",
         "guarantee",
         "paper",
     ];
-    let body: Vec<[String; 10]> = rows
+    let with_paper = rows.iter().any(|r| r.paper.is_some());
+    let body: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
-            [
+            let certificate_s = r.sampled.as_ref().map(|s| s.audit.certificate_s);
+            let mut line = vec![
                 r.row.clone(),
+                if r.sampled.is_some() {
+                    "sampled"
+                } else {
+                    "growth bound"
+                }
+                .to_string(),
                 r.inputs.to_string(),
                 r.actions.to_string(),
                 r.stats.cells.to_string(),
@@ -36,15 +51,66 @@ pub fn render_table(title: &str, rows: &[RowResult]) -> String {
                 format!("{:.1}%", 100.0 * r.stats.self_loop_share()),
                 format!("{:.2}", r.build_s),
                 format!("{:.2}", r.synth_s),
+                format!("{:.2}", r.check_s - certificate_s.unwrap_or(0.0)),
+                certificate_s.map_or("-".into(), |c| format!("{c:.2}")),
+                format!("{:.2}", r.sim_s),
+                format!("{} of {}", r.initial_in_domain, r.initial_cells),
                 render_guarantee(r.guarantee),
-                r.paper.as_ref().map(PaperValue::render).unwrap_or_default(),
-            ]
+            ];
+            if with_paper {
+                line.push(r.paper.as_ref().map(PaperValue::render).unwrap_or_default());
+            }
+            line
         })
         .collect();
-    let head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
-    let body: Vec<Vec<String>> = body.into_iter().map(|l| l.to_vec()).collect();
+    let head: Vec<String> = header
+        .iter()
+        .take(if with_paper {
+            header.len()
+        } else {
+            header.len() - 1
+        })
+        .map(|h| h.to_string())
+        .collect();
     format!("{title}\n{}", align(&head, &body))
 }
+
+/// Why the infeasible rows are infeasible: for each, the initial cells outside the
+/// controller's domain (the first [`UNCOVERED_SHOWN`], with their boxes and reasons);
+/// `None` when every row covers I.
+pub fn render_uncovered(rows: &[RowResult]) -> Option<String> {
+    let mut out = String::new();
+    for r in rows.iter().filter(|r| !r.uncovered_initial.is_empty()) {
+        out += &format!(
+            "row `{}`: {} of {} initial cells have no value{}\n",
+            r.row,
+            r.uncovered_initial.len(),
+            r.initial_cells,
+            r.controller_file
+                .as_ref()
+                .map_or(String::new(), |f| format!(
+                    " (the domain's controller is in {f})"
+                ))
+        );
+        for c in r.uncovered_initial.iter().take(UNCOVERED_SHOWN) {
+            out += &format!("  {}\n", c.text());
+        }
+        if r.uncovered_initial.len() > UNCOVERED_SHOWN {
+            out += &format!(
+                "  ... and {} more (rows.jsonl lists every one)\n",
+                r.uncovered_initial.len() - UNCOVERED_SHOWN
+            );
+        }
+        if r.uncovered_initial.iter().any(|c| c.touches_face_only) {
+            out += "  cells that meet I only on a face are initial cells because a bound of I \
+                    lies on a grid line: shrink I slightly, or move the grid, to leave them out\n";
+        }
+    }
+    (!out.is_empty()).then(|| out.trim_end().to_string())
+}
+
+/// Uncovered initial cells the console shows per row.
+const UNCOVERED_SHOWN: usize = 10;
 
 /// The audit of the sampled rows, for the terminal; `None` when there are none.
 pub fn render_sampled_table(rows: &[RowResult]) -> Option<String> {

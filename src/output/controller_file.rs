@@ -128,6 +128,43 @@ fn join(v: &[f64]) -> Vec<String> {
     v.iter().map(|x| format!("{x}")).collect()
 }
 
+/// The controller table's columns: `cell`, the cell centre by the system's state names,
+/// `value`, the input by the system's input names, `timestep`. A name that would repeat
+/// another column's gets the prefix `state_` or `input_`.
+pub fn table_columns(system: &SystemConfig, n: usize, m: usize) -> Vec<String> {
+    let (states, _) = system.state_names();
+    let inputs = system.input_names();
+    let name = |names: &[String], i: usize, prefix: &str| {
+        names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("{prefix}{i}"))
+    };
+    let states: Vec<String> = (0..n).map(|i| name(&states, i, "state_")).collect();
+    let inputs: Vec<String> = (0..m).map(|i| name(&inputs, i, "input_")).collect();
+    let taken = |name: &str, others: &[String]| {
+        matches!(name, "cell" | "value" | "timestep") || others.iter().any(|o| o == name)
+    };
+    let mut columns = vec!["cell".to_string()];
+    columns.extend(states.iter().map(|s| {
+        if taken(s, &inputs) {
+            format!("state_{s}")
+        } else {
+            s.clone()
+        }
+    }));
+    columns.push("value".into());
+    columns.extend(inputs.iter().map(|u| {
+        if taken(u, &states) {
+            format!("input_{u}")
+        } else {
+            u.clone()
+        }
+    }));
+    columns.push("timestep".into());
+    columns
+}
+
 /// Writes `<stem>.json` and `<stem>.csv` in `dir`; returns the header's path.
 #[allow(clippy::too_many_arguments)]
 pub fn write_controller<const N: usize, const M: usize>(
@@ -146,11 +183,7 @@ pub fn write_controller<const N: usize, const M: usize>(
     guarantee: Option<f64>,
 ) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
-    let mut columns = vec!["cell".to_string()];
-    columns.extend((0..N).map(|i| format!("centre_{i}")));
-    columns.push("value".into());
-    columns.extend((0..M).map(|i| format!("input_{i}")));
-    columns.push("timestep".into());
+    let columns = table_columns(system, N, M);
     let table = format!("{stem}.csv");
     let header = ControllerHeader {
         format: FORMAT.into(),
@@ -399,4 +432,38 @@ pub fn domain_cells(controller: &[Option<ActionId>]) -> Vec<CellId> {
         .map(CellId)
         .filter(|c| controller[c.index()].is_some())
         .collect()
+}
+
+/// Removes the controller files of `dir/controllers` (`rowNN.json`, `.csv`, `.scs`) that no
+/// finished row names: a row rerun without a controller, or dropped from the file, leaves
+/// no stale controller behind to be mistaken for its result.
+pub fn remove_orphan_controllers(
+    dir: &Path,
+    finished: &[super::finished::FinishedRow],
+) -> std::io::Result<()> {
+    let folder = dir.join("controllers");
+    let Ok(entries) = std::fs::read_dir(&folder) else {
+        return Ok(()); // no controller was written
+    };
+    let named: Vec<String> = finished
+        .iter()
+        .filter_map(|f| f.result.controller_file.as_deref())
+        .filter_map(|file| Path::new(file).file_stem())
+        .map(|stem| stem.to_string_lossy().into_owned())
+        .collect();
+    for entry in entries {
+        let path = entry?.path();
+        let (Some(stem), Some(ext)) = (path.file_stem(), path.extension()) else {
+            continue;
+        };
+        let stem = stem.to_string_lossy();
+        let ours = stem
+            .strip_prefix("row")
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+            && matches!(ext.to_str(), Some("json" | "csv" | "scs"));
+        if ours && !named.iter().any(|n| *n == stem) {
+            std::fs::remove_file(&path)?;
+        }
+    }
+    Ok(())
 }

@@ -6,7 +6,8 @@ use super::finished::{FinishedRow, load_finished};
 use super::results::ExperimentOutput;
 use super::tune::read_tune;
 use crate::figures::{
-    ControllerData, DrawnFigure, FigureInput, FigureRow, Rect, Scene, ValueGrid, draw_all,
+    ControllerData, DrawnFigure, FigureConfig, FigureInput, FigureKind, FigureRow, Rect, Scene,
+    ValueGrid, draw_all,
 };
 use crate::geometry::Hyperbox;
 use crate::plan::schema::CostConfig;
@@ -124,7 +125,28 @@ pub fn draw_figures<const N: usize, const M: usize>(
     finished: &[FinishedRow],
     quick: bool,
 ) -> Result<Vec<DrawnFigure>, OutputError> {
-    if exp.config.figures.is_empty() {
+    // Every infeasible row gets the figure of its uncovered initial cells, asked for or not.
+    let mut figures = exp.config.figures.clone();
+    for f in finished
+        .iter()
+        .filter(|f| !f.result.uncovered_initial.is_empty())
+    {
+        let label = &f.result.row;
+        let declared = figures.iter().any(|d| {
+            d.kind == FigureKind::UncoveredInitial && d.row.as_deref() == Some(label.as_str())
+        });
+        let index = problem.rows.iter().position(|p| &p.label == label);
+        if let (false, Some(index)) = (declared, index) {
+            figures.push(FigureConfig {
+                kind: FigureKind::UncoveredInitial,
+                row: Some(label.clone()),
+                name: Some(format!("uncovered_row{:02}", index + 1)),
+                title: format!("Initial cells without a value: {label}"),
+            });
+        }
+    }
+    remove_stale_uncovered(dir, &figures);
+    if figures.is_empty() {
         return Ok(Vec::new());
     }
     // Controller files are read only for the rows a figure reads them of: a sweep of 17
@@ -155,8 +177,29 @@ pub fn draw_figures<const N: usize, const M: usize>(
         quick,
         tune: read_tune(dir),
     };
-    draw_all(&input, &exp.config.figures, dir).map_err(|e| OutputError::Figure {
+    draw_all(&input, &figures, dir).map_err(|e| OutputError::Figure {
         experiment: exp.name.clone(),
         source: e,
     })
+}
+
+/// Removes the `uncovered_rowNN.svg` of rows that are no longer infeasible, so that the
+/// folder shows no uncovered cells a run did not find.
+fn remove_stale_uncovered(dir: &Path, figures: &[FigureConfig]) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name.strip_suffix(".svg") else {
+            continue;
+        };
+        let automatic = stem
+            .strip_prefix("uncovered_row")
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
+        if automatic && !figures.iter().any(|f| f.stem() == stem) {
+            // A file that cannot be removed is only stale, not wrong: no error.
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }

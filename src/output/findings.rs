@@ -277,8 +277,36 @@ pub(super) fn measured(rows: &[RowResult]) -> String {
              state outside their successors (at most {excess:.2} cells outside the predicted box)."
         );
     }
-    let runs: Vec<&RowResult> = rows.iter().filter(|r| r.mc.is_some()).collect();
-    if !runs.is_empty() {
+    let sampled: Vec<&RowResult> = rows.iter().filter(|r| r.method == "sampled").collect();
+    if !sampled.is_empty() {
+        let feasible: Vec<&&RowResult> = sampled.iter().filter(|r| r.guarantee.is_some()).collect();
+        let certified = sampled
+            .iter()
+            .filter(|r| {
+                r.sampled
+                    .as_ref()
+                    .is_some_and(|s| s.audit.certified_guarantee.is_some())
+            })
+            .count();
+        let _ = write!(
+            out,
+            "{}Sampled rows (no guarantee by construction): {} of {} feasible on their own \
+             abstraction, {certified} certified on the growth-bound one.",
+            if out.is_empty() { "" } else { " " },
+            feasible.len(),
+            sampled.len()
+        );
+    }
+    // The closed loop, method by method: a sampled row's failures say nothing of the growth
+    // bound's, and the other way round.
+    for (method, name) in [("growth_bound", "growth-bound"), ("sampled", "sampled")] {
+        let runs: Vec<&RowResult> = rows
+            .iter()
+            .filter(|r| r.method == method && r.mc.is_some())
+            .collect();
+        if runs.is_empty() {
+            continue;
+        }
         let total: u64 = runs
             .iter()
             .map(|r| r.mc.as_ref().expect("filtered").runs)
@@ -293,8 +321,9 @@ pub(super) fn measured(rows: &[RowResult]) -> String {
             .sum();
         let _ = write!(
             out,
-            " Closed loop from I: {failed} of {total} runs failed over the {} feasible rows; \
-             {inter} crossed an obstacle between sampling instants.",
+            "{}Closed loop from I of the {} feasible {name} rows: {failed} of {total} runs \
+             failed; {inter} crossed an obstacle between sampling instants.",
+            if out.is_empty() { "" } else { " " },
             runs.len()
         );
     }

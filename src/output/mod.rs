@@ -15,6 +15,7 @@ pub mod reference_bound;
 pub mod report;
 pub mod results;
 pub mod rows;
+pub mod scots_file;
 pub mod sensitivity;
 mod sensitivity_report;
 pub mod tables;

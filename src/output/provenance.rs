@@ -115,7 +115,15 @@ pub struct Provenance {
     pub seeds: Seeds,
     pub started: String,
     pub finished: String,
+    /// The rows of the run: those finished so far and those still to come (kept rows of
+    /// an earlier run included).
+    #[serde(default)]
+    pub rows_total: usize,
     pub rows_finished: usize,
+    /// The signal that stopped the run before its last row (`SIGINT`, `SIGTERM`,
+    /// `SIGHUP`); `None` while it runs and once it has finished.
+    #[serde(default)]
+    pub interrupted: Option<String>,
     pub machine: Machine,
     /// `I/N` for the record of one shard of a sharded run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -126,8 +134,55 @@ pub struct Provenance {
 }
 
 pub fn write_provenance(path: &Path, p: &Provenance) -> std::io::Result<()> {
+    let mut active = ACTIVE
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    write_json(path, p)?;
+    // The run in progress, so that a signal can still say in its run.json that it stopped.
+    *active = Some((path.to_path_buf(), p.clone()));
+    Ok(())
+}
+
+fn write_json(path: &Path, p: &Provenance) -> std::io::Result<()> {
     let json = serde_json::to_string_pretty(p).map_err(std::io::Error::other)?;
     crate::atomic_file::write_atomic(path, |f| f.write_all(json.as_bytes()))
+}
+
+/// The run.json last written by this process, while its run goes on.
+static ACTIVE: std::sync::Mutex<Option<(std::path::PathBuf, Provenance)>> =
+    std::sync::Mutex::new(None);
+
+/// The run of the last run.json written has ended: a signal no longer concerns it.
+pub fn provenance_closed() {
+    *ACTIVE
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner) = None;
+}
+
+/// Rewrites the run.json of the run in progress, if there is one, with `signal` as the
+/// reason it stopped. Returns the lock held, so that no row's write can follow it before
+/// the process exits; the caller exits while holding it.
+pub fn mark_interrupted(
+    signal: &str,
+) -> std::sync::MutexGuard<'static, Option<(std::path::PathBuf, Provenance)>> {
+    let mut active = ACTIVE
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((path, p)) = active.as_mut() {
+        p.interrupted = Some(signal.to_string());
+        p.finished = now_utc();
+        if let Err(e) = write_json(path, p) {
+            eprintln!("cannot record the interruption in {}: {e}", path.display());
+        } else {
+            eprintln!(
+                "{signal}: stopped after {} of {} rows; {} says so",
+                p.rows_finished,
+                p.rows_total,
+                path.display()
+            );
+        }
+    }
+    active
 }
 
 #[cfg(test)]

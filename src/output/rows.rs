@@ -114,6 +114,10 @@ pub const CSV_COLUMNS: &[&str] = &[
     "pac_initial_outcome",
     "pac_first_step_pairs",
     "build_shared_with",
+    "check_s",
+    "certificate_s",
+    "initial_in_domain",
+    "uncovered_initial",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -302,9 +306,40 @@ impl RowResult {
         );
         fields.push(pac.map_or(String::new(), |c| c.first_step_pairs.to_string()));
         fields.push(self.build_shared_with.clone().unwrap_or_default());
+        fields.push(format!("{:.6}", self.check_s));
+        fields.push(
+            self.sampled
+                .as_ref()
+                .map_or(String::new(), |s| format!("{:.6}", s.audit.certificate_s)),
+        );
+        fields.push(self.initial_in_domain.to_string());
+        fields.push(uncovered_field(&self.uncovered_initial));
         fields
     }
 }
+
+/// The uncovered initial cells as one field: `id:reason` for the first
+/// [`UNCOVERED_LISTED`], then how many more (each cell's box is in rows.jsonl and the report).
+fn uncovered_field(cells: &[crate::synthesis::uncovered::UncoveredCell]) -> String {
+    let mut parts: Vec<String> = cells
+        .iter()
+        .take(UNCOVERED_LISTED)
+        .map(|c| {
+            let reason = serde_json::to_value(c.reason)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default();
+            format!("{}:{reason}", c.cell)
+        })
+        .collect();
+    if cells.len() > UNCOVERED_LISTED {
+        parts.push(format!("+{} more", cells.len() - UNCOVERED_LISTED));
+    }
+    parts.join(";")
+}
+
+/// Uncovered initial cells a row's CSV field names one by one.
+const UNCOVERED_LISTED: usize = 20;
 
 /// Columns present only on sampled rows (empty on growth-bound rows).
 const SAMPLED_COLUMNS: usize = 24;

@@ -9,7 +9,7 @@ use super::shards::WorkUnit;
 use super::sharing::shared_builds;
 use crate::abstraction::{BlockShape, BoundScope, GrowthBound};
 use crate::machine::meminfo;
-use crate::spec::BetweenSamples;
+use crate::spec::{BetweenSamples, SetCellCounts};
 use crate::system::ControlSystem;
 
 /// An upper estimate of a row's peak memory in bytes. A growth-bound abstraction holds per
@@ -85,6 +85,138 @@ where
     total as u64
 }
 
+/// An upper estimate of a row's transitions: per cell and action the cells its
+/// growth-bound box can span (a sampled abstraction's are fewer).
+pub fn estimate_transitions<S, const N: usize, const M: usize>(
+    system: &S,
+    plan: &RowPlan<N, M>,
+) -> f64
+where
+    S: ControlSystem<N, M>,
+{
+    let grid = plan.grid();
+    let eta = grid.cell_size();
+    let radii = GrowthBound::radii(system, &grid, &plan.actions());
+    let z = system.uncertainty().measurement_error;
+    let per_cell: f64 = radii
+        .iter()
+        .map(|r| {
+            (0..N)
+                .map(|i| {
+                    ((2.0 * (r[i] + z[i]) / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i]))
+                })
+                .product::<f64>()
+        })
+        .sum();
+    grid.num_cells() as f64 * per_cell
+}
+
+/// A row's estimated wall-clock seconds per stage on the reference machine (2 cores):
+/// each stage's work (below) over a throughput fitted to the committed results.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageSeconds {
+    pub build: f64,
+    pub synthesis: f64,
+    /// The soundness check (growth bound) or the audit and certificate (sampled).
+    pub check: f64,
+    pub monte_carlo: f64,
+}
+
+impl StageSeconds {
+    pub fn total(&self) -> f64 {
+        self.build + self.synthesis + self.check + self.monte_carlo
+    }
+}
+
+/// Seconds per unit of work of each stage, fitted to the committed results of the
+/// experiments on the reference machine (2 cores, AMD EPYC): the median of measured seconds
+/// over work across their rows, so that half the rows run faster than estimated.
+mod throughput {
+    /// Growth-bound build, per (cell, action) pair (placing its block), times 2 under
+    /// `avoid` and 3 with local bounds.
+    pub const BUILD_PER_PAIR: f64 = 2.0e-8;
+    /// Growth-bound build, per RK4 substep of a class trace: one per class of cells along
+    /// the invariant dimensions (every cell where there are none) and action.
+    pub const BUILD_PER_TRACE_STEP: f64 = 5.0e-8;
+    /// Sampled build and audit, per RK4 step of a sample.
+    pub const PER_RK4_STEP: f64 = 1.0e-9;
+    /// Synthesis, per estimated transition.
+    pub const SYNTHESIS_PER_TRANSITION: f64 = 2.0e-9;
+    /// Soundness check of a growth-bound row, per fine RK4 step of its sampled starts.
+    pub const CHECK_PER_STEP: f64 = 4.0e-9;
+    /// Monte Carlo, per run and fine substep per second of simulated time.
+    pub const MONTE_CARLO_PER_RUN_RATE: f64 = 9.0e-8;
+}
+
+/// [`StageSeconds`] of a row.
+pub fn estimate_seconds<S, const N: usize, const M: usize>(
+    system: &S,
+    plan: &RowPlan<N, M>,
+    simulation: &super::problem::SimulationPlan,
+    audit: &super::schema::AuditConfig,
+) -> StageSeconds
+where
+    S: ControlSystem<N, M>,
+{
+    let pairs = plan.grid().num_cells() as f64 * plan.actions().len() as f64;
+    let longest = plan.timesteps.iter().copied().fold(0.0, f64::max);
+    let steps = (longest / plan.max_substep).ceil().max(1.0);
+    let grid = plan.grid();
+    let invariant = system.invariant_dims();
+    let classes: f64 = (0..N)
+        .filter(|&i| !invariant[i])
+        .map(|i| f64::from(grid.counts()[i]))
+        .product();
+    let traces = classes * plan.actions().len() as f64;
+    let growth_bound_build = row_cost_factor(plan)
+        * (pairs * throughput::BUILD_PER_PAIR + traces * steps * throughput::BUILD_PER_TRACE_STEP);
+    let transitions = estimate_transitions(system, plan);
+    let synthesis = transitions * throughput::SYNTHESIS_PER_TRANSITION;
+    let (build, check) = match &plan.method {
+        RowMethod::GrowthBound => (
+            growth_bound_build,
+            (audit.escape_pairs * audit.escape_samples) as f64
+                * 10.0
+                * steps
+                * throughput::CHECK_PER_STEP,
+        ),
+        RowMethod::Sampled {
+            builder,
+            validation,
+        } => {
+            let sampled = pairs * f64::from(builder.samples) * steps * throughput::PER_RK4_STEP;
+            let validated = f64::from(validation.random_pairs)
+                * f64::from(validation.samples)
+                * steps
+                * throughput::PER_RK4_STEP;
+            // The audit builds and solves the growth-bound abstraction with the same actions.
+            (sampled, growth_bound_build + synthesis + validated)
+        }
+    };
+    let rate = 1.0 / simulation.substep_for(plan.max_substep);
+    let runs = (simulation.runs + simulation.stress_runs) as f64;
+    StageSeconds {
+        build,
+        synthesis,
+        check,
+        monte_carlo: runs * rate * throughput::MONTE_CARLO_PER_RUN_RATE,
+    }
+}
+
+/// What a growth-bound pair costs beyond the plain build: the reach tube under `avoid`,
+/// the tube bounds of local growth bounds.
+fn row_cost_factor<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> f64 {
+    let avoid = match plan.between_samples {
+        BetweenSamples::Avoid => 2.0,
+        BetweenSamples::Ignore => 1.0,
+    };
+    let local = match plan.growth_bound {
+        BoundScope::Local => 3.0,
+        BoundScope::Global => 1.0,
+    };
+    avoid * local
+}
+
 pub(super) fn check_memory<S, const N: usize, const M: usize>(
     exp: &Experiment,
     system: &S,
@@ -120,7 +252,12 @@ pub struct RowSummary {
     pub inputs: usize,
     pub actions: usize,
     pub cells: u64,
+    /// The grid's actual cell size (at most the requested one).
     pub cell_size: Vec<f64>,
+    /// The cell size the file asks for.
+    pub requested_cell_size: Vec<f64>,
+    /// The cells of I, of each target and of each obstacle on the row's grid.
+    pub set_cells: SetCellCounts,
     pub between_samples: &'static str,
     pub growth_bound: &'static str,
     pub max_substep: f64,
@@ -130,16 +267,24 @@ pub struct RowSummary {
     pub bytes: u64,
     /// [`row_cost`]: what shards are balanced by.
     pub cost: f64,
+    /// [`estimate_seconds`].
+    pub seconds: StageSeconds,
     /// The row whose build pass this row shares ([`shared_builds`]), 0-based.
     pub shares_build_with: Option<usize>,
 }
 
 impl RowSummary {
-    fn of<S, const N: usize, const M: usize>(system: &S, plan: &RowPlan<N, M>) -> Self
+    fn of<S, const N: usize, const M: usize>(
+        system: &S,
+        plan: &RowPlan<N, M>,
+        simulation: &super::problem::SimulationPlan,
+        audit: &super::schema::AuditConfig,
+    ) -> Self
     where
         S: ControlSystem<N, M>,
     {
         let actions = plan.actions();
+        let grid = plan.grid();
         Self {
             label: plan.label.clone(),
             method: match &plan.method {
@@ -149,17 +294,86 @@ impl RowSummary {
             timesteps: plan.timesteps.clone(),
             inputs: actions.inputs().len(),
             actions: actions.len(),
-            cells: plan.grid().num_cells() as u64,
-            cell_size: plan.cell_size.to_vec(),
+            cells: grid.num_cells() as u64,
+            cell_size: grid.cell_size().to_vec(),
+            requested_cell_size: plan.cell_size.to_vec(),
+            set_cells: SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error),
             between_samples: plan.between_samples.name(),
             growth_bound: plan.growth_bound.name(),
             max_substep: plan.max_substep,
             setting: plan.setting.clone(),
             bytes: estimate_row_bytes(system, plan),
             cost: row_cost(plan),
+            seconds: estimate_seconds(system, plan, simulation, audit),
             shares_build_with: None,
         }
     }
+}
+
+impl RowSummary {
+    /// What is likely wrong with the row before it runs: a set that covers no cell, a
+    /// target far smaller than I, a grid whose cells differ from the size asked for.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let sets = &self.set_cells;
+        if sets.initial == 0 {
+            out.push("I covers no cell: there is nothing to start from".to_string());
+        }
+        let target_cells: usize = sets.targets.iter().sum();
+        for (k, &n) in sets.targets.iter().enumerate() {
+            if n == 0 {
+                out.push(format!(
+                    "target {} holds no whole cell (cells are {} wide): no state can be \
+                     proved to reach it{}",
+                    k + 1,
+                    list(&self.cell_size),
+                    if target_cells == 0 {
+                        ", and every row is infeasible"
+                    } else {
+                        ""
+                    }
+                ));
+            }
+        }
+        if target_cells > 0 && 10 * target_cells < sets.initial {
+            out.push(format!(
+                "F has {target_cells} cells, fewer than a tenth of I's {}: most of the \
+                 uncertainty of the start must be removed on the way",
+                sets.initial
+            ));
+        }
+        for (k, &n) in sets.obstacles.iter().enumerate() {
+            if n == 0 {
+                out.push(format!(
+                    "obstacle {} covers no cell: it lies outside X or its inequalities hold \
+                     nowhere in it",
+                    k + 1
+                ));
+            }
+        }
+        for (i, (&actual, &asked)) in self
+            .cell_size
+            .iter()
+            .zip(&self.requested_cell_size)
+            .enumerate()
+        {
+            if (actual - asked).abs() > 0.1 * asked {
+                out.push(format!(
+                    "cells are {actual} wide in dimension {}, not the {asked} asked for: the \
+                     state box's width there holds a whole number of cells",
+                    i + 1
+                ));
+            }
+        }
+        out
+    }
+}
+
+fn list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x}"))
+        .collect::<Vec<_>>()
+        .join(" x ")
 }
 
 /// Every row of an experiment (the file's rows, sweeps expanded, `--set` applied) with its
@@ -180,7 +394,9 @@ pub fn row_summaries(exp: &Experiment, quick: bool) -> Result<Vec<RowSummary>, C
             let mut rows: Vec<RowSummary> = problem
                 .rows
                 .iter()
-                .map(|plan| RowSummary::of(system, plan))
+                .map(|plan| {
+                    RowSummary::of(system, plan, &problem.simulation, &self.exp.config.audit)
+                })
                 .collect();
             for pair in shared_builds(&problem.rows) {
                 rows[pair.ignore].shares_build_with = Some(pair.avoid);

@@ -139,6 +139,15 @@ impl SystemConfig {
         }
     }
 
+    /// The names of the inputs, in the order of the input box's dimensions.
+    pub fn input_names(&self) -> Vec<String> {
+        match self {
+            SystemConfig::Pendulum { .. } => vec!["u".into()],
+            SystemConfig::Vehicle { .. } => vec!["u1".into(), "u2".into()],
+            SystemConfig::Ode { inputs, .. } => inputs.clone(),
+        }
+    }
+
     /// The disturbance and measurement error bounds, one per state (zeros where the file
     /// gives none), or the key and what is wrong with it.
     pub fn uncertainty_bounds(&self) -> Result<(Vec<f64>, Vec<f64>), (String, String)> {

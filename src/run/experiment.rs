@@ -8,9 +8,12 @@ use super::shards::{ShardRecord, fragment_path, record_path, shards_dir, write_r
 use super::stages::{Built, run_row, shared_build};
 use crate::machine::{Machine, meminfo};
 use crate::output::ExperimentOutput;
+use crate::output::controller_file::remove_orphan_controllers;
 use crate::output::figures::draw_figures;
 use crate::output::finished::{FinishedRow, load_finished, write_finished};
-use crate::output::provenance::{Provenance, Seeds, git_commit, now_utc};
+use crate::output::provenance::{
+    Provenance, Seeds, git_commit, now_utc, provenance_closed, write_provenance,
+};
 use crate::output::rows::RowWitnesses;
 use crate::output::tune::read_tune;
 use crate::output::write_results;
@@ -130,7 +133,9 @@ where
         }
         None => dir.join("rows.jsonl"),
     };
-    let previous = if options.resume {
+    // `--rows` merges into the rows of the earlier run: it reads them like `--resume`.
+    let merging = shard.is_none() && options.rows.is_some();
+    let previous = if options.resume || merging {
         load_finished(&jsonl)?
     } else {
         Vec::new()
@@ -155,7 +160,11 @@ where
         seeds: seeds_of(exp, &problem),
         started: started.clone(),
         finished: now_utc(),
+        rows_total: (0..keys.len())
+            .filter(|&i| given[i] || (merging && previous.iter().any(|f| f.key == keys[i])))
+            .count(),
         rows_finished: 0,
+        interrupted: None,
         machine: Machine::this(),
         shard: shard.map(|s| s.shard.to_string()),
         shards: Vec::new(),
@@ -179,9 +188,67 @@ where
         let path = record_path(&dir, r.shard);
         write_record(&dir, r).map_err(io_error(&path))?;
     }
+    // The finished rows this run keeps: under `--resume` every row whose settings are
+    // unchanged, under `--rows` also the rows it was not asked to run (a shard keeps only its
+    // own). They are written before any row runs, so an interruption cannot lose them.
+    let kept_row = |i: usize| -> Option<&FinishedRow> {
+        let reusable = if shard.is_some() {
+            options.resume && given[i]
+        } else {
+            options.resume || (merging && !given[i])
+        };
+        reusable
+            .then(|| previous.iter().find(|f| f.key == keys[i]))
+            .flatten()
+    };
+    let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
+    let mut finished_rows: Vec<usize> = Vec::with_capacity(problem.rows.len());
+    for (index, plan) in problem.rows.iter().enumerate() {
+        if let Some(done) = kept_row(index) {
+            finished_rows.push(index);
+            finished.push(done.clone());
+        } else if merging && !given[index] && !previous.is_empty() {
+            eprintln!(
+                "{}: row {} `{}` is not kept: its earlier result was for other settings or \
+                 is missing (run it with --rows {})",
+                exp.name,
+                index + 1,
+                plan.label,
+                index + 1
+            );
+        }
+    }
+    provenance.rows_finished = finished.len();
+    let write_all = |finished: &[FinishedRow],
+                     provenance: &Provenance,
+                     record: &mut Option<ShardRecord>|
+     -> Result<(), RunError> {
+        match record {
+            // A shard leaves its rows for the merge, nothing else.
+            Some(r) => {
+                write_finished(&jsonl, finished).map_err(io_error(&jsonl))?;
+                r.provenance = provenance.clone();
+                let path = record_path(&dir, r.shard);
+                write_record(&dir, r).map_err(io_error(&path))
+            }
+            None => Ok(write_results(
+                &dir,
+                &exp.config.title,
+                finished,
+                provenance,
+            )?),
+        }
+    };
+    if !finished.is_empty() {
+        write_all(&finished, &provenance, &mut record)?;
+    } else if record.is_none() {
+        // Nothing to keep: run.json alone says a run has started, and how many rows it has.
+        let path = dir.join("run.json");
+        write_provenance(&path, &provenance).map_err(io_error(&path))?;
+    }
     // Rows of a shared pass run one after the other, the second right after the first, so
     // that only one extra abstraction is held at a time; the results keep the file's order.
-    let to_run = |i: usize| given[i] && !previous.iter().any(|f| f.key == keys[i]);
+    let to_run = |i: usize| given[i] && kept_row(i).is_none();
     let shared = if options.share_builds {
         shared_passes(exp, system, &problem, &to_run)
     } else {
@@ -201,20 +268,14 @@ where
         }
     }
     let mut prebuilt: Option<(usize, Built)> = None;
-    let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
-    let mut finished_rows: Vec<usize> = Vec::with_capacity(problem.rows.len());
     for index in order {
         let plan = &problem.rows[index];
         let key = &keys[index];
-        let row = if let Some(done) = previous.iter().find(|f| &f.key == key) {
-            // A resumed shard keeps only its own rows.
-            if shard.is_some() && !given[index] {
-                continue;
-            }
-            done.clone()
-        } else if !given[index] {
+        if !to_run(index) {
             continue;
-        } else {
+        }
+        let row_started = std::time::Instant::now();
+        let row = {
             let built = match prebuilt.take() {
                 Some((row, built)) if row == index => Some(built),
                 _ => match shared.iter().find(|p| p.first() == index) {
@@ -260,17 +321,19 @@ where
         finished.insert(at, row);
         provenance.finished = now_utc();
         provenance.rows_finished = finished.len();
-        match &mut record {
-            // A shard leaves its rows for the merge, nothing else.
-            Some(r) => {
-                write_finished(&jsonl, &finished).map_err(io_error(&jsonl))?;
-                r.provenance = provenance.clone();
-                let path = record_path(&dir, r.shard);
-                write_record(&dir, r).map_err(io_error(&path))?;
-            }
-            None => write_results(&dir, &exp.config.title, &finished, &provenance)?,
+        write_all(&finished, &provenance, &mut record)?;
+        if options.show_progress {
+            eprintln!(
+                "{} [{}]: finished in {:.1} s ({} of {} rows done)",
+                exp.name,
+                plan.label,
+                row_started.elapsed().as_secs_f64(),
+                provenance.rows_finished,
+                provenance.rows_total
+            );
         }
     }
+    provenance_closed();
     if let Some(r) = &mut record {
         write_finished(&jsonl, &finished).map_err(io_error(&jsonl))?;
         r.complete = true;
@@ -283,6 +346,7 @@ where
             tune: None,
         });
     }
+    remove_orphan_controllers(&dir, &finished).map_err(io_error(&dir))?;
     let figures = draw_figures(exp, &problem, &dir, &finished, options.quick)?;
     Ok(ExperimentOutput {
         rows: finished.into_iter().map(|f| f.result).collect(),

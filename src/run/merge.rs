@@ -80,7 +80,9 @@ fn merge_typed<const N: usize, const M: usize>(
             .map(|p| p.finished.clone())
             .max()
             .expect("one"),
+        rows_total: expected.len(),
         rows_finished: finished.len(),
+        interrupted: None,
         machine: first.machine.clone(),
         shard: None,
         shards,

@@ -16,6 +16,6 @@ pub mod stages;
 pub use error::RunError;
 pub use experiment::run_experiment;
 pub use merge::merge_experiment;
-pub use options::RunOptions;
+pub use options::{ControllerFormat, RunOptions};
 pub use search::tune_experiment;
 pub use simulate_file::simulate_controller_file;

@@ -21,6 +21,18 @@ pub struct RunOptions {
     /// Build rows that differ only between samples (`ignore`, `avoid`) in one pass; off,
     /// every row is built on its own (each row's `build_s` its own build's time).
     pub share_builds: bool,
+    /// What each row's controller is written as besides tempo's own JSON and CSV.
+    pub controller_format: ControllerFormat,
+}
+
+/// The controller files a run writes per row.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ControllerFormat {
+    /// tempo's JSON header and CSV table (what `tempo simulate` and the figures read).
+    #[default]
+    Tempo,
+    /// Also SCOTS v0.2's `StaticController` file, `rowNN.scs`.
+    Scots,
 }
 
 /// `<out_dir>/<experiment>`, created if missing.

@@ -19,13 +19,20 @@ pub enum SimulateError {
     },
 }
 
-/// Loads a controller and runs one closed loop from `from`; returns the printed trajectory.
+/// One closed loop of a controller file: the trajectory as printed, and how it ended.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    pub text: String,
+    pub outcome: crate::simulate::Outcome,
+}
+
+/// Loads a controller and runs one closed loop from `from`.
 pub fn simulate_controller_file(
     path: &Path,
     from: &[f64],
     substep: f64,
     max_steps: u32,
-) -> Result<String, SimulateError> {
+) -> Result<Simulation, SimulateError> {
     struct Simulate<'a> {
         path: &'a Path,
         from: &'a [f64],
@@ -33,7 +40,7 @@ pub fn simulate_controller_file(
         max_steps: u32,
     }
     impl SystemTask for Simulate<'_> {
-        type Output = Result<String, SimulateError>;
+        type Output = Result<Simulation, SimulateError>;
         fn run<S, const N: usize, const M: usize>(self, system: &S) -> Self::Output
         where
             S: ControlSystem<N, M>,
@@ -59,7 +66,7 @@ fn simulate_typed<S, const N: usize, const M: usize>(
     from: &[f64],
     substep: f64,
     max_steps: u32,
-) -> Result<String, SimulateError>
+) -> Result<Simulation, SimulateError>
 where
     S: ControlSystem<N, M>,
 {
@@ -86,41 +93,80 @@ where
         },
     };
     let run = closed_loop.run(&x0, true);
+    let states = column_names(&loaded.header.columns, 1, N);
+    let inputs = column_names(&loaded.header.columns, N + 2, M);
+    let start: Vec<String> = states
+        .iter()
+        .zip(&x0)
+        .map(|(name, v)| format!("{name} = {}", number(*v)))
+        .collect();
     let mut out = format!(
-        "controller: {} [{}], guarantee {}\nstart {:?}: v1(x0) = {}\n",
+        "controller: {} [{}], {}\nstart {}: {}\n",
         loaded.header.experiment,
         loaded.header.row,
-        loaded
-            .header
-            .guarantee
-            .map_or("infeasible".to_string(), |g| format!("{g}")),
-        x0,
-        run.bound
+        loaded.header.guarantee.map_or(
+            "infeasible from I (the controller of its domain)".to_string(),
+            |g| format!("guarantee {}", number(g))
+        ),
+        start.join(", "),
+        if run.bound.is_finite() {
+            format!("v1(x0) = {}", number(run.bound))
+        } else {
+            "no value (the start is outside the controller's domain)".to_string()
+        }
     );
-    out += "step,time,state,input,timestep,cost\n";
+    let mut header = vec!["step".to_string(), "time".to_string()];
+    header.extend(states.iter().cloned());
+    header.extend(inputs.iter().cloned());
+    header.extend(["timestep".to_string(), "cost".to_string()]);
+    out += &header.join(",");
+    out.push('\n');
     let mut time = 0.0;
     for (k, step) in run.trajectory.iter().enumerate() {
-        let state: Vec<String> = step.state.iter().map(|v| format!("{v:.6}")).collect();
-        let input: Vec<String> = step.input.iter().map(|v| format!("{v}")).collect();
-        out += &format!(
-            "{k},{time:.4},{},{},{},{:.6}\n",
-            state.join(";"),
-            input.join(";"),
-            step.timestep,
-            step.cost
-        );
+        let mut line = vec![k.to_string(), number(time)];
+        line.extend(step.state.iter().map(|v| number(*v)));
+        line.extend(step.input.iter().map(|v| number(*v)));
+        line.extend([number(step.timestep), number(step.cost)]);
+        out += &line.join(",");
+        out.push('\n');
         time += step.timestep;
     }
     out += &format!(
-        "outcome: {:?} after {} steps, cost {:.6}{}\n",
-        run.outcome,
+        "outcome: {} after {} steps, cost {}{}\n",
+        run.outcome.describe(),
         run.steps,
-        run.cost,
+        number(run.cost),
         if run.intersample {
             " (crossed an obstacle between sampling instants)"
         } else {
             ""
         }
     );
-    Ok(out)
+    Ok(Simulation {
+        text: out,
+        outcome: run.outcome,
+    })
+}
+
+/// `count` names of a controller table's columns from `first` on: the file's own names for
+/// states and inputs (generic ones for a header that lists too few).
+fn column_names(columns: &[String], first: usize, count: usize) -> Vec<String> {
+    (0..count)
+        .map(|i| {
+            columns
+                .get(first + i)
+                .cloned()
+                .unwrap_or_else(|| format!("column_{}", first + i))
+        })
+        .collect()
+}
+
+/// A number as a reader wants it: at most 12 significant digits, so that the sum
+/// 27.000000000000007 of a run's costs prints as 27.
+pub fn number(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let rounded: f64 = format!("{v:.11e}").parse().unwrap_or(v);
+    format!("{rounded}")
 }

@@ -2,7 +2,7 @@
 //! function from the previous stage's value to its own.
 
 use super::error::RunError;
-use super::options::RunOptions;
+use super::options::{ControllerFormat, RunOptions};
 use super::progress::{progress_bar, stage};
 use super::row_setup::{RowSetup, simulation_options};
 use crate::abstraction::{Abstraction, AbstractionError, ActionId, SampleStats, Sampled};
@@ -10,11 +10,13 @@ use crate::audit::{EscapeReport, ValidationOptions, Witness, audit_sampled, grow
 use crate::cost::CostModel;
 use crate::grid::CellId;
 use crate::output::controller_file::{SimulationHeader, write_controller};
+use crate::output::scots_file::{ScotsExportError, write_scots_controller};
 use crate::plan::sharing::SharedBuild;
 use crate::plan::{Experiment, Problem, RowMethod, RowPlan};
 use crate::row_result::{RowResult, SampledSummary};
 use crate::simulate::{ClosedLoop, MonteCarlo, RecordedRun, RunOrigin, SimulationOptions, Starts};
 use crate::synthesis::Solution;
+use crate::synthesis::uncovered::{InitialCoverage, initial_coverage};
 use crate::system::ControlSystem;
 use indicatif::ProgressBar;
 use std::time::Instant;
@@ -57,12 +59,15 @@ struct Synthesized {
     built: Built,
     solution: Solution,
     synth_s: f64,
+    /// The initial cells the domain covers, and why the others have no value.
+    coverage: InitialCoverage,
 }
 
 /// [`Synthesized`] with what the checks of the abstraction found: the sampled audit, or
 /// the growth-bound soundness check.
 struct Checked {
     synthesized: Synthesized,
+    check_s: f64,
     sampled: Option<SampledSummary>,
     escapes: Option<EscapeReport>,
     witnesses: Vec<Witness>,
@@ -157,10 +162,19 @@ where
     /// Stage 2: the worst-case value and controller.
     fn synthesize(&self, built: Built) -> Synthesized {
         let (solution, synth_s) = self.solve(&built.abstraction);
+        let coverage = initial_coverage(
+            &self.setup.grid,
+            &built.abstraction,
+            &self.setup.spec,
+            &solution,
+            &self.plan.spec.initial,
+            &self.plan.measurement_error,
+        );
         Synthesized {
             built,
             solution,
             synth_s,
+            coverage,
         }
     }
 
@@ -168,6 +182,7 @@ where
     /// actions and specification and against fresh samples; growth-bound rows get the
     /// soundness check (sampled trajectories, integrated 10x finer, inside the successors).
     fn check(&self, synthesized: Synthesized) -> Result<Checked, RunError> {
+        let started = Instant::now();
         let Some((builder, validation, stats)) = &synthesized.built.sampled else {
             stage(&self.bar, "soundness check", 0);
             let a = &self.exp.config.audit;
@@ -184,6 +199,7 @@ where
             );
             return Ok(Checked {
                 synthesized,
+                check_s: started.elapsed().as_secs_f64(),
                 sampled: None,
                 escapes: Some(escapes),
                 witnesses: Vec::new(),
@@ -225,6 +241,7 @@ where
         };
         Ok(Checked {
             synthesized,
+            check_s: started.elapsed().as_secs_f64(),
             sampled: Some(summary),
             escapes: None,
             witnesses,
@@ -292,6 +309,7 @@ where
         } = simulated;
         let Checked {
             synthesized,
+            check_s,
             sampled,
             escapes,
             witnesses,
@@ -300,6 +318,7 @@ where
             built,
             solution,
             synth_s,
+            coverage,
         } = synthesized;
         let guarantee = solution.guarantee(&self.setup.spec);
         // Unpredicted transitions of the closed loop come first: they happened.
@@ -309,7 +328,10 @@ where
             .flat_map(|m| m.unpredicted_witnesses.iter().cloned())
             .chain(witnesses)
             .collect();
-        let controller_file = if guarantee.is_some() {
+        // The controller of the domain is exported even when I is not covered: it is what
+        // the synthesis found, and the report shows where I falls outside it.
+        let has_domain = solution.controller.iter().any(Option::is_some);
+        let controller_file = if has_domain {
             let (exp, options) = (self.exp, self.options);
             let dir = options.out_dir.join(&exp.name).join("controllers");
             let stem = format!("row{:02}", self.index + 1);
@@ -336,6 +358,24 @@ where
                 path: dir.join(&stem),
                 source,
             })?;
+            if options.controller_format == ControllerFormat::Scots {
+                let scs = dir.join(format!("{stem}.scs"));
+                match write_scots_controller(&scs, &self.setup.grid, &self.setup.actions, &solution)
+                {
+                    Ok(()) => {}
+                    // The row and tempo's own files stand; only this format is missing.
+                    Err(e @ ScotsExportError::Io { .. }) => {
+                        return Err(RunError::Io {
+                            path: scs,
+                            source: std::io::Error::other(e.to_string()),
+                        });
+                    }
+                    Err(e) => eprintln!(
+                        "{} [{}]: no SCOTS controller file: {e}",
+                        exp.name, self.plan.label
+                    ),
+                }
+            }
             Some(format!(
                 "controllers/{}",
                 path.file_name().unwrap_or_default().to_string_lossy()
@@ -379,6 +419,9 @@ where
             max_substep: self.plan.max_substep,
             growth_bound: self.plan.growth_bound.name().into(),
             build_shared_with: built.shared_with,
+            check_s,
+            initial_in_domain: coverage.in_domain,
+            uncovered_initial: coverage.uncovered,
         };
         Ok(RowOutput {
             result,

@@ -8,6 +8,7 @@
 pub mod completions;
 pub mod enumerated;
 pub mod predecessors;
+pub mod uncovered;
 
 use crate::abstraction::{Abstraction, ActionId, Progress};
 use crate::grid::CellId;
