@@ -157,19 +157,24 @@ pub struct SetCellCounts {
 impl SetCellCounts {
     pub fn new<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>, z: &[f64; N]) -> Self {
         let sets = SetCells { grid, spec, z };
-        let count = |each: &dyn Fn(&mut dyn FnMut(CellId))| {
-            let mut n = 0;
-            each(&mut |_| n += 1);
-            n
-        };
+        let targets = (0..spec.targets.len())
+            .map(|k| {
+                let mut n = 0;
+                sets.each_target_cell(k, &mut |_| n += 1);
+                n
+            })
+            .collect();
+        let obstacles = (0..spec.obstacles.len())
+            .map(|k| {
+                let mut n = 0;
+                sets.each_obstacle_cell(k, &mut |_| n += 1);
+                n
+            })
+            .collect();
         Self {
             initial: sets.initial_cells().len(),
-            targets: (0..spec.targets.len())
-                .map(|k| count(&|f| sets.each_target_cell(k, f)))
-                .collect(),
-            obstacles: (0..spec.obstacles.len())
-                .map(|k| count(&|f| sets.each_obstacle_cell(k, f)))
-                .collect(),
+            targets,
+            obstacles,
         }
     }
 }

@@ -147,6 +147,18 @@ fn check_warns_of_an_empty_target_and_an_oversized_cell() {
     let clean = write(&dir, "clean.toml", TOUCHING);
     let (stdout, _) = run_ok(&["check", clean.to_str().unwrap()]);
     assert!(!stdout.contains("warning:"), "{stdout}");
+    // An estimate of the row's seconds, the total of its stages.
+    let lines: Vec<&str> = stdout.lines().collect();
+    let header = lines.iter().position(|l| l.starts_with("row ")).unwrap();
+    let names: Vec<&str> = lines[header].split_whitespace().collect();
+    assert!(lines[header].contains("est. s") && lines[header].contains("build/synth/check/MC s"));
+    let stages = lines[header + 2]
+        .split_whitespace()
+        .find(|w| w.matches('/').count() == 3)
+        .expect("the stages' seconds");
+    let parts: Vec<f64> = stages.split('/').map(|v| v.parse().unwrap()).collect();
+    assert!(parts.iter().all(|&p| p >= 0.0) && parts.iter().sum::<f64>() > 0.0);
+    assert!(names.len() > 10);
 
     let coarse = TOUCHING.replace("cell_size = [0.2, 0.2]", "cell_size = [20.0, 0.2]");
     let file = write(&dir, "coarse.toml", &coarse);

@@ -3,7 +3,7 @@
 //! the shard named.
 
 mod common;
-use common::{scratch, split_csv};
+use common::{TIMINGS, scratch, split_csv};
 use std::path::{Path, PathBuf};
 use tempo::plan::estimate::work_units;
 use tempo::plan::shards::{Shard, ShardRun};
@@ -12,15 +12,6 @@ use tempo::run::shards::record_path;
 use tempo::run::{RunOptions, merge_experiment, run_experiment};
 
 /// Columns that are measured times: the only ones a merge may differ in.
-const TIMINGS: [&str; 7] = [
-    "build_s",
-    "synth_s",
-    "gb_build_s",
-    "audit_s",
-    "sim_s",
-    "check_s",
-    "certificate_s",
-];
 
 fn options(out: &Path, shard: Option<ShardRun>) -> RunOptions {
     RunOptions {

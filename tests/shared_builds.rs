@@ -4,7 +4,7 @@
 //! every column but timings.
 
 mod common;
-use common::{scratch, split_csv};
+use common::{TIMINGS, scratch, split_csv};
 use std::path::{Path, PathBuf};
 use tempo::abstraction::{Abstraction, ActionSet, BoundScope, GrowthBound, InputSpacing};
 use tempo::geometry::Hyperbox;
@@ -108,19 +108,6 @@ fn one_pass_gives_both_abstractions_bit_for_bit() {
     }
 }
 
-/// Columns that are measured times, and the column that names a shared pass: the only
-/// ones a shared run may differ in.
-const NOT_COMPARED: [&str; 8] = [
-    "build_s",
-    "synth_s",
-    "gb_build_s",
-    "audit_s",
-    "sim_s",
-    "check_s",
-    "certificate_s",
-    "build_shared_with",
-];
-
 fn options(out: &Path, share_builds: bool, rows: Option<Vec<usize>>, resume: bool) -> RunOptions {
     RunOptions {
         quick: true,
@@ -143,15 +130,15 @@ fn table(dir: &Path, name: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
-/// Both runs' rows.csv, equal row for row and column for column but [`NOT_COMPARED`]; the
-/// controller files equal byte for byte. Returns the shared run's `build_shared_with`.
+/// Both runs' rows.csv, equal row for row and column for column but the timings
+/// ([`TIMINGS`]) and `build_shared_with`; the controller files equal byte for byte. Returns the shared run's `build_shared_with`.
 fn assert_same_rows(apart: &Path, shared: &Path, name: &str) -> Vec<String> {
     let (a, b) = (table(apart, name), table(shared, name));
     assert_eq!(a.len(), b.len(), "{name}: rows");
     assert_eq!(a[0], b[0], "{name}: columns");
     for (x, y) in a.iter().zip(&b).skip(1) {
         for (k, column) in a[0].iter().enumerate() {
-            if !NOT_COMPARED.contains(&column.as_str()) {
+            if !TIMINGS.contains(&column.as_str()) && column != "build_shared_with" {
                 assert_eq!(x[k], y[k], "{name}: row {}, column {column}", x[1]);
             }
         }

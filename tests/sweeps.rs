@@ -2,7 +2,7 @@
 //! own values pass, and `--resume` after an override reruns the rows it changed, only those.
 
 mod common;
-use common::{scratch, split_csv};
+use common::{TIMINGS, scratch, split_csv};
 use std::path::{Path, PathBuf};
 use tempo::plan::Problem;
 use tempo::plan::{Experiment, Override, validate};
@@ -472,15 +472,6 @@ fn resume_after_an_override_reruns_the_rows_it_changed_and_only_those() {
 }
 
 /// Columns that are measured times: the only ones two runs may differ in.
-const TIMINGS: [&str; 7] = [
-    "build_s",
-    "synth_s",
-    "gb_build_s",
-    "audit_s",
-    "sim_s",
-    "check_s",
-    "certificate_s",
-];
 
 #[test]
 fn the_sample_sweep_written_as_a_sweep_gives_the_rows_written_out() {

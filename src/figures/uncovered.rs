@@ -40,9 +40,9 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
             window.upper[k] = window.upper[k].max(c.upper[dim]);
         }
     }
-    for k in 0..2 {
-        window.lower[k] = (window.lower[k] - MARGIN_CELLS * eta[k]).max(scene.domain.lower[k]);
-        window.upper[k] = (window.upper[k] + MARGIN_CELLS * eta[k]).min(scene.domain.upper[k]);
+    for (k, e) in eta.iter().enumerate() {
+        window.lower[k] = (window.lower[k] - MARGIN_CELLS * e).max(scene.domain.lower[k]);
+        window.upper[k] = (window.upper[k] + MARGIN_CELLS * e).min(scene.domain.upper[k]);
     }
     let zoomed = Scene {
         domain: window,

@@ -30,17 +30,8 @@ where
 {
     let grid = plan.grid();
     let actions = plan.actions();
-    let eta = grid.cell_size();
-    let radii = GrowthBound::radii(system, &grid, &actions);
-    // The successor box is the radius grown by the reading's error.
-    let z = system.uncertainty().measurement_error;
-    let span = |r: &[f64; N], i: usize| {
-        ((2.0 * (r[i] + z[i]) / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i]))
-    };
-    let per_cell: f64 = radii
-        .iter()
-        .map(|r| (0..N).map(|i| span(r, i)).product::<f64>())
-        .sum();
+    let spans = successor_spans(system, &grid, &actions);
+    let per_cell: f64 = spans.iter().map(|s| s.iter().product::<f64>()).sum();
     // Where the blocks repeat along invariant dimensions the synthesis keeps per class of
     // cells a window per action (32 bytes) and its place in the lists of the classes it
     // covers (12 bytes each), per pair a slice counter besides its own (4 bytes), and
@@ -51,12 +42,12 @@ where
         .filter(|&i| !invariant[i])
         .map(|i| f64::from(grid.counts()[i]))
         .product();
-    let class_spans: f64 = radii
+    let class_spans: f64 = spans
         .iter()
-        .map(|r| {
+        .map(|s| {
             (0..N)
                 .filter(|&i| !invariant[i])
-                .map(|i| span(r, i))
+                .map(|i| s[i])
                 .product::<f64>()
         })
         .sum();
@@ -95,20 +86,33 @@ where
     S: ControlSystem<N, M>,
 {
     let grid = plan.grid();
-    let eta = grid.cell_size();
-    let radii = GrowthBound::radii(system, &grid, &plan.actions());
-    let z = system.uncertainty().measurement_error;
-    let per_cell: f64 = radii
+    let per_cell: f64 = successor_spans(system, &grid, &plan.actions())
         .iter()
-        .map(|r| {
-            (0..N)
-                .map(|i| {
-                    ((2.0 * (r[i] + z[i]) / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i]))
-                })
-                .product::<f64>()
-        })
+        .map(|s| s.iter().product::<f64>())
         .sum();
     grid.num_cells() as f64 * per_cell
+}
+
+/// Per action, the cells its growth-bound successor box (the radius grown by the reading's
+/// error) can span along each dimension, at most the grid's count.
+fn successor_spans<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &crate::grid::Grid<N>,
+    actions: &crate::abstraction::ActionSet<M>,
+) -> Vec<[f64; N]>
+where
+    S: ControlSystem<N, M>,
+{
+    let eta = grid.cell_size();
+    let z = system.uncertainty().measurement_error;
+    GrowthBound::radii(system, grid, actions)
+        .iter()
+        .map(|r| {
+            std::array::from_fn(|i| {
+                ((2.0 * (r[i] + z[i]) / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i]))
+            })
+        })
+        .collect()
 }
 
 /// A row's estimated wall-clock seconds per stage on the reference machine (2 cores):
@@ -128,24 +132,33 @@ impl StageSeconds {
     }
 }
 
-/// Seconds per unit of work of each stage, fitted to the committed results of the
-/// experiments on the reference machine (2 cores, AMD EPYC): the median of measured seconds
-/// over work across their rows, so that half the rows run faster than estimated.
+/// Seconds per unit of work of each stage on the reference machine (2 cores, AMD EPYC),
+/// fitted by `scripts/estimate-vs-actual.py` to the committed results (the median of
+/// measured over estimated seconds near 1 for each stage); the soundness check of
+/// growth-bound rows, which those results do not time, to quick runs of the pendulum and
+/// the vehicle. Systems written as equations integrate slower than the built-in ones and
+/// run up to tens of times longer than estimated.
 mod throughput {
     /// Growth-bound build, per (cell, action) pair (placing its block), times 2 under
     /// `avoid` and 3 with local bounds.
-    pub const BUILD_PER_PAIR: f64 = 2.0e-8;
+    pub const BUILD_PER_PAIR: f64 = 3.2e-8;
     /// Growth-bound build, per RK4 substep of a class trace: one per class of cells along
     /// the invariant dimensions (every cell where there are none) and action.
-    pub const BUILD_PER_TRACE_STEP: f64 = 5.0e-8;
-    /// Sampled build and audit, per RK4 step of a sample.
-    pub const PER_RK4_STEP: f64 = 1.0e-9;
+    pub const BUILD_PER_TRACE_STEP: f64 = 8.0e-8;
+    /// Sampled build, per sample of a system with an exact flow (one evaluation per
+    /// sample and timestep).
+    pub const SAMPLE_EXACT: f64 = 1.6e-8;
+    /// Sampled build, per RK4 substep of a sample of a system integrated numerically.
+    pub const SAMPLE_RK4_STEP: f64 = 2.5e-8;
+    /// Audit of a sampled row, per substep of a validation sample (the certificate's own
+    /// samples, drawn on the controller's pairs, included in the fit).
+    pub const AUDIT_PER_SAMPLE_STEP: f64 = 6.0e-8;
     /// Synthesis, per estimated transition.
-    pub const SYNTHESIS_PER_TRANSITION: f64 = 2.0e-9;
+    pub const SYNTHESIS_PER_TRANSITION: f64 = 2.2e-9;
     /// Soundness check of a growth-bound row, per fine RK4 step of its sampled starts.
-    pub const CHECK_PER_STEP: f64 = 4.0e-9;
+    pub const CHECK_PER_STEP: f64 = 6.0e-8;
     /// Monte Carlo, per run and fine substep per second of simulated time.
-    pub const MONTE_CARLO_PER_RUN_RATE: f64 = 9.0e-8;
+    pub const MONTE_CARLO_PER_RUN_RATE: f64 = 1.1e-7;
 }
 
 /// [`StageSeconds`] of a row.
@@ -184,11 +197,24 @@ where
             builder,
             validation,
         } => {
-            let sampled = pairs * f64::from(builder.samples) * steps * throughput::PER_RK4_STEP;
+            // A system with a closed-form flow evaluates it once per sample and timestep.
+            let u = plan
+                .actions()
+                .input(crate::abstraction::ActionId(0))
+                .to_owned();
+            let exact = system
+                .exact_pass(&system.input_terms(&u), &plan.timesteps)
+                .is_some();
+            let per_sample = if exact {
+                throughput::SAMPLE_EXACT
+            } else {
+                steps * throughput::SAMPLE_RK4_STEP
+            };
+            let sampled = pairs * f64::from(builder.samples) * per_sample;
             let validated = f64::from(validation.random_pairs)
                 * f64::from(validation.samples)
                 * steps
-                * throughput::PER_RK4_STEP;
+                * throughput::AUDIT_PER_SAMPLE_STEP;
             // The audit builds and solves the growth-bound abstraction with the same actions.
             (sampled, growth_bound_build + synthesis + validated)
         }

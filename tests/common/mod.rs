@@ -4,6 +4,18 @@
 
 use std::path::PathBuf;
 
+/// The rows.csv columns that are measured seconds: the only ones two runs of the same rows
+/// may differ in.
+pub const TIMINGS: [&str; 7] = [
+    "build_s",
+    "synth_s",
+    "gb_build_s",
+    "audit_s",
+    "sim_s",
+    "check_s",
+    "certificate_s",
+];
+
 /// A fresh folder under the system's temporary folder, unique to this process.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tempo-test-{}-{name}", std::process::id()));
