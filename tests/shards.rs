@@ -11,8 +11,6 @@ use tempo::plan::{Experiment, Override};
 use tempo::run::shards::record_path;
 use tempo::run::{RunOptions, merge_experiment, run_experiment};
 
-/// Columns that are measured times: the only ones a merge may differ in.
-
 fn options(out: &Path, shard: Option<ShardRun>) -> RunOptions {
     RunOptions {
         quick: true,

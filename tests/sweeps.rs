@@ -471,8 +471,6 @@ fn resume_after_an_override_reruns_the_rows_it_changed_and_only_those() {
     assert_ne!(again[1].build_s, after[1].build_s);
 }
 
-/// Columns that are measured times: the only ones two runs may differ in.
-
 #[test]
 fn the_sample_sweep_written_as_a_sweep_gives_the_rows_written_out() {
     let dir = scratch("sample-sweep");
