@@ -36,7 +36,7 @@ pub(super) fn row_key<const N: usize, const M: usize>(
 ) -> String {
     // The plan holds the row's grid, specification and actions, overrides applied.
     let settings = format!(
-        "{}|{quick}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+        "{}|{ROW_RECORD}|{quick}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
         env!("CARGO_PKG_VERSION"),
         exp.config.system,
         exp.config.cost,
@@ -53,6 +53,11 @@ pub(super) fn row_key<const N: usize, const M: usize>(
     };
     format!("{:016x}", fnv1a(format!("{settings}{checks}").as_bytes()))
 }
+
+/// What a finished row records, counted up when it records more: a row kept from an earlier
+/// record lacks the newer fields (the initial cells it covers, the seconds of its checks), so
+/// `--resume` and `--rows` rerun it instead.
+const ROW_RECORD: u32 = 2;
 
 /// Runs every row of an experiment and returns their results; `rows.csv` is rewritten after
 /// each finished row, the figures are drawn once all rows are done.

@@ -88,6 +88,7 @@ fn merge_typed<const N: usize, const M: usize>(
         shards,
     };
     write_results(&dir, &exp.config.title, &finished, &provenance)?;
+    crate::output::provenance::provenance_closed();
     let figures = draw_figures(exp, &problem, &dir, &finished, options.quick)?;
     Ok(ExperimentOutput {
         rows: finished.into_iter().map(|f| f.result).collect(),
