@@ -16,6 +16,7 @@ pub mod atomic_file;
 pub mod audit;
 pub mod bench;
 pub mod cost;
+pub mod display;
 pub mod equations;
 pub mod figures;
 pub mod geometry;

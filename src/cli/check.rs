@@ -6,6 +6,7 @@ use anyhow::Result;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
+use tempo::display::significant;
 use tempo::output::console::align_columns;
 use tempo::plan::estimate::{RowSummary, row_summaries, work_units_of};
 use tempo::plan::shards::{Shard, assign};
@@ -160,9 +161,10 @@ pub fn check(
 
 /// The cells of a row, its sweep setting last.
 fn row_cells(r: usize, row: &RowSummary) -> Vec<String> {
+    // 12 significant digits: a cell of 9.6 / 96 reads 0.1, not 0.10000000000000002.
     let list = |v: &[f64]| {
         v.iter()
-            .map(|x| format!("{x}"))
+            .map(|&x| significant(x, 12))
             .collect::<Vec<_>>()
             .join(", ")
     };
@@ -204,7 +206,7 @@ fn seconds(s: f64) -> String {
     if s < 1.0 {
         format!("{s:.1}")
     } else {
-        format!("{:.0}", format!("{s:.1e}").parse::<f64>().unwrap_or(s))
+        significant(s, 2)
     }
 }
 

@@ -385,8 +385,9 @@ impl RowSummary {
         {
             if (actual - asked).abs() > 0.1 * asked {
                 out.push(format!(
-                    "cells are {actual} wide in dimension {}, not the {asked} asked for: the \
+                    "cells are {} wide in dimension {}, not the {asked} asked for: the \
                      state box's width there holds a whole number of cells",
+                    short(actual),
                     i + 1
                 ));
             }
@@ -396,10 +397,11 @@ impl RowSummary {
 }
 
 fn list(v: &[f64]) -> String {
-    v.iter()
-        .map(|x| format!("{x}"))
-        .collect::<Vec<_>>()
-        .join(" x ")
+    v.iter().map(|&x| short(x)).collect::<Vec<_>>().join(" x ")
+}
+
+fn short(v: f64) -> String {
+    crate::display::significant(v, 12)
 }
 
 /// Every row of an experiment (the file's rows, sweeps expanded, `--set` applied) with its

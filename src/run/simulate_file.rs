@@ -161,12 +161,7 @@ fn column_names(columns: &[String], first: usize, count: usize) -> Vec<String> {
         .collect()
 }
 
-/// A number as a reader wants it: at most 12 significant digits, so that the sum
-/// 27.000000000000007 of a run's costs prints as 27.
-pub fn number(v: f64) -> String {
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    let rounded: f64 = format!("{v:.11e}").parse().unwrap_or(v);
-    format!("{rounded}")
+/// A number of the trajectory at 12 significant digits.
+fn number(v: f64) -> String {
+    crate::display::significant(v, 12)
 }

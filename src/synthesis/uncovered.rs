@@ -151,6 +151,5 @@ impl UncoveredCell {
 
 /// A coordinate at 6 significant digits, as a reader compares it with the file's bounds.
 fn short(v: f64) -> String {
-    let rounded: f64 = format!("{v:.5e}").parse().unwrap_or(v);
-    format!("{rounded}")
+    crate::display::significant(v, 6)
 }
