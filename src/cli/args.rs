@@ -134,8 +134,9 @@ pub enum Command {
         child: Option<String>,
     },
     /// Read, check and expand experiment files (sweeps, --set) as `run` would, and print
-    /// every row with its settings, estimated memory and cost, and its shard under --shards;
-    /// runs nothing. A bad file gets the error `run` gives.
+    /// every row with its settings, estimated memory and seconds per stage, warnings about
+    /// its sets and grid, and its shard under --shards; runs nothing. A bad file gets the
+    /// error `run` gives.
     Check {
         /// Experiment files (TOML).
         #[arg(required = true)]
