@@ -179,3 +179,47 @@ fn check_runs_nothing_and_a_bad_setting_gets_runs_message() {
     assert_eq!(check, run);
     assert!(check.contains("rows[0].timesteps[0]"), "{check}");
 }
+
+/// `tempo system` on a state box as wide as a float allows: it reports, it does not panic
+/// (its sampled Jacobian check used to, drawing from a range whose width overflows).
+#[test]
+fn tempo_system_on_a_state_box_wider_than_a_float_does_not_panic() {
+    let dir = common::scratch("huge-box");
+    let file = dir.join("huge.toml");
+    std::fs::write(
+        &file,
+        r#"
+title = "a huge box"
+[system]
+kind = "ode"
+states = ["x"]
+inputs = ["u"]
+f = ["-x + u"]
+[state]
+lower = [-1e308]
+upper = [1e308]
+cell_size = [1e307]
+[input]
+lower = [-1.0]
+upper = [1.0]
+[integration]
+max_substep = 0.01
+[spec]
+initial = { lower = [0.0], upper = [0.0] }
+targets = [{ lower = [1.0], upper = [2e306] }]
+[cost]
+kind = "time"
+[[rows]]
+timesteps = [0.1]
+input_step = [0.5]
+"#,
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tempo"))
+        .args(["system", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_ne!(out.status.code(), Some(101), "{stderr}");
+}

@@ -10,13 +10,19 @@ use crate::system::{ControlSystem, Input, State};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 
-/// A uniform sample of a box (a degenerate dimension gives its single value).
+/// A uniform sample of a box (a degenerate dimension gives its single value). A width too
+/// large for a float (`[-1e308, 1e308]`) is sampled as a mix of its ends, which cannot
+/// overflow; every other width as before, so seeded samples do not change.
 pub fn sample_box<const N: usize>(rng: &mut impl RngExt, b: &Hyperbox<N>) -> [f64; N] {
     std::array::from_fn(|i| {
-        if b.lower[i] < b.upper[i] {
-            rng.random_range(b.lower[i]..=b.upper[i])
-        } else {
-            b.lower[i]
+        let (lo, hi) = (b.lower[i], b.upper[i]);
+        match (lo < hi, (hi - lo).is_finite()) {
+            (true, true) => rng.random_range(lo..=hi),
+            (true, false) => {
+                let t: f64 = rng.random();
+                lo * (1.0 - t) + hi * t
+            }
+            (false, _) => lo,
         }
     })
 }
@@ -199,4 +205,23 @@ where
         }
     }
     report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sample_box;
+    use crate::geometry::Hyperbox;
+    use rand::SeedableRng;
+    use rand::rngs::Xoshiro256PlusPlus;
+
+    #[test]
+    fn a_box_wider_than_a_float_is_sampled_inside_it_without_a_panic() {
+        let b = Hyperbox::new([-1e308, 0.0], [1e308, 1.0]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        for _ in 0..1000 {
+            let x = sample_box(&mut rng, &b);
+            assert!(x.iter().all(|v| v.is_finite()), "{x:?}");
+            assert!(b.contains_point(&x), "{x:?}");
+        }
+    }
 }
