@@ -10,7 +10,9 @@ pub use args::Cli;
 
 use anyhow::{Context, Result, bail};
 use args::Command;
-use run_files::{Invocation, paper_experiments, print_figures, run_files, section};
+use run_files::{
+    Invocation, paper_experiments, print_figures, run_files, section, write_experiment_report,
+};
 use tempo::output::report::{ReportHeader, write_report};
 use tempo::output::{redraw_figures, tune::tune_table};
 use tempo::plan::schema::TuneConfig;
@@ -137,18 +139,11 @@ pub fn run(cli: Cli) -> Result<()> {
                 print_figures(&out, &exp, &output.figures);
                 let section = section(&exp, output);
                 // Each experiment's own report, beside its rows.
-                let report = out.join(&exp.name).join("REPORT.md");
-                let header = ReportHeader {
-                    command: format!(
-                        "tempo figures {}{quick_flag}, from the rows of an earlier run",
-                        file.display()
-                    ),
-                    quick,
-                    single: true,
-                };
-                write_report(&report, std::slice::from_ref(&section), &header)
-                    .with_context(|| format!("cannot write {}", report.display()))?;
-                println!("report written to {}", report.display());
+                let command = format!(
+                    "tempo figures {}{quick_flag}, from the rows of an earlier run",
+                    file.display()
+                );
+                write_experiment_report(&out, &section, command, quick)?;
                 sections.push(section);
             }
             if whole_report {

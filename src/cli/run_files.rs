@@ -46,7 +46,6 @@ fn command_line(
     exp: &Experiment,
     quick: bool,
     rows: Option<&[usize]>,
-    overrides: &[Override],
 ) -> String {
     let mut line = match invocation {
         Invocation::Reproduce => "tempo reproduce".to_string(),
@@ -59,10 +58,10 @@ fn command_line(
         let list: Vec<String> = rows.iter().map(usize::to_string).collect();
         line += &format!(" --rows {}", list.join(","));
     }
+    // The `--set` overrides, as the experiment (and run.json) records them.
     for o in &exp.overrides {
         line += &format!(" --set {o}");
     }
-    let _ = overrides; // recorded in the experiment (`exp.overrides`), as run.json has them
     line
 }
 
@@ -164,15 +163,8 @@ pub fn run_files(
         );
         print_figures(&options.out_dir, exp, &output.figures);
         let section = section(exp, output);
-        let report = options.out_dir.join(&exp.name).join("REPORT.md");
-        let header = ReportHeader {
-            command: command_line(invocation, exp, quick, options.rows.as_deref(), overrides),
-            quick,
-            single: true,
-        };
-        write_report(&report, std::slice::from_ref(&section), &header)
-            .with_context(|| format!("cannot write {}", report.display()))?;
-        println!("report written to {}", report.display());
+        let command = command_line(invocation, exp, quick, options.rows.as_deref());
+        write_experiment_report(&options.out_dir, &section, command, quick)?;
         println!();
         sections.push(section);
     }
@@ -208,6 +200,25 @@ pub fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
             )
         }),
     }
+}
+
+/// The report of one experiment, `<out>/<experiment>/REPORT.md`, headed by `command`.
+pub fn write_experiment_report(
+    out: &Path,
+    section: &ReportSection,
+    command: String,
+    quick: bool,
+) -> Result<()> {
+    let report = out.join(&section.name).join("REPORT.md");
+    let header = ReportHeader {
+        command,
+        quick,
+        single: true,
+    };
+    write_report(&report, std::slice::from_ref(section), &header)
+        .with_context(|| format!("cannot write {}", report.display()))?;
+    println!("report written to {}", report.display());
+    Ok(())
 }
 
 /// Where each figure went, or why it was not drawn.

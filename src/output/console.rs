@@ -3,6 +3,7 @@
 
 use crate::row_result::{PaperValue, RowResult};
 use crate::simulate::MonteCarlo;
+use crate::synthesis::uncovered::uncovered_lines;
 
 /// The guarantee as the paper prints it: two decimals, or "infeasible".
 pub fn render_guarantee(g: Option<f64>) -> String {
@@ -92,14 +93,8 @@ pub fn render_uncovered(rows: &[RowResult]) -> Option<String> {
                     " (the domain's controller is in {f})"
                 ))
         );
-        for c in r.uncovered_initial.iter().take(UNCOVERED_SHOWN) {
-            out += &format!("  {}\n", c.text());
-        }
-        if r.uncovered_initial.len() > UNCOVERED_SHOWN {
-            out += &format!(
-                "  ... and {} more (rows.jsonl lists every one)\n",
-                r.uncovered_initial.len() - UNCOVERED_SHOWN
-            );
+        for line in uncovered_lines(&r.uncovered_initial, UNCOVERED_SHOWN) {
+            out += &format!("  {line}\n");
         }
         if r.uncovered_initial.iter().any(|c| c.touches_face_only) {
             out += "  cells that meet I only on a face are initial cells because a bound of I \

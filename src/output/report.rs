@@ -11,6 +11,7 @@ use super::tune::tune_table;
 use super::twins::twin_section;
 use crate::figures::DrawnFigure;
 use crate::row_result::{PaperValue, RowResult};
+use crate::synthesis::uncovered::uncovered_lines;
 use crate::tune_result::TuneOutcome;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -130,15 +131,8 @@ fn uncovered_section(rows: &[RowResult]) -> String {
             r.uncovered_initial.len(),
             r.initial_cells
         );
-        for c in r.uncovered_initial.iter().take(UNCOVERED_LISTED) {
-            let _ = writeln!(out, "- {}", c.text());
-        }
-        if r.uncovered_initial.len() > UNCOVERED_LISTED {
-            let _ = writeln!(
-                out,
-                "- ... and {} more (`rows.jsonl` lists every one)",
-                r.uncovered_initial.len() - UNCOVERED_LISTED
-            );
+        for line in uncovered_lines(&r.uncovered_initial, UNCOVERED_LISTED) {
+            let _ = writeln!(out, "- {line}");
         }
         out.push('\n');
     }

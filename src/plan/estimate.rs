@@ -38,10 +38,7 @@ where
     // inverted lists for the odd pairs only, whose block is not their class's window:
     // 1.2% of the pairs on the reference vehicle, none on the aircraft; 2% are counted.
     let invariant = system.invariant_dims();
-    let classes: f64 = (0..N)
-        .filter(|&i| !invariant[i])
-        .map(|i| f64::from(grid.counts()[i]))
-        .product();
+    let classes = class_count(system, &grid);
     let class_spans: f64 = spans
         .iter()
         .map(|s| {
@@ -171,16 +168,12 @@ pub fn estimate_seconds<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    let pairs = plan.grid().num_cells() as f64 * plan.actions().len() as f64;
+    let grid = plan.grid();
+    let actions = plan.actions();
+    let pairs = grid.num_cells() as f64 * actions.len() as f64;
     let longest = plan.timesteps.iter().copied().fold(0.0, f64::max);
     let steps = (longest / plan.max_substep).ceil().max(1.0);
-    let grid = plan.grid();
-    let invariant = system.invariant_dims();
-    let classes: f64 = (0..N)
-        .filter(|&i| !invariant[i])
-        .map(|i| f64::from(grid.counts()[i]))
-        .product();
-    let traces = classes * plan.actions().len() as f64;
+    let traces = class_count(system, &grid) * actions.len() as f64;
     let growth_bound_build = row_cost_factor(plan)
         * (pairs * throughput::BUILD_PER_PAIR + traces * steps * throughput::BUILD_PER_TRACE_STEP);
     let transitions = estimate_transitions(system, plan);
@@ -198,10 +191,7 @@ where
             validation,
         } => {
             // A system with a closed-form flow evaluates it once per sample and timestep.
-            let u = plan
-                .actions()
-                .input(crate::abstraction::ActionId(0))
-                .to_owned();
+            let u = actions.input(crate::abstraction::ActionId(0)).to_owned();
             let exact = system
                 .exact_pass(&system.input_terms(&u), &plan.timesteps)
                 .is_some();
@@ -227,6 +217,19 @@ where
         check,
         monte_carlo: runs * rate * throughput::MONTE_CARLO_PER_RUN_RATE,
     }
+}
+
+/// The classes of cells along the invariant dimensions (every cell where there are none):
+/// one trace per class and action serves all its cells.
+fn class_count<S, const N: usize, const M: usize>(system: &S, grid: &crate::grid::Grid<N>) -> f64
+where
+    S: ControlSystem<N, M>,
+{
+    let invariant = system.invariant_dims();
+    (0..N)
+        .filter(|&i| !invariant[i])
+        .map(|i| f64::from(grid.counts()[i]))
+        .product()
 }
 
 /// What a growth-bound pair costs beyond the plain build: the reach tube under `avoid`,
@@ -493,13 +496,5 @@ pub fn row_cost<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> f64 {
         RowMethod::GrowthBound => 1.0,
         RowMethod::Sampled { builder, .. } => 1.0 + f64::from(builder.samples),
     };
-    let avoid = match plan.between_samples {
-        BetweenSamples::Avoid => 2.0,
-        BetweenSamples::Ignore => 1.0,
-    };
-    let local = match plan.growth_bound {
-        BoundScope::Local => 3.0,
-        BoundScope::Global => 1.0,
-    };
-    pairs * per_pair * avoid * local
+    pairs * per_pair * row_cost_factor(plan)
 }

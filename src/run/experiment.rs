@@ -150,6 +150,19 @@ where
         .iter()
         .map(|plan| row_key(exp, &problem, plan, options.quick))
         .collect();
+    // The finished rows this run keeps: under `--resume` every row whose settings are
+    // unchanged, under `--rows` also the rows it was not asked to run (a shard keeps only its
+    // own). They are written before any row runs, so an interruption cannot lose them.
+    let kept_row = |i: usize| -> Option<&FinishedRow> {
+        let reusable = if shard.is_some() {
+            options.resume && given[i]
+        } else {
+            options.resume || (merging && !given[i])
+        };
+        reusable
+            .then(|| previous.iter().find(|f| f.key == keys[i]))
+            .flatten()
+    };
     let mut provenance = Provenance {
         crate_version: env!("CARGO_PKG_VERSION").into(),
         git_commit: git_commit(
@@ -166,7 +179,7 @@ where
         started: started.clone(),
         finished: now_utc(),
         rows_total: (0..keys.len())
-            .filter(|&i| given[i] || (merging && previous.iter().any(|f| f.key == keys[i])))
+            .filter(|&i| given[i] || kept_row(i).is_some())
             .count(),
         rows_finished: 0,
         interrupted: None,
@@ -193,19 +206,6 @@ where
         let path = record_path(&dir, r.shard);
         write_record(&dir, r).map_err(io_error(&path))?;
     }
-    // The finished rows this run keeps: under `--resume` every row whose settings are
-    // unchanged, under `--rows` also the rows it was not asked to run (a shard keeps only its
-    // own). They are written before any row runs, so an interruption cannot lose them.
-    let kept_row = |i: usize| -> Option<&FinishedRow> {
-        let reusable = if shard.is_some() {
-            options.resume && given[i]
-        } else {
-            options.resume || (merging && !given[i])
-        };
-        reusable
-            .then(|| previous.iter().find(|f| f.key == keys[i]))
-            .flatten()
-    };
     let mut finished: Vec<FinishedRow> = Vec::with_capacity(problem.rows.len());
     let mut finished_rows: Vec<usize> = Vec::with_capacity(problem.rows.len());
     for (index, plan) in problem.rows.iter().enumerate() {

@@ -1,6 +1,6 @@
 //! Progress of a row and of the timestep search: on a terminal one bar per row, pointed at
-//! each stage in turn; elsewhere (a log file, a batch job) a line per stage change at most
-//! once a minute, so that a long run is never silent for more than a minute.
+//! each stage in turn; elsewhere (a log file, a batch job) a line a minute with the stage
+//! and its position, so that a long run is never silent for more than a minute.
 
 use crate::plan::Experiment;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};

@@ -274,8 +274,7 @@ where
             closed_loop
                 .monte_carlo_with_progress(Starts::Initial, sim.runs, sim.seed, &|n| bar.inc(n))
         });
-        let has_domain = s.solution.controller.iter().any(Option::is_some);
-        let stress = has_domain.then(|| {
+        let stress = s.solution.has_controller().then(|| {
             stage(bar, "stress runs", sim.stress_runs);
             closed_loop.monte_carlo_with_progress(Starts::Domain, sim.stress_runs, sim.seed, &|n| {
                 bar.inc(n)
@@ -330,8 +329,7 @@ where
             .collect();
         // The controller of the domain is exported even when I is not covered: it is what
         // the synthesis found, and the report shows where I falls outside it.
-        let has_domain = solution.controller.iter().any(Option::is_some);
-        let controller_file = if has_domain {
+        let controller_file = if solution.has_controller() {
             let (exp, options) = (self.exp, self.options);
             let dir = options.out_dir.join(&exp.name).join("controllers");
             let stem = format!("row{:02}", self.index + 1);
@@ -364,11 +362,8 @@ where
                 {
                     Ok(()) => {}
                     // The row and tempo's own files stand; only this format is missing.
-                    Err(e @ ScotsExportError::Io { .. }) => {
-                        return Err(RunError::Io {
-                            path: scs,
-                            source: std::io::Error::other(e.to_string()),
-                        });
+                    Err(ScotsExportError::Io { path, source }) => {
+                        return Err(RunError::Io { path, source });
                     }
                     Err(e) => eprintln!(
                         "{} [{}]: no SCOTS controller file: {e}",

@@ -49,6 +49,11 @@ impl Solution {
         self.value.iter().filter(|v| v.is_finite()).count()
     }
 
+    /// Whether some cell has an action: the controller has a domain beyond the targets.
+    pub fn has_controller(&self) -> bool {
+        self.controller.iter().any(Option::is_some)
+    }
+
     /// `L(C1) = max over initial cells of v`, or `None` when some initial cell has no
     /// finite value (the problem is infeasible on this abstraction).
     pub fn guarantee(&self, spec: &AbstractSpec) -> Option<f64> {

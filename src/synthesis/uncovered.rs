@@ -149,6 +149,19 @@ impl UncoveredCell {
     }
 }
 
+/// The first `shown` cells of `cells` as lines ([`UncoveredCell::text`]), then how many
+/// more there are: what the console and the report list of an infeasible row.
+pub fn uncovered_lines(cells: &[UncoveredCell], shown: usize) -> Vec<String> {
+    let mut lines: Vec<String> = cells.iter().take(shown).map(UncoveredCell::text).collect();
+    if cells.len() > shown {
+        lines.push(format!(
+            "... and {} more (rows.jsonl lists every one)",
+            cells.len() - shown
+        ));
+    }
+    lines
+}
+
 /// A coordinate at 6 significant digits, as a reader compares it with the file's bounds.
 fn short(v: f64) -> String {
     crate::display::significant(v, 6)
