@@ -10,9 +10,22 @@ pub fn significant(v: f64, digits: usize) -> String {
     format!("{rounded}")
 }
 
+/// `n` things, in the singular for one: "1 input", "3 rows", "2 boxes".
+pub fn count(n: usize, thing: &str) -> String {
+    let plural = if thing.ends_with('x') { "es" } else { "s" };
+    format!("{n} {thing}{}", if n == 1 { "" } else { plural })
+}
+
 #[cfg(test)]
 mod tests {
-    use super::significant;
+    use super::{count, significant};
+
+    #[test]
+    fn one_thing_is_singular() {
+        assert_eq!(count(1, "input"), "1 input");
+        assert_eq!(count(2, "box"), "2 boxes");
+        assert_eq!(count(0, "row"), "0 rows");
+    }
 
     #[test]
     fn rounding_noise_goes_and_digits_stay() {

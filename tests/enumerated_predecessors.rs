@@ -124,7 +124,7 @@ fn check_file(file: &str, betweens: &[BetweenSamples]) {
     // instantiates the pipeline for every pair of dimensions.
     match &exp.config.system {
         SystemConfig::Vehicle { .. } => Rows(&exp, betweens, file).run(&Vehicle),
-        SystemConfig::Ode { .. } => {
+        SystemConfig::Ode(_) => {
             let model = exp.config.system.equations().unwrap().unwrap();
             let ode = Ode::<3, 2>::new(model).with_uncertainty(exp.config.system.uncertainty());
             Rows(&exp, betweens, file).run(&ode)

@@ -280,8 +280,7 @@ fn a_wrong_derivation_is_caught_by_the_same_check() {
         None
     );
     // A dropped term: d(x')/d(theta) taken as 0.
-    let mut dropped = vehicle_model();
-    dropped.jacobian[0][2] = Expr::Num(0.0);
+    let dropped = vehicle_model().with_derivative(0, 2, Expr::Num(0.0));
     let v = first_violation(&Ode::<3, 2>::new(dropped), &states, &inputs).expect("caught");
     assert!(v.contains("row: 0, col: 2"), "{v}");
     // The bound taken at the box's centre instead of over the box.

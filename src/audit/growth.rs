@@ -39,9 +39,19 @@ pub struct JacobianViolation {
     pub bound: f64,
 }
 
-/// Samples `samples` (state, input) pairs uniformly in the boxes, differentiates `f` by
-/// central differences, and returns the entry that exceeds `L(u)` the most, if any does.
-/// Tolerance: `1e-5 (1 + |L_ij|)`, well above the difference quotient's error.
+/// Inputs a Jacobian check draws at most: `L(u)` is enclosed once for each, not once per
+/// sample.
+pub const JACOBIAN_CHECK_INPUTS: usize = 64;
+
+/// Samples `samples` (state, input) pairs uniformly in the boxes (the inputs from
+/// [`JACOBIAN_CHECK_INPUTS`] draws, each bounded once), differentiates `f` by central
+/// differences, and returns the entry that exceeds `L(u)` the most, if any does.
+///
+/// The two points of a difference lie inside the state box (the step is at most a quarter
+/// of its width, and shortened at its faces), so by the mean value theorem the quotient is
+/// a derivative at a point of the box: only rounding can put it above a true bound. The
+/// tolerance is `1e-5 (1 + |L_ij|)`, well above the quotient's truncation error, plus the
+/// rounding error of the difference of the two values of `f`.
 pub fn jacobian_violation<S, const N: usize, const M: usize>(
     system: &S,
     states: &Hyperbox<N>,
@@ -53,24 +63,42 @@ where
     S: ControlSystem<N, M>,
 {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let drawn: Vec<(Input<M>, crate::system::GrowthMatrix<N>)> = (0..samples
+        .min(JACOBIAN_CHECK_INPUTS))
+        .map(|_| {
+            let u = sample_box(&mut rng, inputs);
+            (u, system.growth_bound(&u, states))
+        })
+        .collect();
     let mut worst: Option<(f64, JacobianViolation)> = None;
-    for _ in 0..samples {
+    for k in 0..samples {
         let x = sample_box(&mut rng, states);
-        let u = sample_box(&mut rng, inputs);
-        let l = system.growth_bound(&u, states);
+        let (u, l) = &drawn[k % drawn.len()];
         for col in 0..N {
-            let h = 1e-6 * (1.0 + x[col].abs());
+            let (lo, hi) = (states.lower[col], states.upper[col]);
+            let natural = 1e-6 * (1.0 + x[col].abs());
+            let (minus_at, plus_at) = if hi > lo {
+                let h = natural.min(0.25 * (hi - lo));
+                ((x[col] - h).max(lo), (x[col] + h).min(hi))
+            } else {
+                (x[col] - natural, x[col] + natural)
+            };
+            let step = plus_at - minus_at;
+            if step.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                continue;
+            }
             let mut plus = x;
             let mut minus = x;
-            plus[col] += h;
-            minus[col] -= h;
-            let fp = system.vector_field(&plus, &u);
-            let fm = system.vector_field(&minus, &u);
+            plus[col] = plus_at;
+            minus[col] = minus_at;
+            let fp = system.vector_field(&plus, u);
+            let fm = system.vector_field(&minus, u);
             for row in 0..N {
-                let d = (fp[row] - fm[row]) / (2.0 * h);
+                let d = (fp[row] - fm[row]) / step;
                 let sampled = if row == col { d } else { d.abs() };
                 let bound = l[(row, col)];
-                let excess = sampled - bound - 1e-5 * (1.0 + bound.abs());
+                let rounding = 8.0 * f64::EPSILON * (fp[row].abs() + fm[row].abs()) / step;
+                let excess = sampled - bound - 1e-5 * (1.0 + bound.abs()) - rounding;
                 if excess > 0.0 && worst.as_ref().is_none_or(|w| excess > w.0) {
                     worst = Some((
                         excess,

@@ -499,7 +499,7 @@ pub fn reproduce_target(
         };
         let seconds = stamp("finished")?.saturating_sub(stamp("started")?);
         let group = match exp.config.system {
-            SystemConfig::Ode { .. } => &mut equations,
+            SystemConfig::Ode(_) => &mut equations,
             _ => &mut builtin,
         };
         group.0 += seconds;

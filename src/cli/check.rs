@@ -6,7 +6,7 @@ use anyhow::Result;
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
-use tempo::display::significant;
+use tempo::display::{count, significant};
 use tempo::output::console::align_columns;
 use tempo::plan::estimate::{RowSummary, row_summaries, work_units_of};
 use tempo::plan::shards::{Shard, assign};
@@ -67,12 +67,12 @@ pub fn check(
         total_rows += rows.len();
         outln!(
             out,
-            "{}: {} ({}){}, {} rows",
+            "{}: {} ({}){}, {}",
             exp.name,
             exp.config.title,
             exp.file.display(),
             if quick { ", quick settings" } else { "" },
-            rows.len()
+            count(rows.len(), "row")
         );
         let shard_cell = |r: usize| {
             shard_of
@@ -148,9 +148,9 @@ pub fn check(
     }
     outln!(
         out,
-        "{} experiment{}, {total_rows} rows checked; nothing was run",
-        experiments.len(),
-        if experiments.len() == 1 { "" } else { "s" }
+        "{}, {} checked; nothing was run",
+        count(experiments.len(), "experiment"),
+        count(total_rows, "row")
     );
     // A reader that stops early (`| head`) is no error.
     match std::io::stdout().lock().write_all(out.as_bytes()) {

@@ -5,9 +5,10 @@
 use anyhow::{Result, bail};
 use std::path::Path;
 use tempo::audit::jacobian_violation;
+use tempo::display::{count, significant};
 use tempo::geometry::Hyperbox;
 use tempo::interval::Interval;
-use tempo::plan::{Experiment, SystemTask, with_system};
+use tempo::plan::{Experiment, SystemTask, validate, with_system};
 use tempo::system::ControlSystem;
 
 /// Sampled (state, input) pairs of the on-the-spot Jacobian check, over X and over each of
@@ -25,6 +26,9 @@ pub fn system(file: &Path) -> Result<()> {
         );
     };
     let model = model?;
+    // The checks `tempo check` and `tempo run` make: what they refuse, this refuses too,
+    // after showing what it could derive.
+    let refusal = validate(&exp, false, false).err();
     let c = &exp.config;
     let boxed = |lo: &[f64], hi: &[f64]| -> Vec<Interval> {
         lo.iter()
@@ -32,13 +36,16 @@ pub fn system(file: &Path) -> Result<()> {
             .map(|(&a, &b)| Interval::new(a, b))
             .collect()
     };
-    let x = boxed(&c.state.lower, &c.state.upper);
+    let (lower, upper) = c.state.cell_box();
+    let x = boxed(&lower, &upper);
     let u = boxed(&c.input.lower, &c.input.upper);
     println!(
-        "{}: {} states, {} inputs",
+        "{}: {} ({}), {} ({})",
         file.display(),
-        model.states.len(),
-        model.inputs.len()
+        count(model.states.len(), "state"),
+        model.states.join(", "),
+        count(model.inputs.len(), "input"),
+        model.inputs.join(", ")
     );
     println!("\nf (definitions inlined, parameters folded):");
     for (i, f) in model.f.iter().enumerate() {
@@ -71,6 +78,10 @@ pub fn system(file: &Path) -> Result<()> {
             invariant.join(", ")
         }
     );
+    print_uncertainty_and_sets(&exp, &model.states);
+    if let Some(e) = refusal {
+        bail!("tempo check refuses this file, so nothing more is derived: {e}");
+    }
     println!(
         "\nGrowth bound L(u) over X (L_ii = sup df_i/dx_i, L_ij = sup |df_i/dx_j|), at the corners of the input box:"
     );
@@ -86,16 +97,11 @@ pub fn system(file: &Path) -> Result<()> {
             .inputs
             .iter()
             .zip(&corner)
-            .map(|(n, v)| format!("{n} = {v}"))
+            .map(|(n, v)| format!("{n} = {}", significant(*v, 12)))
             .collect();
         println!("  {}:", named.join(", "));
         match model.growth_bound(&x, &point) {
-            Ok(l) => {
-                for row in l {
-                    let cells: Vec<String> = row.iter().map(|v| format!("{v:>12.6}")).collect();
-                    println!("    [{} ]", cells.join(""));
-                }
-            }
+            Ok(l) => print!("{}", matrix(&l, "    ")),
             Err(e) => println!("    undefined over X: {e}"),
         }
     }
@@ -112,9 +118,10 @@ pub fn system(file: &Path) -> Result<()> {
             S: ControlSystem<N, M>,
         {
             let c = &self.exp.config;
+            let (lower, upper) = c.state.cell_box();
             let (Ok(lo), Ok(hi), Ok(ulo), Ok(uhi)) = (
-                <[f64; N]>::try_from(&c.state.lower[..]),
-                <[f64; N]>::try_from(&c.state.upper[..]),
+                <[f64; N]>::try_from(&lower[..]),
+                <[f64; N]>::try_from(&upper[..]),
                 <[f64; M]>::try_from(&c.input.lower[..]),
                 <[f64; M]>::try_from(&c.input.upper[..]),
             ) else {
@@ -146,11 +153,117 @@ pub fn system(file: &Path) -> Result<()> {
                 .collect()
         }
     }
-    for line in with_system(&exp.config.system, Check { exp: &exp }) {
+    let lines = with_system(&exp.config.system, Check { exp: &exp });
+    let failed = lines.iter().filter(|l| l.contains("FAILS")).count();
+    for line in lines {
         println!("{line}");
     }
     if let Some(section) = tempo::output::reference_bound::reference_bound_section(&exp.config) {
         println!("\n{section}");
     }
+    if failed > 0 {
+        bail!(
+            "the sampled check found a Jacobian entry above the derived bound over {}",
+            count(failed, "box")
+        );
+    }
     Ok(())
+}
+
+/// A number in a matrix cell: six significant digits, with an exponent when it is very
+/// small or very large (so `6.713e-5` keeps its digits and no cell runs into the next).
+fn cell(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
+        significant(v, 6)
+    } else {
+        format!("{v:.5e}")
+    }
+}
+
+/// The rows of a matrix with right-aligned columns.
+fn matrix(rows: &[Vec<f64>], indent: &str) -> String {
+    let cells: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| r.iter().map(|&v| cell(v)).collect())
+        .collect();
+    let width = cells.iter().flatten().map(String::len).max().unwrap_or(1);
+    cells
+        .iter()
+        .map(|r| {
+            let padded: Vec<String> = r.iter().map(|c| format!("{c:>width$}")).collect();
+            format!("{indent}[ {} ]\n", padded.join("  "))
+        })
+        .collect()
+}
+
+/// The disturbance, the measurement error and the specification's sets, with their
+/// `where` conditions.
+fn print_uncertainty_and_sets(exp: &Experiment, states: &[String]) {
+    let c = &exp.config;
+    let per_state = |v: &[f64]| -> String {
+        v.iter()
+            .zip(states)
+            .map(|(w, s)| format!("{s} {}", significant(*w, 6)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match c.system.uncertainty_bounds() {
+        Ok((w, z)) => {
+            let none = |v: &[f64]| v.iter().all(|&b| b == 0.0);
+            println!(
+                "\nDisturbance |d_i| <= w_i: {}",
+                if none(&w) {
+                    "none".into()
+                } else {
+                    per_state(&w)
+                }
+            );
+            println!(
+                "Measurement error |e_i| <= z_i: {}",
+                if none(&z) {
+                    "none".into()
+                } else {
+                    per_state(&z)
+                }
+            );
+        }
+        Err((key, reason)) => println!("\n{key}: {reason}"),
+    }
+    let dims: Vec<usize> = c
+        .spec
+        .constrains
+        .clone()
+        .unwrap_or_else(|| (0..states.len()).collect());
+    let set = |b: &tempo::plan::schema::BoxConfig| -> String {
+        let sides: Vec<String> = b
+            .lower
+            .iter()
+            .zip(&b.upper)
+            .enumerate()
+            .map(|(k, (lo, hi))| {
+                let name = dims
+                    .get(k)
+                    .and_then(|&d| states.get(d))
+                    .map_or("?", String::as_str);
+                format!(
+                    "{name} in [{}, {}]",
+                    significant(*lo, 12),
+                    significant(*hi, 12)
+                )
+            })
+            .collect();
+        let mut text = sides.join(", ");
+        if !b.conditions.is_empty() {
+            text.push_str(&format!(", where {}", b.conditions.join(" and ")));
+        }
+        text
+    };
+    println!("\nSets (the state box X holds every state):");
+    println!("  I:  {}", set(&c.spec.initial));
+    for (k, t) in c.spec.targets.iter().enumerate() {
+        println!("  F{}: {}", k + 1, set(t));
+    }
+    for (k, o) in c.spec.obstacles.iter().enumerate() {
+        println!("  O{}: {}", k + 1, set(o));
+    }
 }

@@ -1,7 +1,7 @@
 //! Evaluating an expression at a point, and enclosing its range over a box of states with
 //! the inputs fixed (or over a box of inputs) in outward-rounded interval arithmetic.
 
-use super::expr::{Expr, Func, Var, sign};
+use super::expr::{Expr, Func, Var, same, sign};
 use crate::interval::{Interval, IntervalError};
 
 /// `e` at states `x` and inputs `u`.
@@ -49,7 +49,7 @@ pub fn enclose(e: &Expr, x: &[Interval], u: &[Interval]) -> Result<Interval, Int
         Expr::Sub(a, b) => v(a)?.sub(v(b)?)?,
         Expr::Mul(a, b) => {
             // `a * a` is a square: never negative.
-            if a == b {
+            if same(a, b) {
                 v(a)?.powi(2)?
             } else {
                 v(a)?.mul(v(b)?)?

@@ -2,7 +2,9 @@
 //! resolved to states and inputs and parameters folded to numbers, and what symbolic
 //! differentiation adds (`Sign`, `Choose`).
 
+use std::collections::HashSet;
 use std::fmt;
+use std::sync::Arc;
 
 /// A state or an input, by index.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -92,27 +94,27 @@ impl Func {
 pub enum Expr {
     Num(f64),
     Var(Var),
-    Neg(Box<Expr>),
-    Add(Box<Expr>, Box<Expr>),
-    Sub(Box<Expr>, Box<Expr>),
-    Mul(Box<Expr>, Box<Expr>),
-    Div(Box<Expr>, Box<Expr>),
+    Neg(Arc<Expr>),
+    Add(Arc<Expr>, Arc<Expr>),
+    Sub(Arc<Expr>, Arc<Expr>),
+    Mul(Arc<Expr>, Arc<Expr>),
+    Div(Arc<Expr>, Arc<Expr>),
     /// `base ^ n` for an integer `n`.
-    PowI(Box<Expr>, i32),
+    PowI(Arc<Expr>, i32),
     /// `base ^ e` for a real, non-integer `e` (`base >= 0`).
-    PowF(Box<Expr>, f64),
-    Call(Func, Box<Expr>),
-    Min(Box<Expr>, Box<Expr>),
-    Max(Box<Expr>, Box<Expr>),
+    PowF(Arc<Expr>, f64),
+    Call(Func, Arc<Expr>),
+    Min(Arc<Expr>, Arc<Expr>),
+    Max(Arc<Expr>, Arc<Expr>),
     /// `sign(e)`: -1, 0 or 1 (what `abs` differentiates to).
-    Sign(Box<Expr>),
+    Sign(Arc<Expr>),
     /// `if_less` where `a < b`, `otherwise` where `a > b`, either where they are equal (what
     /// `min` and `max` differentiate to; an enclosure takes the hull where `a = b` can be).
     Choose {
-        a: Box<Expr>,
-        b: Box<Expr>,
-        if_less: Box<Expr>,
-        otherwise: Box<Expr>,
+        a: Arc<Expr>,
+        b: Arc<Expr>,
+        if_less: Arc<Expr>,
+        otherwise: Arc<Expr>,
     },
 }
 
@@ -127,7 +129,7 @@ impl Expr {
     /// Whether `v` occurs in the expression.
     pub fn reads(&self, v: Var) -> bool {
         let mut found = false;
-        self.visit(&mut |e| found |= *e == Expr::Var(v));
+        self.visit(&mut |e| found |= matches!(e, Expr::Var(w) if *w == v));
         found
     }
 
@@ -138,11 +140,18 @@ impl Expr {
         found
     }
 
-    /// Calls `f` on every node, parents first.
+    /// Calls `f` once on every distinct node. Definitions and derivatives share subtrees,
+    /// so a walk of the tree as written could take exponential time; this one is linear
+    /// in the nodes, and iterative, so depth costs no stack.
     pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
-        f(self);
-        for c in self.children() {
-            c.visit(f);
+        let mut seen: HashSet<*const Expr> = HashSet::new();
+        let mut stack: Vec<&Expr> = vec![self];
+        while let Some(e) = stack.pop() {
+            if !seen.insert(e as *const Expr) {
+                continue;
+            }
+            f(e);
+            stack.extend(e.children());
         }
     }
 
@@ -171,6 +180,13 @@ impl Expr {
         }
     }
 
+    /// The distinct nodes of the expression (its size as a graph).
+    pub fn node_count(&self) -> usize {
+        let mut n = 0;
+        self.visit(&mut |_| n += 1);
+        n
+    }
+
     /// Binding strength for printing: higher binds tighter.
     fn precedence(&self) -> u8 {
         match self {
@@ -184,107 +200,162 @@ impl Expr {
     }
 }
 
-/// Prints an expression with the names of its states and inputs.
+/// Whether `a` and `b` are the same expression, as far as a comparison of at most
+/// [`SAME_BUDGET`] node pairs can tell: `false` when it cannot, which only forgoes a
+/// simplification (never changes a value). Structural equality of shared graphs could
+/// take exponential time.
+pub fn same(a: &Expr, b: &Expr) -> bool {
+    let mut budget = SAME_BUDGET;
+    same_within(a, b, &mut budget)
+}
+
+/// Node pairs [`same`] compares at most.
+pub const SAME_BUDGET: usize = 256;
+
+fn same_within(a: &Expr, b: &Expr, budget: &mut usize) -> bool {
+    if std::ptr::eq(a, b) {
+        return true;
+    }
+    if *budget == 0 {
+        return false;
+    }
+    *budget -= 1;
+    let shallow = match (a, b) {
+        (Expr::Num(x), Expr::Num(y)) => x.to_bits() == y.to_bits(),
+        (Expr::Var(x), Expr::Var(y)) => x == y,
+        (Expr::PowI(_, m), Expr::PowI(_, n)) => m == n,
+        (Expr::PowF(_, x), Expr::PowF(_, y)) => x.to_bits() == y.to_bits(),
+        (Expr::Call(f, _), Expr::Call(g, _)) => f == g,
+        _ => std::mem::discriminant(a) == std::mem::discriminant(b),
+    };
+    let (ca, cb) = (a.children(), b.children());
+    shallow && ca.len() == cb.len() && ca.iter().zip(&cb).all(|(x, y)| same_within(x, y, budget))
+}
+
+/// Prints an expression with the names of its states and inputs. A shared graph can stand
+/// for a tree far larger than itself, so printing stops after [`MAX_PRINTED`] characters
+/// and says how many distinct operations the rest holds.
 pub struct Named<'a> {
     pub expr: &'a Expr,
     pub states: &'a [String],
     pub inputs: &'a [String],
 }
 
-impl<'a> Named<'a> {
-    fn of<'b>(&self, e: &'b Expr) -> Named<'b>
-    where
-        'a: 'b,
-    {
-        Named {
-            expr: e,
-            states: self.states,
-            inputs: self.inputs,
+/// Characters of one printed expression, at most.
+pub const MAX_PRINTED: usize = 2000;
+
+impl Named<'_> {
+    fn write(&self, e: &Expr, out: &mut String) {
+        use std::fmt::Write as _;
+        if out.len() > MAX_PRINTED {
+            return;
+        }
+        // A child printed inside an operator of precedence `p`, in parentheses when it
+        // binds less tightly (or equally, on the right of a non-associative operator).
+        let wrap = |out: &mut String, c: &Expr, p: u8, strict: bool| {
+            let q = c.precedence();
+            if q < p || (strict && q == p) {
+                out.push('(');
+                self.write(c, out);
+                out.push(')');
+            } else {
+                self.write(c, out);
+            }
+        };
+        let binary = |out: &mut String, a: &Expr, op: &str, b: &Expr, p: u8, strict: bool| {
+            wrap(out, a, p, false);
+            out.push_str(op);
+            wrap(out, b, p, strict);
+        };
+        match e {
+            Expr::Num(v) => {
+                let _ = write!(out, "{v}");
+            }
+            Expr::Var(Var::State(i)) => out.push_str(&self.states[*i]),
+            Expr::Var(Var::Input(j)) => out.push_str(&self.inputs[*j]),
+            Expr::Neg(a) => {
+                out.push('-');
+                wrap(out, a, 3, false);
+            }
+            Expr::Add(a, b) => binary(out, a, " + ", b, 1, false),
+            Expr::Sub(a, b) => binary(out, a, " - ", b, 1, true),
+            Expr::Mul(a, b) => binary(out, a, " * ", b, 2, false),
+            Expr::Div(a, b) => binary(out, a, " / ", b, 2, true),
+            Expr::PowI(a, n) => {
+                wrap(out, a, 4, true);
+                let _ = if *n < 0 {
+                    write!(out, "^({n})")
+                } else {
+                    write!(out, "^{n}")
+                };
+            }
+            Expr::PowF(a, x) => {
+                wrap(out, a, 4, true);
+                let _ = if *x < 0.0 {
+                    write!(out, "^({x})")
+                } else {
+                    write!(out, "^{x}")
+                };
+            }
+            Expr::Call(func, a) => {
+                out.push_str(func.name());
+                out.push('(');
+                self.write(a, out);
+                out.push(')');
+            }
+            Expr::Min(a, b) | Expr::Max(a, b) => {
+                out.push_str(if matches!(e, Expr::Min(..)) {
+                    "min("
+                } else {
+                    "max("
+                });
+                self.write(a, out);
+                out.push_str(", ");
+                self.write(b, out);
+                out.push(')');
+            }
+            Expr::Sign(a) => {
+                out.push_str("sign(");
+                self.write(a, out);
+                out.push(')');
+            }
+            Expr::Choose {
+                a,
+                b,
+                if_less,
+                otherwise,
+            } => {
+                out.push('(');
+                self.write(if_less, out);
+                out.push_str(" if ");
+                self.write(a, out);
+                out.push_str(" < ");
+                self.write(b, out);
+                out.push_str(" else ");
+                self.write(otherwise, out);
+                out.push(')');
+            }
         }
     }
 }
 
 impl fmt::Display for Named<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        // A child printed inside an operator of precedence `p`, in parentheses when it
-        // binds less tightly (or equally, on the right of a non-associative operator).
-        let wrap = |f: &mut fmt::Formatter<'_>, e: &Expr, p: u8, strict: bool| {
-            let q = e.precedence();
-            if q < p || (strict && q == p) {
-                write!(f, "({})", self.of(e))
-            } else {
-                write!(f, "{}", self.of(e))
-            }
-        };
-        match self.expr {
-            Expr::Num(v) => write!(f, "{v}"),
-            Expr::Var(Var::State(i)) => write!(f, "{}", self.states[*i]),
-            Expr::Var(Var::Input(j)) => write!(f, "{}", self.inputs[*j]),
-            Expr::Neg(a) => {
-                write!(f, "-")?;
-                wrap(f, a, 3, false)
-            }
-            Expr::Add(a, b) => {
-                wrap(f, a, 1, false)?;
-                write!(f, " + ")?;
-                wrap(f, b, 1, false)
-            }
-            Expr::Sub(a, b) => {
-                wrap(f, a, 1, false)?;
-                write!(f, " - ")?;
-                wrap(f, b, 1, true)
-            }
-            Expr::Mul(a, b) => {
-                wrap(f, a, 2, false)?;
-                write!(f, " * ")?;
-                wrap(f, b, 2, false)
-            }
-            Expr::Div(a, b) => {
-                wrap(f, a, 2, false)?;
-                write!(f, " / ")?;
-                wrap(f, b, 2, true)
-            }
-            Expr::PowI(a, n) => {
-                wrap(f, a, 4, true)?;
-                write!(
-                    f,
-                    "^{}",
-                    if *n < 0 {
-                        format!("({n})")
-                    } else {
-                        n.to_string()
-                    }
-                )
-            }
-            Expr::PowF(a, e) => {
-                wrap(f, a, 4, true)?;
-                write!(
-                    f,
-                    "^{}",
-                    if *e < 0.0 {
-                        format!("({e})")
-                    } else {
-                        e.to_string()
-                    }
-                )
-            }
-            Expr::Call(func, a) => write!(f, "{}({})", func.name(), self.of(a)),
-            Expr::Min(a, b) => write!(f, "min({}, {})", self.of(a), self.of(b)),
-            Expr::Max(a, b) => write!(f, "max({}, {})", self.of(a), self.of(b)),
-            Expr::Sign(a) => write!(f, "sign({})", self.of(a)),
-            Expr::Choose {
-                a,
-                b,
-                if_less,
-                otherwise,
-            } => write!(
+        let mut out = String::new();
+        self.write(self.expr, &mut out);
+        if out.len() > MAX_PRINTED {
+            let cut = (0..=MAX_PRINTED)
+                .rev()
+                .find(|&i| out.is_char_boundary(i))
+                .unwrap_or(0);
+            out.truncate(cut);
+            write!(
                 f,
-                "({} if {} < {} else {})",
-                self.of(if_less),
-                self.of(a),
-                self.of(b),
-                self.of(otherwise)
-            ),
+                "{out} ... (cut at {MAX_PRINTED} characters; {} distinct operations in all)",
+                self.expr.node_count()
+            )
+        } else {
+            f.write_str(&out)
         }
     }
 }

@@ -36,7 +36,7 @@ impl Conditions {
         states: &[String],
         parameters: &BTreeMap<String, f64>,
     ) -> Result<Self, ModelError> {
-        let scope = Scope {
+        let mut scope = Scope {
             states: states.to_vec(),
             parameters: parameters.iter().map(|(k, v)| (k.clone(), *v)).collect(),
             ..Scope::default()
@@ -45,12 +45,12 @@ impl Conditions {
         for (i, text) in texts.iter().enumerate() {
             let key = format!("{key}[{i}]");
             let (at, op) = comparison(text).map_err(|m| ModelError::plain(key.clone(), m))?;
-            let side = |part: &str, offset: usize| -> Result<Expr, ModelError> {
+            let mut side = |part: &str, offset: usize| -> Result<Expr, ModelError> {
                 let tree = parse::parse(part).map_err(|mut e| {
                     e.column += offset;
                     ModelError::at(key.clone(), text, e)
                 })?;
-                parse::resolve(&tree, &scope).map_err(|mut e| {
+                parse::resolve(&tree, &mut scope).map_err(|mut e| {
                     e.column += offset;
                     ModelError::at(key.clone(), text, e)
                 })

@@ -8,12 +8,14 @@ pub mod eval;
 pub mod expr;
 pub mod inequality;
 pub mod parse;
+pub mod refine;
 pub mod tape;
 
 use crate::interval::{Interval, IntervalError};
 use expr::{Expr, Named, Var};
 use parse::{ParseError, Scope, Syntax};
 use std::collections::BTreeMap;
+use tape::{IntervalTape, Tape};
 
 /// Why equations were refused: the key of the experiment file, the expression and the
 /// column where it applies.
@@ -29,8 +31,8 @@ pub struct ModelError {
 impl ModelError {
     fn describe(&self) -> String {
         match (&self.expression, self.column) {
-            (Some(e), Some(c)) => format!("`{e}`, column {c}: {}", self.message),
-            (Some(e), None) => format!("`{e}`: {}", self.message),
+            (Some(e), Some(c)) => format!("{}, column {c}: {}", quote(e, c), self.message),
+            (Some(e), None) => format!("{}: {}", quote(e, 1), self.message),
             _ => self.message.clone(),
         }
     }
@@ -54,6 +56,29 @@ impl ModelError {
     }
 }
 
+/// Characters of an expression a message quotes at most.
+const QUOTED: usize = 80;
+
+/// `text` as a message quotes it: whole when short, else the [`QUOTED`] characters around
+/// `column`, with `...` where it is cut and its length.
+fn quote(text: &str, column: usize) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    if chars.len() <= QUOTED {
+        return format!("`{text}`");
+    }
+    let start = column
+        .saturating_sub(QUOTED / 2 + 1)
+        .min(chars.len() - QUOTED);
+    let end = start + QUOTED;
+    format!(
+        "`{}{}{}` ({} characters)",
+        if start > 0 { "..." } else { "" },
+        chars[start..end].iter().collect::<String>(),
+        if end < chars.len() { "..." } else { "" },
+        chars.len()
+    )
+}
+
 /// The equations as an experiment file writes them.
 #[derive(Clone, Copy, Debug)]
 pub struct Equations<'a> {
@@ -75,6 +100,15 @@ pub struct Model {
     pub jacobian: Vec<Vec<Expr>>,
     /// The text of each `f_i`, for messages.
     pub f_text: Vec<String>,
+    /// What folding dropped from each `f_i` and definition (`e` of `0 * e`), with the key
+    /// it came from: it must be defined over X all the same.
+    pub guards: Vec<(String, String, Expr)>,
+    /// `f`, the Jacobian's entries row by row, and the guards, compiled for enclosures.
+    field_tape: IntervalTape,
+    jacobian_tape: IntervalTape,
+    guard_tape: IntervalTape,
+    /// The Jacobian's entries compiled for evaluation at points.
+    jacobian_points: Tape,
 }
 
 fn is_name(s: &str) -> bool {
@@ -154,9 +188,19 @@ impl Model {
             inputs: eq.inputs.to_vec(),
             parameters: eq.parameters.iter().map(|(k, v)| (k.clone(), *v)).collect(),
             definitions: Default::default(),
+            guards: Vec::new(),
         };
         // Definitions in the order their dependencies allow (a definition may use any
         // other that does not use it back).
+        let mut guards: Vec<(String, String, Expr)> = Vec::new();
+        let mut take_guards = |scope: &mut Scope, key: &str, text: &str| {
+            guards.extend(
+                scope
+                    .guards
+                    .drain(..)
+                    .map(|g| (key.to_string(), text.to_string(), g)),
+            );
+        };
         let mut parsed: Vec<(String, String, Syntax)> = Vec::new();
         for (name, text) in eq.definitions {
             let key = format!("system.definitions.{name}");
@@ -183,27 +227,50 @@ impl Model {
             };
             let (name, text, tree) = parsed.remove(k);
             let key = format!("system.definitions.{name}");
-            let e = parse::resolve(&tree, &scope).map_err(|e| ModelError::at(key, &text, e))?;
+            let e = parse::resolve_deep(&tree, &mut scope)
+                .map_err(|e| ModelError::at(key.clone(), &text, e))?;
+            take_guards(&mut scope, &key, &text);
             scope.definitions.insert(name, e);
         }
         let mut f = Vec::with_capacity(eq.f.len());
         for (i, text) in eq.f.iter().enumerate() {
             let key = format!("system.f[{i}]");
             let tree = parse::parse(text).map_err(|e| ModelError::at(key.clone(), text, e))?;
-            f.push(parse::resolve(&tree, &scope).map_err(|e| ModelError::at(key, text, e))?);
+            f.push(
+                parse::resolve(&tree, &mut scope)
+                    .map_err(|e| ModelError::at(key.clone(), text, e))?,
+            );
+            take_guards(&mut scope, &key, text);
         }
         let n = f.len();
-        let jacobian = f
+        let jacobian: Vec<Vec<Expr>> = f
             .iter()
             .map(|fi| (0..n).map(|j| diff::derivative(fi, j)).collect())
             .collect();
+        let entries: Vec<Expr> = jacobian.iter().flatten().cloned().collect();
+        let guard_exprs: Vec<Expr> = guards.iter().map(|(_, _, g)| g.clone()).collect();
         Ok(Self {
             states: eq.states.to_vec(),
             inputs: eq.inputs.to_vec(),
+            field_tape: IntervalTape::new(&f),
+            jacobian_tape: IntervalTape::new(&entries),
+            guard_tape: IntervalTape::new(&guard_exprs),
+            jacobian_points: Tape::new(&entries),
             f,
             jacobian,
             f_text: eq.f.to_vec(),
+            guards,
         })
+    }
+
+    /// The model with `d f_i / d x_j` replaced by `e`, its tapes compiled anew (a wrong
+    /// derivation, for tests that the checks catch one).
+    pub fn with_derivative(mut self, i: usize, j: usize, e: Expr) -> Self {
+        self.jacobian[i][j] = e;
+        let entries: Vec<Expr> = self.jacobian.iter().flatten().cloned().collect();
+        self.jacobian_tape = IntervalTape::new(&entries);
+        self.jacobian_points = Tape::new(&entries);
+        self
     }
 
     /// `expr` with this model's names.
@@ -227,17 +294,35 @@ impl Model {
             .collect()
     }
 
-    /// Checks that `f` and every Jacobian entry have a bounded, defined enclosure over the
-    /// states `x` for every input in `u`: the error names `f_i` (or its derivative) and why.
+    /// Checks that `f`, every Jacobian entry and every guard have a bounded, defined
+    /// enclosure over the states `x` for every input in `u`: the error names `f_i` (or its
+    /// derivative, or the definition a guard came from) and why.
     pub fn check_over(&self, x: &[Interval], u: &[Interval]) -> Result<(), ModelError> {
-        for (i, fi) in self.f.iter().enumerate() {
+        let field = self.field_tape.enclose(x, u);
+        let jacobian = self.jacobian_tape.enclose(x, u);
+        let n = self.states.len();
+        for (i, fi) in field.into_iter().enumerate() {
             let key = format!("system.f[{i}]");
             let text = &self.f_text[i];
-            eval::enclose(fi, x, u).map_err(|e| self.refusal(&key, text, None, e))?;
-            for (j, dij) in self.jacobian[i].iter().enumerate() {
-                eval::enclose(dij, x, u)
-                    .map_err(|e| self.refusal(&key, text, Some((j, dij)), e))?;
+            fi.map_err(|e| self.refusal(&key, text, None, e))?;
+            for j in 0..n {
+                if let Err(e) = &jacobian[i * n + j] {
+                    let d = (j, &self.jacobian[i][j]);
+                    return Err(self.refusal(&key, text, Some(d), e.clone()));
+                }
             }
+        }
+        for ((key, text, guard), r) in self.guards.iter().zip(self.guard_tape.enclose(x, u)) {
+            r.map_err(|e| ModelError {
+                key: key.clone(),
+                expression: Some(text.clone()),
+                column: None,
+                message: format!(
+                    "`{}`, which folding drops (a factor 0, a power 0 or a quotient of 0), \
+                     is undefined or unbounded over X and the input box: {e}",
+                    self.show(guard)
+                ),
+            })?;
         }
         Ok(())
     }
@@ -266,25 +351,33 @@ impl Model {
     }
 
     /// The Metzler bound of the Jacobian over the states `x` at inputs `u`:
-    /// `L_ii = sup d f_i / d x_i`, `L_ij = sup |d f_i / d x_j|`.
+    /// `L_ii = sup d f_i / d x_i`, `L_ij = sup |d f_i / d x_j|`, each entry the maximum of
+    /// its enclosures over a subdivision of `x` refined where it is loose
+    /// ([`refine::refined_growth_bound`]).
     pub fn growth_bound(
         &self,
         x: &[Interval],
         u: &[Interval],
     ) -> Result<Vec<Vec<f64>>, IntervalError> {
-        self.jacobian
-            .iter()
-            .enumerate()
-            .map(|(i, row)| {
-                row.iter()
-                    .enumerate()
-                    .map(|(j, d)| {
-                        let r = eval::enclose(d, x, u)?;
-                        Ok(if i == j { r.hi } else { r.mag() })
-                    })
-                    .collect()
-            })
-            .collect()
+        refine::refined_growth_bound(&self.jacobian_tape, self.states.len(), x, u)
+    }
+
+    /// The bound from one enclosure of each entry over the whole of `x`, without
+    /// subdivision: what [`Model::growth_bound`] tightens.
+    pub fn growth_bound_unrefined(
+        &self,
+        x: &[Interval],
+        u: &[Interval],
+    ) -> Result<Vec<Vec<f64>>, IntervalError> {
+        let n = self.states.len();
+        let entries = self.jacobian_tape.enclose(x, u);
+        let mut l = vec![vec![0.0; n]; n];
+        for (k, r) in entries.into_iter().enumerate() {
+            let (i, j) = (k / n, k % n);
+            let r = r?;
+            l[i][j] = if i == j { r.hi } else { r.mag() };
+        }
+        Ok(l)
     }
 
     /// An enclosure of `f` over the states `x` at inputs `u`.
@@ -293,6 +386,15 @@ impl Model {
         x: &[Interval],
         u: &[Interval],
     ) -> Result<Vec<Interval>, IntervalError> {
-        self.f.iter().map(|e| eval::enclose(e, x, u)).collect()
+        self.field_tape.enclose(x, u).into_iter().collect()
+    }
+
+    /// The Jacobian at the point `x`, `u`, row by row, in floating point.
+    pub fn jacobian_at(&self, x: &[f64], u: &[f64]) -> Vec<Vec<f64>> {
+        let n = self.states.len();
+        let mut flat = vec![0.0; n * n];
+        let terms = self.jacobian_points.terms(u);
+        self.jacobian_points.eval(x, u, &terms, &mut flat);
+        flat.chunks(n).map(<[f64]>::to_vec).collect()
     }
 }

@@ -8,6 +8,13 @@
 
 use super::expr::{Expr, Func, Var};
 use std::collections::HashMap;
+use std::sync::Arc;
+
+/// How deeply an expression may nest: parentheses, calls, unary minus, and each term of a
+/// chain (`a + b + c` is two levels) count, and a definition counts as deep as it is where
+/// it is used. Every pass over an expression (differentiation, compiling, printing) may
+/// recurse this deep, so the limit keeps them far from the stack's end.
+pub const MAX_DEPTH: usize = 300;
 
 /// What went wrong, and at which column (1-based, in characters) of the expression.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -96,7 +103,10 @@ fn tokens(text: &str) -> Result<Vec<(Token, usize)>, ParseError> {
             }
             let literal: String = chars[start..i].iter().collect();
             match literal.parse::<f64>() {
-                Ok(v) => out.push((Token::Num(v), column)),
+                Ok(v) if v.is_finite() => out.push((Token::Num(v), column)),
+                Ok(_) => {
+                    return error(column, format!("`{literal}` is too large for a float"));
+                }
                 Err(_) => return error(column, format!("`{literal}` is not a number")),
             }
         } else if c.is_alphabetic() || c == '_' {
@@ -119,6 +129,29 @@ fn tokens(text: &str) -> Result<Vec<(Token, usize)>, ParseError> {
 struct Parser {
     tokens: Vec<(Token, usize)>,
     at: usize,
+    /// Open parentheses, calls and unary operators around the current token.
+    nesting: usize,
+}
+
+fn too_deep<T>(column: usize) -> Result<T, ParseError> {
+    error(
+        column,
+        format!(
+            "the expression nests deeper than {MAX_DEPTH} levels (parentheses, calls, unary \
+             minus and each term of a chain count); split it with definitions"
+        ),
+    )
+}
+
+/// A parsed node and the depth of its tree.
+type Parsed = (Syntax, usize);
+
+fn binary(op: char, (a, da): Parsed, (b, db): Parsed, column: usize) -> Result<Parsed, ParseError> {
+    let depth = 1 + da.max(db);
+    if depth > MAX_DEPTH {
+        return too_deep(column);
+    }
+    Ok((Syntax::Binary(op, Box::new(a), Box::new(b), column), depth))
 }
 
 impl Parser {
@@ -145,71 +178,88 @@ impl Parser {
         }
     }
 
-    fn sum(&mut self) -> Result<Syntax, ParseError> {
+    /// Enters one level of nesting at the current token, or refuses it.
+    fn enter(&mut self) -> Result<(), ParseError> {
+        self.nesting += 1;
+        if self.nesting > MAX_DEPTH {
+            return too_deep(self.column());
+        }
+        Ok(())
+    }
+
+    fn sum(&mut self) -> Result<Parsed, ParseError> {
+        self.enter()?;
         let mut left = self.product()?;
         while let Token::Op(c @ ('+' | '-')) = *self.peek() {
             let column = self.column();
             self.next();
             let right = self.product()?;
-            left = Syntax::Binary(c, Box::new(left), Box::new(right), column);
+            left = binary(c, left, right, column)?;
         }
+        self.nesting -= 1;
         Ok(left)
     }
 
-    fn product(&mut self) -> Result<Syntax, ParseError> {
+    fn product(&mut self) -> Result<Parsed, ParseError> {
         let mut left = self.unary()?;
         while let Token::Op(c @ ('*' | '/')) = *self.peek() {
             let column = self.column();
             self.next();
             let right = self.unary()?;
-            left = Syntax::Binary(c, Box::new(left), Box::new(right), column);
+            left = binary(c, left, right, column)?;
         }
         Ok(left)
     }
 
-    fn unary(&mut self) -> Result<Syntax, ParseError> {
-        if *self.peek() == Token::Op('-') {
+    fn unary(&mut self) -> Result<Parsed, ParseError> {
+        if let Token::Op(c @ ('-' | '+')) = *self.peek() {
+            self.enter()?;
             self.next();
-            return Ok(Syntax::Neg(Box::new(self.unary()?)));
-        }
-        if *self.peek() == Token::Op('+') {
-            self.next();
-            return self.unary();
+            let (inner, depth) = self.unary()?;
+            self.nesting -= 1;
+            return Ok(if c == '-' {
+                (Syntax::Neg(Box::new(inner)), depth + 1)
+            } else {
+                (inner, depth)
+            });
         }
         self.power()
     }
 
-    fn power(&mut self) -> Result<Syntax, ParseError> {
+    fn power(&mut self) -> Result<Parsed, ParseError> {
         let base = self.atom()?;
         if *self.peek() == Token::Op('^') {
             let column = self.column();
             self.next();
+            self.enter()?;
             let exponent = self.unary()?;
-            return Ok(Syntax::Binary(
-                '^',
-                Box::new(base),
-                Box::new(exponent),
-                column,
-            ));
+            self.nesting -= 1;
+            return binary('^', base, exponent, column);
         }
         Ok(base)
     }
 
-    fn atom(&mut self) -> Result<Syntax, ParseError> {
+    fn atom(&mut self) -> Result<Parsed, ParseError> {
         match self.next() {
-            (Token::Num(v), _) => Ok(Syntax::Num(v)),
+            (Token::Num(v), _) => Ok((Syntax::Num(v), 1)),
             (Token::Name(name), column) => {
                 if *self.peek() != Token::Op('(') {
-                    return Ok(Syntax::Name { name, column });
+                    return Ok((Syntax::Name { name, column }, 1));
                 }
                 self.next();
-                let mut args = vec![self.sum()?];
+                let (first, mut depth) = self.sum()?;
+                let mut args = vec![first];
                 while *self.peek() == Token::Op(',') {
                     self.next();
-                    args.push(self.sum()?);
+                    let (arg, d) = self.sum()?;
+                    depth = depth.max(d);
+                    args.push(arg);
                 }
                 self.expect(')')?;
-                Ok(Syntax::Call { name, column, args })
+                if depth + 1 > MAX_DEPTH {
+                    return too_deep(column);
+                }
+                Ok((Syntax::Call { name, column, args }, depth + 1))
             }
             (Token::Op('('), _) => {
                 let inner = self.sum()?;
@@ -238,11 +288,12 @@ pub fn parse(text: &str) -> Result<Syntax, ParseError> {
     let mut p = Parser {
         tokens: tokens(text)?,
         at: 0,
+        nesting: 0,
     };
     if *p.peek() == Token::End {
         return error(1, "the expression is empty");
     }
-    let tree = p.sum()?;
+    let (tree, _) = p.sum()?;
     match p.next() {
         (Token::End, _) => Ok(tree),
         (t, column) => error(
@@ -258,25 +309,29 @@ pub struct Scope {
     pub states: Vec<String>,
     pub inputs: Vec<String>,
     pub parameters: HashMap<String, f64>,
-    /// Definitions resolved so far.
-    pub definitions: HashMap<String, Expr>,
+    /// Definitions resolved so far, with their depth.
+    pub definitions: HashMap<String, (Expr, usize)>,
+    /// Subexpressions that folding dropped (`e` in `0 * e`, `e ^ 0`; `1 / e` for `0 / e`):
+    /// they hold no value, but they must still be defined where the expression is, so the
+    /// caller encloses them too.
+    pub guards: Vec<Expr>,
 }
 
 impl Scope {
-    fn lookup(&self, name: &str) -> Option<Expr> {
+    fn lookup(&self, name: &str) -> Option<(Expr, usize)> {
         if let Some(i) = self.states.iter().position(|s| s == name) {
-            return Some(Expr::Var(Var::State(i)));
+            return Some((Expr::Var(Var::State(i)), 1));
         }
         if let Some(j) = self.inputs.iter().position(|s| s == name) {
-            return Some(Expr::Var(Var::Input(j)));
+            return Some((Expr::Var(Var::Input(j)), 1));
         }
         if let Some(v) = self.parameters.get(name) {
-            return Some(Expr::Num(*v));
+            return Some((Expr::Num(*v), 1));
         }
         if let Some(e) = self.definitions.get(name) {
             return Some(e.clone());
         }
-        (name == "pi").then_some(Expr::Num(std::f64::consts::PI))
+        (name == "pi").then_some((Expr::Num(std::f64::consts::PI), 1))
     }
 
     /// Every name in scope, for messages.
@@ -309,11 +364,33 @@ impl Scope {
     }
 }
 
-/// Resolves names and folds constants: an unknown name, a wrong number of arguments or an
-/// exponent that is not a number is an error at its column.
-pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
+/// Resolves names and folds constants: an unknown name, a wrong number of arguments, an
+/// exponent that is not a number, a constant that folds to a value that is not finite
+/// (`log(-1)`, `0/0`, `exp(1000)`) or a depth beyond [`MAX_DEPTH`] once definitions are
+/// inlined is an error at its column.
+pub fn resolve(tree: &Syntax, scope: &mut Scope) -> Result<Expr, ParseError> {
+    resolve_deep(tree, scope).map(|(e, _)| e)
+}
+
+/// [`resolve`], with the depth of the result.
+pub fn resolve_deep(tree: &Syntax, scope: &mut Scope) -> Result<(Expr, usize), ParseError> {
+    // A folded constant must be a number; a node must not nest too deep.
+    let checked = |e: Expr, depth: usize, column: usize| -> Result<(Expr, usize), ParseError> {
+        if let Some(v) = e.num()
+            && !v.is_finite()
+        {
+            return error(
+                column,
+                format!("its constants fold to {v}: they leave a function's domain or overflow"),
+            );
+        }
+        if depth > MAX_DEPTH {
+            return too_deep(column);
+        }
+        Ok((e, depth))
+    };
     Ok(match tree {
-        Syntax::Num(v) => Expr::Num(*v),
+        Syntax::Num(v) => (Expr::Num(*v), 1),
         Syntax::Name { name, column } => match scope.lookup(name) {
             Some(e) => e,
             None if Func::by_name(name).is_some() || name == "min" || name == "max" => {
@@ -329,14 +406,34 @@ pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
                 );
             }
         },
-        Syntax::Neg(a) => neg(resolve(a, scope)?),
+        Syntax::Neg(a) => {
+            let (a, d) = resolve_deep(a, scope)?;
+            (neg(a), d + 1)
+        }
         Syntax::Binary(op, a, b, column) => {
-            let (a, b) = (resolve(a, scope)?, resolve(b, scope)?);
-            match op {
+            let ((a, da), (b, db)) = (resolve_deep(a, scope)?, resolve_deep(b, scope)?);
+            let depth = 1 + da.max(db);
+            let constant = |e: &Expr| e.num().is_some();
+            let e = match op {
                 '+' => add(a, b),
                 '-' => sub(a, b),
-                '*' => mul(a, b),
-                '/' => div(a, b),
+                '*' => {
+                    if a.num() == Some(0.0) && !constant(&b) {
+                        scope.guards.push(b.clone());
+                    } else if b.num() == Some(0.0) && !constant(&a) {
+                        scope.guards.push(a.clone());
+                    }
+                    mul(a, b)
+                }
+                '/' => match (a.num(), b.num()) {
+                    // `0 / 0` is not 0.
+                    (Some(x), Some(y)) => Expr::Num(x / y),
+                    (Some(0.0), None) => {
+                        scope.guards.push(div(Expr::Num(1.0), b.clone()));
+                        div(a, b)
+                    }
+                    _ => div(a, b),
+                },
                 '^' => {
                     let Some(e) = b.num() else {
                         return error(
@@ -344,16 +441,23 @@ pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
                             "the exponent of `^` must be a number (or parameters)",
                         );
                     };
+                    if e == 0.0 && !constant(&a) {
+                        scope.guards.push(a.clone());
+                    }
                     pow(a, e)
                 }
                 _ => unreachable!("the parser makes no other operator"),
-            }
+            };
+            checked(e, depth, *column)?
         }
         Syntax::Call { name, column, args } => {
-            let resolved: Vec<Expr> = args
-                .iter()
-                .map(|a| resolve(a, scope))
-                .collect::<Result<_, _>>()?;
+            let mut resolved = Vec::with_capacity(args.len());
+            let mut depth = 0;
+            for a in args {
+                let (e, d) = resolve_deep(a, scope)?;
+                depth = depth.max(d);
+                resolved.push(e);
+            }
             let arity = |n: usize| {
                 if resolved.len() == n {
                     Ok(())
@@ -368,7 +472,7 @@ pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
                     )
                 }
             };
-            match (name.as_str(), Func::by_name(name)) {
+            let e = match (name.as_str(), Func::by_name(name)) {
                 ("min" | "max", _) => {
                     arity(2)?;
                     let mut it = resolved.into_iter();
@@ -376,8 +480,8 @@ pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
                     match (name.as_str(), a.num(), b.num()) {
                         ("min", Some(x), Some(y)) => Expr::Num(x.min(y)),
                         ("max", Some(x), Some(y)) => Expr::Num(x.max(y)),
-                        ("min", _, _) => Expr::Min(Box::new(a), Box::new(b)),
-                        _ => Expr::Max(Box::new(a), Box::new(b)),
+                        ("min", _, _) => Expr::Min(Arc::new(a), Arc::new(b)),
+                        _ => Expr::Max(Arc::new(a), Arc::new(b)),
                     }
                 }
                 (_, Some(f)) => {
@@ -385,7 +489,7 @@ pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
                     let a = resolved.into_iter().next().expect("one");
                     match a.num() {
                         Some(x) => Expr::Num(f.apply(x)),
-                        None => Expr::Call(f, Box::new(a)),
+                        None => Expr::Call(f, Arc::new(a)),
                     }
                 }
                 _ => {
@@ -397,7 +501,8 @@ pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
                         ),
                     );
                 }
-            }
+            };
+            checked(e, depth + 1, *column)?
         }
     })
 }
@@ -408,8 +513,8 @@ pub fn resolve(tree: &Syntax, scope: &Scope) -> Result<Expr, ParseError> {
 pub fn neg(a: Expr) -> Expr {
     match a {
         Expr::Num(v) => Expr::Num(-v),
-        Expr::Neg(x) => *x,
-        a => Expr::Neg(Box::new(a)),
+        Expr::Neg(x) => Arc::unwrap_or_clone(x),
+        a => Expr::Neg(Arc::new(a)),
     }
 }
 
@@ -418,7 +523,7 @@ pub fn add(a: Expr, b: Expr) -> Expr {
         (Some(x), Some(y)) => Expr::Num(x + y),
         (Some(0.0), _) => b,
         (_, Some(0.0)) => a,
-        _ => Expr::Add(Box::new(a), Box::new(b)),
+        _ => Expr::Add(Arc::new(a), Arc::new(b)),
     }
 }
 
@@ -427,7 +532,7 @@ pub fn sub(a: Expr, b: Expr) -> Expr {
         (Some(x), Some(y)) => Expr::Num(x - y),
         (_, Some(0.0)) => a,
         (Some(0.0), _) => neg(b),
-        _ => Expr::Sub(Box::new(a), Box::new(b)),
+        _ => Expr::Sub(Arc::new(a), Arc::new(b)),
     }
 }
 
@@ -439,7 +544,7 @@ pub fn mul(a: Expr, b: Expr) -> Expr {
         (_, Some(1.0)) => a,
         (Some(-1.0), _) => neg(b),
         (_, Some(-1.0)) => neg(a),
-        _ => Expr::Mul(Box::new(a), Box::new(b)),
+        _ => Expr::Mul(Arc::new(a), Arc::new(b)),
     }
 }
 
@@ -448,7 +553,7 @@ pub fn div(a: Expr, b: Expr) -> Expr {
         (Some(x), Some(y)) if y != 0.0 => Expr::Num(x / y),
         (Some(0.0), _) => Expr::Num(0.0),
         (_, Some(1.0)) => a,
-        _ => Expr::Div(Box::new(a), Box::new(b)),
+        _ => Expr::Div(Arc::new(a), Arc::new(b)),
     }
 }
 
@@ -463,8 +568,8 @@ pub fn pow(a: Expr, e: f64) -> Expr {
         return Expr::Num(x.powf(e));
     }
     if e.fract() == 0.0 && e.abs() <= 1024.0 {
-        Expr::PowI(Box::new(a), e as i32)
+        Expr::PowI(Arc::new(a), e as i32)
     } else {
-        Expr::PowF(Box::new(a), e)
+        Expr::PowF(Arc::new(a), e)
     }
 }

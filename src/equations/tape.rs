@@ -5,6 +5,7 @@
 //! tape reads them as terms.
 
 use super::expr::{Expr, Func, Var, sign};
+use crate::interval::{Interval, IntervalError};
 use std::collections::HashMap;
 
 /// At most this many input-only values are computed once per input; further ones are
@@ -62,6 +63,8 @@ fn key(op: &Op) -> Key {
 struct Builder {
     ops: Vec<Op>,
     seen: HashMap<Key, u32>,
+    /// The slot of each node compiled so far: a shared subexpression is walked once.
+    compiled: HashMap<*const Expr, u32>,
 }
 
 impl Builder {
@@ -93,9 +96,19 @@ impl Tape {
         let mut state = Builder::default();
         let mut term_outputs: Vec<u32> = Vec::new();
         let mut term_of: HashMap<u32, u16> = HashMap::new();
+        let mut reads = ReadsState::default();
         let outputs = exprs
             .iter()
-            .map(|e| compile(e, &mut state, &mut input, &mut term_outputs, &mut term_of))
+            .map(|e| {
+                compile(
+                    e,
+                    &mut state,
+                    &mut input,
+                    &mut term_outputs,
+                    &mut term_of,
+                    &mut reads,
+                )
+            })
             .collect();
         Self {
             terms: input.ops,
@@ -188,6 +201,22 @@ fn run(ops: &[Op], s: &mut [f64], x: &[f64], u: &[f64], terms: &[f64]) {
     }
 }
 
+/// Which nodes read a state, remembered node by node (one pass over a shared graph).
+#[derive(Default)]
+struct ReadsState(HashMap<*const Expr, bool>);
+
+impl ReadsState {
+    fn of(&mut self, e: &Expr) -> bool {
+        if let Some(&r) = self.0.get(&(e as *const Expr)) {
+            return r;
+        }
+        let r =
+            matches!(e, Expr::Var(Var::State(_))) || e.children().into_iter().any(|c| self.of(c));
+        self.0.insert(e as *const Expr, r);
+        r
+    }
+}
+
 /// Compiles `e` into `state`; a maximal subtree that reads no state (and is not a bare
 /// number or input) goes to `input`, read back as a term while there is room.
 fn compile(
@@ -196,8 +225,25 @@ fn compile(
     input: &mut Builder,
     term_outputs: &mut Vec<u32>,
     term_of: &mut HashMap<u32, u16>,
+    reads: &mut ReadsState,
 ) -> u32 {
-    if !e.reads_state() && !matches!(e, Expr::Num(_) | Expr::Var(_)) {
+    if let Some(&slot) = state.compiled.get(&(e as *const Expr)) {
+        return slot;
+    }
+    let slot = compile_fresh(e, state, input, term_outputs, term_of, reads);
+    state.compiled.insert(e as *const Expr, slot);
+    slot
+}
+
+fn compile_fresh(
+    e: &Expr,
+    state: &mut Builder,
+    input: &mut Builder,
+    term_outputs: &mut Vec<u32>,
+    term_of: &mut HashMap<u32, u16>,
+    reads: &mut ReadsState,
+) -> u32 {
+    if !reads.of(e) && !matches!(e, Expr::Num(_) | Expr::Var(_)) {
         let slot = plain(e, input);
         let existing = term_of.get(&slot).copied();
         let term = match existing {
@@ -214,14 +260,21 @@ fn compile(
             return state.push(Op::Term(t));
         }
     }
-    let op = op_of(e, |a| compile(a, state, input, term_outputs, term_of));
+    let op = op_of(e, |a| {
+        compile(a, state, input, term_outputs, term_of, reads)
+    });
     state.push(op)
 }
 
-/// Compiles `e` as it stands (no terms): the input tape.
+/// Compiles `e` as it stands (no terms): the input tape, and the interval tape.
 fn plain(e: &Expr, b: &mut Builder) -> u32 {
+    if let Some(&slot) = b.compiled.get(&(e as *const Expr)) {
+        return slot;
+    }
     let op = op_of(e, |a| plain(a, b));
-    b.push(op)
+    let slot = b.push(op);
+    b.compiled.insert(e as *const Expr, slot);
+    slot
 }
 
 /// The operation of `e`'s root, its children compiled by `child`.
@@ -249,4 +302,105 @@ fn op_of(e: &Expr, mut child: impl FnMut(&Expr) -> u32) -> Op {
             otherwise,
         } => Op::Choose(c(a), c(b), c(if_less), c(otherwise)),
     }
+}
+
+/// Expressions of states and inputs compiled for interval evaluation: each slot holds an
+/// enclosure or the reason there is none, so a branch of `min`, `max` or `abs`'s
+/// derivative that is undefined where it is not taken does not spoil the result (as a walk
+/// of the tree that evaluates only the branch it takes would not).
+#[derive(Clone, Debug)]
+pub struct IntervalTape {
+    ops: Vec<Op>,
+    outputs: Vec<u32>,
+}
+
+impl IntervalTape {
+    pub fn new(exprs: &[Expr]) -> Self {
+        let mut b = Builder::default();
+        let outputs = exprs.iter().map(|e| plain(e, &mut b)).collect();
+        Self {
+            ops: b.ops,
+            outputs,
+        }
+    }
+
+    /// The enclosures of the expressions over the states `x` and inputs `u`, in order.
+    pub fn enclose(&self, x: &[Interval], u: &[Interval]) -> Vec<Result<Interval, IntervalError>> {
+        let mut s: Vec<Result<Interval, IntervalError>> = Vec::with_capacity(self.ops.len());
+        for op in &self.ops {
+            let r = enclose_op(*op, &s, x, u);
+            s.push(r);
+        }
+        self.outputs
+            .iter()
+            .map(|&o| s[o as usize].clone())
+            .collect()
+    }
+
+    /// Operations per evaluation.
+    pub fn len(&self) -> usize {
+        self.ops.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ops.is_empty()
+    }
+}
+
+fn enclose_op(
+    op: Op,
+    s: &[Result<Interval, IntervalError>],
+    x: &[Interval],
+    u: &[Interval],
+) -> Result<Interval, IntervalError> {
+    let g = |i: u32| s[i as usize].clone();
+    Ok(match op {
+        Op::Const(c) => Interval::point(c),
+        Op::State(i) => x[i as usize],
+        Op::Input(j) => u[j as usize],
+        Op::Term(_) => unreachable!("the interval tape has no terms"),
+        Op::Neg(a) => -g(a)?,
+        Op::Add(a, b) => g(a)?.add(g(b)?)?,
+        Op::Sub(a, b) => g(a)?.sub(g(b)?)?,
+        // `a * a` is a square: never negative.
+        Op::Mul(a, b) if a == b => g(a)?.powi(2)?,
+        Op::Mul(a, b) => g(a)?.mul(g(b)?)?,
+        Op::Div(a, b) => g(a)?.div(g(b)?)?,
+        Op::PowI(a, n) => g(a)?.powi(n)?,
+        Op::PowF(a, e) => g(a)?.powf(e)?,
+        Op::Call(f, a) => {
+            let a = g(a)?;
+            match f {
+                Func::Sin => a.sin()?,
+                Func::Cos => a.cos()?,
+                Func::Tan => a.tan()?,
+                Func::Asin => a.asin()?,
+                Func::Acos => a.acos()?,
+                Func::Atan => a.atan()?,
+                Func::Exp => a.exp()?,
+                Func::Log => a.log()?,
+                Func::Sqrt => a.sqrt()?,
+                Func::Abs => a.abs(),
+                Func::Sinh => a.sinh()?,
+                Func::Cosh => a.cosh()?,
+                Func::Tanh => a.tanh()?,
+            }
+        }
+        Op::Min(a, b) => g(a)?.min(g(b)?),
+        Op::Max(a, b) => g(a)?.max(g(b)?),
+        Op::Sign(a) => {
+            let a = g(a)?;
+            Interval::new(sign(a.lo), sign(a.hi))
+        }
+        Op::Choose(a, b, p, q) => {
+            let (a, b) = (g(a)?, g(b)?);
+            if a.hi < b.lo {
+                g(p)?
+            } else if a.lo > b.hi {
+                g(q)?
+            } else {
+                g(p)?.hull(g(q)?)
+            }
+        }
+    })
 }

@@ -3,6 +3,7 @@
 //! either matrix below the sampled one cannot be a bound (Reissig et al., Definition
 //! VIII.2: `L_ii >= sup df_i/dx_i`, `L_ij >= sup |df_i/dx_j|`).
 
+use crate::equations::Model;
 use crate::equations::eval::eval;
 use crate::interval::Interval;
 use crate::plan::reference_bound::ReferenceBoundConfig;
@@ -14,14 +15,14 @@ use std::fmt::Write as _;
 /// The largest sampled `df_i/dx_i` and `|df_i/dx_j|` over `samples` uniform points of the
 /// box `[lower, upper]` at input `u`.
 pub fn sampled_jacobian_sup(
-    jacobian: &[Vec<crate::equations::expr::Expr>],
+    model: &Model,
     lower: &[f64],
     upper: &[f64],
     u: &[f64],
     samples: u32,
     seed: u64,
 ) -> Vec<Vec<f64>> {
-    let n = jacobian.len();
+    let n = model.states.len();
     let mut sup = vec![vec![f64::NEG_INFINITY; n]; n];
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut x = vec![0.0; n];
@@ -30,9 +31,10 @@ pub fn sampled_jacobian_sup(
             let t: f64 = rng.random();
             x[i] = lower[i] + t * (upper[i] - lower[i]);
         }
+        let jacobian = model.jacobian_at(&x, u);
         for i in 0..n {
             for j in 0..n {
-                let d = eval(&jacobian[i][j], &x, u);
+                let d = jacobian[i][j];
                 let d = if i == j { d } else { d.abs() };
                 sup[i][j] = sup[i][j].max(d);
             }
@@ -46,7 +48,8 @@ pub fn reference_bound_section(config: &ExperimentConfig) -> Option<String> {
     let reference: &ReferenceBoundConfig = config.reference_bound.as_ref()?;
     let model = config.system.equations()?.ok()?;
     let entries = reference.entries(&config.system).ok()?;
-    let (lower, upper) = (&config.state.lower, &config.state.upper);
+    let (lower, upper) = config.state.cell_box();
+    let (lower, upper) = (&lower, &upper);
     let states: Vec<Interval> = lower
         .iter()
         .zip(upper)
@@ -71,7 +74,7 @@ pub fn reference_bound_section(config: &ExperimentConfig) -> Option<String> {
             }
         };
         let sampled = sampled_jacobian_sup(
-            &model.jacobian,
+            &model,
             lower,
             upper,
             u,

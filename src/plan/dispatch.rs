@@ -26,7 +26,7 @@ pub fn with_system<T: SystemTask>(config: &SystemConfig, task: T) -> T::Output {
             ..
         } => task.run::<_, 2, 1>(&pendulum(*g, *l, *jacobian_bound)),
         SystemConfig::Vehicle { .. } => task.run::<_, 3, 2>(&Vehicle),
-        SystemConfig::Ode { .. } => {
+        SystemConfig::Ode(_) => {
             let model = match config.equations() {
                 Some(Ok(model)) => model,
                 _ => unreachable!("equations are checked when their file is read"),

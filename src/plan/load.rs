@@ -84,6 +84,35 @@ fn typed<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// Reads `[system]` alone when it is a system of equations, so that a wrong key or type
+/// inside it is named (`system.f`, `system.parameters.a`): read as one case of the tagged
+/// `[system]`, serde reports only `system`.
+fn equations_shape(file: &Path, table: &toml::Table) -> Result<(), ConfigError> {
+    let Some(toml::Value::Table(system)) = table.get("system") else {
+        return Ok(());
+    };
+    if system.get("kind").and_then(toml::Value::as_str) != Some("ode") {
+        return Ok(());
+    }
+    let mut fields = system.clone();
+    fields.remove("kind");
+    typed::<super::schema::OdeSystem>(file, toml::Value::Table(fields))
+        .map(|_| ())
+        .map_err(|e| match e {
+            ConfigError::Invalid { file, key, reason } => ConfigError::Invalid {
+                file,
+                key: format!("system.{key}"),
+                reason,
+            },
+            ConfigError::Parse { file, message } => ConfigError::Invalid {
+                file,
+                key: "system".into(),
+                reason: message,
+            },
+            other => other,
+        })
+}
+
 impl Experiment {
     pub fn load(file: &Path) -> Result<Self, ConfigError> {
         Self::load_with(file, &[])
@@ -126,6 +155,7 @@ impl Experiment {
                 })?;
         }
         let origins = super::sweep::expand_rows(file, &mut table)?;
+        equations_shape(file, &table)?;
         let config: ExperimentConfig = typed(file, toml::Value::Table(table))?;
         // Before anything else reads the system: equations parse, dimensions are in range.
         config

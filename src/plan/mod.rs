@@ -12,6 +12,7 @@ pub mod problem;
 pub mod reference_bound;
 mod sampling;
 pub mod schema;
+pub mod scots_grid;
 pub mod search;
 pub mod shards;
 pub mod sharing;

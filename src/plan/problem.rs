@@ -5,6 +5,7 @@ use super::fields::{SpecParts, array, boxed, check_grid, positive, spec};
 use super::load::Experiment;
 use super::sampling::sampled_method;
 use super::schema::{ConfigError, CostConfig, FigureKind, MethodKind, PaperValue};
+use super::scots_grid::{GridPlacement, scots_box};
 use super::search::{TuneSettings, check_settings};
 use crate::abstraction::{self, ActionSet, BoundScope, InputSpacing, Sampled};
 use crate::audit::ValidationOptions;
@@ -116,6 +117,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         };
         let file_cells = array::<N>(exp, "state.cell_size", &c.state.cell_size, system)?;
         let cell_size = quick_cells.unwrap_or(file_cells);
+        let domain = placed(exp, "state", "state.cell_size", domain, cell_size)?;
         check_grid(exp, "state.cell_size", domain, cell_size)?;
         let mut max_substep = c.integration.max_substep;
         if quick && let Some(q) = c.quick.max_substep {
@@ -123,8 +125,15 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         }
         positive(exp, "integration.max_substep", max_substep)?;
         let input_box = boxed::<M>(exp, "input", &c.input.lower, &c.input.upper, system)?;
-        if let Some(Ok(model)) = c.system.equations() {
-            // Every enclosure the builders will ask for lies within this one.
+        let model = match c.system.equations() {
+            Some(Ok(model)) => Some(model),
+            _ => None,
+        };
+        // Every enclosure the builders will ask for lies within the rows' state boxes.
+        let check_over = |domain: &Hyperbox<N>| -> Result<(), ConfigError> {
+            let Some(model) = &model else {
+                return Ok(());
+            };
             let intervals = |lo: &[f64], hi: &[f64]| -> Vec<Interval> {
                 lo.iter()
                     .zip(hi)
@@ -136,8 +145,9 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                     &intervals(&domain.lower, &domain.upper),
                     &intervals(&input_box.lower, &input_box.upper),
                 )
-                .map_err(|e| exp.invalid(e.key.clone(), e.to_string()))?;
-        }
+                .map_err(|e| exp.invalid(e.key.clone(), e.to_string()))
+        };
+        check_over(&domain)?;
         let file_spec = SpecParts::of_file(exp);
         let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?;
         if c.rows.is_empty() {
@@ -165,6 +175,10 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                         j + 1
                     ),
                 ));
+            }
+            // A row's own box, or SCOTS's grid at its cell size, may reach beyond the file's.
+            if plan.domain != domain && !rows.iter().any(|r| r.domain == plan.domain) {
+                check_over(&plan.domain)?;
             }
             rows.push(plan);
         }
@@ -195,6 +209,37 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             rows,
             simulation,
         })
+    }
+}
+
+/// The state box as `[state] grid` places its cells: as given, or the box whose cells are
+/// centred on SCOTS's grid points in it.
+fn placed<const N: usize>(
+    exp: &Experiment,
+    state_key: &str,
+    cells_key: &str,
+    domain: Hyperbox<N>,
+    cell_size: [f64; N],
+) -> Result<Hyperbox<N>, ConfigError> {
+    match exp.config.state.grid {
+        GridPlacement::Box => Ok(domain),
+        GridPlacement::Scots => {
+            for (i, &s) in cell_size.iter().enumerate() {
+                positive(exp, &format!("{cells_key}[{i}]"), s)?;
+            }
+            let (lo, hi) = scots_box(&domain.lower, &domain.upper, &cell_size).map_err(|d| {
+                exp.invalid(
+                    format!("{state_key}.lower"),
+                    format!(
+                        "[{}, {}] holds no multiple of the cell size {} in dimension {d}, so \
+                         SCOTS's grid (`state.grid = \"scots\"`) has no point there",
+                        domain.lower[d], domain.upper[d], cell_size[d]
+                    ),
+                )
+            })?;
+            let array = |v: Vec<f64>| -> [f64; N] { std::array::from_fn(|i| v[i]) };
+            Hyperbox::new(array(lo), array(hi)).map_err(|e| exp.invalid(state_key, e.to_string()))
+        }
     }
 }
 
@@ -237,6 +282,7 @@ fn row_plan<const N: usize, const M: usize>(
     } else {
         "state.cell_size".to_string()
     };
+    let domain = placed(exp, &state_key, &cells_key, domain, cell_size)?;
     check_grid(exp, &cells_key, domain, cell_size)?;
     let own_substep = match (
         row.max_substep,

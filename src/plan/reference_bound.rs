@@ -1,7 +1,7 @@
 //! A growth-bound matrix `L(u)` written by hand elsewhere (SCOTS's `radius_post`, say), to
 //! be set beside the one tempo derives from the equations.
 
-use super::schema::SystemConfig;
+use super::schema::{OdeSystem, SystemConfig};
 use crate::equations::expr::Expr;
 use crate::equations::parse::{self, Scope};
 use serde::Deserialize;
@@ -30,12 +30,12 @@ impl ReferenceBoundConfig {
     /// The matrix's entries parsed over the system's inputs and parameters, or the key and
     /// what is wrong.
     pub fn entries(&self, system: &SystemConfig) -> Result<Vec<Vec<Expr>>, (String, String)> {
-        let SystemConfig::Ode {
+        let SystemConfig::Ode(OdeSystem {
             states,
             inputs,
             parameters,
             ..
-        } = system
+        }) = system
         else {
             return Err((
                 "reference_bound".into(),
@@ -71,7 +71,7 @@ impl ReferenceBoundConfig {
                 "at least one sample is needed".into(),
             ));
         }
-        let scope = Scope {
+        let mut scope = Scope {
             inputs: inputs.clone(),
             parameters: parameters.iter().map(|(k, v)| (k.clone(), *v)).collect(),
             ..Scope::default()
@@ -82,7 +82,7 @@ impl ReferenceBoundConfig {
             for (j, text) in row.iter().enumerate() {
                 let key = format!("reference_bound.matrix[{i}][{j}]");
                 let e = parse::parse(text)
-                    .and_then(|t| parse::resolve(&t, &scope))
+                    .and_then(|t| parse::resolve(&t, &mut scope))
                     .map_err(|e| (key, format!("`{text}`, column {}: {}", e.column, e.message)))?;
                 parsed.push(e);
             }

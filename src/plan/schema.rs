@@ -7,7 +7,9 @@ pub use crate::row_result::PaperValue;
 use serde::Deserialize;
 use std::path::PathBuf;
 
-pub use super::system_config::{JacobianBoundConfig, ODE_INPUTS, ODE_STATES, SystemConfig};
+pub use super::system_config::{
+    JacobianBoundConfig, ODE_INPUTS, ODE_STATES, OdeSystem, SystemConfig,
+};
 
 /// An experiment file as written.
 #[derive(Clone, Debug, Deserialize)]
@@ -90,6 +92,24 @@ pub struct StateConfig {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub cell_size: Vec<f64>,
+    /// `"box"` (the default): cells cut from the box's lower corner; `"scots"`: cell
+    /// centres at SCOTS's grid points, the multiples of the cell size in `[lower, upper]`.
+    #[serde(default)]
+    pub grid: super::scots_grid::GridPlacement,
+}
+
+impl StateConfig {
+    /// The box the file's cells tile: `lower` and `upper`, or under `grid = "scots"` the
+    /// box around SCOTS's points (as given where it holds none: the plan refuses it).
+    pub fn cell_box(&self) -> (Vec<f64>, Vec<f64>) {
+        match self.grid {
+            super::scots_grid::GridPlacement::Box => (self.lower.clone(), self.upper.clone()),
+            super::scots_grid::GridPlacement::Scots => {
+                super::scots_grid::scots_box(&self.lower, &self.upper, &self.cell_size)
+                    .unwrap_or_else(|_| (self.lower.clone(), self.upper.clone()))
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug, Deserialize)]

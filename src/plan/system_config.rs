@@ -25,28 +25,33 @@ pub enum SystemConfig {
         growth_bound: BoundScope,
     },
     /// A system written as equations: `xdot_i = f[i](states, inputs)`.
-    Ode {
-        /// State names, in the order of the state box's dimensions (1 to 6).
-        states: Vec<String>,
-        /// Input names, in the order of the input box's dimensions (1 to 4).
-        inputs: Vec<String>,
-        /// Named numbers the expressions may use.
-        #[serde(default)]
-        parameters: BTreeMap<String, f64>,
-        /// Named sub-expressions; one may use another that does not use it back.
-        #[serde(default)]
-        definitions: BTreeMap<String, String>,
-        /// One expression per state.
-        f: Vec<String>,
-        #[serde(default)]
-        growth_bound: BoundScope,
-        /// `w`: an additive disturbance, `xdot = f(x, u) + d(t)` with `|d_i(t)| <= w_i`.
-        #[serde(default)]
-        disturbance: Option<Vec<f64>>,
-        /// `z`: the controller reads `x + e` with `|e_i| <= z_i`.
-        #[serde(default)]
-        measurement_error: Option<Vec<f64>>,
-    },
+    Ode(OdeSystem),
+}
+
+/// A system written as equations, as the file's `[system]` gives it (with `kind = "ode"`).
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OdeSystem {
+    /// State names, in the order of the state box's dimensions (1 to 6).
+    pub states: Vec<String>,
+    /// Input names, in the order of the input box's dimensions (1 to 4).
+    pub inputs: Vec<String>,
+    /// Named numbers the expressions may use.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, f64>,
+    /// Named sub-expressions; one may use another that does not use it back.
+    #[serde(default)]
+    pub definitions: BTreeMap<String, String>,
+    /// One expression per state.
+    pub f: Vec<String>,
+    #[serde(default)]
+    pub growth_bound: BoundScope,
+    /// `w`: an additive disturbance, `xdot = f(x, u) + d(t)` with `|d_i(t)| <= w_i`.
+    #[serde(default)]
+    pub disturbance: Option<Vec<f64>>,
+    /// `z`: the controller reads `x + e` with `|e_i| <= z_i`.
+    #[serde(default)]
+    pub measurement_error: Option<Vec<f64>>,
 }
 
 /// The state and input counts a system written as equations may have: the dispatch
@@ -60,7 +65,7 @@ impl SystemConfig {
         match self {
             SystemConfig::Pendulum { .. } => "pendulum",
             SystemConfig::Vehicle { .. } => "vehicle",
-            SystemConfig::Ode { .. } => "system of equations",
+            SystemConfig::Ode(_) => "system of equations",
         }
     }
 
@@ -68,14 +73,14 @@ impl SystemConfig {
     /// system. The error names the key, the expression and the column.
     pub fn equations(&self) -> Option<Result<Model, ModelError>> {
         match self {
-            SystemConfig::Ode {
+            SystemConfig::Ode(OdeSystem {
                 states,
                 inputs,
                 parameters,
                 definitions,
                 f,
                 ..
-            } => Some(Model::new(&Equations {
+            }) => Some(Model::new(&Equations {
                 states,
                 inputs,
                 parameters,
@@ -104,7 +109,7 @@ impl SystemConfig {
                 positive("system.l", *l)
             }
             SystemConfig::Vehicle { .. } => Ok(()),
-            SystemConfig::Ode { states, inputs, .. } => {
+            SystemConfig::Ode(OdeSystem { states, inputs, .. }) => {
                 let count = |key: &str, n: usize, range: &std::ops::RangeInclusive<usize>| {
                     if range.contains(&n) {
                         Ok(())
@@ -133,9 +138,9 @@ impl SystemConfig {
         match self {
             SystemConfig::Pendulum { .. } => (names(&["theta", "omega"]), BTreeMap::new()),
             SystemConfig::Vehicle { .. } => (names(&["x", "y", "theta"]), BTreeMap::new()),
-            SystemConfig::Ode {
+            SystemConfig::Ode(OdeSystem {
                 states, parameters, ..
-            } => (states.clone(), parameters.clone()),
+            }) => (states.clone(), parameters.clone()),
         }
     }
 
@@ -144,19 +149,19 @@ impl SystemConfig {
         match self {
             SystemConfig::Pendulum { .. } => vec!["u".into()],
             SystemConfig::Vehicle { .. } => vec!["u1".into(), "u2".into()],
-            SystemConfig::Ode { inputs, .. } => inputs.clone(),
+            SystemConfig::Ode(OdeSystem { inputs, .. }) => inputs.clone(),
         }
     }
 
     /// The disturbance and measurement error bounds, one per state (zeros where the file
     /// gives none), or the key and what is wrong with it.
     pub fn uncertainty_bounds(&self) -> Result<(Vec<f64>, Vec<f64>), (String, String)> {
-        let SystemConfig::Ode {
+        let SystemConfig::Ode(OdeSystem {
             states,
             disturbance,
             measurement_error,
             ..
-        } = self
+        }) = self
         else {
             return Ok((Vec::new(), Vec::new()));
         };
@@ -205,7 +210,7 @@ impl SystemConfig {
             SystemConfig::Pendulum { .. } => owned(["θ [rad]", "ω [rad/s]"], "rad²/s³"),
             SystemConfig::Vehicle { .. } => owned(["x [m]", "y [m]"], "(m/s)²·s"),
             // The file's names, without units (the file gives none).
-            SystemConfig::Ode { states, .. } => {
+            SystemConfig::Ode(OdeSystem { states, .. }) => {
                 let name = |i: usize| states[i.min(states.len() - 1)].clone();
                 ([name(0), name(1)], "input units² · s".to_string())
             }
@@ -217,7 +222,7 @@ impl SystemConfig {
         match self {
             SystemConfig::Pendulum { growth_bound, .. }
             | SystemConfig::Vehicle { growth_bound }
-            | SystemConfig::Ode { growth_bound, .. } => *growth_bound,
+            | SystemConfig::Ode(OdeSystem { growth_bound, .. }) => *growth_bound,
         }
     }
 
@@ -227,7 +232,7 @@ impl SystemConfig {
         match &mut out {
             SystemConfig::Pendulum { growth_bound, .. }
             | SystemConfig::Vehicle { growth_bound }
-            | SystemConfig::Ode { growth_bound, .. } => *growth_bound = bound,
+            | SystemConfig::Ode(OdeSystem { growth_bound, .. }) => *growth_bound = bound,
         }
         out
     }
