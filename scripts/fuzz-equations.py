@@ -112,7 +112,19 @@ def hostile_cases():
     extra = "definitions = { " + ", ".join(f"{k} = {toml_string(v)}" for k, v in defs.items()) + " }"
     add("definitions_dag", system_file(["d89 + u"], (-0.5,), (0.5,), extra), "accept")
     big = " + ".join(f"{(k % 7) * 0.001} * sin(x + {k})" for k in range(280))
-    add("wide_100kB", system_file([big]), "accept")
+    add("sum_of_280_sines", system_file([big]), "accept")
+    # Nearly 100 kB of definitions: 1,500 terms summed in chunks of 10 ...
+    terms = {f"t{k:04d}": f"0.0001 * sin(x + {k}) * cos(0.5 * x - {k})" for k in range(1500)}
+    chunks = {f"s{j:03d}": " + ".join(f"t{10 * j + i:04d}" for i in range(10)) for j in range(150)}
+    wide = {**terms, **chunks}
+    extra = "definitions = { " + ", ".join(f"{k} = {toml_string(v)}" for k, v in wide.items()) + " }"
+    add("definitions_100kB", system_file([" + ".join(chunks) + " + u"], extra=extra), "accept")
+    # ... and a chain of 2,000 definitions, each using the next (the last ready first in
+    # the file's order): refused for its depth, at once.
+    chain = {f"c{k:04d}": f"c{k + 1:04d} + 0.001" for k in range(2000)}
+    chain["c2000"] = "x"
+    extra = "definitions = { " + ", ".join(f"{k} = {toml_string(v)}" for k, v in chain.items()) + " }"
+    add("definitions_chain_2000", system_file(["c0000"], extra=extra), "refuse")
     # Constants that are not numbers, wherever they stand.
     for name, e in [
         ("min_log_neg", "min(x, log(-1))"),

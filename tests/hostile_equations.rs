@@ -280,3 +280,29 @@ fn a_wrong_type_inside_system_names_its_key() {
     );
     assert!(e.contains("`system.parameters.a`"), "{e}");
 }
+
+/// Definitions are ordered by their dependencies in one pass: a chain of 2,000, each using
+/// the next (so the file's first ready one is its last), is refused for its depth at once,
+/// and 1,500 independent ones summed in chunks are accepted.
+#[test]
+fn long_lists_of_definitions_are_ordered_in_one_pass() {
+    let mut chain: Vec<(String, String)> = (0..2000)
+        .map(|k| (format!("c{k:04}"), format!("c{:04} + 0.001", k + 1)))
+        .collect();
+    chain.push(("c2000".into(), "x".into()));
+    let defs: Vec<(&str, String)> = chain.iter().map(|(a, b)| (a.as_str(), b.clone())).collect();
+    let e = model_with("c0000", &defs).expect_err("too deep");
+    assert!(e.to_string().contains("nests deeper"), "{e}");
+
+    let mut wide: Vec<(String, String)> = (0..1500)
+        .map(|k| (format!("t{k:04}"), format!("0.0001 * sin(x + {k})")))
+        .collect();
+    wide.extend((0..150).map(|j| {
+        let sum: Vec<String> = (0..10).map(|i| format!("t{:04}", 10 * j + i)).collect();
+        (format!("s{j:03}"), sum.join(" + "))
+    }));
+    let f: Vec<String> = (0..150).map(|j| format!("s{j:03}")).collect();
+    let defs: Vec<(&str, String)> = wide.iter().map(|(a, b)| (a.as_str(), b.clone())).collect();
+    let m = model_with(&(f.join(" + ") + " + u"), &defs).unwrap();
+    check_over(&m, -1.0, 1.0).unwrap();
+}

@@ -41,7 +41,7 @@ pub struct JacobianViolation {
 
 /// Inputs a Jacobian check draws at most: `L(u)` is enclosed once for each, not once per
 /// sample.
-pub const JACOBIAN_CHECK_INPUTS: usize = 64;
+pub const JACOBIAN_CHECK_INPUTS: usize = 16;
 
 /// Samples `samples` (state, input) pairs uniformly in the boxes (the inputs from
 /// [`JACOBIAN_CHECK_INPUTS`] draws, each bounded once), differentiates `f` by central

@@ -12,8 +12,15 @@ use tempo::plan::{Experiment, SystemTask, validate, with_system};
 use tempo::system::ControlSystem;
 
 /// Sampled (state, input) pairs of the on-the-spot Jacobian check, over X and over each of
-/// a few sub-boxes.
+/// a few sub-boxes, at most ...
 const SAMPLES: usize = 20_000;
+
+/// ... and at most this many operations of the vector field's tape per box (a long
+/// expression gets fewer samples, never fewer than [`MIN_SAMPLES`]), so that the check
+/// takes about a second whatever the file.
+const TAPE_OPERATIONS: usize = 100_000_000;
+
+const MIN_SAMPLES: usize = 1000;
 
 pub fn system(file: &Path) -> Result<()> {
     let exp = Experiment::load(file)?;
@@ -108,8 +115,12 @@ pub fn system(file: &Path) -> Result<()> {
     println!(
         "\nSampled-Jacobian check (central differences of f against L(u), over X and over sub-boxes):"
     );
+    // Each sample evaluates f twice per state dimension.
+    let per_sample = model.field_operations().max(1) * 2 * model.states.len();
+    let samples = (TAPE_OPERATIONS / per_sample).clamp(MIN_SAMPLES, SAMPLES);
     struct Check<'a> {
         exp: &'a Experiment,
+        samples: usize,
     }
     impl SystemTask for Check<'_> {
         type Output = Vec<String>;
@@ -143,8 +154,8 @@ pub fn system(file: &Path) -> Result<()> {
             boxes
                 .iter()
                 .enumerate()
-                .map(|(k, b)| match jacobian_violation(system, b, &inputs, SAMPLES, k as u64 + 1) {
-                    None => format!("  over {b}: holds at {SAMPLES} samples"),
+                .map(|(k, b)| match jacobian_violation(system, b, &inputs, self.samples, k as u64 + 1) {
+                    None => format!("  over {b}: holds at {} samples", self.samples),
                     Some(v) => format!(
                         "  over {b}: FAILS: df_{}/dx_{} = {} at x = {:?}, u = {:?}, above L = {}",
                         v.row, v.col, v.sampled, v.state, v.input, v.bound
@@ -153,7 +164,7 @@ pub fn system(file: &Path) -> Result<()> {
                 .collect()
         }
     }
-    let lines = with_system(&exp.config.system, Check { exp: &exp });
+    let lines = with_system(&exp.config.system, Check { exp: &exp, samples });
     let failed = lines.iter().filter(|l| l.contains("FAILS")).count();
     for line in lines {
         println!("{line}");

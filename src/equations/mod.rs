@@ -14,7 +14,8 @@ pub mod tape;
 use crate::interval::{Interval, IntervalError};
 use expr::{Expr, Named, Var};
 use parse::{ParseError, Scope, Syntax};
-use std::collections::BTreeMap;
+use std::cmp::Reverse;
+use std::collections::{BTreeMap, BinaryHeap, HashMap};
 use tape::{IntervalTape, Tape};
 
 /// Why equations were refused: the key of the experiment file, the expression and the
@@ -207,30 +208,63 @@ impl Model {
             let tree = parse::parse(text).map_err(|e| ModelError::at(key, text, e))?;
             parsed.push((name.clone(), text.clone(), tree));
         }
-        while !parsed.is_empty() {
-            let ready = parsed.iter().position(|(_, _, tree)| {
-                let mut names = Vec::new();
-                tree.names(&mut names);
-                names
-                    .iter()
-                    .all(|(n, _)| !parsed.iter().any(|(d, _, _)| d == n))
-            });
-            let Some(k) = ready else {
-                let names: Vec<&str> = parsed.iter().map(|(n, _, _)| n.as_str()).collect();
-                return Err(ModelError::plain(
-                    "system.definitions",
-                    format!(
-                        "definitions {} refer to each other in a circle",
-                        names.join(", ")
-                    ),
-                ));
-            };
-            let (name, text, tree) = parsed.remove(k);
+        // Kahn's order, the first ready definition (in the file's order) first: linear in
+        // the definitions and the names they read, however long their chains.
+        let index: HashMap<&str, usize> = parsed
+            .iter()
+            .enumerate()
+            .map(|(k, (n, _, _))| (n.as_str(), k))
+            .collect();
+        let mut pending = vec![0usize; parsed.len()];
+        let mut users: Vec<Vec<usize>> = vec![Vec::new(); parsed.len()];
+        for (k, (_, _, tree)) in parsed.iter().enumerate() {
+            let mut names = Vec::new();
+            tree.names(&mut names);
+            let mut deps: Vec<usize> = names
+                .iter()
+                .filter_map(|(n, _)| index.get(n.as_str()).copied())
+                .collect();
+            deps.sort_unstable();
+            deps.dedup();
+            pending[k] = deps.len();
+            for d in deps {
+                users[d].push(k);
+            }
+        }
+        let mut ready: BinaryHeap<Reverse<usize>> = (0..parsed.len())
+            .filter(|&k| pending[k] == 0)
+            .map(Reverse)
+            .collect();
+        let mut done = vec![false; parsed.len()];
+        while let Some(Reverse(k)) = ready.pop() {
+            done[k] = true;
+            let (name, text, tree) = &parsed[k];
             let key = format!("system.definitions.{name}");
-            let e = parse::resolve_deep(&tree, &mut scope)
-                .map_err(|e| ModelError::at(key.clone(), &text, e))?;
-            take_guards(&mut scope, &key, &text);
-            scope.definitions.insert(name, e);
+            let e = parse::resolve_deep(tree, &mut scope)
+                .map_err(|e| ModelError::at(key.clone(), text, e))?;
+            take_guards(&mut scope, &key, text);
+            scope.definitions.insert(name.clone(), e);
+            for &user in &users[k] {
+                pending[user] -= 1;
+                if pending[user] == 0 {
+                    ready.push(Reverse(user));
+                }
+            }
+        }
+        if done.contains(&false) {
+            let names: Vec<&str> = parsed
+                .iter()
+                .zip(&done)
+                .filter(|(_, d)| !**d)
+                .map(|((n, _, _), _)| n.as_str())
+                .collect();
+            return Err(ModelError::plain(
+                "system.definitions",
+                format!(
+                    "definitions {} refer to each other in a circle",
+                    names.join(", ")
+                ),
+            ));
         }
         let mut f = Vec::with_capacity(eq.f.len());
         for (i, text) in eq.f.iter().enumerate() {
@@ -387,6 +421,11 @@ impl Model {
         u: &[Interval],
     ) -> Result<Vec<Interval>, IntervalError> {
         self.field_tape.enclose(x, u).into_iter().collect()
+    }
+
+    /// Operations of one enclosure of `f` (what one evaluation of the field costs, about).
+    pub fn field_operations(&self) -> usize {
+        self.field_tape.len()
     }
 
     /// The Jacobian at the point `x`, `u`, row by row, in floating point.

@@ -6,14 +6,22 @@
 //! maximum of sound enclosures over boxes that cover the box is a sound bound, so splitting
 //! where the largest enclosure lies, and stopping when it comes within [`TOLERANCE`] of a
 //! value the entry takes (at a box's centre, which no bound may be below), gives a bound
-//! close to the true sup at a capped cost: at most [`BUDGET`] enclosures per entry.
+//! close to the true sup at a capped cost: at most [`BUDGET`] enclosures per entry, fewer for a long tape
+//! ([`OPERATIONS`]).
 
 use super::tape::IntervalTape;
 use crate::interval::{Interval, IntervalError};
 use std::collections::BinaryHeap;
 
-/// Enclosures of the Jacobian one entry's refinement may compute.
+/// Enclosures of the Jacobian one entry's refinement may compute, at most ...
 pub const BUDGET: usize = 400;
+
+/// ... and at most this many interval operations in all (a long tape gets fewer
+/// enclosures, never fewer than [`MIN_BUDGET`]).
+pub const OPERATIONS: usize = 1_000_000;
+
+/// Enclosures an entry's refinement may compute however long its tape.
+pub const MIN_BUDGET: usize = 16;
 
 /// Relative gap between the bound and a value the entry takes at which refinement stops.
 pub const TOLERANCE: f64 = 0.01;
@@ -112,9 +120,10 @@ fn refine_entry(
         bound: over_x,
         states: x.to_vec(),
     }]);
+    let budget = (OPERATIONS / jacobian.len().max(1)).clamp(MIN_BUDGET, BUDGET);
     let mut spent = 1;
     while let Some(top) = heap.peek() {
-        if tight(top.bound, taken) || spent + 2 * x.len() > BUDGET {
+        if tight(top.bound, taken) || spent + 2 * x.len() > budget {
             break;
         }
         let Piece { bound, states } = heap.pop().expect("peeked");
