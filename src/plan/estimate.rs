@@ -36,7 +36,10 @@ where
     // cells a window per action (32 bytes) and its place in the lists of the classes it
     // covers (12 bytes each), per pair a slice counter besides its own (4 bytes), and
     // inverted lists for the odd pairs only, whose block is not their class's window:
-    // 1.2% of the pairs on the reference vehicle, none on the aircraft; 2% are counted.
+    // 1.2% of the pairs on the reference vehicle, none on the aircraft; 2% are counted,
+    // each with the mean successors of a pair (a share of many pairs takes their mean,
+    // not the most any one can have, which would count the aircraft's 48-action row at
+    // 15 GiB against its 8.1 GiB peak).
     let invariant = system.invariant_dims();
     let classes = class_count(system, &grid);
     let class_spans: f64 = spans
@@ -56,11 +59,16 @@ where
     let pairs = cells * actions.len() as f64;
     let transitions = cells * per_cell;
     let predecessor = (pairs.max(2.0).log2() / 7.0).ceil();
+    let mean_transitions = cells
+        * mean_successor_spans(system, &grid, &actions)
+            .iter()
+            .map(|s| s.iter().product::<f64>())
+            .sum::<f64>();
     let lists = pairs * 12.0 + transitions * (8.0 + predecessor);
     // A grid too long for two-byte block bounds keeps growth-bound successors in lists.
     let growth_bound = match BlockShape::of(&grid) {
         Some(_) if invariant.contains(&true) => {
-            pairs * (4.0 * N as f64 + 8.0) + enumerated + 0.02 * transitions * predecessor
+            pairs * (4.0 * N as f64 + 8.0) + enumerated + 0.02 * mean_transitions * predecessor
         }
         Some(_) => pairs * (4.0 * N as f64 + 4.0) + transitions * predecessor,
         None => lists,
@@ -100,15 +108,43 @@ fn successor_spans<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
+    span_widths(system, grid, actions)
+        .iter()
+        .map(|s| std::array::from_fn(|i| (s[i].ceil() + 1.0).min(f64::from(grid.counts()[i]))))
+        .collect()
+}
+
+/// Per action, the cells its successor box meets along each dimension on average over
+/// where it falls: a box `s` cells wide meets `s + 1` of them at a uniform offset (at most
+/// `ceil(s) + 1`, [`successor_spans`]).
+fn mean_successor_spans<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &crate::grid::Grid<N>,
+    actions: &crate::abstraction::ActionSet<M>,
+) -> Vec<[f64; N]>
+where
+    S: ControlSystem<N, M>,
+{
+    span_widths(system, grid, actions)
+        .iter()
+        .map(|s| std::array::from_fn(|i| (s[i] + 1.0).min(f64::from(grid.counts()[i]))))
+        .collect()
+}
+
+/// Per action, the width of its growth-bound successor box in cells along each dimension.
+fn span_widths<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &crate::grid::Grid<N>,
+    actions: &crate::abstraction::ActionSet<M>,
+) -> Vec<[f64; N]>
+where
+    S: ControlSystem<N, M>,
+{
     let eta = grid.cell_size();
     let z = system.uncertainty().measurement_error;
     GrowthBound::radii(system, grid, actions)
         .iter()
-        .map(|r| {
-            std::array::from_fn(|i| {
-                ((2.0 * (r[i] + z[i]) / eta[i]).ceil() + 1.0).min(f64::from(grid.counts()[i]))
-            })
-        })
+        .map(|r| std::array::from_fn(|i| 2.0 * (r[i] + z[i]) / eta[i]))
         .collect()
 }
 
