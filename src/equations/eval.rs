@@ -58,24 +58,7 @@ pub fn enclose(e: &Expr, x: &[Interval], u: &[Interval]) -> Result<Interval, Int
         Expr::Div(a, b) => v(a)?.div(v(b)?)?,
         Expr::PowI(a, n) => v(a)?.powi(*n)?,
         Expr::PowF(a, p) => v(a)?.powf(*p)?,
-        Expr::Call(f, a) => {
-            let a = v(a)?;
-            match f {
-                Func::Sin => a.sin()?,
-                Func::Cos => a.cos()?,
-                Func::Tan => a.tan()?,
-                Func::Asin => a.asin()?,
-                Func::Acos => a.acos()?,
-                Func::Atan => a.atan()?,
-                Func::Exp => a.exp()?,
-                Func::Log => a.log()?,
-                Func::Sqrt => a.sqrt()?,
-                Func::Abs => a.abs(),
-                Func::Sinh => a.sinh()?,
-                Func::Cosh => a.cosh()?,
-                Func::Tanh => a.tanh()?,
-            }
-        }
+        Expr::Call(f, a) => enclose_call(*f, v(a)?)?,
         Expr::Min(a, b) => v(a)?.min(v(b)?),
         Expr::Max(a, b) => v(a)?.max(v(b)?),
         Expr::Sign(a) => {
@@ -98,4 +81,23 @@ pub fn enclose(e: &Expr, x: &[Interval], u: &[Interval]) -> Result<Interval, Int
             }
         }
     })
+}
+
+/// An enclosure of `f` over `a`.
+pub fn enclose_call(f: Func, a: Interval) -> Result<Interval, IntervalError> {
+    match f {
+        Func::Sin => a.sin(),
+        Func::Cos => a.cos(),
+        Func::Tan => a.tan(),
+        Func::Asin => a.asin(),
+        Func::Acos => a.acos(),
+        Func::Atan => a.atan(),
+        Func::Exp => a.exp(),
+        Func::Log => a.log(),
+        Func::Sqrt => a.sqrt(),
+        Func::Abs => Ok(a.abs()),
+        Func::Sinh => a.sinh(),
+        Func::Cosh => a.cosh(),
+        Func::Tanh => a.tanh(),
+    }
 }

@@ -4,6 +4,7 @@
 //! own, evaluated once per input (as the hand-written systems' `InputTerms` are): the state
 //! tape reads them as terms.
 
+use super::eval::enclose_call;
 use super::expr::{Expr, Func, Var, sign};
 use crate::interval::{Interval, IntervalError};
 use std::collections::HashMap;
@@ -368,24 +369,7 @@ fn enclose_op(
         Op::Div(a, b) => g(a)?.div(g(b)?)?,
         Op::PowI(a, n) => g(a)?.powi(n)?,
         Op::PowF(a, e) => g(a)?.powf(e)?,
-        Op::Call(f, a) => {
-            let a = g(a)?;
-            match f {
-                Func::Sin => a.sin()?,
-                Func::Cos => a.cos()?,
-                Func::Tan => a.tan()?,
-                Func::Asin => a.asin()?,
-                Func::Acos => a.acos()?,
-                Func::Atan => a.atan()?,
-                Func::Exp => a.exp()?,
-                Func::Log => a.log()?,
-                Func::Sqrt => a.sqrt()?,
-                Func::Abs => a.abs(),
-                Func::Sinh => a.sinh()?,
-                Func::Cosh => a.cosh()?,
-                Func::Tanh => a.tanh()?,
-            }
-        }
+        Op::Call(f, a) => enclose_call(f, g(a)?)?,
         Op::Min(a, b) => g(a)?.min(g(b)?),
         Op::Max(a, b) => g(a)?.max(g(b)?),
         Op::Sign(a) => {

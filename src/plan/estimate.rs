@@ -108,10 +108,7 @@ fn successor_spans<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    span_widths(system, grid, actions)
-        .iter()
-        .map(|s| std::array::from_fn(|i| (s[i].ceil() + 1.0).min(f64::from(grid.counts()[i]))))
-        .collect()
+    spans_by(system, grid, actions, |s| s.ceil() + 1.0)
 }
 
 /// Per action, the cells its successor box meets along each dimension on average over
@@ -125,9 +122,23 @@ fn mean_successor_spans<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
+    spans_by(system, grid, actions, |s| s + 1.0)
+}
+
+/// Per action, `cells(s)` of the width `s` of its successor box in cells along each
+/// dimension, at most the grid's count.
+fn spans_by<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &crate::grid::Grid<N>,
+    actions: &crate::abstraction::ActionSet<M>,
+    cells: impl Fn(f64) -> f64,
+) -> Vec<[f64; N]>
+where
+    S: ControlSystem<N, M>,
+{
     span_widths(system, grid, actions)
         .iter()
-        .map(|s| std::array::from_fn(|i| (s[i] + 1.0).min(f64::from(grid.counts()[i]))))
+        .map(|s| std::array::from_fn(|i| cells(s[i]).min(f64::from(grid.counts()[i]))))
         .collect()
 }
 
