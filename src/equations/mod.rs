@@ -90,7 +90,9 @@ pub struct Equations<'a> {
     pub f: &'a [String],
 }
 
-/// A system of equations, parsed, with its Jacobian.
+/// A system of equations, parsed, with its Jacobian. The tapes that enclose and evaluate
+/// `f` and the Jacobian are compiled from them when the model is made: read the fields,
+/// and change a derivative only through [`Model::with_derivative`].
 #[derive(Clone, Debug)]
 pub struct Model {
     pub states: Vec<String>,
