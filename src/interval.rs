@@ -81,6 +81,15 @@ impl std::ops::Neg for Interval {
     }
 }
 
+/// The intervals `[lower_i, upper_i]` of a box given by its corners.
+pub fn intervals(lower: &[f64], upper: &[f64]) -> Vec<Interval> {
+    lower
+        .iter()
+        .zip(upper)
+        .map(|(&lo, &hi)| Interval::new(lo, hi))
+        .collect()
+}
+
 // `add`, `sub`, `mul` and `div` can fail (overflow, a divisor holding 0), so they return a
 // Result, which the operator traits cannot.
 #[allow(clippy::should_implement_trait)]

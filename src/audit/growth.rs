@@ -6,7 +6,7 @@ use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
 use crate::safe_set::SafeSet;
-use crate::system::{ControlSystem, Input, State};
+use crate::system::{ControlSystem, GrowthMatrix, Input, State};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 
@@ -63,8 +63,7 @@ where
     S: ControlSystem<N, M>,
 {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let drawn: Vec<(Input<M>, crate::system::GrowthMatrix<N>)> = (0..samples
-        .min(JACOBIAN_CHECK_INPUTS))
+    let drawn: Vec<(Input<M>, GrowthMatrix<N>)> = (0..samples.min(JACOBIAN_CHECK_INPUTS))
         .map(|_| {
             let u = sample_box(&mut rng, inputs);
             (u, system.growth_bound(&u, states))

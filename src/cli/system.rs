@@ -7,7 +7,7 @@ use std::path::Path;
 use tempo::audit::jacobian_violation;
 use tempo::display::{count, significant};
 use tempo::geometry::Hyperbox;
-use tempo::interval::Interval;
+use tempo::interval::{Interval, intervals};
 use tempo::plan::{Experiment, SystemTask, validate, with_system};
 use tempo::system::ControlSystem;
 
@@ -37,15 +37,9 @@ pub fn system(file: &Path) -> Result<()> {
     // after showing what it could derive.
     let refusal = validate(&exp, false, false).err();
     let c = &exp.config;
-    let boxed = |lo: &[f64], hi: &[f64]| -> Vec<Interval> {
-        lo.iter()
-            .zip(hi)
-            .map(|(&a, &b)| Interval::new(a, b))
-            .collect()
-    };
     let (lower, upper) = c.state.cell_box();
-    let x = boxed(&lower, &upper);
-    let u = boxed(&c.input.lower, &c.input.upper);
+    let x = intervals(&lower, &upper);
+    let u = intervals(&c.input.lower, &c.input.upper);
     println!(
         "{}: {} ({}), {} ({})",
         file.display(),
@@ -123,8 +117,9 @@ pub fn system(file: &Path) -> Result<()> {
         samples: usize,
     }
     impl SystemTask for Check<'_> {
-        type Output = Vec<String>;
-        fn run<S, const N: usize, const M: usize>(self, system: &S) -> Vec<String>
+        /// A line per box, and whether the check failed there.
+        type Output = Vec<(String, bool)>;
+        fn run<S, const N: usize, const M: usize>(self, system: &S) -> Vec<(String, bool)>
         where
             S: ControlSystem<N, M>,
         {
@@ -136,10 +131,13 @@ pub fn system(file: &Path) -> Result<()> {
                 <[f64; M]>::try_from(&c.input.lower[..]),
                 <[f64; M]>::try_from(&c.input.upper[..]),
             ) else {
-                return vec!["the state or input box has the wrong dimension".into()];
+                return vec![(
+                    "the state or input box has the wrong dimension".into(),
+                    false,
+                )];
             };
             let (Ok(states), Ok(inputs)) = (Hyperbox::new(lo, hi), Hyperbox::new(ulo, uhi)) else {
-                return vec!["the state or input box is empty".into()];
+                return vec![("the state or input box is empty".into(), false)];
             };
             // X itself, then its halves along each dimension: bounds over smaller boxes are
             // tighter, so they are checked too.
@@ -155,18 +153,21 @@ pub fn system(file: &Path) -> Result<()> {
                 .iter()
                 .enumerate()
                 .map(|(k, b)| match jacobian_violation(system, b, &inputs, self.samples, k as u64 + 1) {
-                    None => format!("  over {b}: holds at {} samples", self.samples),
-                    Some(v) => format!(
-                        "  over {b}: FAILS: df_{}/dx_{} = {} at x = {:?}, u = {:?}, above L = {}",
-                        v.row, v.col, v.sampled, v.state, v.input, v.bound
+                    None => (format!("  over {b}: holds at {} samples", self.samples), false),
+                    Some(v) => (
+                        format!(
+                            "  over {b}: FAILS: df_{}/dx_{} = {} at x = {:?}, u = {:?}, above L = {}",
+                            v.row, v.col, v.sampled, v.state, v.input, v.bound
+                        ),
+                        true,
                     ),
                 })
                 .collect()
         }
     }
     let lines = with_system(&exp.config.system, Check { exp: &exp, samples });
-    let failed = lines.iter().filter(|l| l.contains("FAILS")).count();
-    for line in lines {
+    let failed = lines.iter().filter(|(_, failed)| *failed).count();
+    for (line, _) in lines {
         println!("{line}");
     }
     if let Some(section) = tempo::output::reference_bound::reference_bound_section(&exp.config) {
@@ -211,7 +212,11 @@ fn matrix(rows: &[Vec<f64>], indent: &str) -> String {
 /// `where` conditions.
 fn print_uncertainty_and_sets(exp: &Experiment, states: &[String]) {
     let c = &exp.config;
+    // A bound per state, or "none" where every one is 0.
     let per_state = |v: &[f64]| -> String {
+        if v.iter().all(|&b| b == 0.0) {
+            return "none".into();
+        }
         v.iter()
             .zip(states)
             .map(|(w, s)| format!("{s} {}", significant(*w, 6)))
@@ -220,23 +225,8 @@ fn print_uncertainty_and_sets(exp: &Experiment, states: &[String]) {
     };
     match c.system.uncertainty_bounds() {
         Ok((w, z)) => {
-            let none = |v: &[f64]| v.iter().all(|&b| b == 0.0);
-            println!(
-                "\nDisturbance |d_i| <= w_i: {}",
-                if none(&w) {
-                    "none".into()
-                } else {
-                    per_state(&w)
-                }
-            );
-            println!(
-                "Measurement error |e_i| <= z_i: {}",
-                if none(&z) {
-                    "none".into()
-                } else {
-                    per_state(&z)
-                }
-            );
+            println!("\nDisturbance |d_i| <= w_i: {}", per_state(&w));
+            println!("Measurement error |e_i| <= z_i: {}", per_state(&z));
         }
         Err((key, reason)) => println!("\n{key}: {reason}"),
     }

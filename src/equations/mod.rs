@@ -405,15 +405,7 @@ impl Model {
         x: &[Interval],
         u: &[Interval],
     ) -> Result<Vec<Vec<f64>>, IntervalError> {
-        let n = self.states.len();
-        let entries = self.jacobian_tape.enclose(x, u);
-        let mut l = vec![vec![0.0; n]; n];
-        for (k, r) in entries.into_iter().enumerate() {
-            let (i, j) = (k / n, k % n);
-            let r = r?;
-            l[i][j] = if i == j { r.hi } else { r.mag() };
-        }
-        Ok(l)
+        refine::enclosure_bound(&self.jacobian_tape, self.states.len(), x, u)
     }
 
     /// An enclosure of `f` over the states `x` at inputs `u`.

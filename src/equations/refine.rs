@@ -58,25 +58,37 @@ impl Ord for Piece {
     }
 }
 
-/// The entries of the growth bound over `x` at inputs `u`, each refined by subdivision.
-/// `n` is the number of states; the tape's outputs are the Jacobian's entries row by row.
-/// An entry whose enclosure over `x` fails is an error, as without refinement.
+/// The growth bound over `x` at inputs `u` from one enclosure of each entry over the whole
+/// box. `n` is the number of states; the tape's outputs are the Jacobian's entries row by
+/// row. An entry whose enclosure fails is an error.
+pub fn enclosure_bound(
+    jacobian: &IntervalTape,
+    n: usize,
+    x: &[Interval],
+    u: &[Interval],
+) -> Result<Vec<Vec<f64>>, IntervalError> {
+    let mut l = vec![vec![0.0; n]; n];
+    for (k, r) in jacobian.enclose(x, u).into_iter().enumerate() {
+        let (i, j) = (k / n, k % n);
+        l[i][j] = bound_of(&r?, i == j);
+    }
+    Ok(l)
+}
+
+/// [`enclosure_bound`] with each entry refined by subdivision.
 pub fn refined_growth_bound(
     jacobian: &IntervalTape,
     n: usize,
     x: &[Interval],
     u: &[Interval],
 ) -> Result<Vec<Vec<f64>>, IntervalError> {
-    let whole = jacobian.enclose(x, u);
+    let mut l = enclosure_bound(jacobian, n, x, u)?;
     // One evaluation at the centre tells which entries are tight already (most are, over
     // the small boxes of local bounds): only the others are refined.
     let centre = jacobian.enclose(&centre_of(x), u);
-    let mut l = vec![vec![0.0; n]; n];
-    for (k, r) in whole.iter().enumerate() {
+    for (k, c) in centre.iter().enumerate() {
         let (i, j) = (k / n, k % n);
-        let r = r.clone()?;
-        l[i][j] = bound_of(&r, i == j);
-        let taken = centre[k]
+        let taken = c
             .as_ref()
             .map_or(f64::NEG_INFINITY, |c| bound_of(c, i == j));
         if !tight(l[i][j], taken) {

@@ -69,6 +69,16 @@ struct Builder {
 }
 
 impl Builder {
+    /// The slot of `e`, compiled by `fresh` the first time it is met.
+    fn remembered(&mut self, e: &Expr, fresh: impl FnOnce(&mut Self) -> u32) -> u32 {
+        if let Some(&slot) = self.compiled.get(&(e as *const Expr)) {
+            return slot;
+        }
+        let slot = fresh(self);
+        self.compiled.insert(e as *const Expr, slot);
+        slot
+    }
+
     fn push(&mut self, op: Op) -> u32 {
         if let Some(&slot) = self.seen.get(&key(&op)) {
             return slot;
@@ -228,12 +238,9 @@ fn compile(
     term_of: &mut HashMap<u32, u16>,
     reads: &mut ReadsState,
 ) -> u32 {
-    if let Some(&slot) = state.compiled.get(&(e as *const Expr)) {
-        return slot;
-    }
-    let slot = compile_fresh(e, state, input, term_outputs, term_of, reads);
-    state.compiled.insert(e as *const Expr, slot);
-    slot
+    state.remembered(e, |state| {
+        compile_fresh(e, state, input, term_outputs, term_of, reads)
+    })
 }
 
 fn compile_fresh(
@@ -269,13 +276,10 @@ fn compile_fresh(
 
 /// Compiles `e` as it stands (no terms): the input tape, and the interval tape.
 fn plain(e: &Expr, b: &mut Builder) -> u32 {
-    if let Some(&slot) = b.compiled.get(&(e as *const Expr)) {
-        return slot;
-    }
-    let op = op_of(e, |a| plain(a, b));
-    let slot = b.push(op);
-    b.compiled.insert(e as *const Expr, slot);
-    slot
+    b.remembered(e, |b| {
+        let op = op_of(e, |a| plain(a, b));
+        b.push(op)
+    })
 }
 
 /// The operation of `e`'s root, its children compiled by `child`.

@@ -5,7 +5,7 @@
 
 use crate::equations::Model;
 use crate::equations::eval::eval;
-use crate::interval::Interval;
+use crate::interval::{Interval, intervals};
 use crate::plan::reference_bound::ReferenceBoundConfig;
 use crate::plan::schema::ExperimentConfig;
 use rand::rngs::Xoshiro256PlusPlus;
@@ -50,11 +50,7 @@ pub fn reference_bound_section(config: &ExperimentConfig) -> Option<String> {
     let entries = reference.entries(&config.system).ok()?;
     let (lower, upper) = config.state.cell_box();
     let (lower, upper) = (&lower, &upper);
-    let states: Vec<Interval> = lower
-        .iter()
-        .zip(upper)
-        .map(|(&lo, &hi)| Interval::new(lo, hi))
-        .collect();
+    let states = intervals(lower, upper);
     let n = model.states.len();
     let mut out = format!(
         "Growth bound `L(u)` over X: derived from the equations (tempo) beside {} \

@@ -30,7 +30,8 @@ where
 {
     let grid = plan.grid();
     let actions = plan.actions();
-    let spans = successor_spans(system, &grid, &actions);
+    let widths = successor_widths(system, &grid, &actions);
+    let spans = cells_met(&widths, &grid, |s| s.ceil() + 1.0);
     let per_cell: f64 = spans.iter().map(|s| s.iter().product::<f64>()).sum();
     // Where the blocks repeat along invariant dimensions the synthesis keeps per class of
     // cells a window per action (32 bytes) and its place in the lists of the classes it
@@ -39,7 +40,7 @@ where
     // 1.2% of the pairs on the reference vehicle, none on the aircraft; 2% are counted,
     // each with the mean successors of a pair (a share of many pairs takes their mean,
     // not the most any one can have, which would count the aircraft's 48-action row at
-    // 15 GiB against its 8.1 GiB peak).
+    // 14 GiB against its 8.1 GiB peak).
     let invariant = system.invariant_dims();
     let classes = class_count(system, &grid);
     let class_spans: f64 = spans
@@ -59,8 +60,9 @@ where
     let pairs = cells * actions.len() as f64;
     let transitions = cells * per_cell;
     let predecessor = (pairs.max(2.0).log2() / 7.0).ceil();
+    // A box `s` cells wide meets `s + 1` of them on average over where it falls.
     let mean_transitions = cells
-        * mean_successor_spans(system, &grid, &actions)
+        * cells_met(&widths, &grid, |s| s + 1.0)
             .iter()
             .map(|s| s.iter().product::<f64>())
             .sum::<f64>();
@@ -91,59 +93,31 @@ where
     S: ControlSystem<N, M>,
 {
     let grid = plan.grid();
-    let per_cell: f64 = successor_spans(system, &grid, &plan.actions())
+    let widths = successor_widths(system, &grid, &plan.actions());
+    let per_cell: f64 = cells_met(&widths, &grid, |s| s.ceil() + 1.0)
         .iter()
         .map(|s| s.iter().product::<f64>())
         .sum();
     grid.num_cells() as f64 * per_cell
 }
 
-/// Per action, the cells its growth-bound successor box (the radius grown by the reading's
-/// error) can span along each dimension, at most the grid's count.
-fn successor_spans<S, const N: usize, const M: usize>(
-    system: &S,
+/// Per action, `cells(s)` of the width `s` of its successor box along each dimension (the
+/// cells the box meets: at most `ceil(s) + 1`, on average `s + 1`), at most the grid's
+/// count.
+fn cells_met<const N: usize>(
+    widths: &[[f64; N]],
     grid: &crate::grid::Grid<N>,
-    actions: &crate::abstraction::ActionSet<M>,
-) -> Vec<[f64; N]>
-where
-    S: ControlSystem<N, M>,
-{
-    spans_by(system, grid, actions, |s| s.ceil() + 1.0)
-}
-
-/// Per action, the cells its successor box meets along each dimension on average over
-/// where it falls: a box `s` cells wide meets `s + 1` of them at a uniform offset (at most
-/// `ceil(s) + 1`, [`successor_spans`]).
-fn mean_successor_spans<S, const N: usize, const M: usize>(
-    system: &S,
-    grid: &crate::grid::Grid<N>,
-    actions: &crate::abstraction::ActionSet<M>,
-) -> Vec<[f64; N]>
-where
-    S: ControlSystem<N, M>,
-{
-    spans_by(system, grid, actions, |s| s + 1.0)
-}
-
-/// Per action, `cells(s)` of the width `s` of its successor box in cells along each
-/// dimension, at most the grid's count.
-fn spans_by<S, const N: usize, const M: usize>(
-    system: &S,
-    grid: &crate::grid::Grid<N>,
-    actions: &crate::abstraction::ActionSet<M>,
     cells: impl Fn(f64) -> f64,
-) -> Vec<[f64; N]>
-where
-    S: ControlSystem<N, M>,
-{
-    span_widths(system, grid, actions)
+) -> Vec<[f64; N]> {
+    widths
         .iter()
         .map(|s| std::array::from_fn(|i| cells(s[i]).min(f64::from(grid.counts()[i]))))
         .collect()
 }
 
-/// Per action, the width of its growth-bound successor box in cells along each dimension.
-fn span_widths<S, const N: usize, const M: usize>(
+/// Per action, the width in cells of its growth-bound successor box (the radius grown by
+/// the reading's error) along each dimension.
+fn successor_widths<S, const N: usize, const M: usize>(
     system: &S,
     grid: &crate::grid::Grid<N>,
     actions: &crate::abstraction::ActionSet<M>,

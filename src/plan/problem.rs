@@ -5,14 +5,14 @@ use super::fields::{SpecParts, array, boxed, check_grid, positive, spec};
 use super::load::Experiment;
 use super::sampling::sampled_method;
 use super::schema::{ConfigError, CostConfig, FigureKind, MethodKind, PaperValue};
-use super::scots_grid::{GridPlacement, scots_box};
+use super::scots_grid::GridPlacement;
 use super::search::{TuneSettings, check_settings};
 use crate::abstraction::{self, ActionSet, BoundScope, InputSpacing, Sampled};
 use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::Schedule;
-use crate::interval::Interval;
+use crate::interval::intervals;
 use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 
 /// The settings of an experiment, checked: the file's state box and specification (which
@@ -134,12 +134,6 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             let Some(model) = &model else {
                 return Ok(());
             };
-            let intervals = |lo: &[f64], hi: &[f64]| -> Vec<Interval> {
-                lo.iter()
-                    .zip(hi)
-                    .map(|(&a, &b)| Interval::new(a, b))
-                    .collect()
-            };
             model
                 .check_over(
                     &intervals(&domain.lower, &domain.upper),
@@ -221,26 +215,28 @@ fn placed<const N: usize>(
     domain: Hyperbox<N>,
     cell_size: [f64; N],
 ) -> Result<Hyperbox<N>, ConfigError> {
-    match exp.config.state.grid {
-        GridPlacement::Box => Ok(domain),
-        GridPlacement::Scots => {
-            for (i, &s) in cell_size.iter().enumerate() {
-                positive(exp, &format!("{cells_key}[{i}]"), s)?;
-            }
-            let (lo, hi) = scots_box(&domain.lower, &domain.upper, &cell_size).map_err(|d| {
-                exp.invalid(
-                    format!("{state_key}.lower"),
-                    format!(
-                        "[{}, {}] holds no multiple of the cell size {} in dimension {d}, so \
-                         SCOTS's grid (`state.grid = \"scots\"`) has no point there",
-                        domain.lower[d], domain.upper[d], cell_size[d]
-                    ),
-                )
-            })?;
-            let array = |v: Vec<f64>| -> [f64; N] { std::array::from_fn(|i| v[i]) };
-            Hyperbox::new(array(lo), array(hi)).map_err(|e| exp.invalid(state_key, e.to_string()))
-        }
+    let grid = exp.config.state.grid;
+    if grid == GridPlacement::Box {
+        return Ok(domain);
     }
+    // SCOTS's points are multiples of the cell size: it must be positive first.
+    for (i, &s) in cell_size.iter().enumerate() {
+        positive(exp, &format!("{cells_key}[{i}]"), s)?;
+    }
+    let (lo, hi) = grid
+        .cells_box(&domain.lower, &domain.upper, &cell_size)
+        .map_err(|d| {
+            exp.invalid(
+                format!("{state_key}.lower"),
+                format!(
+                    "[{}, {}] holds no multiple of the cell size {} in dimension {d}, so \
+                     SCOTS's grid (`state.grid = \"scots\"`) has no point there",
+                    domain.lower[d], domain.upper[d], cell_size[d]
+                ),
+            )
+        })?;
+    let array = |v: Vec<f64>| -> [f64; N] { std::array::from_fn(|i| v[i]) };
+    Hyperbox::new(array(lo), array(hi)).map_err(|e| exp.invalid(state_key, e.to_string()))
 }
 
 /// Row `i`'s plan: its own keys over the file's settings, `--quick` over both.

@@ -102,13 +102,9 @@ impl StateConfig {
     /// The box the file's cells tile: `lower` and `upper`, or under `grid = "scots"` the
     /// box around SCOTS's points (as given where it holds none: the plan refuses it).
     pub fn cell_box(&self) -> (Vec<f64>, Vec<f64>) {
-        match self.grid {
-            super::scots_grid::GridPlacement::Box => (self.lower.clone(), self.upper.clone()),
-            super::scots_grid::GridPlacement::Scots => {
-                super::scots_grid::scots_box(&self.lower, &self.upper, &self.cell_size)
-                    .unwrap_or_else(|_| (self.lower.clone(), self.upper.clone()))
-            }
-        }
+        self.grid
+            .cells_box(&self.lower, &self.upper, &self.cell_size)
+            .unwrap_or_else(|_| (self.lower.clone(), self.upper.clone()))
     }
 }
 

@@ -20,6 +20,23 @@ pub enum GridPlacement {
     Scots,
 }
 
+impl GridPlacement {
+    /// The box whose cells of size `eta` the placement makes from the box `[lb, ub]`: the
+    /// box itself, or the one around SCOTS's points in it (the error: the first dimension
+    /// without a point).
+    pub fn cells_box(
+        self,
+        lb: &[f64],
+        ub: &[f64],
+        eta: &[f64],
+    ) -> Result<(Vec<f64>, Vec<f64>), usize> {
+        match self {
+            GridPlacement::Box => Ok((lb.to_vec(), ub.to_vec())),
+            GridPlacement::Scots => scots_box(lb, ub, eta),
+        }
+    }
+}
+
 /// SCOTS's points along one dimension: the first one and how many, or `None` when
 /// `[lb, ub]` holds no multiple of `eta`.
 pub fn scots_points(lb: f64, ub: f64, eta: f64) -> Option<(f64, u64)> {
