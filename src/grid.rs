@@ -7,6 +7,7 @@
 //! beyond `X`, no uncovered sliver).
 
 use crate::geometry::Hyperbox;
+use crate::periodic::Periods;
 
 /// How close, in cell widths, an edge must be to a specification bound to count as on it.
 pub const EDGE_TOLERANCE: f64 = 1e-9;
@@ -34,7 +35,9 @@ pub enum GridError {
     TooManyCells { cells: u128, max: u64 },
 }
 
-/// A rectangular block of cells, given by inclusive multi-index bounds.
+/// A rectangular block of cells, given by inclusive multi-index bounds. Along a periodic
+/// dimension the block may run past the last cell and on from the first: `hi` is then at or
+/// above the count, below `lo` plus the count, and index `k` names cell `k mod count`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CellRange<const N: usize> {
     pub lo: [u32; N],
@@ -53,6 +56,8 @@ impl<const N: usize> CellRange<N> {
         false
     }
 
+    /// Whether the block holds the cell at `index`, for a block that does not wrap
+    /// ([`Grid::block_contains`] for one that may).
     pub fn contains(&self, index: &[u32; N]) -> bool {
         (0..N).all(|i| self.lo[i] <= index[i] && index[i] <= self.hi[i])
     }
@@ -66,6 +71,8 @@ pub struct Grid<const N: usize> {
     counts: [u32; N],
     strides: [u64; N],
     num_cells: u32,
+    /// The dimensions along which the grid wraps (none unless [`Grid::with_periods`]).
+    periods: Periods<N>,
 }
 
 impl<const N: usize> Grid<N> {
@@ -113,7 +120,43 @@ impl<const N: usize> Grid<N> {
             counts,
             strides,
             num_cells: total as u32,
+            periods: Periods::none(),
         })
+    }
+
+    /// The same grid wrapping along the dimensions flagged in `periodic`: the state box's
+    /// extent there is one period, its last cell the neighbour of its first.
+    pub fn with_periods(mut self, periodic: [bool; N]) -> Self {
+        self.periods = Periods::new(&self.domain, periodic);
+        self
+    }
+
+    pub fn periods(&self) -> &Periods<N> {
+        &self.periods
+    }
+
+    /// `x` moved by whole periods into the state box along the periodic dimensions.
+    pub fn wrap(&self, x: &[f64; N]) -> [f64; N] {
+        self.periods.wrap(x)
+    }
+
+    /// Whether `x` is in X: in the state box along every dimension that does not wrap, and
+    /// finite along those that do.
+    pub fn contains_point(&self, x: &[f64; N]) -> bool {
+        (0..N).all(|d| {
+            if self.periods.is_periodic(d) {
+                x[d].is_finite()
+            } else {
+                self.domain.lower[d] <= x[d] && x[d] <= self.domain.upper[d]
+            }
+        })
+    }
+
+    /// Whether the closed box `b` lies in X ([`Grid::contains_point`] for its bounds).
+    pub fn contains_box(&self, b: &Hyperbox<N>) -> bool {
+        self.contains_point(&b.lower)
+            && self.contains_point(&b.upper)
+            && (0..N).all(|d| b.lower[d] <= b.upper[d])
     }
 
     pub fn domain(&self) -> &Hyperbox<N> {
@@ -179,7 +222,16 @@ impl<const N: usize> Grid<N> {
 
     /// The cell containing `x`, or `None` outside the state box. A point on a shared face
     /// belongs to the upper cell; the domain's upper face belongs to the last cell.
+    ///
+    /// Along a periodic dimension `x` is first wrapped into the period.
     pub fn cell_of(&self, x: &[f64; N]) -> Option<CellId> {
+        let wrapped;
+        let x = if self.periods.any() {
+            wrapped = self.wrap(x);
+            &wrapped
+        } else {
+            x
+        };
         if !self.domain.contains_point(x) {
             return None;
         }
@@ -199,8 +251,19 @@ impl<const N: usize> Grid<N> {
     /// can land a few ulps short of the edge `lower + (k + 1) eta` that the cell's own corner
     /// sits on, and the corner's successor would then be missed. Outward rounding makes the
     /// touching rule hold whatever the last bits of the arithmetic are.
+    ///
+    /// Along a periodic dimension the block wraps (see [`CellRange`]): a box past the upper
+    /// end meets the first cells, one touching an end meets the cells on both sides of the
+    /// seam, and one a period wide meets them all.
     pub fn cells_meeting(&self, b: &Hyperbox<N>) -> Option<CellRange<N>> {
-        if !self.domain.meets(b) {
+        let meets = (0..N).all(|d| {
+            if self.periods.is_periodic(d) {
+                b.lower[d].is_finite() && b.upper[d].is_finite() && b.lower[d] <= b.upper[d]
+            } else {
+                self.domain.lower[d] <= b.upper[d] && b.lower[d] <= self.domain.upper[d]
+            }
+        });
+        if !meets {
             return None;
         }
         let mut lo = [0u32; N];
@@ -209,6 +272,14 @@ impl<const N: usize> Grid<N> {
             let last = self.counts[d] - 1;
             let from = (b.lower[d] - self.domain.lower[d]) / self.cell_size[d];
             let to = (b.upper[d] - self.domain.lower[d]) / self.cell_size[d];
+            if self.periods.is_periodic(d) {
+                (lo[d], hi[d]) = wrapped_span(
+                    ceil(from - EDGE_TOLERANCE) - 1.0,
+                    floor(to + EDGE_TOLERANCE),
+                    self.counts[d],
+                );
+                continue;
+            }
             // ceil - 1: a lower bound on edge k, or within the tolerance above it, also meets
             // cell k - 1.
             lo[d] = clamp_index(ceil(from - EDGE_TOLERANCE) - 1.0, last);
@@ -243,7 +314,15 @@ impl<const N: usize> Grid<N> {
 
     /// Appends the ids of the cells of a block to `out`, in increasing order: the same ids
     /// as [`Grid::cells_in`], written a run of consecutive ids (dimension 0) at a time.
+    ///
+    /// A block that wraps is pushed cell by cell and its ids sorted.
     pub fn push_cells_in(&self, range: &CellRange<N>, out: &mut Vec<CellId>) {
+        if (0..N).any(|d| range.hi[d] >= self.counts[d]) {
+            let start = out.len();
+            out.extend(self.cells_in(range));
+            out[start..].sort_unstable();
+            return;
+        }
         let run = range.hi[0] - range.lo[0] + 1;
         let mut index = range.lo;
         loop {
@@ -265,7 +344,18 @@ impl<const N: usize> Grid<N> {
         }
     }
 
-    /// The ids of the cells of a block, in increasing order.
+    /// Whether `cell` is in the block, which may wrap along a periodic dimension.
+    pub fn block_contains(&self, range: &CellRange<N>, cell: CellId) -> bool {
+        let index = self.multi_index(cell);
+        (0..N).all(|d| {
+            let n = self.counts[d];
+            // Unwrapped: `index` or one period on lies in `lo ..= hi`.
+            let (k, lo, hi) = (index[d], range.lo[d], range.hi[d]);
+            (lo <= k && k <= hi) || (hi >= n && k + n <= hi)
+        })
+    }
+
+    /// The ids of the cells of a block, in increasing order unless the block wraps.
     pub fn cells_in(&self, range: &CellRange<N>) -> impl Iterator<Item = CellId> + '_ {
         let range = *range;
         let mut index = range.lo;
@@ -274,7 +364,8 @@ impl<const N: usize> Grid<N> {
             if done {
                 return None;
             }
-            let id = self.cell_at(&index);
+            let wrapped: [u32; N] = std::array::from_fn(|d| index[d] % self.counts[d]);
+            let id = self.cell_at(&wrapped);
             // Odometer over the multi-index, dimension 0 fastest (matches increasing ids).
             done = true;
             for (k, (lo, hi)) in index.iter_mut().zip(range.lo.iter().zip(&range.hi)) {
@@ -304,6 +395,20 @@ pub fn floor(x: f64) -> f64 {
 pub fn ceil(x: f64) -> f64 {
     let t = x as i64 as f64;
     if t < x { t + 1.0 } else { t }
+}
+
+/// The cells `first ..= past_last` (unwrapped indices, either may be outside
+/// `0 .. count`) along a periodic dimension of `count` cells, as a block's `(lo, hi)`: `lo`
+/// in `0 .. count`, `hi` below `lo + count`, the whole circle where the span covers it.
+fn wrapped_span(first: f64, last: f64, count: u32) -> (u32, u32) {
+    let n = f64::from(count);
+    if last - first + 1.0 >= n {
+        return (0, count - 1);
+    }
+    let lo = first - floor(first / n) * n;
+    // `lo` is an integer in `[0, n)` up to rounding of the product, which `min` keeps there.
+    let lo = lo.clamp(0.0, n - 1.0);
+    (lo as u32, (lo + (last - first)) as u32)
 }
 
 fn clamp_index(k: f64, last: u32) -> u32 {
@@ -472,6 +577,68 @@ mod tests {
             .cells_inside(&Hyperbox::new([0.3], [0.7]).unwrap())
             .unwrap();
         assert_eq!((r.lo, r.hi), ([2], [3]));
+    }
+
+    /// A heading of 8 cells over [-4, 4] (cells of 1) beside a bounded dimension.
+    fn heading_grid() -> Grid<2> {
+        Grid::new(Hyperbox::new([0.0, -4.0], [2.0, 4.0]).unwrap(), [1.0, 1.0])
+            .unwrap()
+            .with_periods([false, true])
+    }
+
+    fn met(g: &Grid<2>, lower: [f64; 2], upper: [f64; 2]) -> Vec<u32> {
+        let r = g
+            .cells_meeting(&Hyperbox::new(lower, upper).unwrap())
+            .unwrap();
+        let mut out = Vec::new();
+        g.push_cells_in(&r, &mut out);
+        assert!(
+            out.windows(2).all(|w| w[0] < w[1]),
+            "sorted, no repeat: {out:?}"
+        );
+        assert_eq!(out.len() as u64, r.len());
+        for c in g.cells() {
+            assert_eq!(g.block_contains(&r, c), out.contains(&c), "{c:?} in {r:?}");
+        }
+        out.iter().map(|&c| g.multi_index(c)[1]).collect()
+    }
+
+    #[test]
+    fn blocks_wrap_around_a_periodic_dimension() {
+        let g = heading_grid();
+        let headings = |lo: f64, hi: f64| {
+            let mut h = met(&g, [0.2, lo], [0.4, hi]);
+            h.dedup();
+            h
+        };
+        // Inside: as a bounded grid would have it.
+        assert_eq!(headings(-1.5, 0.5), vec![2, 3, 4]);
+        // Past the upper end: the first cells.
+        assert_eq!(headings(3.5, 5.5), vec![0, 1, 7]);
+        // Below the lower end, several periods off.
+        assert_eq!(headings(-4.5 - 16.0, -3.5 - 16.0), vec![0, 7]);
+        // Touching an end meets the cell on the other side of the seam.
+        assert_eq!(headings(3.2, 4.0), vec![0, 7]);
+        assert_eq!(headings(-4.0, -3.2), vec![0, 7]);
+        // A period wide: every cell, once.
+        assert_eq!(headings(-10.0, 10.0), (0..8).collect::<Vec<_>>());
+        // Along the bounded dimension nothing wraps: beyond X meets nothing.
+        assert!(
+            g.cells_meeting(&Hyperbox::new([2.5, 0.0], [3.0, 1.0]).unwrap())
+                .is_none()
+        );
+        assert!(!g.contains_box(&Hyperbox::new([1.5, 0.0], [2.5, 1.0]).unwrap()));
+        assert!(g.contains_box(&Hyperbox::new([1.5, 3.0], [1.9, 9.0]).unwrap()));
+        assert!(!g.contains_point(&[1.0, f64::NAN]));
+        let unbounded = Hyperbox {
+            lower: [1.0, 1.0],
+            upper: [1.0, f64::INFINITY],
+        };
+        assert!(g.cells_meeting(&unbounded).is_none());
+        // A point wraps into its cell.
+        assert_eq!(g.cell_of(&[0.5, 4.5]), g.cell_of(&[0.5, -3.5]));
+        assert_eq!(g.multi_index(g.cell_of(&[0.5, 4.5]).unwrap()), [0, 0]);
+        assert_eq!(g.cell_of(&[2.5, 0.0]), None);
     }
 
     #[test]

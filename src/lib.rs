@@ -26,6 +26,7 @@ pub mod integrate;
 pub mod interval;
 pub mod machine;
 pub mod output;
+pub mod periodic;
 pub mod plan;
 pub mod row_result;
 pub mod run;

@@ -8,6 +8,7 @@
 //! only a box whose bins hold an obstacle is tested against the obstacle boxes exactly.
 
 use crate::geometry::Hyperbox;
+use crate::periodic::Periods;
 use crate::set_conditions::{Condition, may_hold_over};
 
 /// Bins per constrained dimension of the summed-area table, at most.
@@ -27,6 +28,8 @@ pub struct SafeSet<const N: usize> {
     points: Option<PointBins<N>>,
     /// Per obstacle, the inequalities that cut it down from its box (`None`: the box).
     conditions: Vec<Condition>,
+    /// The dimensions that wrap: a point or box is tested as its copy in the period.
+    periods: Periods<N>,
 }
 
 /// Bins per dimension of the point index, at most; obstacles it indexes, at most (one bit
@@ -133,7 +136,19 @@ impl<const N: usize> SafeSet<N> {
             obstacles,
             table,
             points,
+            periods: Periods::none(),
         }
+    }
+
+    /// The same set on a state box that wraps along some dimensions (the grid's): every
+    /// query is answered for the query's copy wrapped into the period.
+    pub fn with_periods(mut self, periods: Periods<N>) -> Self {
+        self.periods = periods;
+        self
+    }
+
+    pub fn periods(&self) -> &Periods<N> {
+        &self.periods
     }
 
     /// The same set with obstacle `k` cut down to the points of its box that satisfy
@@ -176,12 +191,26 @@ impl<const N: usize> SafeSet<N> {
 
     /// Whether `x` is in the state box and in no obstacle.
     pub fn contains_point(&self, x: &[f64; N]) -> bool {
-        self.domain.contains_point(x) && !self.in_obstacle(x)
+        let x = self.periods.wrap(x);
+        self.domain.contains_point(&x) && !self.in_obstacle(&x)
+    }
+
+    /// Whether `x` is in the state box (wrapped into it along the periodic dimensions).
+    pub fn in_domain(&self, x: &[f64; N]) -> bool {
+        self.domain.contains_point(&self.periods.wrap(x))
     }
 
     /// Whether `x` is in a closed obstacle. In the domain only the obstacles of the point's
     /// bin are tested; the answer is the same as testing every obstacle.
     pub fn in_obstacle(&self, x: &[f64; N]) -> bool {
+        if self.periods.any() {
+            return self.in_obstacle_wrapped(&self.periods.wrap(x));
+        }
+        self.in_obstacle_wrapped(x)
+    }
+
+    /// [`SafeSet::in_obstacle`] for a point already in the period.
+    fn in_obstacle_wrapped(&self, x: &[f64; N]) -> bool {
         match &self.points {
             Some(p) if self.domain.contains_point(x) => {
                 let mut mask = p.mask(&self.domain, x);
@@ -200,11 +229,19 @@ impl<const N: usize> SafeSet<N> {
 
     /// Whether the closed box `b` lies in the state box and meets no closed obstacle.
     pub fn contains_box(&self, b: &Hyperbox<N>) -> bool {
-        self.domain.contains_box(b) && !self.meets_obstacle(b)
+        self.periods.all_pieces(b, |piece| {
+            self.domain.contains_box(piece) && !self.piece_meets_obstacle(piece)
+        })
     }
 
     /// Whether the closed box `b` (inside the state box) meets a closed obstacle.
     pub fn meets_obstacle(&self, b: &Hyperbox<N>) -> bool {
+        self.periods
+            .any_piece(b, |piece| self.piece_meets_obstacle(piece))
+    }
+
+    /// [`SafeSet::meets_obstacle`] for a box inside the period.
+    fn piece_meets_obstacle(&self, b: &Hyperbox<N>) -> bool {
         if self.obstacles.is_empty() {
             return false;
         }
@@ -437,5 +474,27 @@ mod tests {
         assert!(safe.contains_box(&Hyperbox::new([0.0, 0.2], [1.0, 0.3]).unwrap()));
         assert!(!safe.contains_box(&Hyperbox::new([0.5, 0.2], [1.01, 0.3]).unwrap()));
         assert!(safe.contains_point(&[0.5, 0.5]) && !safe.contains_point(&[0.5, 1.5]));
+    }
+
+    #[test]
+    fn a_box_past_a_periodic_end_meets_the_obstacle_at_the_other_end() {
+        use std::f64::consts::PI;
+        let domain = Hyperbox::new([0.0, -PI], [1.0, PI]).unwrap();
+        let wall = Hyperbox::new([0.0, -2.9], [1.0, -2.8]).unwrap();
+        let bounded = SafeSet::new(domain, vec![wall]);
+        let periodic = bounded
+            .clone()
+            .with_periods(crate::periodic::Periods::new(&domain, [false, true]));
+        let past = Hyperbox::new([0.4, 3.0], [0.6, 3.5]).unwrap();
+        assert!(!bounded.contains_box(&past), "leaves the bounded box");
+        assert!(!bounded.meets_obstacle(&past));
+        assert!(periodic.meets_obstacle(&past), "3.5 is -2.78 one period on");
+        assert!(!periodic.contains_box(&past));
+        // 3.3 is -2.98 one period on, short of the wall.
+        let short = Hyperbox::new([0.4, 3.0], [0.6, 3.3]).unwrap();
+        assert!(periodic.contains_box(&short));
+        assert!(periodic.in_obstacle(&[0.5, PI + 0.3]) && !periodic.in_obstacle(&[0.5, PI + 0.2]));
+        assert!(periodic.contains_point(&[0.5, 7.0]) && !bounded.contains_point(&[0.5, 7.0]));
+        assert!(periodic.in_domain(&[0.5, -9.0]) && !periodic.in_domain(&[1.5, 0.0]));
     }
 }

@@ -141,7 +141,7 @@ where
     /// What every run of a batch shares, built once for the batch.
     fn batch(&self) -> Batch<S, N, M> {
         Batch {
-            safe: self.spec.safe_set(*self.grid.domain()),
+            safe: self.spec.safe_set(self.grid),
             passes: (0..self.actions.len()).map(|_| OnceLock::new()).collect(),
         }
     }
@@ -172,7 +172,8 @@ where
         {
             let e = noise.error();
             let d = self.grid.domain();
-            let x: State<N> = std::array::from_fn(|i| (x0[i] - e[i]).clamp(d.lower[i], d.upper[i]));
+            let x = self.grid.wrap(&std::array::from_fn(|i| x0[i] - e[i]));
+            let x: State<N> = std::array::from_fn(|i| x[i].clamp(d.lower[i], d.upper[i]));
             (x, *x0)
         } else {
             (*x0, noise.measure(x0))
@@ -226,7 +227,7 @@ where
             let Some(cell) = self
                 .grid
                 .cell_of(&measured)
-                .filter(|_| self.grid.domain().contains_point(&x))
+                .filter(|_| self.grid.contains_point(&x))
             else {
                 run.outcome = Outcome::LeftDomain;
                 push_final(&mut run, &x);
@@ -284,21 +285,25 @@ where
                 };
                 let between = k + 1 < substeps;
                 let in_obstacle = between && safe.in_obstacle(&x);
-                let outside = between && avoid && !self.grid.domain().contains_point(&x);
+                let outside = between && avoid && !self.grid.contains_point(&x);
                 run.intersample |= in_obstacle;
                 if in_obstacle || outside {
                     if record && crossing.is_none() {
-                        crossing = Some(x.to_vec());
+                        crossing = Some(self.grid.wrap(&x).to_vec());
                     }
                     failed_between |= avoid;
                 }
                 if record && ((k + 1) % keep_every == 0 || k + 1 == substeps || failed_between) {
-                    path.push(x.to_vec());
+                    // Recorded in the period, as the state is after the step.
+                    path.push(self.grid.wrap(&x).to_vec());
                 }
                 if failed_between {
                     break;
                 }
             }
+            // A periodic state is carried in its period from one step to the next: the
+            // field repeats, so the trajectory is the same, and the state stays bounded.
+            x = self.grid.wrap(&x);
             run.cost += step_cost;
             run.steps += 1;
             run.steps_per_timestep[self.actions.split(action).1] += 1;

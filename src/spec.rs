@@ -56,11 +56,14 @@ pub struct ReachAvoid<const N: usize> {
 
 impl<const N: usize> ReachAvoid<N> {
     /// Where trajectories must stay under [`BetweenSamples::Avoid`].
-    pub fn safe_set(&self, domain: Hyperbox<N>) -> crate::safe_set::SafeSet<N> {
+    /// On `grid`'s state box, wrapping where it does.
+    pub fn safe_set(&self, grid: &Grid<N>) -> crate::safe_set::SafeSet<N> {
         let conditions = (0..self.obstacles.len())
             .map(|k| condition(&self.conditions.obstacles, k).clone())
             .collect();
-        crate::safe_set::SafeSet::new(domain, self.obstacles.clone()).with_conditions(conditions)
+        crate::safe_set::SafeSet::new(*grid.domain(), self.obstacles.clone())
+            .with_conditions(conditions)
+            .with_periods(*grid.periods())
     }
 
     /// Whether `x` is in the target: in a target box and satisfying its inequalities,
@@ -226,11 +229,7 @@ impl<const N: usize> SetCells<'_, N> {
         let cond = condition(&self.spec.conditions.obstacles, k);
         if let Some(range) = grid.cells_meeting(&self.grow(o)) {
             for c in grid.cells_in(&range) {
-                let hit = cond.as_ref().is_none_or(|q| {
-                    self.grow(&grid.cell_box(c))
-                        .intersection(o)
-                        .is_some_and(|part| may_hold_over(q, &part))
-                });
+                let hit = cond.as_ref().is_none_or(|q| self.may_meet(c, o, q));
                 if hit {
                     f(c);
                 }
@@ -245,15 +244,36 @@ impl<const N: usize> SetCells<'_, N> {
             .map(|r| {
                 grid.cells_in(&r)
                     .filter(|&c| {
-                        spec.conditions.initial.as_ref().is_none_or(|q| {
-                            self.grow(&grid.cell_box(c))
-                                .intersection(&spec.initial)
-                                .is_some_and(|part| may_hold_over(q, &part))
-                        })
+                        spec.conditions
+                            .initial
+                            .as_ref()
+                            .is_none_or(|q| self.may_meet(c, &spec.initial, q))
                     })
-                    .collect()
+                    .collect::<Vec<_>>()
+            })
+            .map(|mut cells| {
+                // A block across a periodic seam lists its cells out of order.
+                cells.sort_unstable();
+                cells
             })
             .unwrap_or_default()
+    }
+
+    /// Whether cell `c` grown by `z` meets `set` where interval evaluation cannot refute
+    /// `q`: piece by piece where the grown cell crosses a periodic seam.
+    fn may_meet(
+        &self,
+        c: CellId,
+        set: &Hyperbox<N>,
+        q: &crate::equations::inequality::Conditions,
+    ) -> bool {
+        self.grid
+            .periods()
+            .any_piece(&self.grow(&self.grid.cell_box(c)), |piece| {
+                piece
+                    .intersection(set)
+                    .is_some_and(|part| may_hold_over(q, &part))
+            })
     }
 }
 

@@ -86,7 +86,7 @@ fn check_file(file: &str, betweens: &[BetweenSamples]) {
                     let grid = plan.grid();
                     let actions = plan.actions();
                     let safe =
-                        (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain));
+                        (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(&grid));
                     let abs = GrowthBound::new(plan.max_substep)
                         .build_within(system, &grid, &actions, safe.as_ref(), &|_| {})
                         .unwrap();

@@ -117,8 +117,7 @@ fn a_system_without_a_closed_form_keeps_rk4() {
 #[test]
 fn sampled_rows_with_the_exact_flow_do_not_depend_on_the_thread_count() {
     let (grid, actions, spec) = common::small_vehicle_maze();
-    let domain = *grid.domain();
-    let safe: SafeSet<3> = spec.safe_set(domain);
+    let safe: SafeSet<3> = spec.safe_set(&grid);
     let builder = Sampled {
         samples: 5,
         seed: 3,

@@ -31,6 +31,7 @@ fn scene() -> Scene {
         }],
         axes: ["x [m]".into(), "y [m]".into()],
         cost: "time [s]".into(),
+        periods: [None, None],
     }
 }
 

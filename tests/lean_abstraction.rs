@@ -27,8 +27,7 @@ where
 {
     let grid = plan.grid();
     let actions = plan.actions();
-    let safe =
-        (plan.between_samples == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain));
+    let safe = (plan.between_samples == BetweenSamples::Avoid).then(|| plan.spec.safe_set(&grid));
     let blocks = GrowthBound::new(plan.max_substep);
     let lists = GrowthBound {
         explicit_lists: true,

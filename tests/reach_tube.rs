@@ -222,7 +222,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
         conditions: Default::default(),
     };
     let abstract_spec = AbstractSpec::new(&grid, &spec);
-    let safe = spec.safe_set(domain);
+    let safe = spec.safe_set(&grid);
     let builder = GrowthBound::new(0.05);
     let ignore = builder.build(&Vehicle, &grid, &actions, &|_| {}).unwrap();
     let avoid = builder

@@ -56,7 +56,7 @@ fn one_pass_gives_both_abstractions_bit_for_bit() {
         for pair in pairs {
             let plan = &quick.rows[pair.avoid];
             let (grid, actions) = (plan.grid(), plan.actions());
-            let safe = plan.spec.safe_set(plan.domain);
+            let safe = plan.spec.safe_set(&grid);
             let fast = GrowthBound {
                 bound: plan.growth_bound,
                 ..GrowthBound::new(plan.max_substep)
@@ -356,7 +356,7 @@ fn the_screened_avoid_build_equals_the_plain_one_with_and_without_inequalities()
         )
         .unwrap(),
     );
-    let plain_walls = plan.spec.safe_set(plan.domain);
+    let plain_walls = plan.spec.safe_set(&grid);
     let obstacles = plain_walls.obstacles().to_vec();
     let cut = SafeSet::new(plan.domain, obstacles.clone())
         .with_conditions(vec![Some(disc); obstacles.len()]);

@@ -336,7 +336,6 @@ impl GrowthBound {
             _ => Vec::new(),
         };
         let cells: Vec<CellId> = grid.cells().collect();
-        let domain = grid.domain();
         let z = system.uncertainty().measurement_error;
         let blocks = if self.explicit_lists {
             None
@@ -430,7 +429,7 @@ impl GrowthBound {
                         // every cell the reading may fall in is a successor.
                         let reach = Hyperbox::around(end, &add(radius, &z));
                         // An action whose reachable box leaves X is unavailable here.
-                        let range = domain.contains_box(&reach).then(|| {
+                        let range = grid.contains_box(&reach).then(|| {
                             grid.cells_meeting(&reach)
                                 .expect("a box inside the domain meets the grid")
                         });

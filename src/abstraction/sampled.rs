@@ -112,7 +112,7 @@ pub struct PathFailure {
 /// The first state of a dense pass (`flow_dense`) outside `safe`, if any.
 pub fn first_unsafe<const N: usize>(safe: &SafeSet<N>, states: &[State<N>]) -> Option<PathFailure> {
     states.iter().enumerate().find_map(|(k, x)| {
-        let outside = !safe.domain().contains_point(x);
+        let outside = !safe.in_domain(x);
         (outside || safe.in_obstacle(x)).then_some(PathFailure {
             substep: k,
             obstacle: !outside,

@@ -21,9 +21,16 @@ pub struct BlockShape {
 
 impl BlockShape {
     /// The shape of `grid`, or `None` when its blocks cannot be stored in two-byte bounds
-    /// (more than 65,536 cells along a dimension, or more than four dimensions).
+    /// (more than 65,536 cells along a dimension, more than four dimensions, or a periodic
+    /// dimension).
     pub fn of<const N: usize>(grid: &Grid<N>) -> Option<Self> {
-        if N == 0 || N > MAX_BLOCK_DIMS || grid.counts().iter().any(|&c| c > 1 << 16) {
+        // A block that wraps around a periodic dimension is not one interval of indices
+        // there, which the block store and the predecessor passes assume.
+        if N == 0
+            || N > MAX_BLOCK_DIMS
+            || grid.counts().iter().any(|&c| c > 1 << 16)
+            || grid.periods().any()
+        {
             return None;
         }
         let mut counts = [1u32; MAX_BLOCK_DIMS];

@@ -122,7 +122,18 @@ pub struct TubeScreen<const N: usize> {
 impl<const N: usize> TubeScreen<N> {
     /// The screen of `tube` for cells shifted by `shifts[d][index]` along each shifted
     /// dimension `d` (non-decreasing in the index: the centres minus a fixed start).
+    ///
+    /// On a state box that wraps the screen clears nothing and is not exact, so every query
+    /// goes to the safe set, which cuts boxes at the seam: the screen's per-dimension spans
+    /// assume one interval per dimension.
     pub fn new(tube: &Tube<N>, shifts: &[Option<Vec<f64>>; N], safe: &SafeSet<N>) -> Self {
+        if safe.periods().any() {
+            return Self {
+                hull: None,
+                segments: Vec::new(),
+                exact: false,
+            };
+        }
         Self {
             hull: tube.hull.as_ref().map(|h| BoxScreen::new(h, shifts, safe)),
             segments: tube

@@ -301,8 +301,7 @@ where
                     let reach =
                         Hyperbox::around(&ends[t], &std::array::from_fn(|i| radius[i] + z[i]));
                     let range = grid.cells_meeting(&reach);
-                    let inside =
-                        |s: CellId| range.is_some_and(|r| r.contains(&grid.multi_index(s)));
+                    let inside = |s: CellId| range.is_some_and(|r| grid.block_contains(&r, s));
                     if !succ.iter().all(inside) {
                         violations += 1;
                     }

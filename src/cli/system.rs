@@ -79,6 +79,19 @@ pub fn system(file: &Path) -> Result<()> {
             invariant.join(", ")
         }
     );
+    if !c.state.periodic.is_empty() {
+        let periodic: Vec<String> = c
+            .state
+            .periodic
+            .iter()
+            .map(|(name, ends)| format!("{name} over {ends:?}"))
+            .collect();
+        println!(
+            "\nPeriodic states (the field is tested to repeat over the period; L is taken over \
+             one period): {}",
+            periodic.join(", ")
+        );
+    }
     print_uncertainty_and_sets(&exp, &model.states);
     if let Some(e) = refusal {
         bail!("tempo check refuses this file, so nothing more is derived: {e}");

@@ -8,6 +8,7 @@ pub mod eval;
 pub mod expr;
 pub mod inequality;
 pub mod parse;
+pub mod periodicity;
 pub mod refine;
 pub mod tape;
 

@@ -41,6 +41,9 @@ pub struct Scene {
     pub axes: [String; 2],
     /// The value function's name and unit, for colour bars and guarantee axes.
     pub cost: String,
+    /// Per plane axis, the period of a state that wraps (`None`: bounded): a run's line is
+    /// broken where it crosses the seam, not drawn across the plane.
+    pub periods: [Option<f64>; 2],
 }
 
 /// The value function of a 2-D grid, `value[i + counts[0] * j]`, infinite outside the

@@ -4,7 +4,7 @@
 //! failed Monte Carlo runs.
 
 use super::input::{FigureError, FigureRow, Rect, Scene};
-use super::plane::{corners, draw_run, plane_chart, plane_path};
+use super::plane::{corners, draw_run, plane_chart, plane_paths};
 use super::style::{
     Area, CROSSING, FAILED, INITIAL, Mark, PATH, TARGET, draw_legend, fail, render_svg,
     timestep_colour, with_legend,
@@ -103,10 +103,11 @@ fn draw_plane(
         .map_err(fail)?;
     for f in failed {
         chart
-            .draw_series(std::iter::once(PathElement::new(
-                plane_path(f),
-                FAILED.mix(0.8).stroke_width(1),
-            )))
+            .draw_series(
+                plane_paths(f, &scene.periods)
+                    .into_iter()
+                    .map(|line| PathElement::new(line, FAILED.mix(0.8).stroke_width(1))),
+            )
             .map_err(fail)?;
         if let Some(end) = f.trajectory.last() {
             chart
@@ -129,7 +130,7 @@ fn draw_plane(
     let Some(run) = main else {
         return Ok(());
     };
-    draw_run(area, &mut chart, row, run)?;
+    draw_run(area, &mut chart, row, run, &scene.periods)?;
     chart
         .draw_series(
             run.trajectory

@@ -127,7 +127,7 @@ fn draw_map(
         .draw_series(std::iter::once(outline(&scene.initial, INITIAL)))
         .map_err(fail)?;
     match row.initial_run() {
-        Some(run) => draw_run(area, &mut chart, row, run),
+        Some(run) => draw_run(area, &mut chart, row, run, &scene.periods),
         None => Ok(()),
     }
 }

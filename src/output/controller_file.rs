@@ -68,6 +68,9 @@ pub struct ControllerHeader {
     /// The grid's actual cell size and cell counts per dimension.
     pub cell_size: Vec<f64>,
     pub counts: Vec<u32>,
+    /// The state dimensions that wrap, their period the state box along them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub periodic: Vec<usize>,
     /// The input grid; action `a` is input `a / timesteps.len()` held for timestep
     /// `a % timesteps.len()`.
     pub inputs: Vec<Vec<f64>>,
@@ -194,6 +197,7 @@ pub fn write_controller<const N: usize, const M: usize>(
         state: grid.domain().into(),
         cell_size: grid.cell_size().to_vec(),
         counts: grid.counts().to_vec(),
+        periodic: (0..N).filter(|&d| grid.periods().is_periodic(d)).collect(),
         inputs: actions.inputs().iter().map(|u| u.to_vec()).collect(),
         timesteps: actions.timesteps().to_vec(),
         initial: BoxJson::with(&(&spec.initial).into(), &spec.conditions.initial),
@@ -320,7 +324,15 @@ pub fn load_controller<const N: usize, const M: usize>(
         .clone()
         .try_into()
         .map_err(|_| bad(format!("cell_size: expected {N} values")))?;
-    let grid = Grid::new(domain, cell_size).map_err(|e| bad(format!("grid: {e}")))?;
+    let mut periodic = [false; N];
+    for &d in &header.periodic {
+        *periodic
+            .get_mut(d)
+            .ok_or_else(|| bad(format!("periodic: dimension {d} is not below {N}")))? = true;
+    }
+    let grid = Grid::new(domain, cell_size)
+        .map_err(|e| bad(format!("grid: {e}")))?
+        .with_periods(periodic);
     if grid.counts().to_vec() != header.counts {
         return Err(bad(format!(
             "counts {:?} do not match the grid {:?}",

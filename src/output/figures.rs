@@ -85,7 +85,18 @@ fn scene<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>, spec: &ReachAvo
         obstacles: spec.obstacles.iter().map(plane).collect(),
         axes,
         cost,
+        periods: plane_periods(exp, domain),
     }
+}
+
+/// The period of each plane axis whose state wraps.
+fn plane_periods<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>) -> [Option<f64>; 2] {
+    let (names, _) = exp.config.system.state_names();
+    std::array::from_fn(|k| {
+        let name = names.get(k)?;
+        (k < N && exp.config.state.periodic.contains_key(name))
+            .then(|| domain.upper[k] - domain.lower[k])
+    })
 }
 
 /// Reads back what a row's controller file says for the figures; `None` when the row has

@@ -8,6 +8,7 @@ mod fields;
 pub mod key_path;
 pub mod load;
 pub mod models;
+pub mod periodic;
 pub mod problem;
 pub mod reference_bound;
 mod sampling;

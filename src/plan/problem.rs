@@ -3,6 +3,7 @@
 
 use super::fields::{SpecParts, array, boxed, check_grid, positive, spec};
 use super::load::Experiment;
+use super::periodic::{check_periods, periodic_dims};
 use super::sampling::sampled_method;
 use super::schema::{ConfigError, CostConfig, FigureKind, MethodKind, PaperValue};
 use super::scots_grid::GridPlacement;
@@ -68,6 +69,8 @@ pub struct RowPlan<const N: usize, const M: usize> {
     /// The system's measurement error bound `z` (zero without one): the abstract
     /// specification tests each cell grown by it.
     pub measurement_error: [f64; N],
+    /// The states that wrap around their range (`[state] periodic`).
+    pub periodic: [bool; N],
 }
 
 impl<const N: usize, const M: usize> RowPlan<N, M> {
@@ -77,7 +80,9 @@ impl<const N: usize, const M: usize> RowPlan<N, M> {
     }
 
     pub fn grid(&self) -> Grid<N> {
-        Grid::new(self.domain, self.cell_size).expect("checked in Problem::new")
+        Grid::new(self.domain, self.cell_size)
+            .expect("checked in Problem::new")
+            .with_periods(self.periodic)
     }
 
     pub fn actions(&self) -> ActionSet<M> {
@@ -142,8 +147,10 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                 .map_err(|e| exp.invalid(e.key.clone(), e.to_string()))
         };
         check_over(&domain)?;
+        let periodic = periodic_dims(exp, &domain, &input_box, model.as_ref())?;
         let file_spec = SpecParts::of_file(exp);
         let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?;
+        check_periods(exp, &periodic, &domain, "state", &domain, "spec", &spec)?;
         if c.rows.is_empty() {
             return Err(exp.invalid("rows", "the experiment has no rows"));
         }
@@ -158,6 +165,16 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                 &file_spec,
                 max_substep,
                 quick_cells,
+            )?;
+            let plan = RowPlan { periodic, ..plan };
+            check_periods(
+                exp,
+                &periodic,
+                &domain,
+                &exp.row_key(i, "state"),
+                &plan.domain,
+                &exp.row_key(i, "spec"),
+                &plan.spec,
             )?;
             if let Some(j) = rows.iter().position(|r| r.label == plan.label) {
                 return Err(exp.invalid(
@@ -373,6 +390,8 @@ fn row_plan<const N: usize, const M: usize>(
         cell_size,
         spec,
         measurement_error: c.system.uncertainty::<N>().measurement_error,
+        // Set by the caller, which checks the file's periods once.
+        periodic: [false; N],
     })
 }
 

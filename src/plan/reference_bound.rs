@@ -1,7 +1,7 @@
 //! A growth-bound matrix `L(u)` written by hand elsewhere (SCOTS's `radius_post`, say), to
 //! be set beside the one tempo derives from the equations.
 
-use super::schema::{OdeSystem, SystemConfig};
+use super::system_config::{OdeSystem, SystemConfig};
 use crate::equations::expr::Expr;
 use crate::equations::parse::{self, Scope};
 use serde::Deserialize;

@@ -96,6 +96,10 @@ pub struct StateConfig {
     /// centres at SCOTS's grid points, the multiples of the cell size in `[lower, upper]`.
     #[serde(default)]
     pub grid: super::scots_grid::GridPlacement,
+    /// States that wrap, each with its period, which must be the box along it:
+    /// `{ theta = [-3.141592653589793, 3.141592653589793] }`.
+    #[serde(default)]
+    pub periodic: std::collections::BTreeMap<String, Vec<f64>>,
 }
 
 impl StateConfig {

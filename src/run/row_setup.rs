@@ -36,7 +36,7 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
         Self {
             actions: plan.actions(),
             spec: plan.abstract_spec(&grid),
-            safe: (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain)),
+            safe: (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(&grid)),
             grid,
         }
     }

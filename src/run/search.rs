@@ -75,8 +75,7 @@ where
     let candidates = &settings.candidates;
     let grid = plan.grid();
     let spec = plan.abstract_spec(&grid);
-    let safe =
-        (plan.between_samples == BetweenSamples::Avoid).then(|| plan.spec.safe_set(plan.domain));
+    let safe = (plan.between_samples == BetweenSamples::Avoid).then(|| plan.spec.safe_set(&grid));
     let builder = GrowthBound {
         bound: plan.growth_bound,
         ..GrowthBound::new(plan.max_substep)
