@@ -4,6 +4,7 @@
 use super::dispatch::{SystemTask, with_system};
 use super::load::Experiment;
 use super::problem::{Problem, RowMethod, RowPlan};
+use super::sampled_pairs::sampled_pairs;
 use super::schema::ConfigError;
 use super::shards::WorkUnit;
 use super::sharing::shared_builds;
@@ -38,21 +39,20 @@ where
     // covers (12 bytes each), per pair a slice counter besides its own (4 bytes), and
     // inverted lists for the odd pairs only, whose block is not their class's window:
     // 1.2% of the pairs on the reference vehicle, none on the aircraft; 2% are counted,
-    // each with the mean successors of a pair (a share of many pairs takes their mean,
-    // not the most any one can have, which would count the aircraft's 48-action row at
-    // 14 GiB against its 8.1 GiB peak).
+    // each with the mean successors of a pair as a seeded sample of the pairs finds them
+    // (unavailable pairs have none: the most a box can span, or its mean over every pair
+    // as if all were available, counted the aircraft's 48-action row at 14 and 12.8 GiB
+    // against its 8.1 GiB peak).
     let invariant = system.invariant_dims();
     let classes = class_count(system, &grid);
-    let class_spans: f64 = spans
-        .iter()
-        .map(|s| {
-            (0..N)
-                .filter(|&i| !invariant[i])
-                .map(|i| s[i])
-                .product::<f64>()
-        })
-        .sum();
-    let enumerated = classes * (actions.len() as f64 * 32.0 + class_spans * 12.0);
+    // Sampled, not bounded: a window exists only for an action some cell of its class may
+    // use, and a box that spans many classes is the one that leaves X.
+    let sample = invariant
+        .contains(&true)
+        .then(|| sampled_pairs(system, plan));
+    let enumerated = sample.map_or(0.0, |s| {
+        classes * actions.len() as f64 * (32.0 + s.classes_covered * 12.0)
+    });
     let cells = grid.num_cells() as f64;
     // Per cell the synthesis keeps its value, action, flags and the obstacle prefix count,
     // and the checks after it as much again: about 40 bytes.
@@ -60,20 +60,15 @@ where
     let pairs = cells * actions.len() as f64;
     let transitions = cells * per_cell;
     let predecessor = (pairs.max(2.0).log2() / 7.0).ceil();
-    // A box `s` cells wide meets `s + 1` of them on average over where it falls.
-    let mean_transitions = cells
-        * cells_met(&widths, &grid, |s| s + 1.0)
-            .iter()
-            .map(|s| s.iter().product::<f64>())
-            .sum::<f64>();
     let lists = pairs * 12.0 + transitions * (8.0 + predecessor);
     // A grid too long for two-byte block bounds keeps growth-bound successors in lists.
-    let growth_bound = match BlockShape::of(&grid) {
-        Some(_) if invariant.contains(&true) => {
-            pairs * (4.0 * N as f64 + 8.0) + enumerated + 0.02 * mean_transitions * predecessor
+    let growth_bound = match (BlockShape::of(&grid), sample) {
+        (Some(_), Some(sample)) => {
+            let built = pairs * sample.successors;
+            pairs * (4.0 * N as f64 + 8.0) + enumerated + 0.02 * built * predecessor
         }
-        Some(_) => pairs * (4.0 * N as f64 + 4.0) + transitions * predecessor,
-        None => lists,
+        (Some(_), None) => pairs * (4.0 * N as f64 + 4.0) + transitions * predecessor,
+        (None, _) => lists,
     };
     let total = per_cell_arrays
         + match plan.method {

@@ -11,6 +11,7 @@ pub mod models;
 pub mod periodic;
 pub mod problem;
 pub mod reference_bound;
+pub mod sampled_pairs;
 mod sampling;
 pub mod schema;
 pub mod scots_grid;
