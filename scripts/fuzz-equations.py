@@ -169,7 +169,26 @@ def hostile_cases():
     add("wrong_arity", system_file(["min(x)"]), "refuse")
     add("circular_definitions", system_file(["a"], extra='definitions = { a = "b", b = "a" }'), "refuse")
     add("too_few_f", system_file(["x"], (-1.0, -1.0), (1.0, 1.0), states=("x", "y")), "refuse")
+    # Periodic states: the field must repeat over the period, which must be the box.
+    pi = math.pi
+    circle = lambda f, period: periodic(system_file(f, (-pi,), (pi,)), period)
+    add("periodic_sin", circle(["sin(x) + u"], f"[{num(-pi)}, {num(pi)}]"), "accept")
+    add("periodic_not_repeating", circle(["x + u"], f"[{num(-pi)}, {num(pi)}]"), "refuse")
+    add("periodic_half_frequency", circle(["sin(x / 2)"], f"[{num(-pi)}, {num(pi)}]"), "refuse")
+    add("periodic_short", circle(["sin(x)"], "[-3.14159, 3.14159]"), "refuse")
+    add("periodic_nan", circle(["sin(x)"], "[nan, 3.0]"), "refuse")
+    add("periodic_reversed", circle(["sin(x)"], f"[{num(pi)}, {num(-pi)}]"), "refuse")
+    add("periodic_text", circle(["sin(x)"], '["a", "b"]'), "refuse")
+    add("periodic_not_a_list", circle(["sin(x)"], "1.0"), "refuse")
+    add("periodic_three_ends", circle(["sin(x)"], f"[{num(-pi)}, 0.0, {num(pi)}]"), "refuse")
+    add("periodic_unknown_state", periodic(system_file(["sin(x)"], (-pi,), (pi,)), f"[{num(-pi)}, {num(pi)}]", "y"), "refuse")
+    add("periodic_wide", periodic(system_file(["sin(x)"], (-1e300,), (1e300,)), "[-1e300, 1e300]"), "refuse")
     return out
+
+
+def periodic(text, period, state="x"):
+    """`text` with `[state] periodic = { state = period }`."""
+    return text.replace("[input]", f"periodic = {{ {state} = {period} }}\n[input]", 1)
 
 
 FUNCS = ["sin", "cos", "atan", "exp", "tanh", "sqrt", "log", "abs", "asin", "cosh"]
