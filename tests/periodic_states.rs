@@ -337,13 +337,14 @@ fn a_run_exports_controllers_that_keep_the_period() {
             "--out",
         ])
         .arg(&out)
+        .args(["--controller-format", "scots"])
         .output()
         .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&status.stderr);
+    assert!(status.status.success(), "{stderr}");
+    // SCOTS's grid does not wrap: its file is not written, and the run says why.
+    assert!(stderr.contains("state dimension 3 is periodic"), "{stderr}");
+    assert!(!out.join("unicycle_periodic/controllers/row03.scs").exists());
     let header = out.join("unicycle_periodic/controllers/row03.json");
     let loaded =
         tempo::output::controller_file::load_controller::<3, 2>(&header).expect("the controller");
@@ -352,5 +353,24 @@ fn a_run_exports_controllers_that_keep_the_period() {
     assert_eq!(
         loaded.grid.cell_of(&[0.6, 2.5, PI + 0.1]),
         loaded.grid.cell_of(&[0.6, 2.5, -PI + 0.1])
+    );
+}
+
+#[test]
+fn tempo_system_shows_the_periodic_state() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tempo"))
+        .args(["system", "experiments/unicycle_periodic.toml"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("Periodic states")
+            && stdout.contains("theta over [-3.141592653589793, 3.141592653589793]"),
+        "{stdout}"
     );
 }

@@ -22,6 +22,11 @@ pub enum ScotsExportError {
          cell size {eta}, and SCOTS's grid points are multiples of eta"
     )]
     StateGrid { dim: usize, first: f64, eta: f64 },
+    #[error(
+        "state dimension {dim} is periodic, and SCOTS's grid has no wrapping dimension: a \
+         state past its end would be read as outside the grid"
+    )]
+    Periodic { dim: usize },
     #[error("input dimension {dim}: {why}, and SCOTS's input grid is uniform at multiples of eta")]
     InputGrid { dim: usize, why: String },
     #[error("{path}: {source}")]
@@ -48,6 +53,9 @@ fn aligned(x: f64, eta: f64) -> bool {
 }
 
 fn state_axes<const N: usize>(grid: &Grid<N>) -> Result<Vec<Axis>, ScotsExportError> {
+    if let Some(dim) = (0..N).find(|&d| grid.periods().is_periodic(d)) {
+        return Err(ScotsExportError::Periodic { dim: dim + 1 });
+    }
     let first = grid.centre(CellId(0));
     let last = grid.centre(CellId(grid.num_cells() as u32 - 1));
     (0..N)
