@@ -102,12 +102,16 @@ def main():
             if not os.path.exists(b) or open(a, "rb").read() != open(b, "rb").read():
                 differences.append(f"{name}/{f}: differs")
         compared += 1
-    changed, timing_only = compare_report(os.path.join(old, "REPORT.md"),
-                                          os.path.join(new, "REPORT.md"), differences)
+    reports = [os.path.join(old, "REPORT.md"), os.path.join(new, "REPORT.md")]
+    if all(os.path.exists(r) for r in reports):
+        changed, timing_only = compare_report(*reports, differences)
+        report = f"REPORT.md: {changed} lines differ, {timing_only} of them only in timing columns"
+    else:
+        # `tempo run` into a folder writes each experiment's report, not the joint one.
+        report = "REPORT.md: not compared (" + ", ".join(r for r in reports if not os.path.exists(r)) + " missing)"
     for d in differences:
         print(d)
-    print(f"{compared} experiments compared; REPORT.md: {changed} lines differ, "
-          f"{timing_only} of them only in timing columns; {len(differences)} differences")
+    print(f"{compared} experiments compared; {report}; {len(differences)} differences")
     sys.exit(1 if differences else 0)
 
 
