@@ -224,14 +224,23 @@ impl<const N: usize> Grid<N> {
     /// belongs to the upper cell; the domain's upper face belongs to the last cell.
     ///
     /// Along a periodic dimension `x` is first wrapped into the period.
+    #[inline]
     pub fn cell_of(&self, x: &[f64; N]) -> Option<CellId> {
-        let wrapped;
-        let x = if self.periods.any() {
-            wrapped = self.wrap(x);
-            &wrapped
-        } else {
-            x
-        };
+        if self.periods.any() {
+            return self.cell_of_wrapped(x);
+        }
+        self.cell_of_in_box(x)
+    }
+
+    /// [`Grid::cell_of`] on a grid that wraps: kept out of line, so that the plain lookup
+    /// every sample of a bounded grid makes stays small enough to inline.
+    #[inline(never)]
+    fn cell_of_wrapped(&self, x: &[f64; N]) -> Option<CellId> {
+        self.cell_of_in_box(&self.wrap(x))
+    }
+
+    #[inline]
+    fn cell_of_in_box(&self, x: &[f64; N]) -> Option<CellId> {
         if !self.domain.contains_point(x) {
             return None;
         }

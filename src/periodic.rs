@@ -17,6 +17,8 @@ const SHIFT_SLACK_ULPS: f64 = 4.0;
 pub struct Periods<const N: usize> {
     /// Per dimension, `Some((lower, upper))`: the period's ends.
     ends: [Option<(f64, f64)>; N],
+    /// Whether some end is given: asked at every point lookup.
+    any: bool,
 }
 
 impl<const N: usize> Default for Periods<N> {
@@ -28,7 +30,10 @@ impl<const N: usize> Default for Periods<N> {
 impl<const N: usize> Periods<N> {
     /// No periodic dimension: every state is bounded by its box.
     pub fn none() -> Self {
-        Self { ends: [None; N] }
+        Self {
+            ends: [None; N],
+            any: false,
+        }
     }
 
     /// The dimensions flagged in `periodic` wrap around `domain`'s extent along them.
@@ -37,6 +42,7 @@ impl<const N: usize> Periods<N> {
             ends: std::array::from_fn(|d| {
                 periodic[d].then_some((domain.lower[d], domain.upper[d]))
             }),
+            any: periodic.contains(&true),
         }
     }
 
@@ -45,8 +51,9 @@ impl<const N: usize> Periods<N> {
     }
 
     /// Whether some dimension wraps.
+    #[inline]
     pub fn any(&self) -> bool {
-        self.ends.iter().any(Option::is_some)
+        self.any
     }
 
     /// Per dimension, whether it wraps.
