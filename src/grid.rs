@@ -143,13 +143,7 @@ impl<const N: usize> Grid<N> {
     /// Whether `x` is in X: in the state box along every dimension that does not wrap, and
     /// finite along those that do.
     pub fn contains_point(&self, x: &[f64; N]) -> bool {
-        (0..N).all(|d| {
-            if self.periods.is_periodic(d) {
-                x[d].is_finite()
-            } else {
-                self.domain.lower[d] <= x[d] && x[d] <= self.domain.upper[d]
-            }
-        })
+        self.periods.contains_point(&self.domain, x)
     }
 
     /// Whether the closed box `b` lies in X ([`Grid::contains_point`] for its bounds).

@@ -76,6 +76,19 @@ impl<const N: usize> Periods<N> {
         })
     }
 
+    /// Whether `x` is in `domain` up to whole periods: in it along every dimension that does
+    /// not wrap, and finite along those that do (where every finite value has a copy in
+    /// the period).
+    pub fn contains_point(&self, domain: &Hyperbox<N>, x: &[f64; N]) -> bool {
+        (0..N).all(|d| {
+            if self.is_periodic(d) {
+                x[d].is_finite()
+            } else {
+                domain.lower[d] <= x[d] && x[d] <= domain.upper[d]
+            }
+        })
+    }
+
     /// Whether `b` may be tested along `d` as a plain interval: `d` does not wrap, or `b`
     /// lies in the period there.
     fn inside_along(&self, b: &Hyperbox<N>, d: usize) -> bool {

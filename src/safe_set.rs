@@ -192,12 +192,12 @@ impl<const N: usize> SafeSet<N> {
     /// Whether `x` is in the state box and in no obstacle.
     pub fn contains_point(&self, x: &[f64; N]) -> bool {
         let x = self.periods.wrap(x);
-        self.domain.contains_point(&x) && !self.in_obstacle(&x)
+        self.domain.contains_point(&x) && !self.in_obstacle_wrapped(&x)
     }
 
-    /// Whether `x` is in the state box (wrapped into it along the periodic dimensions).
+    /// Whether `x` is in the state box (up to whole periods along the periodic dimensions).
     pub fn in_domain(&self, x: &[f64; N]) -> bool {
-        self.domain.contains_point(&self.periods.wrap(x))
+        self.periods.contains_point(&self.domain, x)
     }
 
     /// Whether `x` is in a closed obstacle. In the domain only the obstacles of the point's

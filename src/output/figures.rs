@@ -72,7 +72,12 @@ fn plane<const N: usize>(b: &Hyperbox<N>) -> Rect {
 
 /// What the figures need of a state box and specification: the sets in the plane, axis
 /// names, the cost unit.
-fn scene<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>, spec: &ReachAvoid<N>) -> Scene {
+fn scene<const N: usize>(
+    exp: &Experiment,
+    domain: &Hyperbox<N>,
+    spec: &ReachAvoid<N>,
+    periodic: &[bool; N],
+) -> Scene {
     let (axes, effort_unit) = exp.config.system.plane_axes();
     let cost = match exp.config.cost {
         CostConfig::Effort { .. } => format!("effort Σ u²τ [{effort_unit}]"),
@@ -85,18 +90,11 @@ fn scene<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>, spec: &ReachAvo
         obstacles: spec.obstacles.iter().map(plane).collect(),
         axes,
         cost,
-        periods: plane_periods(exp, domain),
+        // The period of each plane axis whose state wraps.
+        periods: std::array::from_fn(|k| {
+            (k < N && periodic[k]).then(|| domain.upper[k] - domain.lower[k])
+        }),
     }
-}
-
-/// The period of each plane axis whose state wraps.
-fn plane_periods<const N: usize>(exp: &Experiment, domain: &Hyperbox<N>) -> [Option<f64>; 2] {
-    let (names, _) = exp.config.system.state_names();
-    std::array::from_fn(|k| {
-        let name = names.get(k)?;
-        (k < N && exp.config.state.periodic.contains_key(name))
-            .then(|| domain.upper[k] - domain.lower[k])
-    })
 }
 
 /// Reads back what a row's controller file says for the figures; `None` when the row has
@@ -169,11 +167,11 @@ pub fn draw_figures<const N: usize, const M: usize>(
             .any(|f| f.kind.reads_controller() && f.row.as_deref() == Some(label))
     };
     let row_scene = |label: &str| match problem.rows.iter().find(|p| p.label == label) {
-        Some(plan) => scene(exp, &plan.domain, &plan.spec),
-        None => scene(exp, &problem.domain, &problem.spec),
+        Some(plan) => scene(exp, &plan.domain, &plan.spec, &plan.periodic),
+        None => scene(exp, &problem.domain, &problem.spec, &problem.periodic),
     };
     let input = FigureInput {
-        scene: scene(exp, &problem.domain, &problem.spec),
+        scene: scene(exp, &problem.domain, &problem.spec, &problem.periodic),
         rows: finished
             .iter()
             .map(|f| FigureRow {

@@ -23,6 +23,8 @@ pub struct Problem<const N: usize, const M: usize> {
     pub domain: Hyperbox<N>,
     pub input_box: Hyperbox<M>,
     pub spec: ReachAvoid<N>,
+    /// The states that wrap (`[state] periodic`), the same in every row.
+    pub periodic: [bool; N],
     pub rows: Vec<RowPlan<N, M>>,
     pub simulation: SimulationPlan,
 }
@@ -217,6 +219,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             domain,
             input_box,
             spec,
+            periodic,
             rows,
             simulation,
         })
