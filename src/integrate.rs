@@ -390,14 +390,7 @@ pub fn rk4_increment<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    let axpy = |a: &State<N>, s: f64, b: &State<N>| -> State<N> {
-        std::array::from_fn(|i| a[i] + s * b[i])
-    };
-    let k1 = system.vector_field_with(x, terms);
-    let k2 = system.vector_field_with(&axpy(x, 0.5 * h, &k1), terms);
-    let k3 = system.vector_field_with(&axpy(x, 0.5 * h, &k2), terms);
-    let k4 = system.vector_field_with(&axpy(x, h, &k3), terms);
-    std::array::from_fn(|i| h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    system.rk4_increment(x, terms, h)
 }
 
 /// One pass of a [`Schedule`] recorded for replay: every substep's increment and the state

@@ -201,7 +201,7 @@ pub(super) fn equations_target() -> Result<Vec<Measurement>, BenchError> {
         out.push(Measurement::at_most(
             &format!("{name} as equations: growth-bound build / built-in"),
             equations_s / builtin_s,
-            1.5,
+            1.1,
             "x",
             format!(
                 "best of 3 each: equations {equations_s:.3} s, built-in {builtin_s:.3} s; \

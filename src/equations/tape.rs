@@ -15,7 +15,7 @@ pub const MAX_TERMS: usize = 16;
 
 /// One operation; operands are earlier slots.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Op {
+pub(super) enum Op {
     Const(f64),
     State(u16),
     Input(u16),
@@ -149,6 +149,16 @@ impl Tape {
         for (o, &slot) in out.iter_mut().zip(&self.outputs) {
             *o = s[slot as usize];
         }
+    }
+
+    /// The state tape's operations, in evaluation order (for [`super::compiled`]).
+    pub(super) fn ops(&self) -> &[Op] {
+        &self.ops
+    }
+
+    /// The slots of the state tape's outputs, in the order of the expressions.
+    pub(super) fn outputs(&self) -> &[u32] {
+        &self.outputs
     }
 
     /// Operations per evaluation (state tape) and per input (term tape).

@@ -41,6 +41,13 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
         self.vector_field_with(x, &self.input_terms(u))
     }
 
+    /// The change of the state over one classical RK4 step of length `h`. A system may
+    /// compute it faster (the equations compile the four stages into one function), but
+    /// must give [`classical_rk4_increment`]'s value bit for bit.
+    fn rk4_increment(&self, x: &State<N>, terms: &Self::InputTerms, h: f64) -> State<N> {
+        classical_rk4_increment(self, terms, x, h)
+    }
+
     /// A Metzler matrix `L(u)` bounding the Jacobian `df/dx(x, u)` over `states`:
     /// `L_ii >= sup df_i/dx_i` and `L_ij >= sup |df_i/dx_j|` for `i != j`. It is what makes
     /// `exp(L(u) t) r0` a growth bound (Reissig et al., Definition VIII.2).
@@ -95,6 +102,28 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
         self.exact_states(&pass, x, &mut out);
         Some(out[0])
     }
+}
+
+/// One classical RK4 step's increment through [`ControlSystem::vector_field_with`]:
+/// `h / 6 (k1 + 2 k2 + 2 k3 + k4)`, each sum from the left.
+#[inline]
+pub fn classical_rk4_increment<S, const N: usize, const M: usize>(
+    system: &S,
+    terms: &S::InputTerms,
+    x: &State<N>,
+    h: f64,
+) -> State<N>
+where
+    S: ControlSystem<N, M> + ?Sized,
+{
+    let axpy = |a: &State<N>, s: f64, b: &State<N>| -> State<N> {
+        std::array::from_fn(|i| a[i] + s * b[i])
+    };
+    let k1 = system.vector_field_with(x, terms);
+    let k2 = system.vector_field_with(&axpy(x, 0.5 * h, &k1), terms);
+    let k3 = system.vector_field_with(&axpy(x, 0.5 * h, &k2), terms);
+    let k4 = system.vector_field_with(&axpy(x, h, &k3), terms);
+    std::array::from_fn(|i| h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 
 /// `sin(z) / z`, accurate near 0 (where it is `1 - z^2 / 6 + z^4 / 120 - ...`).

@@ -8,8 +8,9 @@
 //! the bound is infinite, and the pair's successors leave X, which makes it unavailable:
 //! conservative, never unsound.
 
-use super::{ControlSystem, GrowthMatrix, Input, State, Uncertainty};
+use super::{ControlSystem, GrowthMatrix, Input, State, Uncertainty, classical_rk4_increment};
 use crate::equations::Model;
+use crate::equations::compiled::CompiledTape;
 use crate::equations::tape::{MAX_TERMS, Tape};
 use crate::geometry::Hyperbox;
 use crate::interval::Interval;
@@ -20,6 +21,9 @@ use std::sync::Arc;
 pub struct Ode<const N: usize, const M: usize> {
     model: Arc<Model>,
     tape: Arc<Tape>,
+    /// The tape as machine code, which computes what the tape does bit for bit; `None`
+    /// where the host has no code generator (the tape is interpreted then).
+    compiled: Option<Arc<CompiledTape>>,
     invariant: [bool; N],
     uncertainty: Uncertainty<N>,
 }
@@ -40,8 +44,10 @@ impl<const N: usize, const M: usize> Ode<N, M> {
             "the dispatch instantiates the model's own dimensions"
         );
         let invariant = model.invariant_dims();
+        let tape = Tape::new(&model.f);
         Self {
-            tape: Arc::new(Tape::new(&model.f)),
+            compiled: CompiledTape::new(&tape, N, M).ok().map(Arc::new),
+            tape: Arc::new(tape),
             invariant: std::array::from_fn(|i| invariant[i]),
             model: Arc::new(model),
             uncertainty: Uncertainty::none(),
@@ -57,6 +63,16 @@ impl<const N: usize, const M: usize> Ode<N, M> {
     pub fn model(&self) -> &Model {
         &self.model
     }
+}
+
+/// `out` read element by element. The compiled code writes each output with a store of its
+/// own; read back one by one, each load is served from its store, where the wide load the
+/// optimizer would make over two stores waits for both to reach the cache (which cost a
+/// third of the pendulum's build).
+#[inline]
+fn read_each<const N: usize>(out: &[f64; N]) -> [f64; N] {
+    // SAFETY: reads of the elements of an initialised array.
+    std::array::from_fn(|i| unsafe { std::ptr::read_volatile(&out[i]) })
 }
 
 fn intervals<const K: usize>(b: &Hyperbox<K>) -> [Interval; K] {
@@ -84,8 +100,27 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
 
     fn vector_field_with(&self, x: &State<N>, t: &OdeTerms<M>) -> State<N> {
         let mut out = [0.0; N];
-        self.tape.eval(x, &t.u, &t.terms, &mut out);
-        out
+        match &self.compiled {
+            Some(code) => {
+                code.eval(x, &t.u, &t.terms, &mut out);
+                read_each(&out)
+            }
+            None => {
+                self.tape.eval(x, &t.u, &t.terms, &mut out);
+                out
+            }
+        }
+    }
+
+    fn rk4_increment(&self, x: &State<N>, t: &OdeTerms<M>, h: f64) -> State<N> {
+        match &self.compiled {
+            Some(code) => {
+                let mut out = [0.0; N];
+                code.rk4_increment(x, &t.u, &t.terms, h, &mut out);
+                read_each(&out)
+            }
+            None => classical_rk4_increment(self, t, x, h),
+        }
     }
 
     fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N> {

@@ -1,0 +1,383 @@
+//! A state tape compiled to machine code when the system is loaded, so that a system written
+//! as equations evaluates its vector field as fast as the same field written in Rust: no
+//! dispatch per operation, no slots in memory, one straight line of instructions.
+//!
+//! The compiled function computes what [`Tape::eval`] computes, bit for bit: the four
+//! arithmetic operations, the square root and the absolute value are exact IEEE operations
+//! in both, a comparison and a choice are exact, and every other function (the
+//! trigonometry, `exp`, `powi`, `min`, ...) is a call to the very Rust function the
+//! interpreter calls. `tests/compiled_tape.rs` checks it on random expressions.
+
+use super::expr::{Func, sign};
+use super::tape::{MAX_TERMS, Op, Tape};
+use cranelift_codegen::ir::condcodes::FloatCC;
+use cranelift_codegen::ir::{AbiParam, InstBuilder, MemFlagsData, Signature, Type, Value, types};
+use cranelift_codegen::settings::{self, Configurable};
+use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
+use cranelift_jit::{JITBuilder, JITModule};
+use cranelift_module::{Linkage, Module};
+
+/// Why a tape could not be compiled (the caller falls back to the interpreter).
+#[derive(Debug, thiserror::Error)]
+#[error("the vector field could not be compiled to machine code: {0}")]
+pub struct CompileError(String);
+
+fn failed(e: impl std::fmt::Display) -> CompileError {
+    CompileError(e.to_string())
+}
+
+/// `(states, inputs, terms, out)`: the field.
+type FieldEntry = unsafe extern "C" fn(*const f64, *const f64, *const f64, *mut f64);
+/// `(states, inputs, terms, h, out)`: one RK4 step's increment.
+type StepEntry = unsafe extern "C" fn(*const f64, *const f64, *const f64, f64, *mut f64);
+
+/// A tape's state expressions as machine code: the vector field, and one classical RK4
+/// step's increment with the field inlined in its four stages (one call per step, the
+/// stages' states in registers).
+pub struct CompiledTape {
+    field: FieldEntry,
+    step: StepEntry,
+    outputs: usize,
+    states: usize,
+    inputs: usize,
+    /// Owns the code the entries point into; freed on drop.
+    module: Option<JITModule>,
+}
+
+// SAFETY: after `finalize_definitions` the module is never touched again until it is
+// dropped; the code it holds is read-only and executable, and the functions it compiles
+// read only the memory behind their three input pointers and write only `out`, so calling
+// them from several threads at once is as safe as calling a pure Rust function.
+unsafe impl Send for CompiledTape {}
+unsafe impl Sync for CompiledTape {}
+
+impl std::fmt::Debug for CompiledTape {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CompiledTape")
+            .field("outputs", &self.outputs)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Drop for CompiledTape {
+    fn drop(&mut self) {
+        if let Some(module) = self.module.take() {
+            // SAFETY: the entries are the only pointers into the module's code, they live
+            // in `self`, and no call through them can be running while `self` is dropped.
+            unsafe { module.free_memory() };
+        }
+    }
+}
+
+/// What a compiled function computes.
+#[derive(Clone, Copy, PartialEq)]
+enum Body {
+    Field,
+    Step,
+}
+
+impl CompiledTape {
+    /// Compiles the state tape of `tape`, which reads `states` states and `inputs` inputs.
+    /// The RK4 step needs the tape's outputs to be the states' derivatives, one per state.
+    pub fn new(tape: &Tape, states: usize, inputs: usize) -> Result<Self, CompileError> {
+        let mut flags = settings::builder();
+        flags.set("opt_level", "speed").map_err(failed)?;
+        // The JIT places code anywhere in memory: calls need absolute addresses.
+        flags
+            .set("use_colocated_libcalls", "false")
+            .map_err(failed)?;
+        flags.set("is_pic", "false").map_err(failed)?;
+        let isa = cranelift_native::builder()
+            .map_err(failed)?
+            .finish(settings::Flags::new(flags))
+            .map_err(failed)?;
+        let mut module = JITModule::new(JITBuilder::with_isa(
+            isa,
+            cranelift_module::default_libcall_names(),
+        ));
+        let field = define(&mut module, tape, states, inputs, Body::Field)?;
+        let step = define(&mut module, tape, states, inputs, Body::Step)?;
+        module.finalize_definitions().map_err(failed)?;
+        // SAFETY: each pointer is the function just defined with the signature of its
+        // entry type (pointer arguments, `h` as an f64, no result), in the platform's C
+        // calling convention (the module's default).
+        let (field, step) = unsafe {
+            (
+                std::mem::transmute::<*const u8, FieldEntry>(module.get_finalized_function(field)),
+                std::mem::transmute::<*const u8, StepEntry>(module.get_finalized_function(step)),
+            )
+        };
+        Ok(Self {
+            field,
+            step,
+            outputs: tape.outputs().len(),
+            states,
+            inputs,
+            module: Some(module),
+        })
+    }
+
+    /// The code reads `x[..states]`, `u[..inputs]`, `terms[..MAX_TERMS]` and writes
+    /// `out[..outputs]`: these checks make every call sound, whoever the caller.
+    fn check(&self, x: &[f64], u: &[f64], out: &[f64]) {
+        assert!(
+            x.len() >= self.states && u.len() >= self.inputs && out.len() >= self.outputs,
+            "compiled vector field called with {} states, {} inputs and {} outputs",
+            x.len(),
+            u.len(),
+            out.len()
+        );
+    }
+
+    /// What [`Tape::eval`] writes to `out`, computed by the machine code.
+    #[inline]
+    pub fn eval(&self, x: &[f64], u: &[f64], terms: &[f64; MAX_TERMS], out: &mut [f64]) {
+        self.check(x, u, out);
+        // SAFETY: the lengths are checked; the function touches nothing else.
+        unsafe { (self.field)(x.as_ptr(), u.as_ptr(), terms.as_ptr(), out.as_mut_ptr()) }
+    }
+
+    /// The increment of one classical RK4 step of length `h` from `x`, written to `out`:
+    /// what [`crate::integrate::rk4_increment`] computes with the interpreted field, bit
+    /// for bit (the same operations in the same order, none fused).
+    #[inline]
+    pub fn rk4_increment(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        terms: &[f64; MAX_TERMS],
+        h: f64,
+        out: &mut [f64],
+    ) {
+        self.check(x, u, out);
+        assert_eq!(
+            self.outputs, self.states,
+            "a step needs one derivative per state"
+        );
+        // SAFETY: the lengths are checked; the function touches nothing else.
+        unsafe { (self.step)(x.as_ptr(), u.as_ptr(), terms.as_ptr(), h, out.as_mut_ptr()) }
+    }
+}
+
+/// Declares and defines one function of `tape` in `module`.
+fn define(
+    module: &mut JITModule,
+    tape: &Tape,
+    states: usize,
+    inputs: usize,
+    body: Body,
+) -> Result<cranelift_module::FuncId, CompileError> {
+    let config = module.target_config();
+    let pointer = config.pointer_type();
+    let mut ctx = module.make_context();
+    let params = &mut ctx.func.signature.params;
+    params.extend([AbiParam::new(pointer); 3]);
+    if body == Body::Step {
+        params.push(AbiParam::new(types::F64));
+    }
+    params.push(AbiParam::new(pointer));
+    let mut builder_context = FunctionBuilderContext::new();
+    let mut b = FunctionBuilder::new(&mut ctx.func, &mut builder_context);
+    let block = b.create_block();
+    b.append_block_params_for_function_params(block);
+    b.switch_to_block(block);
+    b.seal_block(block);
+    let args = b.block_params(block).to_vec();
+    let out = args[args.len() - 1];
+    let mut e = Emitter {
+        b,
+        pointer,
+        inputs: Vec::new(),
+        terms: Vec::new(),
+    };
+    // Inputs and terms are read once, whatever the number of stages that use them.
+    e.inputs = (0..inputs).map(|j| e.load(args[1], j)).collect();
+    e.terms = (0..MAX_TERMS).map(|t| e.load(args[2], t)).collect();
+    let x: Vec<Value> = (0..states).map(|i| e.load(args[0], i)).collect();
+    let result = match body {
+        Body::Field => e.tape(tape, &x),
+        Body::Step => e.rk4_increment(tape, &x, args[3]),
+    };
+    for (k, v) in result.into_iter().enumerate() {
+        e.b.ins().store(MemFlagsData::trusted(), v, out, offset(k));
+    }
+    e.b.ins().return_(&[]);
+    e.b.finalize(config);
+    let name = match body {
+        Body::Field => "vector_field",
+        Body::Step => "rk4_increment",
+    };
+    let id = module
+        .declare_function(name, Linkage::Local, &ctx.func.signature)
+        .map_err(failed)?;
+    module.define_function(id, &mut ctx).map_err(failed)?;
+    module.clear_context(&mut ctx);
+    Ok(id)
+}
+
+fn offset(k: usize) -> i32 {
+    // Tapes index states, inputs and terms by u16 and outputs by the tape's length, far below
+    // i32::MAX / 8.
+    i32::try_from(8 * k).unwrap_or(i32::MAX)
+}
+
+struct Emitter<'a> {
+    b: FunctionBuilder<'a>,
+    pointer: Type,
+    inputs: Vec<Value>,
+    terms: Vec<Value>,
+}
+
+impl Emitter<'_> {
+    fn load(&mut self, base: Value, k: usize) -> Value {
+        self.b
+            .ins()
+            .load(types::F64, MemFlagsData::trusted(), base, offset(k))
+    }
+
+    /// The tape's outputs at the states `x`.
+    fn tape(&mut self, tape: &Tape, x: &[Value]) -> Vec<Value> {
+        let mut slots: Vec<Value> = Vec::with_capacity(tape.ops().len());
+        for &op in tape.ops() {
+            let v = self.op(op, x, &slots);
+            slots.push(v);
+        }
+        tape.outputs().iter().map(|&s| slots[s as usize]).collect()
+    }
+
+    /// `rk4_increment`'s operations, in its order: `a + s * b` for the stages' states, and
+    /// `h / 6 * (k1 + 2 k2 + 2 k3 + k4)` summed left to right.
+    fn rk4_increment(&mut self, tape: &Tape, x: &[Value], h: Value) -> Vec<Value> {
+        let half = self.b.ins().f64const(0.5);
+        let half_h = self.b.ins().fmul(half, h);
+        let axpy = |e: &mut Self, s: Value, k: &[Value]| -> Vec<Value> {
+            x.iter()
+                .zip(k)
+                .map(|(&a, &b)| {
+                    let sb = e.b.ins().fmul(s, b);
+                    e.b.ins().fadd(a, sb)
+                })
+                .collect()
+        };
+        let k1 = self.tape(tape, x);
+        let x2 = axpy(self, half_h, &k1);
+        let k2 = self.tape(tape, &x2);
+        let x3 = axpy(self, half_h, &k2);
+        let k3 = self.tape(tape, &x3);
+        let x4 = axpy(self, h, &k3);
+        let k4 = self.tape(tape, &x4);
+        let (two, six) = (self.b.ins().f64const(2.0), self.b.ins().f64const(6.0));
+        let sixth = self.b.ins().fdiv(h, six);
+        (0..x.len())
+            .map(|i| {
+                let t2 = self.b.ins().fmul(two, k2[i]);
+                let t3 = self.b.ins().fmul(two, k3[i]);
+                let s = self.b.ins().fadd(k1[i], t2);
+                let s = self.b.ins().fadd(s, t3);
+                let s = self.b.ins().fadd(s, k4[i]);
+                self.b.ins().fmul(sixth, s)
+            })
+            .collect()
+    }
+
+    /// A call of the host function at `address` with the signature `params -> f64`.
+    fn call(&mut self, address: usize, params: &[Type], args: &[Value]) -> Value {
+        let mut sig = Signature::new(self.b.func.signature.call_conv);
+        sig.params.extend(params.iter().map(|&t| AbiParam::new(t)));
+        sig.returns.push(AbiParam::new(types::F64));
+        let sig = self.b.import_signature(sig);
+        let callee = self.b.ins().iconst(self.pointer, address as i64);
+        let call = self.b.ins().call_indirect(sig, callee, args);
+        self.b.inst_results(call)[0]
+    }
+
+    fn unary(&mut self, f: extern "C" fn(f64) -> f64, a: Value) -> Value {
+        self.call(f as usize, &[types::F64], &[a])
+    }
+
+    fn binary(&mut self, f: extern "C" fn(f64, f64) -> f64, a: Value, c: Value) -> Value {
+        self.call(f as usize, &[types::F64, types::F64], &[a, c])
+    }
+
+    fn op(&mut self, op: Op, x: &[Value], slots: &[Value]) -> Value {
+        let at = |i: u32| slots[i as usize];
+        match op {
+            Op::Const(v) => self.b.ins().f64const(v),
+            Op::State(i) => x[usize::from(i)],
+            Op::Input(j) => self.inputs[usize::from(j)],
+            Op::Term(t) => self.terms[usize::from(t)],
+            Op::Neg(p) => self.b.ins().fneg(at(p)),
+            Op::Add(p, q) => self.b.ins().fadd(at(p), at(q)),
+            Op::Sub(p, q) => self.b.ins().fsub(at(p), at(q)),
+            Op::Mul(p, q) => self.b.ins().fmul(at(p), at(q)),
+            Op::Div(p, q) => self.b.ins().fdiv(at(p), at(q)),
+            Op::PowI(p, n) => {
+                let n = self.b.ins().iconst(types::I32, i64::from(n));
+                let f = powi as extern "C" fn(f64, i32) -> f64;
+                self.call(f as usize, &[types::F64, types::I32], &[at(p), n])
+            }
+            Op::PowF(p, e) => {
+                let e = self.b.ins().f64const(e);
+                self.binary(powf, at(p), e)
+            }
+            Op::Call(Func::Sqrt, p) => self.b.ins().sqrt(at(p)),
+            Op::Call(Func::Abs, p) => self.b.ins().fabs(at(p)),
+            Op::Call(f, p) => self.unary(host_function(f), at(p)),
+            Op::Min(p, q) => self.binary(min, at(p), at(q)),
+            Op::Max(p, q) => self.binary(max, at(p), at(q)),
+            Op::Sign(p) => self.unary(sign_of, at(p)),
+            Op::Choose(p, q, if_less, otherwise) => {
+                let less = self.b.ins().fcmp(FloatCC::LessThan, at(p), at(q));
+                self.b.ins().select(less, at(if_less), at(otherwise))
+            }
+        }
+    }
+}
+
+/// The Rust function the interpreter applies for `f` (`Func::apply`), callable from the
+/// compiled code.
+fn host_function(f: Func) -> extern "C" fn(f64) -> f64 {
+    macro_rules! host {
+        ($name:ident) => {{
+            extern "C" fn call(x: f64) -> f64 {
+                Func::$name.apply(x)
+            }
+            call
+        }};
+    }
+    match f {
+        Func::Sin => host!(Sin),
+        Func::Cos => host!(Cos),
+        Func::Tan => host!(Tan),
+        Func::Asin => host!(Asin),
+        Func::Acos => host!(Acos),
+        Func::Atan => host!(Atan),
+        Func::Exp => host!(Exp),
+        Func::Log => host!(Log),
+        Func::Sqrt => host!(Sqrt),
+        Func::Abs => host!(Abs),
+        Func::Sinh => host!(Sinh),
+        Func::Cosh => host!(Cosh),
+        Func::Tanh => host!(Tanh),
+    }
+}
+
+extern "C" fn powi(a: f64, n: i32) -> f64 {
+    a.powi(n)
+}
+
+extern "C" fn powf(a: f64, e: f64) -> f64 {
+    a.powf(e)
+}
+
+extern "C" fn min(a: f64, b: f64) -> f64 {
+    a.min(b)
+}
+
+extern "C" fn max(a: f64, b: f64) -> f64 {
+    a.max(b)
+}
+
+extern "C" fn sign_of(a: f64) -> f64 {
+    sign(a)
+}
