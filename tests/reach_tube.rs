@@ -89,7 +89,14 @@ where
         let input = rng.random_range(0..actions.inputs().len());
         let u = actions.inputs()[input];
         let terms = system.input_terms(&u);
-        let radii = TubeRadii::new(system, grid.domain(), &u, &grid.half_cell(), &schedule);
+        let radii = TubeRadii::new(
+            system,
+            grid.domain(),
+            &u,
+            &grid.half_cell(),
+            &schedule,
+            false,
+        );
         schedule.flow_dense(
             system,
             &terms,

@@ -132,6 +132,7 @@ fn escapes(bound: &Ode<2, 1>, signal: &Ode<2, 1>) -> Escapes {
                 &u,
                 &start_radius(bound, &grid),
                 &schedule,
+                false,
             );
             let tube = Tube::new(bound, &u, &states, &radii, &margin);
             let cell_box = grid.cell_box(cell);

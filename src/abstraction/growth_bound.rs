@@ -49,6 +49,10 @@ pub enum BoundScope {
     /// than X. Sound by the same theorem; where the tube cannot be built up to `tau`, the
     /// global radius is kept.
     Local,
+    /// The matrix the file gives (`[system] growth_bound = { matrix = ... }`), at every
+    /// region: sound only if it bounds the Jacobian over X, which the plan checks against
+    /// the derived bound and sampled Jacobians and the row reports.
+    Given,
 }
 
 impl BoundScope {
@@ -57,6 +61,7 @@ impl BoundScope {
         match self {
             BoundScope::Global => "global",
             BoundScope::Local => "local",
+            BoundScope::Given => "given",
         }
     }
 }
@@ -182,11 +187,24 @@ impl GrowthBound {
     where
         S: ControlSystem<N, M>,
     {
+        Self::radii_under(system, grid, actions, BoundScope::Global)
+    }
+
+    /// [`GrowthBound::radii`] with the given matrix where `scope` asks for it.
+    pub fn radii_under<S, const N: usize, const M: usize>(
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        scope: BoundScope,
+    ) -> Vec<State<N>>
+    where
+        S: ControlSystem<N, M>,
+    {
         let r0 = start_radius(system, grid);
         let w = system.uncertainty().disturbance;
         let mut out = Vec::with_capacity(actions.len());
         for u in actions.inputs() {
-            let l = system.growth_bound(u, grid.domain());
+            let l = system.growth_bound_or_given(u, grid.domain(), scope == BoundScope::Given);
             for &tau in actions.timesteps() {
                 out.push(disturbed_growth_radius(&l, tau, &r0, &w));
             }
@@ -270,7 +288,7 @@ impl GrowthBound {
     {
         check_actions(actions)?;
         let schedule = Schedule::new(actions.timesteps(), self.max_substep)?;
-        let radii = Self::radii(system, grid, actions);
+        let radii = Self::radii_under(system, grid, actions, self.bound);
         let taus = actions.timesteps().len();
         let per_input: Vec<ActionGeometry<S::InputTerms, N>> = actions
             .inputs()
@@ -300,6 +318,7 @@ impl GrowthBound {
                         u,
                         &start_radius(system, grid),
                         &schedule,
+                        self.bound == BoundScope::Given,
                     )
                 })
                 .collect(),

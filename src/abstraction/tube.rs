@@ -55,11 +55,12 @@ impl<const N: usize> TubeRadii<N> {
         u: &Input<M>,
         r0: &State<N>,
         schedule: &Schedule,
+        given: bool,
     ) -> Self
     where
         S: ControlSystem<N, M>,
     {
-        let l = system.growth_bound(u, domain);
+        let l = system.growth_bound_or_given(u, domain, given);
         let w = system.uncertainty().disturbance;
         let mut radius = Vec::with_capacity(schedule.steps() as usize + 1);
         radius.push(*r0);

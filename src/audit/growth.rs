@@ -1,7 +1,7 @@
 //! Growth-bound soundness: sampled Jacobians against the growth-bound matrix, and sampled
 //! trajectories against growth-bound successors.
 
-use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound};
+use crate::abstraction::{Abstraction, ActionId, ActionSet, BoundScope, GrowthBound};
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
@@ -157,8 +157,39 @@ pub fn growth_bound_escapes<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
+    growth_bound_escapes_under(
+        system,
+        grid,
+        actions,
+        abstraction,
+        (pairs, per_pair),
+        fine_substep,
+        seed,
+        safe,
+        BoundScope::Global,
+    )
+}
+
+/// [`growth_bound_escapes`] of an abstraction built under `scope`: an escape's excess is
+/// measured against the radius of the bound the row was built with (the file's matrix
+/// under [`BoundScope::Given`]).
+#[allow(clippy::too_many_arguments)]
+pub fn growth_bound_escapes_under<S, const N: usize, const M: usize>(
+    system: &S,
+    grid: &Grid<N>,
+    actions: &ActionSet<M>,
+    abstraction: &Abstraction,
+    (pairs, per_pair): (usize, usize),
+    fine_substep: f64,
+    seed: u64,
+    safe: Option<&SafeSet<N>>,
+    scope: BoundScope,
+) -> EscapeReport
+where
+    S: ControlSystem<N, M>,
+{
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let radii = GrowthBound::radii(system, grid, actions);
+    let radii = GrowthBound::radii_under(system, grid, actions, scope);
     let mut report = EscapeReport {
         unsafe_samples: safe.map(|_| 0),
         ..EscapeReport::default()

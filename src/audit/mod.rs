@@ -8,7 +8,8 @@ pub mod point;
 pub mod sampled;
 
 pub use growth::{
-    EscapeReport, JacobianViolation, growth_bound_escapes, jacobian_violation, sample_box,
+    EscapeReport, JacobianViolation, growth_bound_escapes, growth_bound_escapes_under,
+    jacobian_violation, sample_box,
 };
 pub use pac::{PacCertificate, PairEvidence, StartCells, violation_along_paths};
 pub use point::{Departure, PointOutcome};

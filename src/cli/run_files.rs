@@ -179,6 +179,7 @@ pub fn run_files(
 }
 
 pub fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
+    let given_bound = tempo::output::given_bound::given_bound_section(&exp.config, &output.rows);
     ReportSection {
         name: exp.name.clone(),
         title: exp.config.title.clone(),
@@ -188,7 +189,7 @@ pub fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
         figures: output.figures,
         sensitivity: exp.config.sensitivity.as_ref().map(|s| s.within.clone()),
         twin: exp.config.twin.clone(),
-        reference_bound: tempo::output::reference_bound::reference_bound_section(&exp.config),
+        given_bound,
         tune: output.tune.map(|t| {
             (
                 exp.config

@@ -183,7 +183,7 @@ pub fn system(file: &Path) -> Result<()> {
     for (line, _) in lines {
         println!("{line}");
     }
-    if let Some(section) = tempo::output::reference_bound::reference_bound_section(&exp.config) {
+    if let Some(section) = tempo::output::given_bound::given_bound_section(&exp.config, &[]) {
         println!("\n{section}");
     }
     if failed > 0 {

@@ -425,6 +425,39 @@ impl Model {
     }
 
     /// The Jacobian at the point `x`, `u`, row by row, in floating point.
+    /// The largest sampled `df_i/dx_i` and `|df_i/dx_j|` over `samples` uniform points of
+    /// the box `[lower, upper]` at input `u` (seeded).
+    pub fn sampled_jacobian_sup(
+        &self,
+        lower: &[f64],
+        upper: &[f64],
+        u: &[f64],
+        samples: u32,
+        seed: u64,
+    ) -> Vec<Vec<f64>> {
+        use rand::rngs::Xoshiro256PlusPlus;
+        use rand::{RngExt, SeedableRng};
+        let n = self.states.len();
+        let mut sup = vec![vec![f64::NEG_INFINITY; n]; n];
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut x = vec![0.0; n];
+        for _ in 0..samples {
+            for i in 0..n {
+                let t: f64 = rng.random();
+                x[i] = lower[i] + t * (upper[i] - lower[i]);
+            }
+            let jacobian = self.jacobian_at(&x, u);
+            for i in 0..n {
+                for j in 0..n {
+                    let d = jacobian[i][j];
+                    let d = if i == j { d } else { d.abs() };
+                    sup[i][j] = sup[i][j].max(d);
+                }
+            }
+        }
+        sup
+    }
+
     pub fn jacobian_at(&self, x: &[f64], u: &[f64]) -> Vec<Vec<f64>> {
         let n = self.states.len();
         let mut flat = vec![0.0; n * n];

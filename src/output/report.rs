@@ -31,8 +31,8 @@ pub struct ReportSection {
     pub tune: Option<(String, TuneOutcome)>,
     /// The experiment whose rows these re-run with the system given another way.
     pub twin: Option<String>,
-    /// The derived growth bound beside a hand-written one, rendered.
-    pub reference_bound: Option<String>,
+    /// The derived growth bound beside the file's matrix, rendered.
+    pub given_bound: Option<String>,
 }
 
 fn paper(r: &RowResult) -> String {
@@ -309,7 +309,7 @@ pub fn write_report(
                 }
             }
         }
-        if let Some(r) = &s.reference_bound {
+        if let Some(r) = &s.given_bound {
             out += r;
         }
         if let Some((base, outcome)) = &s.tune {

@@ -42,9 +42,13 @@ fn with_equations<T: SystemTask>(config: &SystemConfig, model: Model, task: T) -
     macro_rules! dims {
         ($($n:literal, $m:literal);*) => {
             match (model.states.len(), model.inputs.len()) {
-                $(($n, $m) => task.run::<_, $n, $m>(
-                    &Ode::<$n, $m>::new(model).with_uncertainty(config.uncertainty()),
-                ),)*
+                $(($n, $m) => {
+                    let mut ode = Ode::<$n, $m>::new(model).with_uncertainty(config.uncertainty());
+                    if let Some(Ok(entries)) = config.given_entries() {
+                        ode = ode.with_given_bound(entries);
+                    }
+                    task.run::<_, $n, $m>(&ode)
+                },)*
                 (n, m) => unreachable!("{n} states and {m} inputs are refused when read"),
             }
         };

@@ -257,7 +257,7 @@ fn row_cost_factor<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> f64 
     };
     let local = match plan.growth_bound {
         BoundScope::Local => 3.0,
-        BoundScope::Global => 1.0,
+        BoundScope::Global | BoundScope::Given => 1.0,
     };
     avoid * local
 }

@@ -166,14 +166,35 @@ impl Experiment {
                 key,
                 reason,
             })?;
-        if let Some(reference) = &config.reference_bound {
-            reference
-                .entries(&config.system)
-                .map_err(|(key, reason)| ConfigError::Invalid {
-                    file: file.to_path_buf(),
-                    key,
-                    reason,
-                })?;
+        if let Some(entries) = config.system.given_entries() {
+            entries.map_err(|(key, reason)| ConfigError::Invalid {
+                file: file.to_path_buf(),
+                key,
+                reason,
+            })?;
+        }
+        if config.system.given_bound().is_none()
+            && let Some((key, _)) = std::iter::once((
+                "system.growth_bound".to_string(),
+                Some(config.system.growth_bound()),
+            ))
+            .chain(
+                config
+                    .rows
+                    .iter()
+                    .enumerate()
+                    .map(|(k, r)| (format!("rows[{k}].growth_bound"), r.growth_bound)),
+            )
+            .find(|(_, scope)| *scope == Some(crate::abstraction::BoundScope::Given))
+        {
+            return Err(ConfigError::Invalid {
+                file: file.to_path_buf(),
+                key,
+                reason:
+                    "\"given\" needs a matrix: write [system] growth_bound = { matrix = [...] } \
+                         (a system written as equations)"
+                        .into(),
+            });
         }
         let name = config.name.clone().unwrap_or_else(|| {
             file.file_stem()

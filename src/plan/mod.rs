@@ -5,12 +5,12 @@
 pub mod dispatch;
 pub mod estimate;
 mod fields;
+pub mod given_bound;
 pub mod key_path;
 pub mod load;
 pub mod models;
 pub mod periodic;
 pub mod problem;
-pub mod reference_bound;
 pub mod sampled_pairs;
 mod sampling;
 pub mod schema;

@@ -2,6 +2,7 @@
 //! before any abstraction is built.
 
 use super::fields::{SpecParts, array, boxed, check_grid, positive, spec};
+use super::given_bound::{BoundCheck, check, given_at};
 use super::load::Experiment;
 use super::periodic::{check_periods, periodic_dims};
 use super::sampling::sampled_method;
@@ -15,6 +16,7 @@ use crate::grid::Grid;
 use crate::integrate::Schedule;
 use crate::interval::intervals;
 use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
+use std::sync::Arc;
 
 /// The settings of an experiment, checked: the file's state box and specification (which
 /// rows may override), the input box, the Monte Carlo, and every row's plan.
@@ -73,6 +75,9 @@ pub struct RowPlan<const N: usize, const M: usize> {
     pub measurement_error: [f64; N],
     /// The states that wrap around their range (`[state] periodic`).
     pub periodic: [bool; N],
+    /// A growth-bound row that uses the file's matrix: the matrix checked at every input of
+    /// the row against the derived bound and sampled Jacobians over X.
+    pub given_check: Option<Arc<BoundCheck>>,
 }
 
 impl<const N: usize, const M: usize> RowPlan<N, M> {
@@ -373,6 +378,13 @@ fn row_plan<const N: usize, const M: usize>(
             }
         }
     };
+    let growth_bound = row.growth_bound.unwrap_or(c.system.growth_bound());
+    let given_check = match (&method, growth_bound) {
+        (RowMethod::GrowthBound, BoundScope::Given) => {
+            Some(Arc::new(given_check(exp, &domain, &input_values)?))
+        }
+        _ => None,
+    };
     let label = exp.row_label(i);
     Ok(RowPlan {
         group: row.group.clone().unwrap_or_else(|| label.clone()),
@@ -388,7 +400,8 @@ fn row_plan<const N: usize, const M: usize>(
         max_substep: row_substep,
         method,
         between_samples,
-        growth_bound: row.growth_bound.unwrap_or(c.system.growth_bound()),
+        growth_bound,
+        given_check,
         domain,
         cell_size,
         spec,
@@ -396,6 +409,51 @@ fn row_plan<const N: usize, const M: usize>(
         // Set by the caller, which checks the file's periods once.
         periodic: [false; N],
     })
+}
+
+/// The file's growth-bound matrix checked at every input of a row (the product of
+/// `input_values`) over the row's X; refused where an entry is not a finite number.
+fn given_check<const N: usize, const M: usize>(
+    exp: &Experiment,
+    domain: &Hyperbox<N>,
+    input_values: &[Vec<f64>; M],
+) -> Result<BoundCheck, ConfigError> {
+    let c = &exp.config;
+    let given = c
+        .system
+        .given_bound()
+        .ok_or_else(|| exp.invalid("system.growth_bound", "\"given\" needs a matrix"))?;
+    let entries = match c.system.given_entries() {
+        Some(Ok(entries)) => entries,
+        Some(Err((key, reason))) => return Err(exp.invalid(key, reason)),
+        None => return Err(exp.invalid("system.growth_bound", "\"given\" needs a matrix")),
+    };
+    let model = match c.system.equations() {
+        Some(Ok(model)) => model,
+        _ => unreachable!("a given matrix is read with a system of equations, checked first"),
+    };
+    let inputs: Vec<Vec<f64>> = ActionSet::product(input_values, vec![1.0])
+        .map_err(|e| exp.invalid("input", e.to_string()))?
+        .inputs()
+        .iter()
+        .map(|u| u.to_vec())
+        .collect();
+    for u in &inputs {
+        if let Err((i, j, v)) = given_at(&entries, u) {
+            return Err(exp.invalid(
+                format!("system.growth_bound.matrix[{i}][{j}]"),
+                format!("is {v} at input {u:?}: an entry must be a finite number at every input"),
+            ));
+        }
+    }
+    Ok(check(
+        &model,
+        &entries,
+        (&domain.lower, &domain.upper),
+        &inputs,
+        given.samples,
+        given.seed,
+    ))
 }
 
 /// Row `i`'s input values per dimension, from exactly one of `input_step`, `input_count`

@@ -53,8 +53,6 @@ pub struct ExperimentConfig {
     /// Figures drawn from the finished rows, written beside the tables.
     #[serde(default)]
     pub figures: Vec<FigureConfig>,
-    /// A hand-written growth bound to set beside the derived one in the report.
-    pub reference_bound: Option<super::reference_bound::ReferenceBoundConfig>,
 }
 
 /// What a `[tune]` section searches.

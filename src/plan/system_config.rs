@@ -1,12 +1,15 @@
 //! The `[system]` section of an experiment file: a built-in plant or a system written as
 //! equations, with its uncertainties, and the checks it passes before any work is done.
 
+use super::given_bound::{GivenBound, GivenEntries};
 use crate::abstraction::BoundScope;
 use crate::equations::{Equations, Model, ModelError};
 use crate::system::Uncertainty;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
+// One per experiment file, read once: the size of the equations' variant costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SystemConfig {
@@ -44,14 +47,86 @@ pub struct OdeSystem {
     pub definitions: BTreeMap<String, String>,
     /// One expression per state.
     pub f: Vec<String>,
+    /// `"global"`, `"local"`, or a matrix the file gives: `{ matrix = [[...], ...] }`.
     #[serde(default)]
-    pub growth_bound: BoundScope,
+    pub growth_bound: GrowthBoundSetting,
+    /// What the figures call a state (its name by default): `{ theta = "θ [rad]" }`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub labels: BTreeMap<String, String>,
+    /// The unit the figures give the effort cost `u² τ` ("input units² · s" by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effort_unit: Option<String>,
     /// `w`: an additive disturbance, `xdot = f(x, u) + d(t)` with `|d_i(t)| <= w_i`.
     #[serde(default)]
     pub disturbance: Option<Vec<f64>>,
     /// `z`: the controller reads `x + e` with `|e_i| <= z_i`.
     #[serde(default)]
     pub measurement_error: Option<Vec<f64>>,
+}
+
+/// Where growth-bound rows bound the Jacobian: derived from the equations over X or over
+/// each cell's tube (`"global"`, `"local"`), or by a matrix the file gives (a table).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(untagged)]
+pub enum GrowthBoundSetting {
+    Derived(BoundScope),
+    Given(Box<GivenBound>),
+}
+
+impl Default for GrowthBoundSetting {
+    fn default() -> Self {
+        GrowthBoundSetting::Derived(BoundScope::Global)
+    }
+}
+
+impl GrowthBoundSetting {
+    /// The rows' default scope.
+    pub fn scope(&self) -> BoundScope {
+        match self {
+            GrowthBoundSetting::Derived(scope) => *scope,
+            GrowthBoundSetting::Given(given) => given.scope,
+        }
+    }
+
+    pub fn given(&self) -> Option<&GivenBound> {
+        match self {
+            GrowthBoundSetting::Derived(_) => None,
+            GrowthBoundSetting::Given(given) => Some(given),
+        }
+    }
+}
+
+/// A string names a scope; a table gives a matrix. Written by hand so that each form's own
+/// errors (an unknown scope, a missing `matrix`) reach the user with their key, where an
+/// untagged enum would only say that no form matched.
+impl<'de> Deserialize<'de> for GrowthBoundSetting {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Setting;
+        impl<'de> serde::de::Visitor<'de> for Setting {
+            type Value = GrowthBoundSetting;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("\"global\", \"local\" or a table with a `matrix`")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                match v {
+                    "global" => Ok(GrowthBoundSetting::Derived(BoundScope::Global)),
+                    "local" => Ok(GrowthBoundSetting::Derived(BoundScope::Local)),
+                    "given" => Err(E::custom(
+                        "\"given\" needs the matrix: write growth_bound = { matrix = [...] }",
+                    )),
+                    other => Err(E::unknown_variant(other, &["global", "local"])),
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> Result<Self::Value, A::Error> {
+                GivenBound::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(|g| GrowthBoundSetting::Given(Box::new(g)))
+            }
+        }
+        d.deserialize_any(Setting)
+    }
 }
 
 /// The state and input counts a system written as equations may have: the dispatch
@@ -120,6 +195,14 @@ impl SystemConfig {
                         ))
                     }
                 };
+                if let SystemConfig::Ode(OdeSystem { labels, .. }) = self
+                    && let Some(name) = labels.keys().find(|k| !states.contains(k))
+                {
+                    return Err((
+                        format!("system.labels.{name}"),
+                        format!("labels a state, and the states are {}", states.join(", ")),
+                    ));
+                }
                 count("system.states", states.len(), &ODE_STATES)?;
                 count("system.inputs", inputs.len(), &ODE_INPUTS)?;
                 self.uncertainty_bounds()?;
@@ -209,10 +292,19 @@ impl SystemConfig {
         match self {
             SystemConfig::Pendulum { .. } => owned(["θ [rad]", "ω [rad/s]"], "rad²/s³"),
             SystemConfig::Vehicle { .. } => owned(["x [m]", "y [m]"], "(m/s)²·s"),
-            // The file's names, without units (the file gives none).
-            SystemConfig::Ode(OdeSystem { states, .. }) => {
-                let name = |i: usize| states[i.min(states.len() - 1)].clone();
-                ([name(0), name(1)], "input units² · s".to_string())
+            // The file's labels, else its names without units.
+            SystemConfig::Ode(OdeSystem {
+                states,
+                labels,
+                effort_unit,
+                ..
+            }) => {
+                let name = |i: usize| {
+                    let state = &states[i.min(states.len() - 1)];
+                    labels.get(state).unwrap_or(state).clone()
+                };
+                let unit = effort_unit.as_deref().unwrap_or("input units² · s");
+                ([name(0), name(1)], unit.to_string())
             }
         }
     }
@@ -221,8 +313,30 @@ impl SystemConfig {
     pub fn growth_bound(&self) -> BoundScope {
         match self {
             SystemConfig::Pendulum { growth_bound, .. }
-            | SystemConfig::Vehicle { growth_bound }
-            | SystemConfig::Ode(OdeSystem { growth_bound, .. }) => *growth_bound,
+            | SystemConfig::Vehicle { growth_bound } => *growth_bound,
+            SystemConfig::Ode(OdeSystem { growth_bound, .. }) => growth_bound.scope(),
+        }
+    }
+
+    /// The matrix the file gives, if any.
+    pub fn given_bound(&self) -> Option<&GivenBound> {
+        match self {
+            SystemConfig::Ode(OdeSystem { growth_bound, .. }) => growth_bound.given(),
+            _ => None,
+        }
+    }
+
+    /// The given matrix's entries parsed, or the key and what is wrong; `None` without one.
+    pub fn given_entries(&self) -> Option<Result<GivenEntries, (String, String)>> {
+        match self {
+            SystemConfig::Ode(OdeSystem {
+                states,
+                inputs,
+                parameters,
+                growth_bound: GrowthBoundSetting::Given(given),
+                ..
+            }) => Some(given.entries(states.len(), inputs, parameters)),
+            _ => None,
         }
     }
 
@@ -231,8 +345,13 @@ impl SystemConfig {
         let mut out = self.clone();
         match &mut out {
             SystemConfig::Pendulum { growth_bound, .. }
-            | SystemConfig::Vehicle { growth_bound }
-            | SystemConfig::Ode(OdeSystem { growth_bound, .. }) => *growth_bound = bound,
+            | SystemConfig::Vehicle { growth_bound } => *growth_bound = bound,
+            // A controller file keeps the matrix: `simulate` rebuilds nothing from it, but
+            // the file says what the row was built with.
+            SystemConfig::Ode(OdeSystem { growth_bound, .. }) => match growth_bound {
+                GrowthBoundSetting::Given(given) => given.scope = bound,
+                GrowthBoundSetting::Derived(scope) => *scope = bound,
+            },
         }
         out
     }

@@ -6,7 +6,9 @@ use super::options::{ControllerFormat, RunOptions};
 use super::progress::{progress_bar, stage};
 use super::row_setup::{RowSetup, simulation_options};
 use crate::abstraction::{Abstraction, AbstractionError, ActionId, SampleStats, Sampled};
-use crate::audit::{EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes};
+use crate::audit::{
+    EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes_under,
+};
 use crate::cost::CostModel;
 use crate::grid::CellId;
 use crate::output::controller_file::{SimulationHeader, write_controller};
@@ -105,6 +107,26 @@ where
             "abstraction: cells",
             self.setup.grid.num_cells() as u64,
         );
+        if let Some((u, entry)) = self
+            .plan
+            .given_check
+            .as_ref()
+            .and_then(|c| c.first_below_sampled())
+        {
+            self.bar.suspend(|| {
+                eprintln!(
+                    "{} [{}]: UNSOUND: the given growth bound's L[{}][{}] = {:.6e} is below \
+                     the sampled Jacobian entry {:.6e} at input {u:?}; the row's successors \
+                     may miss reachable cells",
+                    self.exp.name,
+                    self.plan.label,
+                    entry.row,
+                    entry.column,
+                    entry.given,
+                    entry.sampled
+                )
+            });
+        }
         let started = Instant::now();
         self.setup
             .growth_bound(self.system, self.plan, &|n| self.bar.inc(n))
@@ -186,16 +208,16 @@ where
         let Some((builder, validation, stats)) = &synthesized.built.sampled else {
             stage(&self.bar, "soundness check", 0);
             let a = &self.exp.config.audit;
-            let escapes = growth_bound_escapes(
+            let escapes = growth_bound_escapes_under(
                 self.system,
                 &self.setup.grid,
                 &self.setup.actions,
                 &synthesized.built.abstraction,
-                a.escape_pairs,
-                a.escape_samples,
+                (a.escape_pairs, a.escape_samples),
                 self.plan.max_substep / 10.0,
                 a.seed,
                 self.setup.safe.as_ref(),
+                self.plan.growth_bound,
             );
             return Ok(Checked {
                 synthesized,
@@ -412,7 +434,10 @@ where
             group: self.plan.group.clone(),
             setting: self.plan.setting.clone(),
             max_substep: self.plan.max_substep,
-            growth_bound: self.plan.growth_bound.name().into(),
+            growth_bound: match &self.plan.given_check {
+                Some(check) => check.verdict().row_label().into(),
+                None => self.plan.growth_bound.name().into(),
+            },
             build_shared_with: built.shared_with,
             check_s,
             initial_in_domain: coverage.in_domain,

@@ -75,6 +75,10 @@ where
         self.system.growth_bound(u, states)
     }
 
+    fn given_growth_bound(&self, u: &Input<M>) -> Option<GrowthMatrix<N>> {
+        self.system.given_growth_bound(u)
+    }
+
     fn field_enclosure(&self, u: &Input<M>, region: &Hyperbox<N>) -> Hyperbox<N> {
         let f = self.system.field_enclosure(u, region);
         Hyperbox {

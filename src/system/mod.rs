@@ -53,6 +53,27 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
     /// `exp(L(u) t) r0` a growth bound (Reissig et al., Definition VIII.2).
     fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N>;
 
+    /// The growth-bound matrix `L(u)` the experiment file gives, over the whole state box,
+    /// for rows that use it ([`crate::abstraction::BoundScope::Given`]); `None` (the
+    /// default) where the file gives none. It is the user's claim, checked before use
+    /// against the derived bound and sampled Jacobians.
+    fn given_growth_bound(&self, _u: &Input<M>) -> Option<GrowthMatrix<N>> {
+        None
+    }
+
+    /// `L(u)` over `states`, or the given matrix where `given` asks for it and there is one.
+    fn growth_bound_or_given(
+        &self,
+        u: &Input<M>,
+        states: &Hyperbox<N>,
+        given: bool,
+    ) -> GrowthMatrix<N> {
+        given
+            .then(|| self.given_growth_bound(u))
+            .flatten()
+            .unwrap_or_else(|| self.growth_bound(u, states))
+    }
+
     /// A box that contains `f(x, u)` for every `x` in `region` (an interval enclosure of the
     /// vector field). It is what bounds the motion between two integration substeps in the
     /// reach tube: an enclosure too small breaks the tube's soundness, which

@@ -11,6 +11,8 @@
 use super::{ControlSystem, GrowthMatrix, Input, State, Uncertainty, classical_rk4_increment};
 use crate::equations::Model;
 use crate::equations::compiled::CompiledTape;
+use crate::equations::eval::eval;
+use crate::equations::expr::Expr;
 use crate::equations::tape::{MAX_TERMS, Tape};
 use crate::geometry::Hyperbox;
 use crate::interval::Interval;
@@ -26,6 +28,8 @@ pub struct Ode<const N: usize, const M: usize> {
     compiled: Option<Arc<CompiledTape>>,
     invariant: [bool; N],
     uncertainty: Uncertainty<N>,
+    /// The growth-bound matrix the file gives, entry by entry over the inputs.
+    given: Option<Arc<Vec<Vec<Expr>>>>,
 }
 
 /// The input and its input-only terms.
@@ -51,7 +55,19 @@ impl<const N: usize, const M: usize> Ode<N, M> {
             invariant: std::array::from_fn(|i| invariant[i]),
             model: Arc::new(model),
             uncertainty: Uncertainty::none(),
+            given: None,
         }
+    }
+
+    /// The same system with the file's growth-bound matrix, `N x N` expressions over the
+    /// inputs, for the rows that use it.
+    pub fn with_given_bound(mut self, entries: Vec<Vec<Expr>>) -> Self {
+        assert!(
+            entries.len() == N && entries.iter().all(|r| r.len() == N),
+            "the plan checks the matrix's shape"
+        );
+        self.given = Some(Arc::new(entries));
+        self
     }
 
     /// The same system under a disturbance and a measurement error.
@@ -128,6 +144,13 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
             Ok(l) => GrowthMatrix::<N>::from_fn(|i, j| l[i][j]),
             Err(_) => GrowthMatrix::<N>::from_element(f64::INFINITY),
         }
+    }
+
+    fn given_growth_bound(&self, u: &Input<M>) -> Option<GrowthMatrix<N>> {
+        let given = self.given.as_ref()?;
+        Some(GrowthMatrix::<N>::from_fn(|i, j| {
+            eval(&given[i][j], &[], u)
+        }))
     }
 
     fn field_enclosure(&self, u: &Input<M>, region: &Hyperbox<N>) -> Hyperbox<N> {
