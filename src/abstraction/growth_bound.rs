@@ -202,14 +202,22 @@ impl GrowthBound {
     {
         let r0 = start_radius(system, grid);
         let w = system.uncertainty().disturbance;
-        let mut out = Vec::with_capacity(actions.len());
-        for u in actions.inputs() {
-            let l = system.growth_bound_or_given(u, grid.domain(), scope == BoundScope::Given);
-            for &tau in actions.timesteps() {
-                out.push(disturbed_growth_radius(&l, tau, &r0, &w));
-            }
-        }
-        out
+        // One bound per input, in parallel: a derived bound refines its enclosure by
+        // subdivision, which costs a system of equations a millisecond or so per input.
+        // Collected in input order, so the radii do not depend on the threads.
+        let per_input: Vec<Vec<State<N>>> = actions
+            .inputs()
+            .par_iter()
+            .map(|u| {
+                let l = system.growth_bound_or_given(u, grid.domain(), scope == BoundScope::Given);
+                actions
+                    .timesteps()
+                    .iter()
+                    .map(|&tau| disturbed_growth_radius(&l, tau, &r0, &w))
+                    .collect()
+            })
+            .collect();
+        per_input.into_iter().flatten().collect()
     }
 }
 
