@@ -344,7 +344,12 @@ impl RowSummary {
             requested_cell_size: plan.cell_size.to_vec(),
             set_cells: SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error),
             between_samples: plan.between_samples.name(),
-            growth_bound: plan.growth_bound.name(),
+            // A row on the file's matrix says what its check found: `tempo check` warns
+            // before anything runs.
+            growth_bound: plan
+                .given_check
+                .as_ref()
+                .map_or(plan.growth_bound.name(), |c| c.verdict().row_label()),
             max_substep: plan.max_substep,
             setting: plan.setting.clone(),
             bytes: estimate_row_bytes(system, plan),
