@@ -1,6 +1,7 @@
 //! Finite abstractions: for every (cell, action) pair, the set of successor cells.
 
 mod actions;
+mod bound_scope;
 mod class_traces;
 pub mod growth_bound;
 pub mod sampled;
@@ -11,7 +12,8 @@ mod tube_screen;
 pub use actions::{
     ActionId, ActionSet, InputGridError, InputSpacing, check_input_list, input_values,
 };
-pub use growth_bound::{BetweenSamplesPair, BoundScope, GrowthBound};
+pub use bound_scope::BoundScope;
+pub use growth_bound::{BetweenSamplesPair, GrowthBound};
 pub use sampled::{OutOfDomain, SampleStats, Sampled};
 pub use successors::{
     BlockShape, BlockStore, CellBlock, MAX_BLOCK_DIMS, SuccessorIter, Successors,

@@ -23,7 +23,15 @@ pub fn given_bound_section(config: &ExperimentConfig, rows: &[RowResult]) -> Opt
         given.samples
     );
     let mut below = [0usize; 2];
-    for (k, u) in given.inputs.iter().enumerate() {
+    let at = check(
+        &model,
+        &entries,
+        (&lower, &upper),
+        &given.inputs,
+        given.samples,
+        given.seed,
+    );
+    for (u, checks) in &at.at {
         let named: Vec<String> = model
             .inputs
             .iter()
@@ -38,15 +46,6 @@ pub fn given_bound_section(config: &ExperimentConfig, rows: &[RowResult]) -> Opt
             );
             continue;
         }
-        let at = check(
-            &model,
-            &entries,
-            (&lower, &upper),
-            std::slice::from_ref(u),
-            given.samples,
-            given.seed.wrapping_add(k as u64),
-        );
-        let (_, checks) = &at.at[0];
         if checks.iter().any(|c| c.derived.is_none()) {
             let _ = writeln!(out, "At input {u:?} the derived bound failed.\n");
             continue;

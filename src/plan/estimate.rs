@@ -346,10 +346,7 @@ impl RowSummary {
             between_samples: plan.between_samples.name(),
             // A row on the file's matrix says what its check found: `tempo check` warns
             // before anything runs.
-            growth_bound: plan
-                .given_check
-                .as_ref()
-                .map_or(plan.growth_bound.name(), |c| c.verdict().row_label()),
+            growth_bound: plan.growth_bound_label(),
             max_substep: plan.max_substep,
             setting: plan.setting.clone(),
             bytes: estimate_row_bytes(system, plan),

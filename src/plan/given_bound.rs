@@ -11,6 +11,7 @@ use crate::equations::eval::eval;
 use crate::equations::expr::Expr;
 use crate::equations::parse::{self, Scope};
 use crate::interval::{Interval, intervals};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -212,8 +213,10 @@ pub fn check(
     seed: u64,
 ) -> BoundCheck {
     let states = intervals(lower, upper);
+    // Each input on its own seed, so the inputs run in parallel and the result does not
+    // depend on the threads.
     let at = inputs
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(k, u)| {
             let point: Vec<Interval> = u.iter().map(|&v| Interval::point(v)).collect();

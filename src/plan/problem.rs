@@ -11,6 +11,7 @@ use super::scots_grid::GridPlacement;
 use super::search::{TuneSettings, check_settings};
 use crate::abstraction::{self, ActionSet, BoundScope, InputSpacing, Sampled};
 use crate::audit::ValidationOptions;
+use crate::equations::Model;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::Schedule;
@@ -90,6 +91,14 @@ impl<const N: usize, const M: usize> RowPlan<N, M> {
         Grid::new(self.domain, self.cell_size)
             .expect("checked in Problem::new")
             .with_periods(self.periodic)
+    }
+
+    /// How rows.csv and `tempo check` name the row's bound: its scope, or for a row on the
+    /// file's matrix what the matrix's check found.
+    pub fn growth_bound_label(&self) -> &'static str {
+        self.given_check
+            .as_ref()
+            .map_or(self.growth_bound.name(), |c| c.verdict().row_label())
     }
 
     pub fn actions(&self) -> ActionSet<M> {
@@ -199,6 +208,9 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                 check_over(&plan.domain)?;
             }
             rows.push(plan);
+        }
+        if let Some(model) = &model {
+            attach_given_checks(exp, model, &mut rows)?;
         }
         let sim = &c.simulation;
         if let Some(h) = sim.substep {
@@ -379,12 +391,6 @@ fn row_plan<const N: usize, const M: usize>(
         }
     };
     let growth_bound = row.growth_bound.unwrap_or(c.system.growth_bound());
-    let given_check = match (&method, growth_bound) {
-        (RowMethod::GrowthBound, BoundScope::Given) => {
-            Some(Arc::new(given_check(exp, &domain, &input_values)?))
-        }
-        _ => None,
-    };
     let label = exp.row_label(i);
     Ok(RowPlan {
         group: row.group.clone().unwrap_or_else(|| label.clone()),
@@ -401,7 +407,8 @@ fn row_plan<const N: usize, const M: usize>(
         method,
         between_samples,
         growth_bound,
-        given_check,
+        // Set by the caller, which checks the file's matrix once per box and input grid.
+        given_check: None,
         domain,
         cell_size,
         spec,
@@ -411,49 +418,55 @@ fn row_plan<const N: usize, const M: usize>(
     })
 }
 
-/// The file's growth-bound matrix checked at every input of a row (the product of
-/// `input_values`) over the row's X; refused where an entry is not a finite number.
-fn given_check<const N: usize, const M: usize>(
+/// The file's growth-bound matrix checked for every growth-bound row that uses it, at every
+/// input of the row over the row's X; rows with the same X and inputs share one check.
+/// Refused where an entry is not a finite number at an input.
+fn attach_given_checks<const N: usize, const M: usize>(
     exp: &Experiment,
-    domain: &Hyperbox<N>,
-    input_values: &[Vec<f64>; M],
-) -> Result<BoundCheck, ConfigError> {
+    model: &Model,
+    rows: &mut [RowPlan<N, M>],
+) -> Result<(), ConfigError> {
     let c = &exp.config;
-    let given = c
-        .system
-        .given_bound()
-        .ok_or_else(|| exp.invalid("system.growth_bound", "\"given\" needs a matrix"))?;
-    let entries = match c.system.given_entries() {
-        Some(Ok(entries)) => entries,
-        Some(Err((key, reason))) => return Err(exp.invalid(key, reason)),
-        None => return Err(exp.invalid("system.growth_bound", "\"given\" needs a matrix")),
+    let (Some(given), Some(entries)) = (c.system.given_bound(), c.system.given_entries()) else {
+        // No matrix: the file was refused when read if a row asks for one.
+        return Ok(());
     };
-    let model = match c.system.equations() {
-        Some(Ok(model)) => model,
-        _ => unreachable!("a given matrix is read with a system of equations, checked first"),
-    };
-    let inputs: Vec<Vec<f64>> = ActionSet::product(input_values, vec![1.0])
-        .map_err(|e| exp.invalid("input", e.to_string()))?
-        .inputs()
-        .iter()
-        .map(|u| u.to_vec())
-        .collect();
-    for u in &inputs {
-        if let Err((i, j, v)) = given_at(&entries, u) {
-            return Err(exp.invalid(
-                format!("system.growth_bound.matrix[{i}][{j}]"),
-                format!("is {v} at input {u:?}: an entry must be a finite number at every input"),
-            ));
+    let entries = entries.map_err(|(key, reason)| exp.invalid(key, reason))?;
+    let mut checked: Vec<(Hyperbox<N>, [Vec<f64>; M], Arc<BoundCheck>)> = Vec::new();
+    let using = rows.iter_mut().filter(|r| {
+        matches!(r.method, RowMethod::GrowthBound) && r.growth_bound == BoundScope::Given
+    });
+    for plan in using {
+        let seen = checked
+            .iter()
+            .find(|(d, v, _)| *d == plan.domain && *v == plan.input_values);
+        if let Some((_, _, check)) = seen {
+            plan.given_check = Some(check.clone());
+            continue;
         }
+        let inputs: Vec<Vec<f64>> = plan.actions().inputs().iter().map(|u| u.to_vec()).collect();
+        for u in &inputs {
+            if let Err((i, j, v)) = given_at(&entries, u) {
+                return Err(exp.invalid(
+                    format!("system.growth_bound.matrix[{i}][{j}]"),
+                    format!(
+                        "is {v} at input {u:?}: an entry must be a finite number at every input"
+                    ),
+                ));
+            }
+        }
+        let result = Arc::new(check(
+            model,
+            &entries,
+            (&plan.domain.lower, &plan.domain.upper),
+            &inputs,
+            given.samples,
+            given.seed,
+        ));
+        checked.push((plan.domain, plan.input_values.clone(), result.clone()));
+        plan.given_check = Some(result);
     }
-    Ok(check(
-        &model,
-        &entries,
-        (&domain.lower, &domain.upper),
-        &inputs,
-        given.samples,
-        given.seed,
-    ))
+    Ok(())
 }
 
 /// Row `i`'s input values per dimension, from exactly one of `input_step`, `input_count`

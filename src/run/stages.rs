@@ -434,10 +434,7 @@ where
             group: self.plan.group.clone(),
             setting: self.plan.setting.clone(),
             max_substep: self.plan.max_substep,
-            growth_bound: match &self.plan.given_check {
-                Some(check) => check.verdict().row_label().into(),
-                None => self.plan.growth_bound.name().into(),
-            },
+            growth_bound: self.plan.growth_bound_label().into(),
             build_shared_with: built.shared_with,
             check_s,
             initial_in_domain: coverage.in_domain,
