@@ -18,6 +18,7 @@
 //! reaching below 0, `tan` across a pole, ...) return an [`IntervalError`] instead of a
 //! number: the caller names the expression.
 
+use crate::special;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::fmt;
 
@@ -399,6 +400,48 @@ impl Interval {
         Ok(Self::exact(r.lo.max(-1.0), r.hi.min(1.0)))
     }
 
+    /// `sin(z) / z` (1 at 0). Its derivative `-int_0^1 s sin(z s) ds` is at most 1/2 in
+    /// magnitude, so the value at the midpoint +- half the radius holds the range; and
+    /// `1 - z^2 / 6 <= sinc(z) <= 1` everywhere, with `sinc >= -0.2173` (its minimum is
+    /// -0.217234 near 4.4934).
+    pub fn sinc(self) -> Result<Self> {
+        let (m, r) = self.midpoint_radius("sinc")?;
+        let at = sinc_at(m)?;
+        let spread = up_by(0.5 * r, 1);
+        let floor = Interval::point(self.mag())
+            .powi(2)?
+            .div(Interval::point(6.0))?;
+        let floor = down_by(1.0 - floor.hi, 1);
+        let lo = down_by(at.lo - spread, 1).max(floor).max(-0.2173);
+        let hi = up_by(at.hi + spread, 1).min(1.0);
+        Ok(Self::exact(lo, hi))
+    }
+
+    /// `sinc'(z) = (z cos z - sin z) / z^2` (0 at 0). `sinc''(z) = -int_0^1 s^2 cos(z s) ds`
+    /// is at most 1/3 in magnitude, so the value at the midpoint +- a third of the radius
+    /// holds the range; and `|sinc'(z)| <= min(|z| / 3, 1/2)` everywhere.
+    pub fn dsinc(self) -> Result<Self> {
+        let (m, r) = self.midpoint_radius("dsinc")?;
+        let at = dsinc_at(m)?;
+        let spread = up_by(r / 3.0, 1);
+        let cap = up_by(self.mag() / 3.0, 1).min(0.5);
+        let lo = down_by(at.lo - spread, 1).max(-cap);
+        let hi = up_by(at.hi + spread, 1).min(cap);
+        Ok(Self::exact(lo, hi))
+    }
+
+    /// The midpoint and a radius rounded up, of a finite interval.
+    fn midpoint_radius(self, function: &'static str) -> Result<(f64, f64)> {
+        if !(self.lo.is_finite() && self.hi.is_finite()) {
+            return Err(IntervalError::Unbounded {
+                function,
+                argument: self,
+            });
+        }
+        let m = 0.5 * self.lo + 0.5 * self.hi;
+        Ok((m, up_by((m - self.lo).max(self.hi - m), 1)))
+    }
+
     pub fn abs(self) -> Self {
         if self.lo >= 0.0 {
             self
@@ -421,6 +464,37 @@ impl Interval {
     pub fn hull(self, o: Self) -> Self {
         Self::exact(self.lo.min(o.lo), self.hi.max(o.hi))
     }
+}
+
+/// An enclosure of `sinc(z)` at the point `z`: the series of [`special::sinc`] near 0 (its
+/// remainder below `z^6 / 5040 < 1e-27` there, far inside the widening), the quotient of
+/// outward-rounded operations elsewhere.
+fn sinc_at(z: f64) -> Result<Interval> {
+    if z == 0.0 {
+        return Ok(Interval::point(1.0));
+    }
+    if z.abs() < 1e-4 {
+        let v = special::sinc(z);
+        return Ok(Interval::exact(down_by(v, 8), up_by(v, 8).min(1.0)));
+    }
+    Interval::point(z).sin()?.div(Interval::point(z))
+}
+
+/// An enclosure of `sinc'(z)` at the point `z`: the five terms of [`special::dsinc`] below
+/// [`special::DSINC_SERIES_BELOW`], widened by the next term's bound (`12 |z|^11 / 13!`,
+/// the series alternating with falling terms there) and 16 ulps of rounding; the quotient
+/// of outward-rounded operations elsewhere.
+fn dsinc_at(z: f64) -> Result<Interval> {
+    if z == 0.0 {
+        return Ok(Interval::point(0.0));
+    }
+    if z.abs() < special::DSINC_SERIES_BELOW {
+        let v = special::dsinc(z);
+        let pad = 16.0 * f64::EPSILON * v.abs() + 2e-9 * z.abs().powi(11) + f64::MIN_POSITIVE;
+        return Ok(Interval::exact(v - pad, v + pad));
+    }
+    let x = Interval::point(z);
+    x.mul(x.cos()?)?.sub(x.sin()?)?.div(x.mul(x)?)
 }
 
 #[cfg(test)]

@@ -35,6 +35,7 @@ pub mod set_conditions;
 pub mod signal;
 pub mod simulate;
 pub mod spec;
+pub mod special;
 pub mod stats;
 pub mod synthesis;
 pub mod system;

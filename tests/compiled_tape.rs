@@ -68,8 +68,8 @@ fn random_expr(rng: &mut Xoshiro256PlusPlus, depth: u32) -> String {
             let a = sub(rng);
             let f = [
                 "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "sqrt", "abs", "sinh",
-                "cosh", "tanh",
-            ][rng.random_range(0..13)];
+                "cosh", "tanh", "sinc", "dsinc",
+            ][rng.random_range(0..15)];
             format!("{f}({a})")
         }
         8 => {

@@ -55,7 +55,7 @@ fn every_function_encloses_its_exact_values() {
     let mut cc = Consts::new().unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     type Case = (&'static str, fn(Interval) -> Option<Interval>, Exact, f64);
-    let cases: [Case; 14] = [
+    let cases: [Case; 18] = [
         ("sin", |a| a.sin().ok(), |x, cc| x.sin(P, RM, cc), 10.0),
         ("cos", |a| a.cos().ok(), |x, cc| x.cos(P, RM, cc), 10.0),
         ("tan", |a| a.tan().ok(), |x, cc| x.tan(P, RM, cc), 3.0),
@@ -68,6 +68,10 @@ fn every_function_encloses_its_exact_values() {
         ("sinh", |a| a.sinh().ok(), |x, cc| x.sinh(P, RM, cc), 10.0),
         ("cosh", |a| a.cosh().ok(), |x, cc| x.cosh(P, RM, cc), 10.0),
         ("tanh", |a| a.tanh().ok(), |x, cc| x.tanh(P, RM, cc), 5.0),
+        ("sinc", |a| a.sinc().ok(), exact_sinc, 12.0),
+        ("sinc near 0", |a| a.sinc().ok(), exact_sinc, 3e-4),
+        ("dsinc", |a| a.dsinc().ok(), exact_dsinc, 12.0),
+        ("dsinc near 0", |a| a.dsinc().ok(), exact_dsinc, 0.3),
         ("x^3", |a| a.powi(3).ok(), |x, _| x.powi(3, P, RM), 5.0),
         ("x^2", |a| a.powi(2).ok(), |x, _| x.powi(2, P, RM), 5.0),
     ];
@@ -81,6 +85,78 @@ fn every_function_encloses_its_exact_values() {
             checked > 100,
             "{name}: only {checked} intervals in its domain"
         );
+    }
+}
+
+fn exact_sinc(x: &BigFloat, cc: &mut Consts) -> BigFloat {
+    x.sin(P, RM, cc).div(x, P, RM)
+}
+
+fn exact_dsinc(x: &BigFloat, cc: &mut Consts) -> BigFloat {
+    // Below 1e-10 the quotient's numerator cancels past 256 bits: the series, whose first
+    // dropped term is below 2^-256 of the value there.
+    if x.abs() < big(1e-10) {
+        let x2 = x.mul(x, P, RM);
+        let mut sum = big(0.0);
+        let mut power = x.clone();
+        for (k, factorial) in [(1, 6.0), (2, 120.0), (3, 5040.0), (4, 362_880.0)] {
+            let sign = if k % 2 == 1 { -1.0 } else { 1.0 };
+            let term =
+                power
+                    .mul(&big(sign * 2.0 * f64::from(k)), P, RM)
+                    .div(&big(factorial), P, RM);
+            sum = sum.add(&term, P, RM);
+            power = power.mul(&x2, P, RM);
+        }
+        return sum;
+    }
+    let num = x
+        .mul(&x.cos(P, RM, cc), P, RM)
+        .sub(&x.sin(P, RM, cc), P, RM);
+    num.div(&x.mul(x, P, RM), P, RM)
+}
+
+#[test]
+fn sinc_and_its_derivative_enclose_their_values_at_and_around_0() {
+    let mut cc = Consts::new().unwrap();
+    // At 0 itself the quotients are 0/0: the values are the limits 1 and 0, held tightly.
+    let (s0, d0) = (
+        Interval::point(0.0).sinc().unwrap(),
+        Interval::point(0.0).dsinc().unwrap(),
+    );
+    assert!(s0.contains(1.0) && s0.width() < 1e-15, "{s0}");
+    assert!(d0.contains(0.0) && d0.width() < 1e-300, "{d0}");
+    for &(lo, hi) in &[
+        (0.0, 1e-9),
+        (-1e-5, 2e-5),
+        (-0.05, 0.0),
+        (-0.2, 0.3),
+        (-4.0, 5.0),
+        (4.4, 4.6),
+        (1e-300, 1e-299),
+    ] {
+        let a = Interval::new(lo, hi);
+        let (s, d) = (a.sinc().unwrap(), a.dsinc().unwrap());
+        for k in 0..=64 {
+            let x = lo + (hi - lo) * f64::from(k) / 64.0;
+            if x == 0.0 {
+                assert!(s.contains(1.0) && d.contains(0.0), "{a}: {s} {d}");
+                continue;
+            }
+            let x = big(x);
+            assert!(
+                holds(s, &exact_sinc(&x, &mut cc)),
+                "sinc({a}) = {s} misses {x}"
+            );
+            assert!(
+                holds(d, &exact_dsinc(&x, &mut cc)),
+                "dsinc({a}) = {d} misses {x}"
+            );
+        }
+        // Tight where the interval is narrow: the mean-value spread is its radius's share.
+        if hi - lo < 1e-4 {
+            assert!(s.width() < 1e-4 && d.width() < 1e-4, "{a}: {s} {d}");
+        }
     }
 }
 

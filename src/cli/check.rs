@@ -8,7 +8,7 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use tempo::display::{count, significant};
 use tempo::output::console::align_columns;
-use tempo::plan::estimate::{RowSummary, row_summaries, work_units_of};
+use tempo::plan::estimate::{RowSummary, experiment_summary, work_units_of};
 use tempo::plan::shards::{Shard, assign};
 use tempo::plan::{Experiment, Override, validate};
 
@@ -32,10 +32,12 @@ pub fn check(
         validate(&exp, quick, force)?;
         experiments.push(exp);
     }
-    let summaries: Vec<Vec<RowSummary>> = experiments
+    let (summaries, flow_checks): (Vec<Vec<RowSummary>>, Vec<Option<String>>) = experiments
         .iter()
-        .map(|exp| row_summaries(exp, quick))
-        .collect::<Result<_, _>>()?;
+        .map(|exp| experiment_summary(exp, quick))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .unzip();
     // shard_of[e][r]: the shard that runs row r of experiment e; the last entry is the
     // shard of the timestep search (and its tuned row) where there is one. The same
     // assignment every shard of a run computes.
@@ -118,6 +120,9 @@ pub fn check(
             .map(|h| matches!(h.as_str(), "label" | "method" | "setting"))
             .collect();
         out += &align_columns(&header, &body, &left);
+        if let Some(flow) = &flow_checks[e] {
+            outln!(out, "{flow}");
+        }
         for (r, row) in rows.iter().enumerate() {
             for w in row.warnings() {
                 outln!(out, "warning: row {} `{}`: {w}", r + 1, row.label);

@@ -359,6 +359,8 @@ fn host_function(f: Func) -> extern "C" fn(f64) -> f64 {
         Func::Sinh => host!(Sinh),
         Func::Cosh => host!(Cosh),
         Func::Tanh => host!(Tanh),
+        Func::Sinc => host!(Sinc),
+        Func::Dsinc => host!(Dsinc),
     }
 }
 

@@ -10,8 +10,14 @@ use std::sync::Arc;
 
 /// The derivative of `e` with respect to state `i`.
 pub fn derivative(e: &Expr, i: usize) -> Expr {
+    derivative_by(e, Var::State(i))
+}
+
+/// The derivative of `e` with respect to the state or input `var` (a closed-form flow's
+/// time is an input of its expressions).
+pub fn derivative_by(e: &Expr, var: Var) -> Expr {
     Derivative {
-        state: i,
+        var,
         memo: HashMap::new(),
     }
     .of(e)
@@ -21,7 +27,7 @@ pub fn derivative(e: &Expr, i: usize) -> Expr {
 /// subexpression (a definition used twice, the running product of a long product) is
 /// differentiated once, so the work is linear in the expression's distinct nodes.
 struct Derivative {
-    state: usize,
+    var: Var,
     memo: HashMap<*const Expr, Expr>,
 }
 
@@ -36,12 +42,11 @@ impl Derivative {
     }
 
     fn fresh(&mut self, e: &Expr) -> Expr {
-        let i = self.state;
+        let var = self.var;
         let mut d = |x: &Arc<Expr>| self.of(x);
         match e {
             Expr::Num(_) => Expr::Num(0.0),
-            Expr::Var(Var::State(j)) => Expr::Num(if *j == i { 1.0 } else { 0.0 }),
-            Expr::Var(Var::Input(_)) => Expr::Num(0.0),
+            Expr::Var(v) => Expr::Num(if *v == var { 1.0 } else { 0.0 }),
             Expr::Neg(a) => neg(d(a)),
             Expr::Add(a, b) => add(d(a), d(b)),
             Expr::Sub(a, b) => sub(d(a), d(b)),
@@ -92,6 +97,13 @@ impl Derivative {
                     Func::Sinh => call(Func::Cosh, a),
                     Func::Cosh => call(Func::Sinh, a),
                     Func::Tanh => sub(Expr::Num(1.0), pow(call(Func::Tanh, a), 2.0)),
+                    Func::Sinc => call(Func::Dsinc, a),
+                    // sinc'' = -sinc - 2 sinc' / z: undefined at 0 as written, so an
+                    // enclosure there is refused rather than wrong.
+                    Func::Dsinc => neg(add(
+                        call(Func::Sinc, a.clone()),
+                        div(mul(Expr::Num(2.0), call(Func::Dsinc, a.clone())), a),
+                    )),
                 };
                 mul(outer, da)
             }

@@ -99,5 +99,7 @@ pub fn enclose_call(f: Func, a: Interval) -> Result<Interval, IntervalError> {
         Func::Sinh => a.sinh(),
         Func::Cosh => a.cosh(),
         Func::Tanh => a.tanh(),
+        Func::Sinc => a.sinc(),
+        Func::Dsinc => a.dsinc(),
     }
 }

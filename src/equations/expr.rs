@@ -2,6 +2,7 @@
 //! resolved to states and inputs and parameters folded to numbers, and what symbolic
 //! differentiation adds (`Sign`, `Choose`).
 
+use crate::special::{dsinc, sinc};
 use std::collections::HashSet;
 use std::fmt;
 use std::sync::Arc;
@@ -29,10 +30,15 @@ pub enum Func {
     Sinh,
     Cosh,
     Tanh,
+    /// `sin(z) / z`, 1 at 0: the factor of a closed-form flow under a constant turn rate
+    /// that may be 0 (the vehicle's).
+    Sinc,
+    /// The derivative of `sinc`, `(z cos z - sin z) / z^2`, 0 at 0.
+    Dsinc,
 }
 
 impl Func {
-    pub const ALL: [Func; 13] = [
+    pub const ALL: [Func; 15] = [
         Func::Sin,
         Func::Cos,
         Func::Tan,
@@ -46,6 +52,8 @@ impl Func {
         Func::Sinh,
         Func::Cosh,
         Func::Tanh,
+        Func::Sinc,
+        Func::Dsinc,
     ];
 
     pub fn name(self) -> &'static str {
@@ -63,6 +71,8 @@ impl Func {
             Func::Sinh => "sinh",
             Func::Cosh => "cosh",
             Func::Tanh => "tanh",
+            Func::Sinc => "sinc",
+            Func::Dsinc => "dsinc",
         }
     }
 
@@ -85,6 +95,8 @@ impl Func {
             Func::Sinh => x.sinh(),
             Func::Cosh => x.cosh(),
             Func::Tanh => x.tanh(),
+            Func::Sinc => sinc(x),
+            Func::Dsinc => dsinc(x),
         }
     }
 }

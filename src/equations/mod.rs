@@ -7,6 +7,7 @@ pub mod compiled;
 pub mod diff;
 pub mod eval;
 pub mod expr;
+pub mod flow;
 pub mod inequality;
 pub mod parse;
 pub mod periodicity;
@@ -105,6 +106,8 @@ pub struct Model {
     pub jacobian: Vec<Vec<Expr>>,
     /// The text of each `f_i`, for messages.
     pub f_text: Vec<String>,
+    /// The closed-form flow the file gives, if it gives one.
+    pub flow: Option<flow::Flow>,
     /// What folding dropped from each `f_i` and definition (`e` of `0 * e`), with the key
     /// it came from: it must be defined over X all the same.
     pub guards: Vec<(String, String, Expr)>,
@@ -124,6 +127,13 @@ fn is_name(s: &str) -> bool {
 
 impl Model {
     pub fn new(eq: &Equations<'_>) -> Result<Self, ModelError> {
+        Self::with_flow(eq, None)
+    }
+
+    /// The model of `eq` with the closed-form flow `flow` (one expression per state, over
+    /// the states' start values, the inputs and the time `t`), parsed but not yet checked
+    /// ([`flow::Flow::check`]).
+    pub fn with_flow(eq: &Equations<'_>, flow: Option<&[String]>) -> Result<Self, ModelError> {
         // Names: distinct, well formed, and neither a function nor `pi`.
         let mut seen: Vec<(&str, &str)> = Vec::new();
         let groups: [(&str, Vec<&String>); 4] = [
@@ -280,6 +290,10 @@ impl Model {
             );
             take_guards(&mut scope, &key, text);
         }
+        let flow = match flow {
+            Some(texts) => Some(Self::parse_flow(texts, &f, &mut scope, &seen)?),
+            None => None,
+        };
         let n = f.len();
         let jacobian: Vec<Vec<Expr>> = f
             .iter()
@@ -297,8 +311,56 @@ impl Model {
             f,
             jacobian,
             f_text: eq.f.to_vec(),
+            flow,
             guards,
         })
+    }
+
+    /// The flow's expressions, in `scope` with the time `t` as one more input.
+    fn parse_flow(
+        texts: &[String],
+        f: &[Expr],
+        scope: &mut Scope,
+        names: &[(&str, &str)],
+    ) -> Result<flow::Flow, ModelError> {
+        if let Some((_, key)) = names.iter().find(|(n, _)| *n == "t") {
+            return Err(ModelError::plain(
+                *key,
+                "`t` is the time of `system.flow`: give this name to nothing else",
+            ));
+        }
+        if texts.len() != f.len() {
+            return Err(ModelError::plain(
+                "system.flow",
+                format!(
+                    "{} expressions for {} states ({}): one per state",
+                    texts.len(),
+                    f.len(),
+                    scope.states.join(", ")
+                ),
+            ));
+        }
+        let m = scope.inputs.len();
+        scope.inputs.push("t".to_string());
+        let mut exprs = Vec::with_capacity(texts.len());
+        let mut guards = Vec::new();
+        for (i, text) in texts.iter().enumerate() {
+            let key = format!("system.flow[{i}]");
+            let parsed = parse::parse(text)
+                .and_then(|tree| parse::resolve(&tree, scope))
+                .map_err(|e| ModelError::at(key.clone(), text, e));
+            let e = match parsed {
+                Ok(e) => e,
+                Err(e) => {
+                    scope.inputs.pop();
+                    return Err(e);
+                }
+            };
+            exprs.push(e);
+            guards.extend(scope.guards.drain(..).map(|g| (key.clone(), g)));
+        }
+        scope.inputs.pop();
+        Ok(flow::Flow::new(exprs, texts.to_vec(), guards, f, m))
     }
 
     /// The model with `d f_i / d x_j` replaced by `e`, its tapes compiled anew (a wrong

@@ -62,7 +62,8 @@ pub fn twin_section(twin: &str, rows: &[RowResult], twin_rows: &[RowResult]) -> 
         .filter(|(r, t)| r.stats.transitions != t.stats.transitions)
         .map(|(r, t)| {
             let why = if r.method == "sampled" {
-                "sampled: RK4 here, the exact flow by hand"
+                "sampled: the end states differ in their last bits (RK4 here where the file \
+                 gives no flow)"
             } else {
                 "growth bound: the derived enclosure is wider by rounding"
             };

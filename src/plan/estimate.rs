@@ -429,12 +429,21 @@ fn short(v: f64) -> String {
 /// estimates, in the order a run takes them. A timestep search's tuned row is not among
 /// them: it is known only once the search has run.
 pub fn row_summaries(exp: &Experiment, quick: bool) -> Result<Vec<RowSummary>, ConfigError> {
+    experiment_summary(exp, quick).map(|(rows, _)| rows)
+}
+
+/// [`row_summaries`], and how the file's closed-form flow was checked, where it gives one
+/// (a line for `tempo check`).
+pub fn experiment_summary(
+    exp: &Experiment,
+    quick: bool,
+) -> Result<(Vec<RowSummary>, Option<String>), ConfigError> {
     struct Summaries<'a> {
         exp: &'a Experiment,
         quick: bool,
     }
     impl SystemTask for Summaries<'_> {
-        type Output = Result<Vec<RowSummary>, ConfigError>;
+        type Output = Result<(Vec<RowSummary>, Option<String>), ConfigError>;
         fn run<S, const N: usize, const M: usize>(self, system: &S) -> Self::Output
         where
             S: ControlSystem<N, M>,
@@ -451,7 +460,9 @@ pub fn row_summaries(exp: &Experiment, quick: bool) -> Result<Vec<RowSummary>, C
                 rows[pair.ignore].shares_build_with = Some(pair.avoid);
                 rows[pair.avoid].shares_build_with = Some(pair.ignore);
             }
-            Ok(rows)
+            let (names, _) = self.exp.config.system.state_names();
+            let flow = problem.flow_check.as_ref().map(|c| c.summary(&names));
+            Ok((rows, flow))
         }
     }
     with_system(&exp.config.system, Summaries { exp, quick })

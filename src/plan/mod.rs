@@ -2,6 +2,7 @@
 //! checked row plans, the timestep search's settings, what each row will cost, and which
 //! shard runs it. Nothing here runs a row; [`crate::run`] does.
 
+mod claims;
 pub mod dispatch;
 pub mod estimate;
 mod fields;
@@ -11,6 +12,7 @@ pub mod load;
 pub mod models;
 pub mod periodic;
 pub mod problem;
+mod row_plan;
 pub mod sampled_pairs;
 mod sampling;
 pub mod schema;

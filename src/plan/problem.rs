@@ -1,23 +1,21 @@
 //! From an experiment file to typed, checked settings: every check that can fail runs here,
 //! before any abstraction is built.
 
+use super::claims::{attach_given_checks, check_flow};
 use super::fields::{SpecParts, array, boxed, check_grid, positive, spec};
-use super::given_bound::{BoundCheck, check, given_at};
 use super::load::Experiment;
 use super::periodic::{check_periods, periodic_dims};
+pub use super::row_plan::{RowMethod, RowPlan};
 use super::sampling::sampled_method;
 use super::schema::{ConfigError, CostConfig, FigureKind, MethodKind, PaperValue};
 use super::scots_grid::GridPlacement;
 use super::search::{TuneSettings, check_settings};
-use crate::abstraction::{self, ActionSet, BoundScope, InputSpacing, Sampled};
-use crate::audit::ValidationOptions;
-use crate::equations::Model;
+use crate::abstraction::{self, ActionSet, InputSpacing};
+use crate::equations::flow::FlowCheck;
 use crate::geometry::Hyperbox;
-use crate::grid::Grid;
 use crate::integrate::Schedule;
 use crate::interval::intervals;
-use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
-use std::sync::Arc;
+use crate::spec::ReachAvoid;
 
 /// The settings of an experiment, checked: the file's state box and specification (which
 /// rows may override), the input box, the Monte Carlo, and every row's plan.
@@ -30,6 +28,8 @@ pub struct Problem<const N: usize, const M: usize> {
     pub periodic: [bool; N],
     pub rows: Vec<RowPlan<N, M>>,
     pub simulation: SimulationPlan,
+    /// How the file's closed-form flow was checked, where it gives one.
+    pub flow_check: Option<FlowCheck>,
 }
 
 /// Closed-loop Monte Carlo settings, checked.
@@ -47,74 +47,6 @@ impl SimulationPlan {
     pub fn substep_for(&self, abstraction_substep: f64) -> f64 {
         self.substep.unwrap_or(abstraction_substep / 10.0)
     }
-}
-
-/// One row: a grid, a specification, an action set and a method.
-#[derive(Clone, Debug)]
-pub struct RowPlan<const N: usize, const M: usize> {
-    pub label: String,
-    /// The rows of one group are one abstraction under different settings.
-    pub group: String,
-    /// `(axis, value)` of the sweep the row comes from; empty for a row written out.
-    pub setting: Vec<(String, String)>,
-    pub timesteps: Vec<f64>,
-    /// The input values per input dimension; the inputs are their product.
-    pub input_values: [Vec<f64>; M],
-    pub paper: Option<PaperValue>,
-    pub max_substep: f64,
-    pub method: RowMethod,
-    /// What the row's specification says between sampling instants.
-    pub between_samples: BetweenSamples,
-    /// Where the row's growth bounds bound the Jacobian (global or over each reach tube).
-    pub growth_bound: BoundScope,
-    /// The row's state box X and cell size (the file's unless the row overrides them).
-    pub domain: Hyperbox<N>,
-    pub cell_size: [f64; N],
-    pub spec: ReachAvoid<N>,
-    /// The system's measurement error bound `z` (zero without one): the abstract
-    /// specification tests each cell grown by it.
-    pub measurement_error: [f64; N],
-    /// The states that wrap around their range (`[state] periodic`).
-    pub periodic: [bool; N],
-    /// A growth-bound row that uses the file's matrix: the matrix checked at every input of
-    /// the row against the derived bound and sampled Jacobians over X.
-    pub given_check: Option<Arc<BoundCheck>>,
-}
-
-impl<const N: usize, const M: usize> RowPlan<N, M> {
-    /// The abstract specification on `grid` under the system's measurement error.
-    pub fn abstract_spec(&self, grid: &Grid<N>) -> AbstractSpec {
-        AbstractSpec::under(grid, &self.spec, &self.measurement_error)
-    }
-
-    pub fn grid(&self) -> Grid<N> {
-        Grid::new(self.domain, self.cell_size)
-            .expect("checked in Problem::new")
-            .with_periods(self.periodic)
-    }
-
-    /// How rows.csv and `tempo check` name the row's bound: its scope, or for a row on the
-    /// file's matrix what the matrix's check found.
-    pub fn growth_bound_label(&self) -> &'static str {
-        self.given_check
-            .as_ref()
-            .map_or(self.growth_bound.name(), |c| c.verdict().row_label())
-    }
-
-    pub fn actions(&self) -> ActionSet<M> {
-        ActionSet::product(&self.input_values, self.timesteps.clone())
-            .expect("checked in Problem::new")
-    }
-}
-
-/// How a row builds its abstraction.
-#[derive(Clone, Debug)]
-pub enum RowMethod {
-    GrowthBound,
-    Sampled {
-        builder: Sampled,
-        validation: ValidationOptions,
-    },
 }
 
 impl<const N: usize, const M: usize> Problem<N, M> {
@@ -212,6 +144,10 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         if let Some(model) = &model {
             attach_given_checks(exp, model, &mut rows)?;
         }
+        let flow_check = match &model {
+            Some(model) => check_flow(exp, model, &rows)?,
+            None => None,
+        };
         let sim = &c.simulation;
         if let Some(h) = sim.substep {
             positive(exp, "simulation.substep", h)?;
@@ -238,6 +174,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             spec,
             periodic,
             rows,
+            flow_check,
             simulation,
         })
     }
@@ -416,57 +353,6 @@ fn row_plan<const N: usize, const M: usize>(
         // Set by the caller, which checks the file's periods once.
         periodic: [false; N],
     })
-}
-
-/// The file's growth-bound matrix checked for every growth-bound row that uses it, at every
-/// input of the row over the row's X; rows with the same X and inputs share one check.
-/// Refused where an entry is not a finite number at an input.
-fn attach_given_checks<const N: usize, const M: usize>(
-    exp: &Experiment,
-    model: &Model,
-    rows: &mut [RowPlan<N, M>],
-) -> Result<(), ConfigError> {
-    let c = &exp.config;
-    let (Some(given), Some(entries)) = (c.system.given_bound(), c.system.given_entries()) else {
-        // No matrix: the file was refused when read if a row asks for one.
-        return Ok(());
-    };
-    let entries = entries.map_err(|(key, reason)| exp.invalid(key, reason))?;
-    let mut checked: Vec<(Hyperbox<N>, [Vec<f64>; M], Arc<BoundCheck>)> = Vec::new();
-    let using = rows.iter_mut().filter(|r| {
-        matches!(r.method, RowMethod::GrowthBound) && r.growth_bound == BoundScope::Given
-    });
-    for plan in using {
-        let seen = checked
-            .iter()
-            .find(|(d, v, _)| *d == plan.domain && *v == plan.input_values);
-        if let Some((_, _, check)) = seen {
-            plan.given_check = Some(check.clone());
-            continue;
-        }
-        let inputs: Vec<Vec<f64>> = plan.actions().inputs().iter().map(|u| u.to_vec()).collect();
-        for u in &inputs {
-            if let Err((i, j, v)) = given_at(&entries, u) {
-                return Err(exp.invalid(
-                    format!("system.growth_bound.matrix[{i}][{j}]"),
-                    format!(
-                        "is {v} at input {u:?}: an entry must be a finite number at every input"
-                    ),
-                ));
-            }
-        }
-        let result = Arc::new(check(
-            model,
-            &entries,
-            (&plan.domain.lower, &plan.domain.upper),
-            &inputs,
-            given.samples,
-            given.seed,
-        ));
-        checked.push((plan.domain, plan.input_values.clone(), result.clone()));
-        plan.given_check = Some(result);
-    }
-    Ok(())
 }
 
 /// Row `i`'s input values per dimension, from exactly one of `input_step`, `input_count`

@@ -47,6 +47,11 @@ pub struct OdeSystem {
     pub definitions: BTreeMap<String, String>,
     /// One expression per state.
     pub f: Vec<String>,
+    /// The closed-form flow, one expression per state: the state `t` seconds after the
+    /// start (the states' names) under a held input. Checked before use; sampled rows and
+    /// the closed loop then integrate with it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow: Option<Vec<String>>,
     /// `"global"`, `"local"`, or a matrix the file gives: `{ matrix = [[...], ...] }`.
     #[serde(default)]
     pub growth_bound: GrowthBoundSetting,
@@ -154,14 +159,18 @@ impl SystemConfig {
                 parameters,
                 definitions,
                 f,
+                flow,
                 ..
-            }) => Some(Model::new(&Equations {
-                states,
-                inputs,
-                parameters,
-                definitions,
-                f,
-            })),
+            }) => Some(Model::with_flow(
+                &Equations {
+                    states,
+                    inputs,
+                    parameters,
+                    definitions,
+                    f,
+                },
+                flow.as_deref(),
+            )),
             _ => None,
         }
     }

@@ -90,6 +90,10 @@ where
     S: ControlSystem<N, M>,
 {
     let mut problem = Problem::<N, M>::new(exp, options.quick)?;
+    if let Some(check) = &problem.flow_check {
+        let (names, _) = exp.config.system.state_names();
+        eprintln!("{}: {}", exp.name, check.summary(&names));
+    }
     let cost = cost_model::<N, M>(&exp.config.cost);
     let dir = results_dir(&options.out_dir, exp)?;
     let shard = options.shard.as_ref();

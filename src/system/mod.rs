@@ -11,6 +11,7 @@ pub use pendulum::{JacobianBound, Pendulum};
 pub use vehicle::Vehicle;
 
 use crate::geometry::Hyperbox;
+pub use crate::special::sinc;
 use nalgebra::SMatrix;
 
 /// A state of an `N`-dimensional system.
@@ -145,16 +146,6 @@ where
     let k3 = system.vector_field_with(&axpy(x, 0.5 * h, &k2), terms);
     let k4 = system.vector_field_with(&axpy(x, h, &k3), terms);
     std::array::from_fn(|i| h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
-}
-
-/// `sin(z) / z`, accurate near 0 (where it is `1 - z^2 / 6 + z^4 / 120 - ...`).
-pub fn sinc(z: f64) -> f64 {
-    if z.abs() < 1e-4 {
-        let z2 = z * z;
-        1.0 - z2 / 6.0 * (1.0 - z2 / 20.0)
-    } else {
-        z.sin() / z
-    }
 }
 
 /// `sup |cos t|` over `[lo, hi]`.

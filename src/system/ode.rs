@@ -30,6 +30,22 @@ pub struct Ode<const N: usize, const M: usize> {
     uncertainty: Uncertainty<N>,
     /// The growth-bound matrix the file gives, entry by entry over the inputs.
     given: Option<Arc<Vec<Vec<Expr>>>>,
+    /// The closed-form flow the file gives (its time the input after the system's own).
+    flow: Option<Arc<FlowCode>>,
+}
+
+/// A closed-form flow as a tape, and as machine code where the host has a code generator.
+#[derive(Debug)]
+struct FlowCode {
+    tape: Tape,
+    compiled: Option<CompiledTape>,
+}
+
+/// The flow of one input at a list of times: each time's input (the system's, then `t`)
+/// and the flow's terms that depend on them alone, computed once for every start state.
+#[derive(Clone, Debug)]
+pub struct OdePass {
+    at: Vec<(Vec<f64>, [f64; MAX_TERMS])>,
 }
 
 /// The input and its input-only terms.
@@ -49,7 +65,15 @@ impl<const N: usize, const M: usize> Ode<N, M> {
         );
         let invariant = model.invariant_dims();
         let tape = Tape::new(&model.f);
+        let flow = model.flow.as_ref().map(|flow| {
+            let tape = Tape::new(&flow.exprs);
+            Arc::new(FlowCode {
+                compiled: CompiledTape::new(&tape, N, M + 1).ok(),
+                tape,
+            })
+        });
         Self {
+            flow,
             compiled: CompiledTape::new(&tape, N, M).ok().map(Arc::new),
             tape: Arc::new(tape),
             invariant: std::array::from_fn(|i| invariant[i]),
@@ -101,7 +125,7 @@ fn points<const K: usize>(u: &Input<K>) -> [Interval; K] {
 
 impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
     type InputTerms = OdeTerms<M>;
-    type ExactPass = ();
+    type ExactPass = OdePass;
 
     fn name(&self) -> &'static str {
         "system of equations"
@@ -168,6 +192,36 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
 
     fn invariant_dims(&self) -> [bool; N] {
         self.invariant
+    }
+
+    /// The file's flow, where it gives one: its input-and-time terms once per time.
+    fn exact_pass(&self, terms: &OdeTerms<M>, times: &[f64]) -> Option<OdePass> {
+        let flow = self.flow.as_ref()?;
+        Some(OdePass {
+            at: times
+                .iter()
+                .map(|&t| {
+                    let mut ut = terms.u.to_vec();
+                    ut.push(t);
+                    let terms = flow.tape.terms(&ut);
+                    (ut, terms)
+                })
+                .collect(),
+        })
+    }
+
+    fn exact_states(&self, pass: &OdePass, x0: &State<N>, out: &mut [State<N>]) {
+        let flow = self.flow.as_ref().expect("a pass is made from the flow");
+        for (x, (ut, terms)) in out.iter_mut().zip(&pass.at) {
+            match &flow.compiled {
+                Some(code) => {
+                    let mut v = [0.0; N];
+                    code.eval(x0, ut, terms, &mut v);
+                    *x = read_each(&v);
+                }
+                None => flow.tape.eval(x0, ut, terms, x),
+            }
+        }
     }
 
     fn uncertainty(&self) -> Uncertainty<N> {

@@ -1,0 +1,79 @@
+//! One row of an experiment, checked: what the row pipeline builds, synthesizes and
+//! audits.
+
+use super::given_bound::BoundCheck;
+use super::schema::PaperValue;
+use crate::abstraction::{ActionSet, BoundScope, Sampled};
+use crate::audit::ValidationOptions;
+use crate::geometry::Hyperbox;
+use crate::grid::Grid;
+use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
+use std::sync::Arc;
+
+/// One row: a grid, a specification, an action set and a method.
+#[derive(Clone, Debug)]
+pub struct RowPlan<const N: usize, const M: usize> {
+    pub label: String,
+    /// The rows of one group are one abstraction under different settings.
+    pub group: String,
+    /// `(axis, value)` of the sweep the row comes from; empty for a row written out.
+    pub setting: Vec<(String, String)>,
+    pub timesteps: Vec<f64>,
+    /// The input values per input dimension; the inputs are their product.
+    pub input_values: [Vec<f64>; M],
+    pub paper: Option<PaperValue>,
+    pub max_substep: f64,
+    pub method: RowMethod,
+    /// What the row's specification says between sampling instants.
+    pub between_samples: BetweenSamples,
+    /// Where the row's growth bounds bound the Jacobian (global or over each reach tube).
+    pub growth_bound: BoundScope,
+    /// The row's state box X and cell size (the file's unless the row overrides them).
+    pub domain: Hyperbox<N>,
+    pub cell_size: [f64; N],
+    pub spec: ReachAvoid<N>,
+    /// The system's measurement error bound `z` (zero without one): the abstract
+    /// specification tests each cell grown by it.
+    pub measurement_error: [f64; N],
+    /// The states that wrap around their range (`[state] periodic`).
+    pub periodic: [bool; N],
+    /// A growth-bound row that uses the file's matrix: the matrix checked at every input of
+    /// the row against the derived bound and sampled Jacobians over X.
+    pub given_check: Option<Arc<BoundCheck>>,
+}
+
+impl<const N: usize, const M: usize> RowPlan<N, M> {
+    /// The abstract specification on `grid` under the system's measurement error.
+    pub fn abstract_spec(&self, grid: &Grid<N>) -> AbstractSpec {
+        AbstractSpec::under(grid, &self.spec, &self.measurement_error)
+    }
+
+    pub fn grid(&self) -> Grid<N> {
+        Grid::new(self.domain, self.cell_size)
+            .expect("checked in Problem::new")
+            .with_periods(self.periodic)
+    }
+
+    /// How rows.csv and `tempo check` name the row's bound: its scope, or for a row on the
+    /// file's matrix what the matrix's check found.
+    pub fn growth_bound_label(&self) -> &'static str {
+        self.given_check
+            .as_ref()
+            .map_or(self.growth_bound.name(), |c| c.verdict().row_label())
+    }
+
+    pub fn actions(&self) -> ActionSet<M> {
+        ActionSet::product(&self.input_values, self.timesteps.clone())
+            .expect("checked in Problem::new")
+    }
+}
+
+/// How a row builds its abstraction.
+#[derive(Clone, Debug)]
+pub enum RowMethod {
+    GrowthBound,
+    Sampled {
+        builder: Sampled,
+        validation: ValidationOptions,
+    },
+}

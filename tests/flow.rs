@@ -1,0 +1,185 @@
+//! A closed-form flow given with the equations is checked before any work: a wrong one (a
+//! sign flipped, a wrong start) is refused with the key and a point that refutes it; a right
+//! one is accepted, symbolically where the identities fold and else at sample points. The
+//! vehicle's flow as equations is the built-in vehicle's exact flow, to rounding, and
+//! sampled builds integrate with it.
+
+mod common;
+use std::path::Path;
+use tempo::abstraction::{AbstractionBuilder, OutOfDomain, Sampled};
+use tempo::integrate::rk4_step;
+use tempo::plan::{Experiment, Problem};
+use tempo::system::{ControlSystem, Ode, State, Uncertainty, Vehicle};
+
+const FILE: &str = "experiments/path_planning_ode.toml";
+
+fn text() -> String {
+    std::fs::read_to_string(FILE).unwrap()
+}
+
+/// The file with `from` replaced by `to` (which must occur), checked as a run would.
+fn problem(from: &str, to: &str) -> Result<Problem<3, 2>, String> {
+    let original = text();
+    assert!(original.contains(from), "{from}");
+    let exp = Experiment::parse(Path::new(FILE), &original.replace(from, to))
+        .map_err(|e| e.to_string())?;
+    Problem::<3, 2>::new(&exp, true).map_err(|e| e.to_string())
+}
+
+fn vehicle() -> Ode<3, 2> {
+    let exp = Experiment::parse(Path::new(FILE), &text()).unwrap();
+    Ode::new(exp.config.system.equations().unwrap().unwrap())
+}
+
+const THETA: &str = "\"theta + turn * t\"";
+
+#[test]
+fn the_files_flow_is_accepted_and_says_how_it_was_checked() {
+    let p = problem(THETA, THETA).unwrap();
+    let check = p.flow_check.expect("the file gives a flow");
+    // The heading's identities fold; the position's need the sample.
+    assert_eq!(check.solves_at[2], None);
+    assert_eq!(check.solves_at[0], Some(check.points));
+    assert_eq!(check.starts_symbolically, vec![true, true, true]);
+    let names = ["x", "y", "theta"].map(String::from);
+    let line = check.summary(&names);
+    assert!(line.contains("theta: symbolic"), "{line}");
+}
+
+#[test]
+fn a_flipped_sign_is_refused_before_any_work() {
+    let heading = problem(THETA, "\"theta - turn * t\"").unwrap_err();
+    assert!(
+        heading.contains("system.flow[2] `theta - turn * t`"),
+        "{heading}"
+    );
+    assert!(heading.contains("excludes 0"), "{heading}");
+    let half_turn = problem(
+        "cos(alpha + theta + turn * t / 2)",
+        "cos(alpha + theta - turn * t / 2)",
+    )
+    .unwrap_err();
+    assert!(half_turn.contains("key `system.flow[0]`"), "{half_turn}");
+    // Only the position's x is wrong: the others are not blamed.
+    assert!(!half_turn.contains("system.flow[2]"), "{half_turn}");
+}
+
+#[test]
+fn a_flow_that_does_not_start_at_the_state_is_refused() {
+    let e = problem(THETA, "\"theta + turn * t + 0.001\"").unwrap_err();
+    assert!(e.contains("at t = 0 is not the start"), "{e}");
+}
+
+#[test]
+fn an_undefined_flow_a_name_t_and_a_wrong_count_are_refused() {
+    // What folding drops (`log(theta)` of `0 * log(theta)`) must be defined all the same,
+    // and it is not where the heading is negative.
+    let e = problem(THETA, "\"theta + turn * t + 0 * log(theta)\"").unwrap_err();
+    assert!(
+        e.contains("key `system.flow[2]`") && e.contains("undefined") && e.contains("log"),
+        "{e}"
+    );
+    let e = problem("turn = \"speed", "t = \"speed").unwrap_err();
+    assert!(e.contains("`t` is the time of `system.flow`"), "{e}");
+    let e = problem(&format!(",\n  {THETA},"), ",").unwrap_err();
+    assert!(
+        e.contains("system.flow") && e.contains("2 expressions for 3 states"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_linear_flow_is_decided_symbolically() {
+    let exp = Experiment::parse(
+        Path::new("linear.toml"),
+        &text()
+            .replace(
+                "f = [\n  \"speed / cos(alpha) * cos(alpha + theta)\",\n  \
+                 \"speed / cos(alpha) * sin(alpha + theta)\",",
+                "f = [\n  \"speed\",\n  \"steer - 0.5 * y\",",
+            )
+            .replace(
+                "flow = [\n  \"x + speed / cos(alpha) * t * sinc(turn * t / 2) * cos(alpha + \
+                 theta + turn * t / 2)\",\n  \"y + speed / cos(alpha) * t * sinc(turn * t / 2) \
+                 * sin(alpha + theta + turn * t / 2)\",",
+                "flow = [\n  \"x + speed * t\",\n  \"2 * steer + (y - 2 * steer) * exp(-0.5 * \
+                 t)\",",
+            ),
+    )
+    .unwrap();
+    let check = Problem::<3, 2>::new(&exp, true)
+        .unwrap()
+        .flow_check
+        .unwrap();
+    assert_eq!(check.solves_at[0], None, "x + speed t folds");
+    assert_eq!(check.solves_at[2], None);
+    // The exponential's derivative does not fold to the field: sampled.
+    assert_eq!(check.solves_at[1], Some(check.points));
+}
+
+#[test]
+fn the_vehicles_flow_as_equations_is_its_exact_flow() {
+    let ode = vehicle();
+    let values: Vec<f64> = (-4..=4).map(|k| f64::from(k) * 0.25).collect();
+    let mut worst: f64 = 0.0;
+    for &u1 in &values {
+        for &u2 in &values {
+            let u = [u1, u2];
+            for &tau in &[0.2, 0.5, 1.1, 1.9] {
+                for x0 in [[0.4, 0.4, 0.0], [5.0, 3.0, -2.5], [9.0, 9.0, 3.0]] {
+                    let ours = ode.exact_flow(&x0, &ode.input_terms(&u), tau).unwrap();
+                    let theirs = Vehicle
+                        .exact_flow(&x0, &Vehicle.input_terms(&u), tau)
+                        .unwrap();
+                    for i in 0..3 {
+                        worst = worst.max((ours[i] - theirs[i]).abs());
+                    }
+                }
+            }
+        }
+    }
+    assert!(worst < 1e-13, "{worst}");
+    // And RK4 at a fine step agrees with it (the flow is the system's).
+    let terms = ode.input_terms(&[0.8, -0.6]);
+    let steps = 20_000;
+    let fine: State<3> = (0..steps).fold([1.0, 2.0, 0.3], |x, _| {
+        rk4_step(&ode, &terms, &x, 1.9 / f64::from(steps))
+    });
+    let exact = ode.exact_flow(&[1.0, 2.0, 0.3], &terms, 1.9).unwrap();
+    assert!(
+        (0..3).all(|i| (fine[i] - exact[i]).abs() < 1e-10),
+        "{fine:?} {exact:?}"
+    );
+}
+
+#[test]
+fn sampled_builds_integrate_with_the_flow_and_not_with_the_thread_count() {
+    let ode = vehicle();
+    let (grid, actions, _) = common::small_vehicle_maze();
+    let builder = Sampled {
+        samples: 5,
+        seed: 3,
+        corners: false,
+        policy: OutOfDomain::Conservative,
+        max_substep: 0.1,
+    };
+    let build = |threads: usize| {
+        common::with_threads(threads, || {
+            builder.build(&ode, &grid, &actions, &|_| {}).unwrap()
+        })
+    };
+    let one = build(1);
+    assert_eq!(one, build(2));
+    assert!(one.num_transitions() > 0);
+    // A sample's successor is the cell of the flow's end state, not of an RK4 step.
+    let cell = grid.cell_of(&[5.0, 5.0, 0.1]).unwrap();
+    let action = actions.action(4, 1);
+    let tau = actions.timesteps()[1];
+    let terms = ode.input_terms(&actions.inputs()[4]);
+    for x0 in builder.start_points(&grid, &Uncertainty::none(), cell, 4) {
+        let end = ode.exact_flow(&x0, &terms, tau).unwrap();
+        if let Some(c) = grid.cell_of(&end) {
+            assert!(one.successors(cell, action).contains(c));
+        }
+    }
+}
