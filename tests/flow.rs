@@ -183,3 +183,14 @@ fn sampled_builds_integrate_with_the_flow_and_not_with_the_thread_count() {
         }
     }
 }
+
+#[test]
+fn tempo_system_prints_the_flow_with_its_time() {
+    let (ok, out, err) = common::tempo(&["system", FILE]);
+    assert!(ok, "{err}");
+    assert!(out.contains("Closed-form flow"), "{out}");
+    assert!(
+        out.contains("theta(t) = theta + speed * tan(steer) * t"),
+        "{out}"
+    );
+}

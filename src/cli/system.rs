@@ -65,6 +65,17 @@ pub fn system(file: &Path) -> Result<()> {
             }
         }
     }
+    if model.flow.is_some() {
+        println!(
+            "\nClosed-form flow from the start state (t the time; checked against f when \
+             `tempo check` or a run reads the file):"
+        );
+        for (i, name) in model.states.iter().enumerate() {
+            if let Some(text) = model.show_flow(i) {
+                println!("  {name}(t) = {text}");
+            }
+        }
+    }
     let invariant: Vec<&str> = model
         .invariant_dims()
         .iter()

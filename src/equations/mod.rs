@@ -382,6 +382,20 @@ impl Model {
         }
     }
 
+    /// The file's flow for state `i`, folded, printed with the names (`t` its time); `None`
+    /// where the file gives no flow.
+    pub fn show_flow(&self, i: usize) -> Option<String> {
+        let flow = self.flow.as_ref()?;
+        let mut inputs = self.inputs.clone();
+        inputs.push("t".to_string());
+        let named = Named {
+            expr: &flow.exprs[i],
+            states: &self.states,
+            inputs: &inputs,
+        };
+        Some(named.to_string())
+    }
+
     /// The states neither `f` nor its Jacobian reads: shifting along them shifts a whole
     /// trajectory.
     pub fn invariant_dims(&self) -> Vec<bool> {
