@@ -194,3 +194,19 @@ fn tempo_system_prints_the_flow_with_its_time() {
         "{out}"
     );
 }
+
+#[test]
+fn a_flow_wrong_only_beyond_the_rows_timesteps_is_refused_where_a_search_would_hold_it() {
+    // Right up to t = 2 (the longest row holds 1.9 s), wrong after.
+    let p = problem(THETA, "\"theta + turn * t + max(0, t - 2)\"").unwrap();
+    let check = p.flow_check.unwrap();
+    assert_eq!(check.checked_to, 1.9);
+    let exp = Experiment::parse(
+        Path::new(FILE),
+        &text().replace(THETA, "\"theta + turn * t + max(0, t - 2)\""),
+    )
+    .unwrap();
+    let far = tempo::plan::check_flow_to(&exp, &p.domain, &p.input_box, 2.5).unwrap_err();
+    assert!(far.to_string().contains("system.flow[2]"), "{far}");
+    assert!(tempo::plan::check_flow_to(&exp, &p.domain, &p.input_box, 1.95).is_ok());
+}

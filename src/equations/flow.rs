@@ -45,6 +45,8 @@ pub struct Flow {
 pub struct FlowCheck {
     /// Sample points the numeric check used (every equation is defined at each).
     pub points: usize,
+    /// The longest time checked: the flow is checked for times in `[0, checked_to]`.
+    pub checked_to: f64,
     /// Per state: `None` where the ODE identity holds symbolically, else the points at
     /// which the residual's enclosure was defined (and held 0).
     pub solves_at: Vec<Option<usize>>,
@@ -127,13 +129,16 @@ impl Flow {
         }
     }
 
-    /// Checks the flow over the start box `[lower, upper]`, at each of `inputs`, for times
-    /// in `[0, t_max]`, at [`FLOW_CHECK_POINTS`] seeded points: the first at `t_max` for
-    /// every input, the rest uniform. `names` are the states'.
+    /// Checks the flow over the start box `[lower, upper]` for times in `[0, t_max]`, at
+    /// [`FLOW_CHECK_POINTS`] seeded points: first at `t_max` at each of `inputs` (the grid
+    /// points the rows use), then at uniform starts and times, with every other point at one
+    /// of `inputs` and the rest at a uniform input of `input_box` (a timestep search picks
+    /// grids of its own). `names` are the states'.
     pub fn check(
         &self,
         (lower, upper): (&[f64], &[f64]),
         inputs: &[Vec<f64>],
+        input_box: (&[f64], &[f64]),
         t_max: f64,
         names: &[String],
     ) -> Result<FlowCheck, FlowRefusal> {
@@ -144,7 +149,16 @@ impl Flow {
         let mut refuted: Vec<Option<String>> = vec![None; n];
         let points = FLOW_CHECK_POINTS.max(inputs.len());
         for k in 0..points {
-            let u = &inputs[k % inputs.len()];
+            let on_grid = !inputs.is_empty() && (k < inputs.len() || k % 2 == 0);
+            let u: Vec<f64> = if on_grid {
+                inputs[k % inputs.len()].clone()
+            } else {
+                (0..input_box.0.len())
+                    .map(|j| {
+                        input_box.0[j] + rng.random::<f64>() * (input_box.1[j] - input_box.0[j])
+                    })
+                    .collect()
+            };
             let x: Vec<f64> = (0..n)
                 .map(|i| lower[i] + rng.random::<f64>() * (upper[i] - lower[i]))
                 .collect();
@@ -240,6 +254,7 @@ impl Flow {
         }
         Ok(FlowCheck {
             points,
+            checked_to: t_max,
             solves_at: (0..n)
                 .map(|i| (!self.solves_symbolically[i]).then_some(decided[i]))
                 .collect(),

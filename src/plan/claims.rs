@@ -64,15 +64,14 @@ pub(super) fn attach_given_checks<const N: usize, const M: usize>(
 }
 
 /// The file's closed-form flow checked, before any work, over every row's X, at every input
-/// of every row, for times up to the longest timestep: a wrong flow is refused.
+/// of every row and across the input box, for times up to the longest timestep a row or the
+/// file's timestep search may hold: a wrong flow is refused.
 pub(super) fn check_flow<const N: usize, const M: usize>(
     exp: &Experiment,
     model: &Model,
     rows: &[RowPlan<N, M>],
+    input_box: &Hyperbox<M>,
 ) -> Result<Option<FlowCheck>, ConfigError> {
-    let Some(flow) = &model.flow else {
-        return Ok(None);
-    };
     let Some(first) = rows.first() else {
         return Ok(None);
     };
@@ -92,9 +91,41 @@ pub(super) fn check_flow<const N: usize, const M: usize>(
         }
         t_max = plan.timesteps.iter().copied().fold(t_max, f64::max);
     }
+    if let Some(tune) = &exp.config.tune {
+        t_max = tune.candidates.iter().copied().fold(t_max, f64::max);
+    }
+    flow_checked(exp, model, &region, &inputs, input_box, t_max)
+}
+
+/// The flow checked again for a timestep search whose candidates reach beyond the times
+/// the plan checked (`tempo tune --candidates`), over X and the input box.
+pub fn check_flow_to<const N: usize, const M: usize>(
+    exp: &Experiment,
+    domain: &Hyperbox<N>,
+    input_box: &Hyperbox<M>,
+    t_max: f64,
+) -> Result<Option<FlowCheck>, ConfigError> {
+    match exp.config.system.equations() {
+        Some(Ok(model)) => flow_checked(exp, &model, domain, &[], input_box, t_max),
+        _ => Ok(None),
+    }
+}
+
+fn flow_checked<const N: usize, const M: usize>(
+    exp: &Experiment,
+    model: &Model,
+    region: &Hyperbox<N>,
+    inputs: &[Vec<f64>],
+    input_box: &Hyperbox<M>,
+    t_max: f64,
+) -> Result<Option<FlowCheck>, ConfigError> {
+    let Some(flow) = &model.flow else {
+        return Ok(None);
+    };
     flow.check(
         (&region.lower, &region.upper),
-        &inputs,
+        inputs,
+        (&input_box.lower, &input_box.upper),
         t_max,
         &model.states,
     )

@@ -24,6 +24,7 @@ pub mod sweep;
 mod system_config;
 mod validate;
 
+pub use claims::check_flow_to;
 pub use dispatch::{SystemTask, with_system};
 pub use load::{Experiment, Override};
 pub use problem::{Problem, RowMethod, RowPlan, SimulationPlan};

@@ -145,7 +145,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             attach_given_checks(exp, model, &mut rows)?;
         }
         let flow_check = match &model {
-            Some(model) => check_flow(exp, model, &rows)?,
+            Some(model) => check_flow(exp, model, &rows, &input_box)?,
             None => None,
         };
         let sim = &c.simulation;

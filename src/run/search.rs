@@ -21,6 +21,7 @@ use super::options::results_dir;
 use super::progress::progress_bar;
 use crate::abstraction::{Abstraction, ActionId, ActionSet, GrowthBound};
 use crate::output::tune::write_tune;
+use crate::plan::check_flow_to;
 use crate::plan::models::cost_model;
 use crate::plan::schema::TuneConfig;
 use crate::plan::search::{TuneError, TuneSettings, check_settings, inputs_per_dim};
@@ -247,6 +248,14 @@ where
     S: ControlSystem<N, M>,
 {
     let base = tune_base(exp, problem, config)?;
+    // The flow was checked for the rows' and the file's search's timesteps; candidates
+    // given on the command line may hold an input longer.
+    let longest = config.candidates.iter().copied().fold(0.0, f64::max);
+    if let Some(checked) = &problem.flow_check
+        && longest > checked.checked_to
+    {
+        check_flow_to(exp, &base.domain, &problem.input_box, longest)?;
+    }
     let settings = TuneSettings {
         budget: config.budget,
         candidates: config.candidates.clone(),
