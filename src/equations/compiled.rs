@@ -36,7 +36,8 @@ type StepEntry = unsafe extern "C" fn(*const f64, *const f64, *const f64, f64, *
 /// stages' states in registers).
 pub struct CompiledTape {
     field: FieldEntry,
-    step: StepEntry,
+    /// `None` for a tape compiled for its values only ([`CompiledTape::field_only`]).
+    step: Option<StepEntry>,
     outputs: usize,
     states: usize,
     inputs: usize,
@@ -80,6 +81,21 @@ impl CompiledTape {
     /// Compiles the state tape of `tape`, which reads `states` states and `inputs` inputs.
     /// The RK4 step needs the tape's outputs to be the states' derivatives, one per state.
     pub fn new(tape: &Tape, states: usize, inputs: usize) -> Result<Self, CompileError> {
+        Self::compile(tape, states, inputs, true)
+    }
+
+    /// The tape's values only, without the RK4 step: for expressions that are not a vector
+    /// field (a closed-form flow), whose four inlined stages would only cost compile time.
+    pub fn field_only(tape: &Tape, states: usize, inputs: usize) -> Result<Self, CompileError> {
+        Self::compile(tape, states, inputs, false)
+    }
+
+    fn compile(
+        tape: &Tape,
+        states: usize,
+        inputs: usize,
+        with_step: bool,
+    ) -> Result<Self, CompileError> {
         let mut flags = settings::builder();
         flags.set("opt_level", "speed").map_err(failed)?;
         // The JIT places code anywhere in memory: calls need absolute addresses.
@@ -96,7 +112,11 @@ impl CompiledTape {
             cranelift_module::default_libcall_names(),
         ));
         let field = define(&mut module, tape, states, inputs, Body::Field)?;
-        let step = define(&mut module, tape, states, inputs, Body::Step)?;
+        let step = if with_step {
+            Some(define(&mut module, tape, states, inputs, Body::Step)?)
+        } else {
+            None
+        };
         module.finalize_definitions().map_err(failed)?;
         // SAFETY: each pointer is the function just defined with the signature of its
         // entry type (pointer arguments, `h` as an f64, no result), in the platform's C
@@ -104,7 +124,9 @@ impl CompiledTape {
         let (field, step) = unsafe {
             (
                 std::mem::transmute::<*const u8, FieldEntry>(module.get_finalized_function(field)),
-                std::mem::transmute::<*const u8, StepEntry>(module.get_finalized_function(step)),
+                step.map(|step| {
+                    std::mem::transmute::<*const u8, StepEntry>(module.get_finalized_function(step))
+                }),
             )
         };
         Ok(Self {
@@ -154,8 +176,9 @@ impl CompiledTape {
             self.outputs, self.states,
             "a step needs one derivative per state"
         );
+        let step = self.step.expect("a tape compiled with its RK4 step");
         // SAFETY: the lengths are checked; the function touches nothing else.
-        unsafe { (self.step)(x.as_ptr(), u.as_ptr(), terms.as_ptr(), h, out.as_mut_ptr()) }
+        unsafe { step(x.as_ptr(), u.as_ptr(), terms.as_ptr(), h, out.as_mut_ptr()) }
     }
 }
 

@@ -68,7 +68,7 @@ impl<const N: usize, const M: usize> Ode<N, M> {
         let flow = model.flow.as_ref().map(|flow| {
             let tape = Tape::new(&flow.exprs);
             Arc::new(FlowCode {
-                compiled: CompiledTape::new(&tape, N, M + 1).ok(),
+                compiled: CompiledTape::field_only(&tape, N, M + 1).ok(),
                 tape,
             })
         });
