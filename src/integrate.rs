@@ -441,7 +441,7 @@ impl<const N: usize> Trace<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::system::Pendulum;
+    use crate::system::{ControlSystem, test_pendulum};
 
     #[test]
     fn schedule_stops_at_every_timestep_in_caller_order() {
@@ -466,17 +466,18 @@ mod tests {
     #[test]
     fn snapshots_equal_separate_integrations_to_each_time() {
         // Same segment lengths reached two ways agree; different cuts agree to RK4 accuracy.
-        let p = Pendulum::new(9.81, 1.0);
+        let p = test_pendulum();
+        let u = p.input_terms(&[0.7]);
         let x0 = [0.3, -1.0];
         let mut multi = [[0.0; 2]; 3];
         Schedule::new(&[0.15, 0.1, 0.3], 0.01)
             .unwrap()
-            .flow(&p, &0.7, &x0, &mut multi);
+            .flow(&p, &u, &x0, &mut multi);
         for (k, &t) in [0.15, 0.1, 0.3].iter().enumerate() {
             let mut single = [[0.0; 2]; 1];
             Schedule::new(&[t], 0.01)
                 .unwrap()
-                .flow(&p, &0.7, &x0, &mut single);
+                .flow(&p, &u, &x0, &mut single);
             for i in 0..2 {
                 assert!((single[0][i] - multi[k][i]).abs() < 1e-9, "t = {t}");
             }
@@ -485,12 +486,13 @@ mod tests {
 
     #[test]
     fn flow_to_one_timestep_equals_its_snapshot_exactly() {
-        let p = Pendulum::new(9.81, 1.0);
+        let p = test_pendulum();
+        let u = p.input_terms(&[-2.0]);
         let s = Schedule::new(&[0.7, 0.3, 1.1], 0.04).unwrap();
         let mut all = [[0.0; 2]; 3];
-        s.flow(&p, &-2.0, &[1.0, 0.5], &mut all);
+        s.flow(&p, &u, &[1.0, 0.5], &mut all);
         for (k, snapshot) in all.iter().enumerate() {
-            assert_eq!(&s.flow_to(&p, &-2.0, &[1.0, 0.5], k), snapshot);
+            assert_eq!(&s.flow_to(&p, &u, &[1.0, 0.5], k), snapshot);
         }
     }
 }

@@ -3,10 +3,9 @@
 
 use tempo::bench::{
     Measurement, SCALING_CELLS, build_row, render_markdown, run_target, scaled_vehicle, solve_time,
-    vehicle_closed_loop, vehicle_problem,
+    vehicle_closed_loop, vehicle_problem, vehicle_system,
 };
 use tempo::simulate::Starts;
-use tempo::system::Vehicle;
 
 #[test]
 fn the_reference_problem_is_the_one_issue_7_names() {
@@ -30,15 +29,15 @@ fn the_reference_problem_is_the_one_issue_7_names() {
 
 #[test]
 fn the_measured_paths_run_and_the_reference_controller_reaches_the_target() {
-    let problem = vehicle_problem(false).unwrap();
-    let (setup, abs) = build_row(&Vehicle, &problem, 0).unwrap();
+    let (vehicle, problem) = (vehicle_system().unwrap(), vehicle_problem(false).unwrap());
+    let (setup, abs) = build_row(&vehicle, &problem, 0).unwrap();
     assert!(abs.num_transitions() > 0);
     let solution = solve_time(&setup, &abs);
     assert!(
         solution.guarantee(&setup.spec).is_some(),
         "the classic problem is feasible"
     );
-    let closed_loop = vehicle_closed_loop(&problem, &setup, &abs, &solution, 0.03);
+    let closed_loop = vehicle_closed_loop(&vehicle, &problem, &setup, &abs, &solution, 0.03);
     let mc = closed_loop.monte_carlo(Starts::Domain, 50, 1);
     let steps: u64 = mc.steps_per_timestep.iter().sum();
     assert_eq!(mc.runs, 50);

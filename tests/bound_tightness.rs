@@ -51,7 +51,7 @@ fn sampled_sup(model: &Model, x: &[Interval], u: &[f64], per_dim: usize, seed: u
 fn aircraft() -> (Model, Vec<Interval>, Experiment) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/aircraft.toml");
     let exp = Experiment::load(&file).unwrap();
-    let model = exp.config.system.equations().unwrap().unwrap();
+    let model = exp.config.system.equations().unwrap();
     let x = exp
         .config
         .state

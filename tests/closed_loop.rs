@@ -3,6 +3,7 @@
 //! gives the same actions when read back.
 
 mod common;
+use std::path::Path;
 use tempo::abstraction::{
     Abstraction, AbstractionBuilder, ActionSet, GrowthBound, InputSpacing, OutOfDomain, Sampled,
 };
@@ -11,12 +12,13 @@ use tempo::geometry::Hyperbox;
 use tempo::grid::Grid;
 use tempo::integrate::rk4_step;
 use tempo::output::controller_file::{SimulationHeader, load_controller, write_controller};
-use tempo::plan::schema::{CostConfig, JacobianBoundConfig, SystemConfig};
+use tempo::plan::Experiment;
+use tempo::plan::schema::CostConfig;
 use tempo::run::simulate_controller_file;
 use tempo::simulate::{ClosedLoop, Outcome, SimulationOptions, Starts};
 use tempo::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use tempo::synthesis::{Solution, SynthesisOptions, worst_case_value};
-use tempo::system::{ControlSystem, Pendulum, Vehicle};
+use tempo::system::{ControlSystem, Ode};
 
 struct PendulumCase {
     grid: Grid<2>,
@@ -46,7 +48,7 @@ fn pendulum_case() -> PendulumCase {
         conditions: Default::default(),
     };
     let abs = GrowthBound::new(0.03)
-        .build(&Pendulum::new(9.81, 1.0), &grid, &actions, &|_| {})
+        .build(&common::pendulum(), &grid, &actions, &|_| {})
         .unwrap();
     let aspec = AbstractSpec::new(&grid, &spec);
     let effort = Effort { epsilon: 1e-9 };
@@ -74,9 +76,9 @@ fn pendulum_case() -> PendulumCase {
 
 fn loop_of<'a>(
     c: &'a PendulumCase,
-    p: &'a Pendulum,
+    p: &'a Ode<2, 1>,
     effort: &'a Effort,
-) -> ClosedLoop<'a, Pendulum, 2, 1> {
+) -> ClosedLoop<'a, Ode<2, 1>, 2, 1> {
     ClosedLoop {
         system: p,
         grid: &c.grid,
@@ -97,7 +99,7 @@ fn loop_of<'a>(
 #[test]
 fn growth_bound_controllers_never_fail_in_closed_loop() {
     let case = pendulum_case();
-    let p = Pendulum::new(9.81, 1.0);
+    let p = common::pendulum();
     let effort = Effort { epsilon: 1e-9 };
     let closed = loop_of(&case, &p, &effort);
     for (starts, runs) in [(Starts::Initial, 1_000), (Starts::Domain, 3_000)] {
@@ -115,7 +117,7 @@ fn growth_bound_controllers_never_fail_in_closed_loop() {
 #[test]
 fn monte_carlo_does_not_depend_on_the_thread_count() {
     let case = pendulum_case();
-    let p = Pendulum::new(9.81, 1.0);
+    let p = common::pendulum();
     let effort = Effort { epsilon: 1e-9 };
     let closed = loop_of(&case, &p, &effort);
     let with =
@@ -126,10 +128,11 @@ fn monte_carlo_does_not_depend_on_the_thread_count() {
 #[test]
 fn the_simulation_step_is_fine_enough() {
     // Halving the simulation substep moves the end state by far less than a cell.
-    let p = Pendulum::new(9.81, 1.0);
-    let v = Vehicle;
+    let p = common::pendulum();
+    let v = common::vehicle();
     let integrate = |h: f64, tau: f64, x0: [f64; 2], u: f64| {
         let n = (tau / h).round() as usize;
+        let u = p.input_terms(&[u]);
         (0..n).fold(x0, |x, _| rk4_step(&p, &u, &x, tau / n as f64))
     };
     let a = integrate(0.001, 0.3, [2.0, 5.0], 6.0);
@@ -154,7 +157,7 @@ fn the_simulation_step_is_fine_enough() {
 #[test]
 fn runs_are_classified() {
     let case = pendulum_case();
-    let p = Pendulum::new(9.81, 1.0);
+    let p = common::pendulum();
     let effort = Effort { epsilon: 1e-9 };
     let closed = loop_of(&case, &p, &effort);
     // Outside the state box.
@@ -190,6 +193,7 @@ fn runs_are_classified() {
 
 #[test]
 fn sampled_controllers_are_caught_failing() {
+    let vehicle = common::vehicle();
     let (grid, actions, spec) = common::small_vehicle_maze();
     let abs = Sampled {
         samples: 1,
@@ -198,7 +202,7 @@ fn sampled_controllers_are_caught_failing() {
         policy: OutOfDomain::Conservative,
         max_substep: 0.1,
     }
-    .build(&Vehicle, &grid, &actions, &|_| {})
+    .build(&vehicle, &grid, &actions, &|_| {})
     .unwrap();
     let aspec = AbstractSpec::new(&grid, &spec);
     let solution = worst_case_value(
@@ -208,7 +212,7 @@ fn sampled_controllers_are_caught_failing() {
         SynthesisOptions::default(),
     );
     let closed = ClosedLoop {
-        system: &Vehicle,
+        system: &vehicle,
         grid: &grid,
         actions: &actions,
         controller: &solution.controller,
@@ -239,12 +243,10 @@ fn sampled_controllers_are_caught_failing() {
 fn an_exported_controller_reads_back_with_the_same_actions() {
     let case = pendulum_case();
     let dir = std::env::temp_dir().join(format!("tempo-controller-{}", std::process::id()));
-    let system = SystemConfig::Pendulum {
-        g: 9.81,
-        l: 1.0,
-        jacobian_bound: JacobianBoundConfig::Exact,
-        growth_bound: tempo::abstraction::BoundScope::Global,
-    };
+    let system = Experiment::load(Path::new("experiments/pendulum.toml"))
+        .unwrap()
+        .config
+        .system;
     let cost = CostConfig::Effort { epsilon: 1e-9 };
     let path = write_controller(
         &dir,
@@ -299,6 +301,7 @@ fn an_exported_controller_reads_back_with_the_same_actions() {
 /// its cells), and with more runs than cells every cell is visited.
 #[test]
 fn stress_runs_start_all_over_the_domain() {
+    let vehicle = common::vehicle();
     let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
     let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
     let actions = ActionSet::grid(
@@ -317,7 +320,7 @@ fn stress_runs_start_all_over_the_domain() {
     let controller = vec![Some(tempo::abstraction::ActionId(0)); grid.num_cells()];
     let value = vec![1.0; grid.num_cells()];
     let closed = ClosedLoop {
-        system: &Vehicle,
+        system: &vehicle,
         grid: &grid,
         actions: &actions,
         controller: &controller,

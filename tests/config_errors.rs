@@ -9,9 +9,11 @@ const GOOD: &str = concat!(
     r#"
 title = "test"
 [system]
-kind = "pendulum"
-g = 9.81
-l = 1.0
+kind = "ode"
+states = ["theta", "omega"]
+inputs = ["u"]
+parameters = { g = 9.81, l = 1.0 }
+f = ["omega", "-(g / l) * sin(theta) + u"]
 "#,
     crate::pendulum_problem!()
 );
@@ -83,8 +85,22 @@ fn non_positive_step_or_timestep() {
 
 #[test]
 fn unknown_system() {
-    let m = error_for("kind = \"pendulum\"", "kind = \"quadrotor\"");
-    assert_names(&m, &["quadrotor", "pendulum", "vehicle"]);
+    let m = error_for("kind = \"ode\"", "kind = \"quadrotor\"");
+    assert_names(&m, &["quadrotor", "ode"]);
+}
+
+#[test]
+fn a_retired_built_in_system_says_how_to_write_it() {
+    for (kind, example) in [
+        ("pendulum", "experiments/pendulum.toml"),
+        ("vehicle", "experiments/path_planning.toml"),
+    ] {
+        let m = error_for(
+            "kind = \"ode\"",
+            &format!("kind = \"{kind}\"\ng = 9.81\nl = 1.0"),
+        );
+        assert_names(&m, &["system.kind", kind, "retired", "equations", example]);
+    }
 }
 
 #[test]
@@ -164,8 +180,12 @@ fn two_figures_in_one_file_and_unknown_kinds_are_refused() {
 fn a_value_map_of_a_three_dimensional_state_is_refused() {
     let text = GOOD
         .replace(
-            "kind = \"pendulum\"\ng = 9.81\nl = 1.0",
-            "kind = \"vehicle\"",
+            "states = [\"theta\", \"omega\"]\ninputs = [\"u\"]",
+            "states = [\"x\", \"y\", \"theta\"]\ninputs = [\"speed\", \"turn\"]",
+        )
+        .replace(
+            "f = [\"omega\", \"-(g / l) * sin(theta) + u\"]",
+            "f = [\"speed * cos(theta)\", \"speed * sin(theta)\", \"turn\"]",
         )
         .replace("[-3.2, -10.0]", "[0.0, 0.0, -3.5]")
         .replace("[6.3, 10.0]", "[10.0, 10.0, 3.5]")

@@ -13,14 +13,15 @@ use tempo::plan::Experiment;
 use tempo::run::{RunOptions, run_experiment};
 use tempo::spec::{AbstractSpec, ReachAvoid};
 use tempo::synthesis::{SynthesisOptions, check_bellman, worst_case_value};
-use tempo::system::Vehicle;
 
 const SMALL: &str = r#"
 title = "small pendulum"
 [system]
-kind = "pendulum"
-g = 9.81
-l = 1.0
+kind = "ode"
+states = ["theta", "omega"]
+inputs = ["u"]
+parameters = { g = 9.81, l = 1.0 }
+f = ["omega", "-(g / l) * sin(theta) + u"]
 [state]
 lower = [-3.141592653589793, -10.0]
 upper = [6.283185307179586, 10.0]
@@ -160,6 +161,7 @@ fn the_cli_runs_a_file_and_refuses_a_bad_one() {
 
 #[test]
 fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
+    let vehicle = common::vehicle();
     let domain = Hyperbox::new([-0.1, -0.1, -3.5], [10.1, 10.1, 3.5]).unwrap();
     let grid = Grid::new(domain, [0.4, 0.4, 0.4]).unwrap();
     let inputs = Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
@@ -181,7 +183,7 @@ fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
     let solve = |threads: usize| {
         common::with_threads(threads, || {
             let abs = GrowthBound::new(0.05)
-                .build(&Vehicle, &grid, &actions, &|_| {})
+                .build(&vehicle, &grid, &actions, &|_| {})
                 .unwrap();
             let sol = worst_case_value(
                 &abs,

@@ -11,12 +11,11 @@ use tempo::abstraction::{Abstraction, BlockShape, BlockStore, GrowthBound};
 use tempo::geometry::Hyperbox;
 use tempo::grid::{CellId, CellRange, Grid};
 use tempo::plan::dispatch::SystemTask;
-use tempo::plan::schema::SystemConfig;
 use tempo::plan::{Experiment, Problem, RowMethod};
 use tempo::spec::{AbstractSpec, BetweenSamples};
 use tempo::synthesis::completions::Completions;
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
-use tempo::system::{ControlSystem, Ode, Vehicle};
+use tempo::system::{ControlSystem, Ode};
 
 /// Settles every cell in a shuffled order, asserting that both counters complete the same
 /// pairs after each cell; returns how many pairs completed.
@@ -120,17 +119,11 @@ fn check_file(file: &str, betweens: &[BetweenSamples]) {
             }
         }
     }
-    // The two systems are named here, not dispatched: a test crate that dispatches
+    // The dimensions are named here, not dispatched: a test crate that dispatches
     // instantiates the pipeline for every pair of dimensions.
-    match &exp.config.system {
-        SystemConfig::Vehicle { .. } => Rows(&exp, betweens, file).run(&Vehicle),
-        SystemConfig::Ode(_) => {
-            let model = exp.config.system.equations().unwrap().unwrap();
-            let ode = Ode::<3, 2>::new(model).with_uncertainty(exp.config.system.uncertainty());
-            Rows(&exp, betweens, file).run(&ode)
-        }
-        _ => panic!("{file}: not a vehicle or a three-state system of equations"),
-    }
+    let ode: Ode<3, 2> = tempo::plan::ode_system(&exp.config.system)
+        .unwrap_or_else(|| panic!("{file}: not a system of 3 states and 2 inputs"));
+    Rows(&exp, betweens, file).run(&ode)
 }
 
 #[test]

@@ -177,10 +177,7 @@ fn derived_bounds_dominate_sampled_jacobians_over_random_boxes_for_every_system_
     let mut checked = 0;
     for file in experiment_files(Path::new("experiments")).unwrap() {
         let exp = Experiment::load(&file).unwrap();
-        let Some(model) = exp.config.system.equations() else {
-            continue;
-        };
-        let model = model.unwrap();
+        let model = exp.config.system.equations().unwrap();
         let c = &exp.config;
         macro_rules! check {
             ($n:literal, $m:literal) => {{
@@ -299,7 +296,7 @@ fn a_wrong_derivation_is_caught_by_the_same_check() {
 }
 
 #[test]
-fn the_derived_vehicle_has_the_hand_written_invariant_dimensions_and_jacobian() {
+fn the_derived_vehicle_has_the_invariant_dimensions_and_jacobian_derived_by_hand() {
     let m = vehicle_model();
     assert_eq!(m.invariant_dims(), vec![true, true, false]);
     let show = |i: usize, j: usize| m.show(&m.jacobian[i][j]).to_string();
@@ -313,7 +310,9 @@ fn the_derived_vehicle_has_the_hand_written_invariant_dimensions_and_jacobian() 
         show(0, 2),
         "speed / cos(atan(tan(steer) / 2)) * -sin(atan(tan(steer) / 2) + theta)"
     );
-    // The Metzler bound over X at a corner input equals the hand-written one to rounding.
+    // The Metzler bound over X at a corner input is the one derived by hand, to rounding:
+    // theta spans more than a period, so |d(x')/d(theta)| and |d(y')/d(theta)| reach the
+    // reference point's speed 1 / cos(alpha); every other entry is 0.
     let x = [
         Interval::new(-0.1, 10.1),
         Interval::new(-0.1, 10.1),
@@ -321,13 +320,11 @@ fn the_derived_vehicle_has_the_hand_written_invariant_dimensions_and_jacobian() 
     ];
     let u = [Interval::point(1.0), Interval::point(1.0)];
     let l = m.growth_bound(&x, &u).unwrap();
-    let builtin = tempo::system::Vehicle.growth_bound(
-        &[1.0, 1.0],
-        &Hyperbox::new([-0.1, -0.1, -3.6], [10.1, 10.1, 3.6]).unwrap(),
-    );
+    let speed = 1.0 / (1f64.tan() / 2.0).atan().cos();
+    let by_hand = |i: usize, j: usize| if j == 2 && i < 2 { speed } else { 0.0 };
     for i in 0..3 {
         for j in 0..3 {
-            let (a, b) = (l[i][j], builtin[(i, j)]);
+            let (a, b) = (l[i][j], by_hand(i, j));
             assert!(
                 a >= b && a <= b + 1e-12 * (1.0 + b.abs()),
                 "L[{i}][{j}]: {a} against {b}"
@@ -336,70 +333,12 @@ fn the_derived_vehicle_has_the_hand_written_invariant_dimensions_and_jacobian() 
     }
 }
 
-/// The reference problem (`bench_vehicle.toml`), and the same with its system written as
-/// equations (what `tempo bench` compares).
-fn reference_as_equations() -> (Experiment, Experiment) {
-    let builtin = Experiment::load(Path::new("experiments/bench_vehicle.toml")).unwrap();
-    (builtin, tempo::bench::as_equations(true).unwrap())
-}
-
-#[test]
-fn the_reference_problem_as_equations_has_the_built_in_successor_sets() {
-    use tempo::plan::{Problem, models::cost_model};
-    use tempo::run::row_setup::RowSetup;
-    let (builtin, equations) = reference_as_equations();
-    let model = equations.config.system.equations().unwrap().unwrap();
-    let ode = Ode::<3, 2>::new(model);
-    for row in 0..2 {
-        let (a, b) = (
-            &Problem::<3, 2>::new(&builtin, false).unwrap().rows[row],
-            &Problem::<3, 2>::new(&equations, false).unwrap().rows[row],
-        );
-        let setup = RowSetup::new(a);
-        let hand = setup
-            .growth_bound(&tempo::system::Vehicle, a, &|_| {})
-            .unwrap();
-        let derived = RowSetup::new(b).growth_bound(&ode, b, &|_| {}).unwrap();
-        let (mut same, mut wider) = (0u64, 0u64);
-        for c in 0..setup.grid.num_cells() as u32 {
-            for action in setup.actions.ids() {
-                let cell = tempo::grid::CellId(c);
-                let (h, d) = (
-                    hand.successors(cell, action),
-                    derived.successors(cell, action),
-                );
-                if h == d {
-                    same += 1;
-                } else {
-                    assert!(
-                        h.iter().all(|s| d.contains(s)),
-                        "row {row}: a derived set misses a cell"
-                    );
-                    wider += 1;
-                }
-            }
-        }
-        assert_eq!(
-            wider,
-            0,
-            "row {row}: {wider} of {} successor sets differ",
-            same + wider
-        );
-        // And the same worst-case values.
-        let cost = cost_model::<3, 2>(&builtin.config.cost);
-        assert_eq!(
-            setup.solve(&hand, cost.as_ref(), &|_| {}).value,
-            setup.solve(&derived, cost.as_ref(), &|_| {}).value
-        );
-    }
-}
-
 #[test]
 fn trajectories_of_a_system_of_equations_stay_in_their_successors_and_tube() {
     // Table I as equations at its quick settings: the soundness check (sampled trajectories
     // integrated 10x finer, inside the successors; under `avoid` inside the safe set at every
     // fine step) and the closed loop from I and over the domain, on every row.
-    let exp = Experiment::load(Path::new("experiments/pendulum_ode.toml")).unwrap();
+    let exp = Experiment::load(Path::new("experiments/pendulum.toml")).unwrap();
     let options = tempo::run::RunOptions {
         quick: true,
         out_dir: common::scratch("ode-soundness"),

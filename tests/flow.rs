@@ -1,17 +1,17 @@
 //! A closed-form flow given with the equations is checked before any work: a wrong one (a
 //! sign flipped, a wrong start) is refused with the key and a point that refutes it; a right
 //! one is accepted, symbolically where the identities fold and else at sample points. The
-//! vehicle's flow as equations is the built-in vehicle's exact flow, to rounding, and
-//! sampled builds integrate with it.
+//! vehicle's flow is the textbook closed form of its motion, to rounding, and sampled builds
+//! integrate with it.
 
 mod common;
 use std::path::Path;
 use tempo::abstraction::{AbstractionBuilder, OutOfDomain, Sampled};
 use tempo::integrate::rk4_step;
 use tempo::plan::{Experiment, Problem};
-use tempo::system::{ControlSystem, Ode, State, Uncertainty, Vehicle};
+use tempo::system::{ControlSystem, State, Uncertainty};
 
-const FILE: &str = "experiments/path_planning_ode.toml";
+const FILE: &str = "experiments/path_planning.toml";
 
 fn text() -> String {
     std::fs::read_to_string(FILE).unwrap()
@@ -26,9 +26,20 @@ fn problem(from: &str, to: &str) -> Result<Problem<3, 2>, String> {
     Problem::<3, 2>::new(&exp, true).map_err(|e| e.to_string())
 }
 
-fn vehicle() -> Ode<3, 2> {
-    let exp = Experiment::parse(Path::new(FILE), &text()).unwrap();
-    Ode::new(exp.config.system.equations().unwrap().unwrap())
+/// The vehicle's motion under a held input, written the textbook way: a circular arc of
+/// turn rate `w = speed tan(steer)` of the reference point (speed `speed / cos(alpha)`,
+/// heading `alpha + theta`), a straight line where `w = 0`.
+fn circular_arc(x0: &State<3>, u: &[f64; 2], t: f64) -> State<3> {
+    let alpha = (u[1].tan() / 2.0).atan();
+    let (v, w, phi) = (u[0] / alpha.cos(), u[0] * u[1].tan(), alpha + x0[2]);
+    if w == 0.0 {
+        return [x0[0] + v * t * phi.cos(), x0[1] + v * t * phi.sin(), x0[2]];
+    }
+    [
+        x0[0] + v / w * ((phi + w * t).sin() - phi.sin()),
+        x0[1] - v / w * ((phi + w * t).cos() - phi.cos()),
+        x0[2] + w * t,
+    ]
 }
 
 const THETA: &str = "\"theta + turn * t\"";
@@ -118,8 +129,8 @@ fn a_linear_flow_is_decided_symbolically() {
 }
 
 #[test]
-fn the_vehicles_flow_as_equations_is_its_exact_flow() {
-    let ode = vehicle();
+fn the_vehicles_flow_is_the_closed_form_of_its_motion() {
+    let ode = common::vehicle();
     let values: Vec<f64> = (-4..=4).map(|k| f64::from(k) * 0.25).collect();
     let mut worst: f64 = 0.0;
     for &u1 in &values {
@@ -128,9 +139,7 @@ fn the_vehicles_flow_as_equations_is_its_exact_flow() {
             for &tau in &[0.2, 0.5, 1.1, 1.9] {
                 for x0 in [[0.4, 0.4, 0.0], [5.0, 3.0, -2.5], [9.0, 9.0, 3.0]] {
                     let ours = ode.exact_flow(&x0, &ode.input_terms(&u), tau).unwrap();
-                    let theirs = Vehicle
-                        .exact_flow(&x0, &Vehicle.input_terms(&u), tau)
-                        .unwrap();
+                    let theirs = circular_arc(&x0, &u, tau);
                     for i in 0..3 {
                         worst = worst.max((ours[i] - theirs[i]).abs());
                     }
@@ -154,7 +163,7 @@ fn the_vehicles_flow_as_equations_is_its_exact_flow() {
 
 #[test]
 fn sampled_builds_integrate_with_the_flow_and_not_with_the_thread_count() {
-    let ode = vehicle();
+    let ode = common::vehicle();
     let (grid, actions, _) = common::small_vehicle_maze();
     let builder = Sampled {
         samples: 5,

@@ -132,11 +132,11 @@ fn a_given_matrix_that_cannot_be_used_is_refused_with_its_key() {
     assert!(e.contains("system.growth_bound.matrix[1][0]"), "{e}");
     assert!(e.contains("finite"), "{e}");
     // "given" without a matrix, at the system and at a row.
-    let pendulum = std::fs::read_to_string("experiments/pendulum_ode.toml").unwrap();
+    let pendulum = std::fs::read_to_string("experiments/pendulum.toml").unwrap();
     let with = |extra: &str, row: &str| {
         let t = pendulum.replacen("kind = \"ode\"\n", &format!("kind = \"ode\"\n{extra}"), 1);
         let t = t.replacen("[[rows]]\n", &format!("[[rows]]\n{row}"), 1);
-        Experiment::parse(Path::new("experiments/pendulum_ode.toml"), &t)
+        Experiment::parse(Path::new("experiments/pendulum.toml"), &t)
             .map(|_| ())
             .unwrap_err()
             .to_string()

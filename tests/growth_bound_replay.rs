@@ -3,15 +3,18 @@
 //! paper's path-planning experiments; and the dimensions a system calls invariant really are
 //! ignored by its vector field.
 
+mod common;
+
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use std::path::Path;
 use tempo::abstraction::{Abstraction, AbstractionBuilder, GrowthBound};
 use tempo::plan::Experiment;
 use tempo::plan::Problem;
-use tempo::system::{ControlSystem, Pendulum, Vehicle};
+use tempo::system::ControlSystem;
 
 fn both_paths(problem: &Problem<3, 2>, row: usize) -> (Abstraction, Abstraction) {
+    let vehicle = common::vehicle();
     let plan = &problem.rows[row];
     let grid = plan.grid();
     let actions = plan.actions();
@@ -21,8 +24,8 @@ fn both_paths(problem: &Problem<3, 2>, row: usize) -> (Abstraction, Abstraction)
         ..fast
     };
     (
-        fast.build(&Vehicle, &grid, &actions, &|_| {}).unwrap(),
-        plain.build(&Vehicle, &grid, &actions, &|_| {}).unwrap(),
+        fast.build(&vehicle, &grid, &actions, &|_| {}).unwrap(),
+        plain.build(&vehicle, &grid, &actions, &|_| {}).unwrap(),
     )
 }
 
@@ -54,8 +57,9 @@ fn replay_builds_the_paper_path_planning_abstractions_bit_for_bit() {
 
 #[test]
 fn the_vehicle_field_ignores_position_and_the_pendulum_claims_nothing() {
-    assert_eq!(Vehicle.invariant_dims(), [true, true, false]);
-    assert_eq!(Pendulum::new(9.81, 1.0).invariant_dims(), [false, false]);
+    let vehicle = common::vehicle();
+    assert_eq!(vehicle.invariant_dims(), [true, true, false]);
+    assert_eq!(common::pendulum().invariant_dims(), [false, false]);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     for _ in 0..10_000 {
         let x = [
@@ -70,8 +74,8 @@ fn the_vehicle_field_ignores_position_and_the_pendulum_claims_nothing() {
             x[2],
         ];
         assert_eq!(
-            Vehicle.vector_field(&x, &u),
-            Vehicle.vector_field(&shifted, &u)
+            vehicle.vector_field(&x, &u),
+            vehicle.vector_field(&shifted, &u)
         );
     }
 }

@@ -3,14 +3,13 @@
 
 mod common;
 
-use tempo::abstraction::{AbstractionBuilder, GrowthBound};
+use tempo::abstraction::{AbstractionBuilder, BoundScope, GrowthBound};
 use tempo::audit::growth_bound_escapes;
-use tempo::system::{JacobianBound, Pendulum, Vehicle};
 
 #[test]
 fn pendulum_growth_bound_contains_sampled_trajectories() {
     let (grid, actions) = common::pendulum_temporal();
-    let p = Pendulum::new(9.81, 1.0);
+    let p = common::pendulum();
     let abs = GrowthBound::new(0.01)
         .build(&p, &grid, &actions, &|_| {})
         .unwrap();
@@ -24,12 +23,15 @@ fn pendulum_growth_bound_contains_sampled_trajectories() {
 fn transposed_pendulum_bound_lets_trajectories_escape() {
     // The check itself must be able to fail: the transposed bound under-estimates the omega
     // spread (DESIGN.md section 5), and sampled trajectories leave the predicted successors.
+    // pendulum_published.toml gives it as the file's matrix.
     let (grid, actions) = common::pendulum_temporal();
-    let mut p = Pendulum::new(9.81, 1.0);
-    p.bound = JacobianBound::Transposed;
-    let abs = GrowthBound::new(0.01)
-        .build(&p, &grid, &actions, &|_| {})
-        .unwrap();
+    let p = common::system_of::<2, 1>("experiments/pendulum_published.toml", &[]);
+    let abs = GrowthBound {
+        bound: BoundScope::Given,
+        ..GrowthBound::new(0.01)
+    }
+    .build(&p, &grid, &actions, &|_| {})
+    .unwrap();
     let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7, None);
     assert!(report.escaping_pairs > 0, "{report:?}");
     assert!(report.max_excess_cells > 0.0, "{report:?}");
@@ -37,11 +39,12 @@ fn transposed_pendulum_bound_lets_trajectories_escape() {
 
 #[test]
 fn vehicle_growth_bound_contains_sampled_trajectories() {
+    let vehicle = common::vehicle();
     let (grid, actions) = common::vehicle_temporal();
     let abs = GrowthBound::new(0.04)
-        .build(&Vehicle, &grid, &actions, &|_| {})
+        .build(&vehicle, &grid, &actions, &|_| {})
         .unwrap();
-    let report = growth_bound_escapes(&Vehicle, &grid, &actions, &abs, 2_000, 40, 0.004, 11, None);
+    let report = growth_bound_escapes(&vehicle, &grid, &actions, &abs, 2_000, 40, 0.004, 11, None);
     assert_eq!(report.pairs_checked, 2_000);
     assert_eq!(report.escaping_pairs, 0, "{report:?}");
 }

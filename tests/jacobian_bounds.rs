@@ -1,9 +1,11 @@
 //! Every system's growth-bound matrix is checked against sampled Jacobians; a transposed
 //! matrix (the column-major slip of DESIGN.md section 5) must be caught.
 
+mod common;
+
 use tempo::audit::jacobian_violation;
 use tempo::geometry::Hyperbox;
-use tempo::system::{ControlSystem, GrowthMatrix, Input, JacobianBound, Pendulum, State, Vehicle};
+use tempo::system::{ControlSystem, GrowthMatrix, Input, State};
 
 fn pendulum_states() -> Hyperbox<2> {
     Hyperbox::new(
@@ -20,17 +22,11 @@ fn vehicle_states() -> Hyperbox<3> {
 #[test]
 fn pendulum_bound_dominates_sampled_jacobians() {
     let inputs = Hyperbox::new([-6.0], [6.0]).unwrap();
-    let v = jacobian_violation(
-        &Pendulum::new(9.81, 1.0),
-        &pendulum_states(),
-        &inputs,
-        20_000,
-        1,
-    );
+    let v = jacobian_violation(&common::pendulum(), &pendulum_states(), &inputs, 20_000, 1);
     assert_eq!(v, None);
     // A shorter rod, a larger bound: still dominates.
     let v = jacobian_violation(
-        &Pendulum::new(9.81, 0.5),
+        &common::pendulum_with(9.81, 0.5),
         &pendulum_states(),
         &inputs,
         20_000,
@@ -41,8 +37,7 @@ fn pendulum_bound_dominates_sampled_jacobians() {
 
 #[test]
 fn transposed_pendulum_bound_is_caught() {
-    let mut p = Pendulum::new(9.81, 1.0);
-    p.bound = JacobianBound::Transposed;
+    let p = Transposed(common::pendulum());
     let inputs = Hyperbox::new([-6.0], [6.0]).unwrap();
     let v = jacobian_violation(&p, &pendulum_states(), &inputs, 20_000, 1)
         .expect("the transposed bound must fail");
@@ -53,41 +48,48 @@ fn transposed_pendulum_bound_is_caught() {
 
 #[test]
 fn vehicle_bound_dominates_sampled_jacobians() {
+    let vehicle = common::vehicle();
     let inputs = Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
     assert_eq!(
-        jacobian_violation(&Vehicle, &vehicle_states(), &inputs, 20_000, 3),
+        jacobian_violation(&vehicle, &vehicle_states(), &inputs, 20_000, 3),
         None
     );
 }
 
-/// The vehicle with its growth-bound matrix transposed.
-struct TransposedVehicle;
+/// A system with its growth-bound matrix transposed (the column-major slip).
+struct Transposed<S>(S);
 
-impl ControlSystem<3, 2> for TransposedVehicle {
-    type InputTerms = <Vehicle as ControlSystem<3, 2>>::InputTerms;
+impl<S: ControlSystem<N, M>, const N: usize, const M: usize> ControlSystem<N, M> for Transposed<S> {
+    type InputTerms = S::InputTerms;
     type ExactPass = ();
     fn name(&self) -> &'static str {
-        "transposed vehicle"
+        "transposed bound"
     }
-    fn input_terms(&self, u: &Input<2>) -> Self::InputTerms {
-        Vehicle.input_terms(u)
+    fn input_terms(&self, u: &Input<M>) -> Self::InputTerms {
+        self.0.input_terms(u)
     }
-    fn vector_field_with(&self, x: &State<3>, t: &Self::InputTerms) -> State<3> {
-        Vehicle.vector_field_with(x, t)
+    fn vector_field_with(&self, x: &State<N>, t: &Self::InputTerms) -> State<N> {
+        self.0.vector_field_with(x, t)
     }
-    fn growth_bound(&self, u: &Input<2>, states: &Hyperbox<3>) -> GrowthMatrix<3> {
-        Vehicle.growth_bound(u, states).transpose()
+    fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N> {
+        self.0.growth_bound(u, states).transpose()
     }
-    fn field_enclosure(&self, u: &Input<2>, region: &Hyperbox<3>) -> Hyperbox<3> {
-        Vehicle.field_enclosure(u, region)
+    fn field_enclosure(&self, u: &Input<M>, region: &Hyperbox<N>) -> Hyperbox<N> {
+        self.0.field_enclosure(u, region)
     }
 }
 
 #[test]
 fn transposed_vehicle_bound_is_caught() {
     let inputs = Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
-    let v = jacobian_violation(&TransposedVehicle, &vehicle_states(), &inputs, 20_000, 4)
-        .expect("the transposed bound must fail");
+    let v = jacobian_violation(
+        &Transposed(common::vehicle()),
+        &vehicle_states(),
+        &inputs,
+        20_000,
+        4,
+    )
+    .expect("the transposed bound must fail");
     assert_eq!(
         v.col, 2,
         "the heading column is where the coupling lives: {v:?}"

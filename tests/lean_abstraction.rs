@@ -2,6 +2,8 @@
 //! sets as explicit lists: the same successors on both systems, and the same values and
 //! controllers on the reference problem.
 
+mod common;
+
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use std::path::Path;
@@ -9,13 +11,11 @@ use tempo::abstraction::{Abstraction, ActionId, GrowthBound};
 use tempo::bench::solve_time;
 use tempo::grid::CellId;
 use tempo::plan::Experiment;
-use tempo::plan::models::pendulum;
-use tempo::plan::schema::SystemConfig;
 use tempo::plan::{Problem, RowPlan};
 use tempo::run::row_setup::RowSetup;
 use tempo::spec::{AbstractSpec, BetweenSamples};
 use tempo::synthesis::{SynthesisOptions, check_bellman, value_iteration, worst_case_value};
-use tempo::system::{ControlSystem, Pendulum, Vehicle};
+use tempo::system::{ControlSystem, Ode};
 
 /// The abstraction of a row stored both ways, under the row's between-samples option.
 fn both<S, const N: usize, const M: usize>(
@@ -82,22 +82,11 @@ fn same_successors(b: &Abstraction, l: &Abstraction, sample: Option<usize>, what
     }
 }
 
-fn pendulum_of(exp: &Experiment) -> Pendulum {
-    match &exp.config.system {
-        SystemConfig::Pendulum {
-            g,
-            l,
-            jacobian_bound,
-            ..
-        } => pendulum(*g, *l, *jacobian_bound),
-        _ => panic!("not a pendulum experiment"),
-    }
-}
-
 #[test]
 fn blocks_and_lists_hold_the_same_successors_on_both_systems() {
+    let vehicle = common::vehicle();
     let exp = Experiment::load(Path::new("experiments/pendulum.toml")).unwrap();
-    let system = pendulum_of(&exp);
+    let system: Ode<2, 1> = tempo::plan::ode_system(&exp.config.system).unwrap();
     let quick = Problem::<2, 1>::new(&exp, true).unwrap();
     for plan in &quick.rows {
         let (b, l) = both(&system, plan);
@@ -113,7 +102,7 @@ fn blocks_and_lists_hold_the_same_successors_on_both_systems() {
         for plan in &quick.rows {
             let mut plan = plan.clone();
             plan.between_samples = between;
-            let (b, l) = both(&Vehicle, &plan);
+            let (b, l) = both(&vehicle, &plan);
             same_successors(
                 &b,
                 &l,
@@ -129,7 +118,7 @@ fn blocks_and_lists_hold_the_same_successors_on_both_systems() {
             .unwrap()
             .clone();
         plan.between_samples = between;
-        let (b, l) = both(&Vehicle, &plan);
+        let (b, l) = both(&vehicle, &plan);
         same_successors(
             &b,
             &l,
@@ -141,10 +130,11 @@ fn blocks_and_lists_hold_the_same_successors_on_both_systems() {
 
 #[test]
 fn blocks_and_lists_give_the_same_values_and_controllers_on_the_reference_problem() {
+    let vehicle = common::vehicle();
     let exp = Experiment::load(Path::new("experiments/bench_vehicle.toml")).unwrap();
     let problem = Problem::<3, 2>::new(&exp, false).unwrap();
     let plan = &problem.rows[0];
-    let (b, l) = both(&Vehicle, plan);
+    let (b, l) = both(&vehicle, plan);
     let setup = RowSetup::new(plan);
     let (grid, actions, spec) = (&setup.grid, &setup.actions, &setup.spec);
     let from_blocks = solve_time(&setup, &b);
@@ -165,7 +155,7 @@ fn blocks_and_lists_give_the_same_values_and_controllers_on_the_reference_proble
 #[test]
 fn the_sweep_on_blocks_equals_value_iteration_on_a_small_pendulum() {
     let exp = Experiment::load(Path::new("experiments/pendulum.toml")).unwrap();
-    let system = pendulum_of(&exp);
+    let system: Ode<2, 1> = tempo::plan::ode_system(&exp.config.system).unwrap();
     let quick = Problem::<2, 1>::new(&exp, true).unwrap();
     let plan = quick
         .rows

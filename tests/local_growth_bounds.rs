@@ -12,7 +12,7 @@ use tempo::abstraction::{Abstraction, BoundScope, GrowthBound};
 use tempo::audit::{growth_bound_escapes, jacobian_violation};
 use tempo::geometry::Hyperbox;
 use tempo::safe_set::SafeSet;
-use tempo::system::{ControlSystem, GrowthMatrix, Input, Pendulum, State, Vehicle};
+use tempo::system::{ControlSystem, GrowthMatrix, Input, State};
 
 /// A random sub-box of `outer`, each side between 0.1% and all of the outer width.
 fn sub_box<const N: usize>(rng: &mut Xoshiro256PlusPlus, outer: &Hyperbox<N>) -> Hyperbox<N> {
@@ -56,8 +56,9 @@ impl<S: ControlSystem<N, M>, const N: usize, const M: usize> ControlSystem<N, M>
 
 #[test]
 fn local_bounds_dominate_sampled_jacobians_on_random_sub_boxes() {
+    let vehicle = common::vehicle();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-    let pendulum = Pendulum::new(9.81, 1.0);
+    let pendulum = common::pendulum();
     let pendulum_inputs = Hyperbox::new([-6.0], [6.0]).unwrap();
     let vehicle_inputs = Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap();
     let (mut caught_pendulum, mut caught_vehicle) = (0, 0);
@@ -65,14 +66,25 @@ fn local_bounds_dominate_sampled_jacobians_on_random_sub_boxes() {
         let region = sub_box(&mut rng, &common::pendulum_box());
         let v = jacobian_violation(&pendulum, &region, &pendulum_inputs, 200, k);
         assert_eq!(v, None, "pendulum over {region:?}");
-        let too_small =
-            jacobian_violation(&CentreOnly(pendulum), &region, &pendulum_inputs, 200, k);
+        let too_small = jacobian_violation(
+            &CentreOnly(pendulum.clone()),
+            &region,
+            &pendulum_inputs,
+            200,
+            k,
+        );
         caught_pendulum += usize::from(too_small.is_some());
 
         let region = sub_box(&mut rng, &common::vehicle_box());
-        let v = jacobian_violation(&Vehicle, &region, &vehicle_inputs, 200, k);
+        let v = jacobian_violation(&vehicle, &region, &vehicle_inputs, 200, k);
         assert_eq!(v, None, "vehicle over {region:?}");
-        let too_small = jacobian_violation(&CentreOnly(Vehicle), &region, &vehicle_inputs, 200, k);
+        let too_small = jacobian_violation(
+            &CentreOnly(vehicle.clone()),
+            &region,
+            &vehicle_inputs,
+            200,
+            k,
+        );
         caught_vehicle += usize::from(too_small.is_some());
     }
     // The check can fail: the centre-only bound is caught on most of the wider boxes.
@@ -110,7 +122,7 @@ fn local_inside_global(local: &Abstraction, global: &Abstraction) {
 #[test]
 fn pendulum_local_successors_contain_sampled_trajectories() {
     let (grid, actions) = common::pendulum_temporal();
-    let p = Pendulum::new(9.81, 1.0);
+    let p = common::pendulum();
     let safe = SafeSet::new(*grid.domain(), Vec::new());
     for between in [None, Some(&safe)] {
         let abs = local(0.01)
@@ -128,7 +140,7 @@ fn pendulum_local_successors_contain_sampled_trajectories() {
     }
     // The same check with a local bound over too small a region lets trajectories escape.
     let wrong = local(0.01)
-        .build_within(&CentreOnly(p), &grid, &actions, None, &|_| {})
+        .build_within(&CentreOnly(p.clone()), &grid, &actions, None, &|_| {})
         .unwrap();
     let report = growth_bound_escapes(&p, &grid, &actions, &wrong, 2_000, 40, 0.001, 7, None);
     assert!(report.escaping_pairs > 0, "{report:?}");
@@ -136,6 +148,7 @@ fn pendulum_local_successors_contain_sampled_trajectories() {
 
 #[test]
 fn vehicle_local_successors_contain_sampled_trajectories() {
+    let vehicle = common::vehicle();
     let (grid, actions) = common::vehicle_temporal();
     let walls = [
         Hyperbox::new([1.0, 0.0, -4.0], [1.2, 9.0, 4.0]).unwrap(),
@@ -144,25 +157,25 @@ fn vehicle_local_successors_contain_sampled_trajectories() {
     let safe = SafeSet::new(*grid.domain(), walls.to_vec());
     for between in [None, Some(&safe)] {
         let abs = local(0.04)
-            .build_within(&Vehicle, &grid, &actions, between, &|_| {})
+            .build_within(&vehicle, &grid, &actions, between, &|_| {})
             .unwrap();
         let global = GrowthBound::new(0.04)
-            .build_within(&Vehicle, &grid, &actions, between, &|_| {})
+            .build_within(&vehicle, &grid, &actions, between, &|_| {})
             .unwrap();
         assert!(abs.num_transitions() < global.num_transitions());
         local_inside_global(&abs, &global);
         let report = growth_bound_escapes(
-            &Vehicle, &grid, &actions, &abs, 2_000, 40, 0.004, 11, between,
+            &vehicle, &grid, &actions, &abs, 2_000, 40, 0.004, 11, between,
         );
         assert_eq!(report.pairs_checked, 2_000);
         assert_eq!(report.escaping_pairs, 0, "{report:?}");
         assert_eq!(report.unsafe_samples.unwrap_or(0), 0, "{report:?}");
     }
     let wrong = local(0.04)
-        .build_within(&CentreOnly(Vehicle), &grid, &actions, None, &|_| {})
+        .build_within(&CentreOnly(vehicle.clone()), &grid, &actions, None, &|_| {})
         .unwrap();
     let report = growth_bound_escapes(
-        &Vehicle, &grid, &actions, &wrong, 2_000, 40, 0.004, 11, None,
+        &vehicle, &grid, &actions, &wrong, 2_000, 40, 0.004, 11, None,
     );
     assert!(report.escaping_pairs > 0, "{report:?}");
 }

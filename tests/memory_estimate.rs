@@ -2,11 +2,13 @@
 //! pair are the built abstraction's, a little above, on the aircraft, where most actions
 //! leave X, and on the vehicle, where few do.
 
+mod common;
+
 use std::path::Path;
 use tempo::abstraction::{AbstractionBuilder, GrowthBound};
 use tempo::plan::sampled_pairs::sampled_pairs;
 use tempo::plan::{Experiment, Problem};
-use tempo::system::{ControlSystem, Ode, Vehicle};
+use tempo::system::{ControlSystem, Ode};
 
 /// Built and sampled successors per pair of every quick row of a file.
 fn compare<S: ControlSystem<3, 2>>(system: &S, problem: &Problem<3, 2>, what: &str) {
@@ -34,8 +36,9 @@ fn compare<S: ControlSystem<3, 2>>(system: &S, problem: &Problem<3, 2>, what: &s
 
 #[test]
 fn sampled_successors_per_pair_are_the_built_ones_a_little_above() {
+    let vehicle = common::vehicle();
     let exp = Experiment::load(Path::new("experiments/aircraft.toml")).unwrap();
-    let model = exp.config.system.equations().unwrap().unwrap();
+    let model = exp.config.system.equations().unwrap();
     let aircraft = Ode::<3, 2>::new(model).with_uncertainty(exp.config.system.uncertainty());
     compare(&aircraft, &Problem::new(&exp, true).unwrap(), "aircraft");
     let exp = Experiment::load(Path::new("experiments/path_planning.toml")).unwrap();
@@ -43,5 +46,5 @@ fn sampled_successors_per_pair_are_the_built_ones_a_little_above() {
     problem
         .rows
         .retain(|r| r.between_samples == tempo::spec::BetweenSamples::Ignore);
-    compare(&Vehicle, &problem, "vehicle");
+    compare(&vehicle, &problem, "vehicle");
 }

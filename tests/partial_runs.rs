@@ -10,9 +10,11 @@ use std::process::Command;
 const THREE_ROWS: &str = r#"
 title = "three rows"
 [system]
-kind = "pendulum"
-g = 9.81
-l = 1.0
+kind = "ode"
+states = ["theta", "omega"]
+inputs = ["u"]
+parameters = { g = 9.81, l = 1.0 }
+f = ["omega", "-(g / l) * sin(theta) + u"]
 [state]
 lower = [-3.141592653589793, -10.0]
 upper = [6.283185307179586, 10.0]

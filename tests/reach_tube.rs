@@ -3,6 +3,8 @@
 //! field enclosures dominate sampled vector fields; an `avoid` controller does not cross a
 //! wall that an `ignore` controller of the same abstraction size crosses.
 
+mod common;
+
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use tempo::abstraction::tube::{TUBE_MARGIN, Tube, TubeRadii};
@@ -17,7 +19,7 @@ use tempo::integrate::{Schedule, rk4_step};
 use tempo::simulate::{ClosedLoop, SimulationOptions, Starts};
 use tempo::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
-use tempo::system::{ControlSystem, Pendulum, State, Uncertainty, Vehicle};
+use tempo::system::{ControlSystem, Ode, State, Uncertainty};
 
 /// Random sub-boxes of `states`; `f` at random points of each stays in the enclosure.
 fn enclosure_holds<S, const N: usize, const M: usize>(
@@ -48,14 +50,15 @@ fn enclosure_holds<S, const N: usize, const M: usize>(
 
 #[test]
 fn field_enclosures_contain_sampled_vector_fields() {
+    let vehicle = common::vehicle();
     enclosure_holds(
-        &Pendulum::new(9.81, 1.0),
+        &common::pendulum(),
         &Hyperbox::new([-3.2, -10.0], [6.3, 10.0]).unwrap(),
         &Hyperbox::new([-6.0], [6.0]).unwrap(),
         1,
     );
     enclosure_holds(
-        &Vehicle,
+        &vehicle,
         &Hyperbox::new([-0.1, -0.1, -3.6], [10.1, 10.1, 3.6]).unwrap(),
         &Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(),
         2,
@@ -148,7 +151,7 @@ where
     (outside, checked)
 }
 
-fn pendulum_case() -> (Pendulum, Grid<2>, ActionSet<1>) {
+fn pendulum_case() -> (Ode<2, 1>, Grid<2>, ActionSet<1>) {
     let grid = Grid::new(
         Hyperbox::new([-3.2, -10.0], [6.3, 10.0]).unwrap(),
         [0.1, 0.1],
@@ -160,7 +163,7 @@ fn pendulum_case() -> (Pendulum, Grid<2>, ActionSet<1>) {
         vec![0.1, 0.3],
     )
     .unwrap();
-    (Pendulum::new(9.81, 1.0), grid, actions)
+    (common::pendulum(), grid, actions)
 }
 
 fn vehicle_case() -> (Grid<3>, ActionSet<2>) {
@@ -180,6 +183,7 @@ fn vehicle_case() -> (Grid<3>, ActionSet<2>) {
 
 #[test]
 fn the_tube_contains_every_fine_state_on_both_systems() {
+    let vehicle = common::vehicle();
     let (p, grid, actions) = pendulum_case();
     let (outside, checked) = outside_share(&p, &grid, &actions, 0.05, 400, 3, false);
     assert_eq!(
@@ -187,7 +191,7 @@ fn the_tube_contains_every_fine_state_on_both_systems() {
         "pendulum: {outside} of {checked} fine states outside the tube"
     );
     let (grid, actions) = vehicle_case();
-    let (outside, checked) = outside_share(&Vehicle, &grid, &actions, 0.1, 400, 4, false);
+    let (outside, checked) = outside_share(&vehicle, &grid, &actions, 0.1, 400, 4, false);
     assert_eq!(
         outside, 0,
         "vehicle: {outside} of {checked} fine states outside the tube"
@@ -199,8 +203,9 @@ fn the_tube_contains_every_fine_state_on_both_systems() {
 /// radius is about a cell, so fine states halfway between them are outside both.
 #[test]
 fn the_boxes_at_the_substeps_alone_are_not_a_tube() {
+    let vehicle = common::vehicle();
     let (grid, actions) = vehicle_case();
-    let (outside, checked) = outside_share(&Vehicle, &grid, &actions, 0.2, 400, 5, true);
+    let (outside, checked) = outside_share(&vehicle, &grid, &actions, 0.2, 400, 5, true);
     assert!(
         outside > 0,
         "substep boxes alone held all {checked} fine states: the test cannot fail"
@@ -212,6 +217,7 @@ fn the_boxes_at_the_substeps_alone_are_not_a_tube() {
 /// jumps over the wall; the `avoid` controller of the same abstraction size goes round it.
 #[test]
 fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
+    let vehicle = common::vehicle();
     let domain = Hyperbox::new([0.0, 0.0, -3.5], [6.0, 3.0, 3.5]).unwrap();
     let grid = Grid::new(domain, [0.2, 0.2, 0.25]).unwrap();
     let actions = ActionSet::grid(
@@ -231,9 +237,9 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
     let abstract_spec = AbstractSpec::new(&grid, &spec);
     let safe = spec.safe_set(&grid);
     let builder = GrowthBound::new(0.05);
-    let ignore = builder.build(&Vehicle, &grid, &actions, &|_| {}).unwrap();
+    let ignore = builder.build(&vehicle, &grid, &actions, &|_| {}).unwrap();
     let avoid = builder
-        .build_avoiding(&Vehicle, &grid, &actions, &safe, &|_| {})
+        .build_avoiding(&vehicle, &grid, &actions, &safe, &|_| {})
         .unwrap();
     let cost = |_: CellId, a| actions.timestep(a);
     let mut crossings = Vec::new();
@@ -247,7 +253,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
             "{between:?}: the maze must be solvable"
         );
         let closed = ClosedLoop {
-            system: &Vehicle,
+            system: &vehicle,
             grid: &grid,
             actions: &actions,
             controller: &solution.controller,
@@ -268,7 +274,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
     // none of the avoid abstraction's.
     let fine_paths = |abs| {
         growth_bound_escapes(
-            &Vehicle,
+            &vehicle,
             &grid,
             &actions,
             abs,
@@ -297,6 +303,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
 /// substep (the samples are regenerated from the same streams and checked).
 #[test]
 fn sampled_avoid_keeps_no_action_whose_samples_cross() {
+    let vehicle = common::vehicle();
     let domain = Hyperbox::new([0.0, 0.0, -3.5], [4.0, 4.0, 3.5]).unwrap();
     let grid = Grid::new(domain, [0.4, 0.4, 0.5]).unwrap();
     let actions = ActionSet::grid(
@@ -318,7 +325,7 @@ fn sampled_avoid_keeps_no_action_whose_samples_cross() {
         max_substep: 0.1,
     };
     let (abs, stats) = builder
-        .build_within(&Vehicle, &grid, &actions, Some(&safe), &|_| {})
+        .build_within(&vehicle, &grid, &actions, Some(&safe), &|_| {})
         .unwrap();
     assert!(
         stats.crossed.iter().sum::<u64>() > 0,
@@ -330,9 +337,9 @@ fn sampled_avoid_keeps_no_action_whose_samples_cross() {
     let mut usable_checked = 0;
     for cell in grid.cells() {
         for (input, u) in actions.inputs().iter().enumerate() {
-            let terms = Vehicle.input_terms(u);
+            let terms = vehicle.input_terms(u);
             for x0 in builder.start_points(&grid, &Uncertainty::none(), cell, input) {
-                schedule.flow_dense(&Vehicle, &terms, &x0, &mut states, &mut snaps);
+                schedule.flow_dense(&vehicle, &terms, &x0, &mut states, &mut snaps);
                 for t in 0..actions.timesteps().len() {
                     if !abs.is_available(cell, actions.action(input, t)) {
                         continue;
@@ -348,6 +355,6 @@ fn sampled_avoid_keeps_no_action_whose_samples_cross() {
     }
     assert!(usable_checked > 1000);
     // The same build without the check keeps actions whose samples cross.
-    let plain = builder.build(&Vehicle, &grid, &actions, &|_| {}).unwrap();
+    let plain = builder.build(&vehicle, &grid, &actions, &|_| {}).unwrap();
     assert!(plain.stats().available_pairs > abs.stats().available_pairs);
 }

@@ -10,9 +10,9 @@ use tempo::geometry::Hyperbox;
 use tempo::grid::{CellId, Grid};
 use tempo::spec::{AbstractSpec, ReachAvoid};
 use tempo::synthesis::{SynthesisOptions, evaluate_controller, worst_case_value};
-use tempo::system::{ControlSystem, Pendulum, Vehicle};
+use tempo::system::{ControlSystem, Ode};
 
-fn pendulum_problem() -> (Pendulum, Grid<2>, ActionSet<1>, AbstractSpec) {
+fn pendulum_problem() -> (Ode<2, 1>, Grid<2>, ActionSet<1>, AbstractSpec) {
     let domain = Hyperbox::new(
         [-std::f64::consts::PI, -10.0],
         [2.0 * std::f64::consts::PI, 10.0],
@@ -34,13 +34,13 @@ fn pendulum_problem() -> (Pendulum, Grid<2>, ActionSet<1>, AbstractSpec) {
             conditions: Default::default(),
         },
     );
-    (Pendulum::new(9.81, 1.0), grid, actions, spec)
+    (common::pendulum(), grid, actions, spec)
 }
 
-fn vehicle_problem() -> (Vehicle, Grid<3>, ActionSet<2>, AbstractSpec) {
+fn vehicle_problem() -> (Ode<3, 2>, Grid<3>, ActionSet<2>, AbstractSpec) {
     let (grid, actions, spec) = common::small_vehicle_maze();
     let spec = AbstractSpec::new(&grid, &spec);
-    (Vehicle, grid, actions, spec)
+    (common::vehicle(), grid, actions, spec)
 }
 
 fn validation() -> ValidationOptions {
@@ -139,7 +139,7 @@ fn the_inclusion_check_can_fail() {
     // A sampled abstraction of a faster pendulum (g = 30) is not inside the growth bound of
     // the real one: the check must see it.
     let (p, grid, actions, spec) = pendulum_problem();
-    let fast = Pendulum::new(30.0, 1.0);
+    let fast = common::pendulum_with(30.0, 1.0);
     let builder = Sampled {
         samples: 20,
         seed: 5,

@@ -13,7 +13,7 @@ use tempo::plan::sharing::shared_builds;
 use tempo::plan::{Experiment, Problem};
 use tempo::run::{RunOptions, run_experiment};
 use tempo::safe_set::SafeSet;
-use tempo::system::{ControlSystem, Pendulum, Vehicle};
+use tempo::system::ControlSystem;
 
 /// The one-pass pair against the two builds, for one builder.
 fn assert_pass_matches<S: ControlSystem<N, M>, const N: usize, const M: usize>(
@@ -45,6 +45,7 @@ fn assert_pass_matches<S: ControlSystem<N, M>, const N: usize, const M: usize>(
 
 #[test]
 fn one_pass_gives_both_abstractions_bit_for_bit() {
+    let vehicle = common::vehicle();
     for file in [
         "experiments/path_planning.toml",
         "experiments/path_planning_local.toml",
@@ -81,7 +82,7 @@ fn one_pass_gives_both_abstractions_bit_for_bit() {
                 ),
             ] {
                 let what = format!("{file}, {}, {path}", plan.label);
-                assert_pass_matches(&Vehicle, builder, &grid, &actions, &safe, &what);
+                assert_pass_matches(&vehicle, builder, &grid, &actions, &safe, &what);
             }
         }
     }
@@ -97,14 +98,7 @@ fn one_pass_gives_both_abstractions_bit_for_bit() {
             ..GrowthBound::new(0.05)
         };
         let what = format!("pendulum, {}", bound.name());
-        assert_pass_matches(
-            &Pendulum::new(9.81, 1.0),
-            builder,
-            &grid,
-            &actions,
-            &safe,
-            &what,
-        );
+        assert_pass_matches(&common::pendulum(), builder, &grid, &actions, &safe, &what);
     }
 }
 
@@ -247,9 +241,11 @@ fn only_rows_that_differ_only_between_samples_are_paired() {
     let text = r#"
 title = "pairs"
 [system]
-kind = "pendulum"
-g = 9.81
-l = 1.0
+kind = "ode"
+states = ["theta", "omega"]
+inputs = ["u"]
+parameters = { g = 9.81, l = 1.0 }
+f = ["omega", "-(g / l) * sin(theta) + u"]
 [state]
 lower = [-3.2, -10.0]
 upper = [6.3, 10.0]
@@ -335,6 +331,7 @@ between_samples = "avoid"
 /// (the screen exact) and with walls cut down by inequalities (the screen only says clear).
 #[test]
 fn the_screened_avoid_build_equals_the_plain_one_with_and_without_inequalities() {
+    let vehicle = common::vehicle();
     use std::collections::BTreeMap;
     use std::sync::Arc;
     use tempo::equations::inequality::Conditions;
@@ -368,10 +365,10 @@ fn the_screened_avoid_build_equals_the_plain_one_with_and_without_inequalities()
     let mut kept = Vec::new();
     for (safe, what) in [(&plain_walls, "walls"), (&cut, "walls within a disc")] {
         let screened = fast
-            .build_within(&Vehicle, &grid, &actions, Some(safe), &|_| {})
+            .build_within(&vehicle, &grid, &actions, Some(safe), &|_| {})
             .unwrap();
         let asked = plain
-            .build_within(&Vehicle, &grid, &actions, Some(safe), &|_| {})
+            .build_within(&vehicle, &grid, &actions, Some(safe), &|_| {})
             .unwrap();
         assert!(screened == asked, "{what}: the builds differ");
         kept.push(screened.num_transitions());

@@ -11,9 +11,11 @@ use tempo::run::{RunOptions, run_experiment};
 const BASE: &str = r#"
 title = "test"
 [system]
-kind = "pendulum"
-g = 9.81
-l = 1.0
+kind = "ode"
+states = ["theta", "omega"]
+inputs = ["u"]
+parameters = { g = 9.81, l = 1.0 }
+f = ["omega", "-(g / l) * sin(theta) + u"]
 [state]
 lower = [-3.2, -10.0]
 upper = [6.3, 10.0]

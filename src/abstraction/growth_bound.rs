@@ -541,7 +541,7 @@ where
 mod tests {
     use super::*;
     use crate::abstraction::InputSpacing;
-    use crate::system::Pendulum;
+    use crate::system::test_pendulum;
 
     #[test]
     fn the_radius_is_computed_for_every_timestep_and_grows_with_it() {
@@ -556,7 +556,7 @@ mod tests {
             vec![0.3, 0.1, 0.2],
         )
         .unwrap();
-        let radii = GrowthBound::radii(&Pendulum::new(9.81, 1.0), &grid, &actions);
+        let radii = GrowthBound::radii(&test_pendulum(), &grid, &actions);
         let at = |t: usize| radii[actions.action(0, t).index()];
         // Timesteps in the caller's order 0.3, 0.1, 0.2: radii must follow them.
         assert!(at(1)[1] < at(2)[1] && at(2)[1] < at(0)[1]);

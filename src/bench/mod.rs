@@ -3,12 +3,13 @@
 //! `experiments/bench_*.toml`. Each target runs in a process of its own so that its peak
 //! memory (`VmHWM`) is its own.
 
+mod hand_written;
 mod problems;
 mod targets;
 
 pub use problems::{
-    SCALING_CELLS, as_equations, build_row, build_row_under, pendulum_problem, scaled_vehicle,
-    solve_time, vehicle_closed_loop, vehicle_problem,
+    SCALING_CELLS, build_row, build_row_under, pendulum_problem, pendulum_system, scaled_vehicle,
+    solve_time, vehicle_closed_loop, vehicle_problem, vehicle_system,
 };
 pub use targets::{ScalingPoint, reproduce_target};
 

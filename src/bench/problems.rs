@@ -4,80 +4,56 @@
 use super::{BenchError, PENDULUM_FILE, VEHICLE_FILE};
 use crate::abstraction::Abstraction;
 use crate::cost::Time;
-use crate::plan::{Experiment, Problem};
+use crate::plan::{Experiment, Problem, ode_system};
 use crate::run::row_setup::RowSetup;
 use crate::simulate::ClosedLoop;
 use crate::spec::BetweenSamples;
 use crate::synthesis::Solution;
-use crate::system::{ControlSystem, Vehicle};
+use crate::system::{ControlSystem, Ode};
 use std::path::Path;
 
 /// The vehicle reference problem (compiled in, so `tempo bench` runs anywhere).
 pub fn vehicle_problem(quick: bool) -> Result<Problem<3, 2>, BenchError> {
-    let exp = Experiment::parse(
-        Path::new(VEHICLE_FILE),
-        include_str!("../../experiments/bench_vehicle.toml"),
-    )?;
-    Ok(Problem::new(&exp, quick)?)
+    Ok(Problem::new(&vehicle_file()?, quick)?)
 }
 
 /// The pendulum at cell size 0.02 (target 4).
 pub fn pendulum_problem(quick: bool) -> Result<Problem<2, 1>, BenchError> {
-    let exp = Experiment::parse(
-        Path::new(PENDULUM_FILE),
-        include_str!("../../experiments/bench_pendulum.toml"),
-    )?;
-    Ok(Problem::new(&exp, quick)?)
+    Ok(Problem::new(&pendulum_file()?, quick)?)
 }
 
-/// The vehicle and the pendulum written as equations, as `[system]` sections.
-const VEHICLE_EQUATIONS: &str = r#"[system]
-kind = "ode"
-states = ["x", "y", "theta"]
-inputs = ["speed", "steer"]
-definitions = { alpha = "atan(tan(steer) / 2)" }
-f = [
-  "speed / cos(alpha) * cos(alpha + theta)",
-  "speed / cos(alpha) * sin(alpha + theta)",
-  "speed * tan(steer)",
-]
-"#;
-const PENDULUM_EQUATIONS: &str = r#"[system]
-kind = "ode"
-states = ["theta", "omega"]
-inputs = ["u"]
-parameters = { g = 9.81, l = 1.0 }
-f = ["omega", "-(g / l) * sin(theta) + u"]
-"#;
+/// The vehicle of the reference problem, as its file writes it.
+pub fn vehicle_system() -> Result<Ode<3, 2>, BenchError> {
+    system_of(&vehicle_file()?)
+}
 
-/// A benchmark problem with its built-in system written as equations, every other setting
-/// the same: `vehicle` chooses `bench_vehicle.toml`, else `bench_pendulum.toml`.
-pub fn as_equations(vehicle: bool) -> Result<Experiment, BenchError> {
-    let (file, text, builtin, equations) = if vehicle {
-        (
-            VEHICLE_FILE,
-            include_str!("../../experiments/bench_vehicle.toml"),
-            "[system]\nkind = \"vehicle\"\n",
-            VEHICLE_EQUATIONS,
-        )
-    } else {
-        (
-            PENDULUM_FILE,
-            include_str!("../../experiments/bench_pendulum.toml"),
-            "[system]\nkind = \"pendulum\"\ng = 9.81\nl = 1.0\n",
-            PENDULUM_EQUATIONS,
-        )
-    };
-    if !text.contains(builtin) {
-        return Err(BenchError::Build(
-            "equations",
-            format!("{file} no longer starts its [system] section as expected"),
-        ));
-    }
+/// The pendulum of `bench_pendulum.toml`, as its file writes it.
+pub fn pendulum_system() -> Result<Ode<2, 1>, BenchError> {
+    system_of(&pendulum_file()?)
+}
+
+pub(super) fn vehicle_file() -> Result<Experiment, BenchError> {
     Ok(Experiment::parse(
-        Path::new(file),
-        &text.replacen(builtin, equations, 1),
+        Path::new(VEHICLE_FILE),
+        include_str!("../../experiments/bench_vehicle.toml"),
     )?)
+}
+
+pub(super) fn pendulum_file() -> Result<Experiment, BenchError> {
+    Ok(Experiment::parse(
+        Path::new(PENDULUM_FILE),
+        include_str!("../../experiments/bench_pendulum.toml"),
+    )?)
+}
+
+fn system_of<const N: usize, const M: usize>(exp: &Experiment) -> Result<Ode<N, M>, BenchError> {
+    ode_system(&exp.config.system).ok_or(BenchError::Build(
+        "reference",
+        format!(
+            "{} does not have {N} states and {M} inputs",
+            exp.file.display()
+        ),
+    ))
 }
 
 /// The growth-bound abstraction of a row, as a run builds it.
@@ -123,14 +99,15 @@ pub fn solve_time<const N: usize, const M: usize>(
 /// The controller of the reference row on the concrete vehicle, transitions checked
 /// against `abs`, as a run simulates it, but with fine states `substep` apart.
 pub fn vehicle_closed_loop<'a>(
+    vehicle: &'a Ode<3, 2>,
     problem: &'a Problem<3, 2>,
     setup: &'a RowSetup<3, 2>,
     abs: &'a Abstraction,
     solution: &'a Solution,
     substep: f64,
-) -> ClosedLoop<'a, Vehicle, 3, 2> {
+) -> ClosedLoop<'a, Ode<3, 2>, 3, 2> {
     let mut closed_loop = setup.closed_loop(
-        &Vehicle,
+        vehicle,
         &problem.rows[0],
         &problem.simulation,
         &Time,

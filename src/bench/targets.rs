@@ -1,32 +1,33 @@
 //! The performance targets, one function each.
 
+use super::hand_written::{HandWrittenPendulum, HandWrittenVehicle};
 use super::problems::{
-    SCALING_CELLS, as_equations, build_row, build_row_under, pendulum_problem, scaled_vehicle,
-    solve_time, vehicle_closed_loop, vehicle_problem,
+    SCALING_CELLS, build_row, build_row_under, pendulum_file, pendulum_problem, pendulum_system,
+    scaled_vehicle, solve_time, vehicle_closed_loop, vehicle_problem, vehicle_system,
 };
 use super::{BenchError, Measurement, best_of, mb, peak_rss_bytes};
 use crate::abstraction::{Abstraction, ActionSet};
 use crate::grid::{CellId, Grid};
 use crate::integrate::Schedule;
 use crate::plan::estimate::estimate_row_bytes;
-use crate::plan::{Experiment, Problem, RowMethod};
+use crate::plan::{Experiment, Problem, RowMethod, ode_system};
 use crate::run::row_setup::RowSetup;
 use crate::simulate::Starts;
 use crate::spec::BetweenSamples;
-use crate::system::{ControlSystem, Ode, Pendulum, Vehicle};
+use crate::system::{ControlSystem, Ode};
 use rayon::prelude::*;
 use std::path::Path;
 
 /// The growth-bound build under `avoid` (the reach tube checked against the obstacles at
 /// every substep) against the same build under `ignore`, in one process.
 pub(super) fn avoid_target() -> Result<Vec<Measurement>, BenchError> {
-    let problem = vehicle_problem(false)?;
+    let (vehicle, problem) = (vehicle_system()?, vehicle_problem(false)?);
     let (ignore_s, ignore) = best_of(3, || {
-        build_row_under(&Vehicle, &problem, 0, BetweenSamples::Ignore)
+        build_row_under(&vehicle, &problem, 0, BetweenSamples::Ignore)
     });
     let ignore = ignore?.1;
     let (avoid_s, avoid) = best_of(3, || {
-        build_row_under(&Vehicle, &problem, 0, BetweenSamples::Avoid)
+        build_row_under(&vehicle, &problem, 0, BetweenSamples::Avoid)
     });
     let avoid = avoid?.1;
     let available = |a: &Abstraction| a.stats().available_pairs;
@@ -58,8 +59,8 @@ pub(super) fn growth_bound_target(
     row: usize,
     limits: GrowthBoundLimits,
 ) -> Result<Vec<Measurement>, BenchError> {
-    let problem = vehicle_problem(false)?;
-    let (build_s, built) = best_of(3, || build_row(&Vehicle, &problem, row));
+    let (vehicle, problem) = (vehicle_system()?, vehicle_problem(false)?);
+    let (build_s, built) = best_of(3, || build_row(&vehicle, &problem, row));
     let (setup, abs) = built?;
     let (grid, actions) = (&setup.grid, &setup.actions);
     let build_peak = peak_rss_bytes();
@@ -113,15 +114,10 @@ pub(super) fn aircraft_target() -> Result<Vec<Measurement>, BenchError> {
         include_str!("../../experiments/aircraft.toml"),
     )?;
     let problem = Problem::<3, 2>::new(&exp, false)?;
-    let system = &exp.config.system;
-    let model = system
-        .equations()
-        .ok_or(BenchError::Build(
-            "aircraft",
-            "not a system of equations".into(),
-        ))?
-        .map_err(|e| BenchError::Build("aircraft", e.to_string()))?;
-    let ode = Ode::<3, 2>::new(model).with_uncertainty(system.uncertainty());
+    let ode: Ode<3, 2> = ode_system(&exp.config.system).ok_or(BenchError::Build(
+        "aircraft",
+        "not a system of 3 states and 2 inputs".into(),
+    ))?;
     let plan = &problem.rows[0];
     let setup = RowSetup::new(plan);
     let start = std::time::Instant::now();
@@ -165,47 +161,53 @@ pub(super) fn aircraft_target() -> Result<Vec<Measurement>, BenchError> {
     ])
 }
 
-/// The growth-bound build of the reference problem and of the pendulum with their systems
-/// written as equations, against the built-in systems, on the same integrator, best of 3
-/// each, in one process.
+/// The growth-bound build of the reference problem and of the pendulum on their equations,
+/// against the same build with the vector field written in Rust and the bounds still the
+/// equations' ([`super::hand_written`]), on the same integrator, best of 3 each, in one
+/// process.
 pub(super) fn equations_target() -> Result<Vec<Measurement>, BenchError> {
     let mut out = Vec::new();
     for vehicle in [true, false] {
-        let exp = as_equations(vehicle)?;
-        let model = exp
-            .config
-            .system
-            .equations()
-            .ok_or(BenchError::Build(
-                "equations",
-                "not a system of equations".into(),
-            ))?
-            .map_err(|e| BenchError::Build("equations", e.to_string()))?;
-        let (name, builtin_s, equations_s, same) = if vehicle {
-            let problem = vehicle_problem(false)?;
-            let equations = Problem::<3, 2>::new(&exp, false)?;
-            let ode = Ode::<3, 2>::new(model);
-            let (a, built) = best_of(3, || build_row(&Vehicle, &problem, 0));
-            let (b, derived) = best_of(3, || build_row(&ode, &equations, 0));
+        let (name, by_hand_s, equations_s, same) = if vehicle {
+            let (ode, problem) = (vehicle_system()?, vehicle_problem(false)?);
+            let by_hand = HandWrittenVehicle {
+                equations: ode.clone(),
+            };
+            let (a, built) = best_of(3, || build_row(&by_hand, &problem, 0));
+            let (b, derived) = best_of(3, || build_row(&ode, &problem, 0));
             let same = built?.1.num_transitions() == derived?.1.num_transitions();
             ("reference (vehicle)", a, b, same)
         } else {
-            let problem = pendulum_problem(false)?;
-            let equations = Problem::<2, 1>::new(&exp, false)?;
-            let ode = Ode::<2, 1>::new(model);
-            let (a, built) = best_of(3, || build_row(&Pendulum::new(9.81, 1.0), &problem, 0));
-            let (b, derived) = best_of(3, || build_row(&ode, &equations, 0));
+            let (ode, problem) = (pendulum_system()?, pendulum_problem(false)?);
+            let file = pendulum_file()?;
+            let crate::plan::schema::SystemConfig::Ode(system) = &file.config.system;
+            let parameter = |name: &str| {
+                system
+                    .parameters
+                    .get(name)
+                    .copied()
+                    .ok_or(BenchError::Build(
+                        "equations",
+                        format!("bench_pendulum.toml has no parameter `{name}`"),
+                    ))
+            };
+            let by_hand = HandWrittenPendulum {
+                equations: ode.clone(),
+                g_over_l: parameter("g")? / parameter("l")?,
+            };
+            let (a, built) = best_of(3, || build_row(&by_hand, &problem, 0));
+            let (b, derived) = best_of(3, || build_row(&ode, &problem, 0));
             let same = built?.1.num_transitions() == derived?.1.num_transitions();
             ("pendulum", a, b, same)
         };
         out.push(Measurement::at_most(
-            &format!("{name} as equations: growth-bound build / built-in"),
-            equations_s / builtin_s,
+            &format!("{name} as equations: growth-bound build / field written by hand"),
+            equations_s / by_hand_s,
             1.1,
             "x",
             format!(
-                "best of 3 each: equations {equations_s:.3} s, built-in {builtin_s:.3} s; \
-                 {} transitions",
+                "best of 3 each: equations {equations_s:.3} s, field in Rust {by_hand_s:.3} s \
+                 (the same derived bounds); {} transitions",
                 if same { "the same" } else { "different" }
             ),
         ));
@@ -222,7 +224,8 @@ pub(super) fn sampled_target() -> Result<Vec<Measurement>, BenchError> {
     let setup = RowSetup::new(plan);
     let (grid, actions) = (&setup.grid, &setup.actions);
     // Best of 3, as the other builds: one 4 s run varied by 30% between runs here.
-    let (build_s, built) = best_of(3, || setup.sampled(&Vehicle, builder, &|_| {}));
+    let vehicle = vehicle_system()?;
+    let (build_s, built) = best_of(3, || setup.sampled(&vehicle, builder, &|_| {}));
     let (abs, _) = built.map_err(|e| BenchError::Build("sampled", e.to_string()))?;
     Ok(vec![Measurement::at_most(
         "sampled: build, N = 100, 5 timesteps x 9 inputs",
@@ -279,7 +282,7 @@ where
 
 pub(super) fn pendulum_target() -> Result<Vec<Measurement>, BenchError> {
     let problem = pendulum_problem(false)?;
-    let system = Pendulum::new(9.81, 1.0);
+    let system = pendulum_system()?;
     let (build_s, built) = best_of(3, || build_row(&system, &problem, 0));
     let (setup, abs) = built?;
     let (grid, actions) = (&setup.grid, &setup.actions);
@@ -313,8 +316,8 @@ pub(super) fn pendulum_target() -> Result<Vec<Measurement>, BenchError> {
 }
 
 pub(super) fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
-    let problem = vehicle_problem(false)?;
-    let (setup, abs) = build_row(&Vehicle, &problem, 0)?;
+    let (vehicle, problem) = (vehicle_system()?, vehicle_problem(false)?);
+    let (setup, abs) = build_row(&vehicle, &problem, 0)?;
     let solution = solve_time(&setup, &abs);
     let sim = &problem.simulation;
     let plan = &problem.rows[0];
@@ -331,7 +334,7 @@ pub(super) fn monte_carlo_target() -> Result<Vec<Measurement>, BenchError> {
             plan.max_substep,
         ),
     ] {
-        let closed_loop = vehicle_closed_loop(&problem, &setup, &abs, &solution, substep);
+        let closed_loop = vehicle_closed_loop(&vehicle, &problem, &setup, &abs, &solution, substep);
         let (seconds, mc) = best_of(3, || {
             closed_loop.monte_carlo(Starts::Domain, sim.stress_runs, sim.seed)
         });
@@ -368,9 +371,10 @@ pub struct ScalingPoint {
 
 pub(super) fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), BenchError> {
     let mut points = Vec::new();
+    let vehicle = vehicle_system()?;
     for &cells in &SCALING_CELLS {
         let problem = scaled_vehicle(cells)?;
-        let (build_s, built) = best_of(1, || build_row(&Vehicle, &problem, 0));
+        let (build_s, built) = best_of(1, || build_row(&vehicle, &problem, 0));
         let (setup, abs) = built?;
         // The solve too: a row holds the predecessor lists with the abstraction, so the
         // memory per transition extrapolated below is that of a whole row.
@@ -410,7 +414,7 @@ pub(super) fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), 
     let big_transitions = last.transitions as f64 * (big_cells / last.cells as f64).powf(t_slope);
     let per_transition = last.peak_bytes as f64 / last.transitions as f64;
     let extrapolated = big_transitions * per_transition;
-    let upper = estimate_row_bytes(&Vehicle, &big.rows[0]);
+    let upper = estimate_row_bytes(&vehicle, &big.rows[0]);
     Ok((
         vec![
             Measurement::at_most(
@@ -460,10 +464,10 @@ pub(super) fn scaling_target() -> Result<(Vec<Measurement>, Vec<ScalingPoint>), 
 
 /// The wall clock of the last full `reproduce`, as its `run.json` files record it (a full
 /// run takes far longer than a benchmark should): the sum of each paper experiment's start
-/// to end. The limit is on the files of the paper's own systems (the built-in pendulum and
-/// vehicle); files of systems written as equations (among them the field's benchmarks) are
-/// counted apart, in the note. Refused when a paper experiment has no run.json or a quick
-/// one.
+/// to end. One limit is on the files of the paper's own plants (the pendulum and the vehicle,
+/// told by their equations, which are those of `bench_pendulum.toml` and
+/// `bench_vehicle.toml`), one on all the files `reproduce` runs (the field's benchmarks
+/// among them). Refused when a paper experiment has no run.json or a quick one.
 pub fn reproduce_target(
     experiments: &Path,
     results: &Path,
@@ -473,8 +477,26 @@ pub fn reproduce_target(
     let unmeasured = |why: String| BenchError::Build("reproduce", why);
     let files = crate::plan::experiment_files(experiments)
         .map_err(|e| unmeasured(format!("cannot read {}: {e}", experiments.display())))?;
-    // (seconds, files) of the built-in systems' experiments and of the equations'.
-    let (mut builtin, mut equations) = ((0u64, 0usize), (0u64, 0usize));
+    // The paper's plants, by their equations (and parameters): the benchmark files'.
+    let equations_of = |exp: &Experiment| {
+        let SystemConfig::Ode(system) = &exp.config.system;
+        (
+            system.states.clone(),
+            system.f.clone(),
+            system.definitions.clone(),
+            system
+                .parameters
+                .iter()
+                .map(|(k, v)| (k.clone(), v.to_bits()))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let paper_plants = [
+        equations_of(&super::problems::pendulum_file()?),
+        equations_of(&super::problems::vehicle_file()?),
+    ];
+    // (seconds, files) of the paper's plants' experiments and of all.
+    let (mut paper, mut all) = ((0u64, 0usize), (0u64, 0usize));
     for file in files {
         let exp = Experiment::load(&file)?;
         if !exp.config.paper {
@@ -498,31 +520,37 @@ pub fn reproduce_target(
                 .ok_or_else(|| unmeasured(format!("{}: no time `{key}`", path.display())))
         };
         let seconds = stamp("finished")?.saturating_sub(stamp("started")?);
-        let group = match exp.config.system {
-            SystemConfig::Ode(_) => &mut equations,
-            _ => &mut builtin,
-        };
-        group.0 += seconds;
-        group.1 += 1;
+        if paper_plants.contains(&equations_of(&exp)) {
+            paper.0 += seconds;
+            paper.1 += 1;
+        }
+        all.0 += seconds;
+        all.1 += 1;
     }
-    if builtin.1 == 0 {
+    if paper.1 == 0 {
         return Err(unmeasured(
-            "no paper experiment of a built-in system".into(),
+            "no experiment of the paper's pendulum or vehicle".into(),
         ));
     }
-    Ok(vec![Measurement::at_most(
-        "full reproduce: wall clock, the paper's systems",
-        builtin.0 as f64 / 60.0,
-        8.0,
-        "min",
-        format!(
-            "the last full run, from the run.json of its {} experiments of the built-in \
-             pendulum and vehicle (the sum of their start-to-end times; a later --resume or \
-             --rows run of one experiment would shift it); counted apart, the {} files of \
-             systems written as equations (the field's benchmarks among them) took {:.1} min",
-            builtin.1,
-            equations.1,
-            equations.0 as f64 / 60.0
+    let how = "from each run.json, the sum of start-to-end times; a later --resume or --rows \
+               run of one experiment would shift it";
+    Ok(vec![
+        Measurement::at_most(
+            "full reproduce: wall clock, the paper's plants",
+            paper.0 as f64 / 60.0,
+            10.0,
+            "min",
+            format!(
+                "the last full run's {} experiments of the pendulum and the vehicle ({how})",
+                paper.1
+            ),
         ),
-    )])
+        Measurement::at_most(
+            "full reproduce: wall clock, every file",
+            all.0 as f64 / 60.0,
+            20.0,
+            "min",
+            format!("the last full run's {} experiments ({how})", all.1),
+        ),
+    ])
 }

@@ -188,7 +188,6 @@ pub fn section(exp: &Experiment, output: ExperimentOutput) -> ReportSection {
         rows: output.rows,
         figures: output.figures,
         sensitivity: exp.config.sensitivity.as_ref().map(|s| s.within.clone()),
-        twin: exp.config.twin.clone(),
         given_bound,
         tune: output.tune.map(|t| {
             (

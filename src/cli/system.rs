@@ -24,15 +24,7 @@ const MIN_SAMPLES: usize = 1000;
 
 pub fn system(file: &Path) -> Result<()> {
     let exp = Experiment::load(file)?;
-    let Some(model) = exp.config.system.equations() else {
-        bail!(
-            "{}: the system is the built-in {}; `tempo system` shows what is derived from a \
-             system written as equations (`[system] kind = \"ode\"`)",
-            file.display(),
-            exp.config.system.name()
-        );
-    };
-    let model = model?;
+    let model = exp.config.system.equations()?;
     // The checks `tempo check` and `tempo run` make: what they refuse, this refuses too,
     // after showing what it could derive.
     let refusal = validate(&exp, false, false).err();

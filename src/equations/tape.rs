@@ -1,8 +1,8 @@
 //! Expressions compiled once into a tape of operations, evaluated without walking a tree.
 //! Identical subtrees share one slot (definitions are inlined where they are used, so the
 //! same subtree recurs), and the subtrees that read no state are moved to a tape of their
-//! own, evaluated once per input (as the hand-written systems' `InputTerms` are): the state
-//! tape reads them as terms.
+//! own, evaluated once per input (a system's `InputTerms`): the state tape reads them as
+//! terms.
 
 use super::eval::enclose_call;
 use super::expr::{Expr, Func, Var, sign};

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 /// rows (none in `tempo system`), whose `growth_bound` column records each check.
 pub fn given_bound_section(config: &ExperimentConfig, rows: &[RowResult]) -> Option<String> {
     let given = config.system.given_bound()?;
-    let model = config.system.equations()?.ok()?;
+    let model = config.system.equations().ok()?;
     let entries = config.system.given_entries()?.ok()?;
     let (lower, upper) = config.state.cell_box();
     let source = given.source.as_deref().unwrap_or("the file's matrix");

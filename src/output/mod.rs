@@ -20,7 +20,6 @@ pub mod sensitivity;
 mod sensitivity_report;
 pub mod tables;
 pub mod tune;
-mod twins;
 
 pub use error::OutputError;
 pub use figures::redraw_figures;

@@ -8,7 +8,6 @@ use super::findings::{between_samples_findings, local_bound_findings, measured};
 use super::sensitivity_report::sensitivity_section;
 use super::tables::md_row;
 use super::tune::tune_table;
-use super::twins::twin_section;
 use crate::figures::DrawnFigure;
 use crate::row_result::{PaperValue, RowResult};
 use crate::synthesis::uncovered::uncovered_lines;
@@ -29,8 +28,6 @@ pub struct ReportSection {
     pub sensitivity: Option<Vec<String>>,
     /// The timestep search of a `[tune]` section and the label of the row it searched from.
     pub tune: Option<(String, TuneOutcome)>,
-    /// The experiment whose rows these re-run with the system given another way.
-    pub twin: Option<String>,
     /// The derived growth bound beside the file's matrix, rendered.
     pub given_bound: Option<String>,
 }
@@ -301,14 +298,6 @@ pub fn write_report(
             out.push('\n');
         }
         out += &uncovered_section(&s.rows);
-        if let Some(twin) = &s.twin {
-            match sections.iter().find(|t| &t.name == twin) {
-                Some(t) => out += &twin_section(twin, &s.rows, &t.rows),
-                None => {
-                    let _ = writeln!(out, "Its twin `{twin}` is not in this report.\n");
-                }
-            }
-        }
         if let Some(r) = &s.given_bound {
             out += r;
         }

@@ -106,8 +106,8 @@ pub fn check_flow_to<const N: usize, const M: usize>(
     t_max: f64,
 ) -> Result<Option<FlowCheck>, ConfigError> {
     match exp.config.system.equations() {
-        Some(Ok(model)) => flow_checked(exp, &model, domain, &[], input_box, t_max),
-        _ => Ok(None),
+        Ok(model) => flow_checked(exp, &model, domain, &[], input_box, t_max),
+        Err(_) => Ok(None),
     }
 }
 

@@ -1,12 +1,10 @@
-//! The one place where a system kind of the schema becomes a typed system. Each kind fixes
-//! its state and input dimensions here, and the generic pipeline (`<S, N, M>`) is
-//! instantiated for them: adding a system kind touches this match and the schema, nothing
-//! else. Code that needs the typed system (or only its dimensions) is a [`SystemTask`].
+//! The one place where the file's system becomes a typed system. The equations fix their
+//! state and input dimensions here, and the generic pipeline (`<S, N, M>`) is instantiated
+//! for each pair they may have. Code that needs the typed system (or only its dimensions) is
+//! a [`SystemTask`].
 
-use super::models::pendulum;
 use super::schema::SystemConfig;
-use crate::equations::Model;
-use crate::system::{ControlSystem, Ode, Vehicle};
+use crate::system::{ControlSystem, Ode};
 
 /// Work generic over the system and its dimensions, run by [`with_system`].
 pub trait SystemTask {
@@ -16,37 +14,29 @@ pub trait SystemTask {
         S: ControlSystem<N, M>;
 }
 
-/// Runs `task` on the system `config` describes.
-pub fn with_system<T: SystemTask>(config: &SystemConfig, task: T) -> T::Output {
-    match config {
-        SystemConfig::Pendulum {
-            g,
-            l,
-            jacobian_bound,
-            ..
-        } => task.run::<_, 2, 1>(&pendulum(*g, *l, *jacobian_bound)),
-        SystemConfig::Vehicle { .. } => task.run::<_, 3, 2>(&Vehicle),
-        SystemConfig::Ode(_) => {
-            let model = match config.equations() {
-                Some(Ok(model)) => model,
-                _ => unreachable!("equations are checked when their file is read"),
-            };
-            with_equations(config, model, task)
-        }
+/// The typed system `config` describes, with its uncertainty and the matrix the file gives;
+/// `None` where the equations do not have `N` states and `M` inputs.
+pub fn ode_system<const N: usize, const M: usize>(config: &SystemConfig) -> Option<Ode<N, M>> {
+    let model = config.equations().ok()?;
+    if (model.states.len(), model.inputs.len()) != (N, M) {
+        return None;
     }
+    let mut ode = Ode::<N, M>::new(model).with_uncertainty(config.uncertainty());
+    if let Some(Ok(entries)) = config.given_entries() {
+        ode = ode.with_given_bound(entries);
+    }
+    Some(ode)
 }
 
-/// The pipeline for every pair of dimensions a system of equations may have
-/// ([`super::schema::ODE_STATES`] x [`super::schema::ODE_INPUTS`]).
-fn with_equations<T: SystemTask>(config: &SystemConfig, model: Model, task: T) -> T::Output {
+/// Runs `task` on the system `config` describes, for every pair of dimensions a system of
+/// equations may have ([`super::schema::ODE_STATES`] x [`super::schema::ODE_INPUTS`]).
+pub fn with_system<T: SystemTask>(config: &SystemConfig, task: T) -> T::Output {
+    let (n, m) = dimensions(config);
     macro_rules! dims {
         ($($n:literal, $m:literal);*) => {
-            match (model.states.len(), model.inputs.len()) {
+            match (n, m) {
                 $(($n, $m) => {
-                    let mut ode = Ode::<$n, $m>::new(model).with_uncertainty(config.uncertainty());
-                    if let Some(Ok(entries)) = config.given_entries() {
-                        ode = ode.with_given_bound(entries);
-                    }
+                    let ode = ode_system::<$n, $m>(config).expect("the dimensions just read");
                     task.run::<_, $n, $m>(&ode)
                 },)*
                 (n, m) => unreachable!("{n} states and {m} inputs are refused when read"),
@@ -59,15 +49,5 @@ fn with_equations<T: SystemTask>(config: &SystemConfig, model: Model, task: T) -
 
 /// The state and input dimensions of a system.
 pub fn dimensions(config: &SystemConfig) -> (usize, usize) {
-    struct Dimensions;
-    impl SystemTask for Dimensions {
-        type Output = (usize, usize);
-        fn run<S, const N: usize, const M: usize>(self, _: &S) -> (usize, usize)
-        where
-            S: ControlSystem<N, M>,
-        {
-            (N, M)
-        }
-    }
-    with_system(config, Dimensions)
+    (config.state_names().0.len(), config.input_names().len())
 }

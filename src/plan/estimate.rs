@@ -149,8 +149,8 @@ impl StageSeconds {
 /// fitted by `scripts/estimate-vs-actual.py` to the committed results (the median of
 /// measured over estimated seconds near 1 for each stage); the soundness check of
 /// growth-bound rows, which those results do not time, to quick runs of the pendulum and
-/// the vehicle. Systems written as equations integrate slower than the built-in ones and
-/// run up to tens of times longer than estimated.
+/// the vehicle. Systems whose field costs far more per evaluation than these two run
+/// longer than estimated.
 mod throughput {
     /// Growth-bound build, per (cell, action) pair (placing its block), times 2 under
     /// `avoid` and 3 with local bounds.

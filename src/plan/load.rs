@@ -91,8 +91,24 @@ fn equations_shape(file: &Path, table: &toml::Table) -> Result<(), ConfigError> 
     let Some(toml::Value::Table(system)) = table.get("system") else {
         return Ok(());
     };
-    if system.get("kind").and_then(toml::Value::as_str) != Some("ode") {
-        return Ok(());
+    match system.get("kind").and_then(toml::Value::as_str) {
+        Some("ode") => {}
+        Some(retired @ ("pendulum" | "vehicle")) => {
+            let example = if retired == "pendulum" {
+                "experiments/pendulum.toml"
+            } else {
+                "experiments/path_planning.toml"
+            };
+            return Err(ConfigError::Invalid {
+                file: file.to_path_buf(),
+                key: "system.kind".into(),
+                reason: format!(
+                    "the built-in {retired} is retired: write it as equations, with \
+                     kind = \"ode\" ({example} has them)"
+                ),
+            });
+        }
+        _ => return Ok(()),
     }
     let mut fields = system.clone();
     fields.remove("kind");

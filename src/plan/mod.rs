@@ -25,7 +25,7 @@ mod system_config;
 mod validate;
 
 pub use claims::check_flow_to;
-pub use dispatch::{SystemTask, with_system};
+pub use dispatch::{SystemTask, ode_system, with_system};
 pub use load::{Experiment, Override};
 pub use problem::{Problem, RowMethod, RowPlan, SimulationPlan};
 pub use schema::ConfigError;

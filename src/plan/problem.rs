@@ -78,10 +78,8 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         }
         positive(exp, "integration.max_substep", max_substep)?;
         let input_box = boxed::<M>(exp, "input", &c.input.lower, &c.input.upper, system)?;
-        let model = match c.system.equations() {
-            Some(Ok(model)) => Some(model),
-            _ => None,
-        };
+        // Checked when the file was read.
+        let model = c.system.equations().ok();
         // Every enclosure the builders will ask for lies within the rows' state boxes.
         let check_over = |domain: &Hyperbox<N>| -> Result<(), ConfigError> {
             let Some(model) = &model else {

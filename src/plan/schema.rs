@@ -7,9 +7,7 @@ pub use crate::row_result::PaperValue;
 use serde::Deserialize;
 use std::path::PathBuf;
 
-pub use super::system_config::{
-    JacobianBoundConfig, ODE_INPUTS, ODE_STATES, OdeSystem, SystemConfig,
-};
+pub use super::system_config::{ODE_INPUTS, ODE_STATES, OdeSystem, SystemConfig};
 
 /// An experiment file as written.
 #[derive(Clone, Debug, Deserialize)]
@@ -23,9 +21,6 @@ pub struct ExperimentConfig {
     pub paper: bool,
     /// Text for the report, after the experiment's tables: what the numbers mean.
     pub notes: Option<String>,
-    /// The experiment whose rows this one re-runs with its system given another way: the
-    /// report puts the rows side by side.
-    pub twin: Option<String>,
     pub system: SystemConfig,
     pub state: StateConfig,
     pub input: InputConfig,

@@ -1,5 +1,5 @@
-//! The `[system]` section of an experiment file: a built-in plant or a system written as
-//! equations, with its uncertainties, and the checks it passes before any work is done.
+//! The `[system]` section of an experiment file: a system written as equations, with its
+//! uncertainties, and the checks it passes before any work is done.
 
 use super::given_bound::{GivenBound, GivenEntries};
 use crate::abstraction::BoundScope;
@@ -8,25 +8,11 @@ use crate::system::Uncertainty;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
-// One per experiment file, read once: the size of the equations' variant costs nothing.
-#[allow(clippy::large_enum_variant)]
+/// The file's plant. `kind` names how it is written; equations (`"ode"`) are the one way
+/// today, and the tag leaves room for another without breaking a file.
 #[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SystemConfig {
-    Pendulum {
-        g: f64,
-        l: f64,
-        #[serde(default)]
-        jacobian_bound: JacobianBoundConfig,
-        /// Where growth-bound rows bound the Jacobian: `"global"` (over X) or `"local"`
-        /// (over each cell's reach tube).
-        #[serde(default)]
-        growth_bound: BoundScope,
-    },
-    Vehicle {
-        #[serde(default)]
-        growth_bound: BoundScope,
-    },
     /// A system written as equations: `xdot_i = f[i](states, inputs)`.
     Ode(OdeSystem),
 }
@@ -140,123 +126,93 @@ pub const ODE_STATES: std::ops::RangeInclusive<usize> = 1..=6;
 pub const ODE_INPUTS: std::ops::RangeInclusive<usize> = 1..=4;
 
 impl SystemConfig {
-    /// The system's name in messages: "the pendulum has 2 state dimensions".
+    /// The system's name in messages: "the system of equations has 2 state dimensions".
     pub fn name(&self) -> &'static str {
-        match self {
-            SystemConfig::Pendulum { .. } => "pendulum",
-            SystemConfig::Vehicle { .. } => "vehicle",
-            SystemConfig::Ode(_) => "system of equations",
-        }
+        "system of equations"
     }
 
-    /// The equations of an `ode` system, parsed, with its Jacobian; `None` for a built-in
-    /// system. The error names the key, the expression and the column.
-    pub fn equations(&self) -> Option<Result<Model, ModelError>> {
-        match self {
-            SystemConfig::Ode(OdeSystem {
+    fn ode(&self) -> &OdeSystem {
+        let SystemConfig::Ode(ode) = self;
+        ode
+    }
+
+    /// The equations, parsed, with their Jacobian. The error names the key, the expression
+    /// and the column.
+    pub fn equations(&self) -> Result<Model, ModelError> {
+        let OdeSystem {
+            states,
+            inputs,
+            parameters,
+            definitions,
+            f,
+            flow,
+            ..
+        } = self.ode();
+        Model::with_flow(
+            &Equations {
                 states,
                 inputs,
                 parameters,
                 definitions,
                 f,
-                flow,
-                ..
-            }) => Some(Model::with_flow(
-                &Equations {
-                    states,
-                    inputs,
-                    parameters,
-                    definitions,
-                    f,
-                },
-                flow.as_deref(),
-            )),
-            _ => None,
-        }
+            },
+            flow.as_deref(),
+        )
     }
 
     /// The parameters' own checks, before anything is built: the key and why it is wrong.
     pub fn check(&self) -> Result<(), (String, String)> {
-        let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+        let OdeSystem {
+            states,
+            inputs,
+            labels,
+            ..
+        } = self.ode();
+        let count = |key: &str, n: usize, range: &std::ops::RangeInclusive<usize>| {
+            if range.contains(&n) {
                 Ok(())
             } else {
                 Err((
                     key.to_string(),
-                    format!("must be positive and finite, found {v}"),
+                    format!("{n} names: tempo runs {} to {}", range.start(), range.end()),
                 ))
             }
         };
-        match self {
-            SystemConfig::Pendulum { g, l, .. } => {
-                positive("system.g", *g)?;
-                positive("system.l", *l)
-            }
-            SystemConfig::Vehicle { .. } => Ok(()),
-            SystemConfig::Ode(OdeSystem { states, inputs, .. }) => {
-                let count = |key: &str, n: usize, range: &std::ops::RangeInclusive<usize>| {
-                    if range.contains(&n) {
-                        Ok(())
-                    } else {
-                        Err((
-                            key.to_string(),
-                            format!("{n} names: tempo runs {} to {}", range.start(), range.end()),
-                        ))
-                    }
-                };
-                if let SystemConfig::Ode(OdeSystem { labels, .. }) = self
-                    && let Some(name) = labels.keys().find(|k| !states.contains(k))
-                {
-                    return Err((
-                        format!("system.labels.{name}"),
-                        format!("labels a state, and the states are {}", states.join(", ")),
-                    ));
-                }
-                count("system.states", states.len(), &ODE_STATES)?;
-                count("system.inputs", inputs.len(), &ODE_INPUTS)?;
-                self.uncertainty_bounds()?;
-                match self.equations() {
-                    Some(Err(e)) => Err((e.key.clone(), e.to_string())),
-                    _ => Ok(()),
-                }
-            }
+        if let Some(name) = labels.keys().find(|k| !states.contains(k)) {
+            return Err((
+                format!("system.labels.{name}"),
+                format!("labels a state, and the states are {}", states.join(", ")),
+            ));
         }
+        count("system.states", states.len(), &ODE_STATES)?;
+        count("system.inputs", inputs.len(), &ODE_INPUTS)?;
+        self.uncertainty_bounds()?;
+        self.equations()
+            .map(|_| ())
+            .map_err(|e| (e.key.clone(), e.to_string()))
     }
 
     /// The names a `where` inequality may use for the states, and the named numbers it may
     /// use.
     pub fn state_names(&self) -> (Vec<String>, BTreeMap<String, f64>) {
-        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
-        match self {
-            SystemConfig::Pendulum { .. } => (names(&["theta", "omega"]), BTreeMap::new()),
-            SystemConfig::Vehicle { .. } => (names(&["x", "y", "theta"]), BTreeMap::new()),
-            SystemConfig::Ode(OdeSystem {
-                states, parameters, ..
-            }) => (states.clone(), parameters.clone()),
-        }
+        let ode = self.ode();
+        (ode.states.clone(), ode.parameters.clone())
     }
 
     /// The names of the inputs, in the order of the input box's dimensions.
     pub fn input_names(&self) -> Vec<String> {
-        match self {
-            SystemConfig::Pendulum { .. } => vec!["u".into()],
-            SystemConfig::Vehicle { .. } => vec!["u1".into(), "u2".into()],
-            SystemConfig::Ode(OdeSystem { inputs, .. }) => inputs.clone(),
-        }
+        self.ode().inputs.clone()
     }
 
     /// The disturbance and measurement error bounds, one per state (zeros where the file
     /// gives none), or the key and what is wrong with it.
     pub fn uncertainty_bounds(&self) -> Result<(Vec<f64>, Vec<f64>), (String, String)> {
-        let SystemConfig::Ode(OdeSystem {
+        let OdeSystem {
             states,
             disturbance,
             measurement_error,
             ..
-        }) = self
-        else {
-            return Ok((Vec::new(), Vec::new()));
-        };
+        } = self.ode();
         let bound = |key: &str, given: &Option<Vec<f64>>| -> Result<Vec<f64>, (String, String)> {
             let Some(v) = given else {
                 return Ok(vec![0.0; states.len()]);
@@ -281,8 +237,8 @@ impl SystemConfig {
         ))
     }
 
-    /// The bounds as the typed system carries them (zeros for a built-in system; the file's
-    /// check has refused bounds of the wrong length).
+    /// The bounds as the typed system carries them (the file's check has refused bounds of
+    /// the wrong length).
     pub fn uncertainty<const N: usize>(&self) -> Uncertainty<N> {
         match self.uncertainty_bounds() {
             Ok((w, z)) if w.len() == N && z.len() == N => Uncertainty {
@@ -294,82 +250,55 @@ impl SystemConfig {
     }
 
     /// What the figures call the state plane's axes (dimensions 0 and 1), with units, and
-    /// the unit of the effort cost.
+    /// the unit of the effort cost: the file's labels, else the states' names without units.
     pub fn plane_axes(&self) -> ([String; 2], String) {
-        let owned =
-            |[a, b]: [&str; 2], unit: &str| ([a.to_string(), b.to_string()], unit.to_string());
-        match self {
-            SystemConfig::Pendulum { .. } => owned(["θ [rad]", "ω [rad/s]"], "rad²/s³"),
-            SystemConfig::Vehicle { .. } => owned(["x [m]", "y [m]"], "(m/s)²·s"),
-            // The file's labels, else its names without units.
-            SystemConfig::Ode(OdeSystem {
-                states,
-                labels,
-                effort_unit,
-                ..
-            }) => {
-                let name = |i: usize| {
-                    let state = &states[i.min(states.len() - 1)];
-                    labels.get(state).unwrap_or(state).clone()
-                };
-                let unit = effort_unit.as_deref().unwrap_or("input units² · s");
-                ([name(0), name(1)], unit.to_string())
-            }
-        }
+        let OdeSystem {
+            states,
+            labels,
+            effort_unit,
+            ..
+        } = self.ode();
+        let name = |i: usize| {
+            let state = &states[i.min(states.len() - 1)];
+            labels.get(state).unwrap_or(state).clone()
+        };
+        let unit = effort_unit.as_deref().unwrap_or("input units² · s");
+        ([name(0), name(1)], unit.to_string())
     }
 
     /// The file's `growth_bound` setting.
     pub fn growth_bound(&self) -> BoundScope {
-        match self {
-            SystemConfig::Pendulum { growth_bound, .. }
-            | SystemConfig::Vehicle { growth_bound } => *growth_bound,
-            SystemConfig::Ode(OdeSystem { growth_bound, .. }) => growth_bound.scope(),
-        }
+        self.ode().growth_bound.scope()
     }
 
     /// The matrix the file gives, if any.
     pub fn given_bound(&self) -> Option<&GivenBound> {
-        match self {
-            SystemConfig::Ode(OdeSystem { growth_bound, .. }) => growth_bound.given(),
-            _ => None,
-        }
+        self.ode().growth_bound.given()
     }
 
     /// The given matrix's entries parsed, or the key and what is wrong; `None` without one.
     pub fn given_entries(&self) -> Option<Result<GivenEntries, (String, String)>> {
-        match self {
-            SystemConfig::Ode(OdeSystem {
-                states,
-                inputs,
-                parameters,
-                growth_bound: GrowthBoundSetting::Given(given),
-                ..
-            }) => Some(given.entries(states.len(), inputs, parameters)),
-            _ => None,
-        }
+        let OdeSystem {
+            states,
+            inputs,
+            parameters,
+            growth_bound,
+            ..
+        } = self.ode();
+        let given = growth_bound.given()?;
+        Some(given.entries(states.len(), inputs, parameters))
     }
 
-    /// The same system with a row's `growth_bound` (what its controller file records).
+    /// The same system with a row's `growth_bound` (what its controller file records). A
+    /// controller file keeps the matrix: `simulate` rebuilds nothing from it, but the file
+    /// says what the row was built with.
     pub fn with_growth_bound(&self, bound: BoundScope) -> Self {
         let mut out = self.clone();
-        match &mut out {
-            SystemConfig::Pendulum { growth_bound, .. }
-            | SystemConfig::Vehicle { growth_bound } => *growth_bound = bound,
-            // A controller file keeps the matrix: `simulate` rebuilds nothing from it, but
-            // the file says what the row was built with.
-            SystemConfig::Ode(OdeSystem { growth_bound, .. }) => match growth_bound {
-                GrowthBoundSetting::Given(given) => given.scope = bound,
-                GrowthBoundSetting::Derived(scope) => *scope = bound,
-            },
+        let SystemConfig::Ode(ode) = &mut out;
+        match &mut ode.growth_bound {
+            GrowthBoundSetting::Given(given) => given.scope = bound,
+            GrowthBoundSetting::Derived(scope) => *scope = bound,
         }
         out
     }
-}
-
-#[derive(Clone, Copy, Debug, Default, Deserialize, serde::Serialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum JacobianBoundConfig {
-    #[default]
-    Exact,
-    Transposed,
 }

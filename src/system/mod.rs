@@ -2,13 +2,9 @@
 
 mod disturbed;
 mod ode;
-mod pendulum;
-mod vehicle;
 
 pub use disturbed::{Disturbed, Uncertainty};
 pub use ode::{Ode, OdeTerms};
-pub use pendulum::{JacobianBound, Pendulum};
-pub use vehicle::Vehicle;
 
 use crate::geometry::Hyperbox;
 pub use crate::special::sinc;
@@ -91,7 +87,7 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
 
     /// The bounds of the additive disturbance `w` (`xdot = f(x, u) + w`, `|w_i| <= w_i` at
     /// every time) and of the measurement error (the controller reads `x + e`,
-    /// `|e_i| <= z_i`). Zero by default: the hand-written systems are exact.
+    /// `|e_i| <= z_i`). Zero by default.
     fn uncertainty(&self) -> Uncertainty<N> {
         Uncertainty::none()
     }
@@ -148,117 +144,19 @@ where
     std::array::from_fn(|i| h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 
-/// `sup |cos t|` over `[lo, hi]`.
-pub fn sup_abs_cos(lo: f64, hi: f64) -> f64 {
-    use std::f64::consts::PI;
-    // |cos| reaches 1 at every multiple of pi.
-    if (hi / PI).floor() >= (lo / PI).ceil() {
-        1.0
-    } else {
-        lo.cos().abs().max(hi.cos().abs())
-    }
-}
-
-/// `sup |sin t|` over `[lo, hi]`.
-pub fn sup_abs_sin(lo: f64, hi: f64) -> f64 {
-    use std::f64::consts::FRAC_PI_2;
-    sup_abs_cos(lo - FRAC_PI_2, hi - FRAC_PI_2)
-}
-
-/// `[min, max]` of `cos t` over `[lo, hi]`.
-pub fn cos_range(lo: f64, hi: f64) -> (f64, f64) {
-    extremes(lo, hi, 0.0, f64::cos)
-}
-
-/// `[min, max]` of `sin t` over `[lo, hi]`.
-pub fn sin_range(lo: f64, hi: f64) -> (f64, f64) {
-    extremes(lo, hi, std::f64::consts::FRAC_PI_2, f64::sin)
-}
-
-/// `[min, max]` over `[lo, hi]` of a 2pi-periodic `f` with its maxima 1 at
-/// `peak + 2k pi` and minima -1 at `peak + (2k + 1) pi`, monotone in between: the values at
-/// the ends, unless an extremum lies inside.
-fn extremes(lo: f64, hi: f64, peak: f64, f: fn(f64) -> f64) -> (f64, f64) {
-    use std::f64::consts::PI;
-    let contains = |at: f64| ((hi - at) / (2.0 * PI)).floor() >= ((lo - at) / (2.0 * PI)).ceil();
-    let (a, b) = (f(lo), f(hi));
-    (
-        if contains(peak + PI) { -1.0 } else { a.min(b) },
-        if contains(peak) { 1.0 } else { a.max(b) },
-    )
-}
-
-/// `[s * lo, s * hi]` ordered, for a scalar `s` of either sign.
-pub fn scaled_range((lo, hi): (f64, f64), s: f64) -> (f64, f64) {
-    if s >= 0.0 {
-        (s * lo, s * hi)
-    } else {
-        (s * hi, s * lo)
-    }
-}
-
-/// Widens an enclosure outward by a few ulps of its magnitude, for the rounding of the
-/// trigonometry and products that computed it.
-pub fn widen_for_rounding<const N: usize>(b: Hyperbox<N>) -> Hyperbox<N> {
-    let pad = |v: f64| 4.0 * f64::EPSILON * v.abs() + f64::MIN_POSITIVE;
-    Hyperbox {
-        lower: std::array::from_fn(|i| b.lower[i] - pad(b.lower[i])),
-        upper: std::array::from_fn(|i| b.upper[i] + pad(b.upper[i])),
-    }
-}
-
+/// The paper's pendulum, `theta' = omega`, `omega' = -(g / l) sin(theta) + u` with
+/// `g = 9.81`, `l = 1`, written as equations: for the unit tests of the layers above.
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sup_of_abs_trig_matches_dense_sampling() {
-        for &(lo, hi) in &[(-0.3, 0.2), (0.4, 1.3), (2.0, 2.5), (-4.0, 7.0), (1.0, 1.0)] {
-            let dense = |f: fn(f64) -> f64| {
-                (0..=10_000)
-                    .map(|k| f(lo + (hi - lo) * f64::from(k) / 10_000.0).abs())
-                    .fold(0.0, f64::max)
-            };
-            assert!(
-                (sup_abs_cos(lo, hi) - dense(f64::cos)).abs() < 1e-6,
-                "{lo} {hi}"
-            );
-            assert!(
-                (sup_abs_sin(lo, hi) - dense(f64::sin)).abs() < 1e-6,
-                "{lo} {hi}"
-            );
-        }
-    }
-
-    #[test]
-    fn trig_ranges_match_dense_sampling() {
-        for &(lo, hi) in &[
-            (-0.3, 0.2),
-            (0.4, 1.3),
-            (2.0, 3.5),
-            (-4.0, 7.0),
-            (1.0, 1.0),
-            (-7.0, -6.0),
-            (3.0, 3.3),
-        ] {
-            let dense = |f: fn(f64) -> f64| {
-                (0..=10_000)
-                    .map(|k| f(lo + (hi - lo) * f64::from(k) / 10_000.0))
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                        (a.min(v), b.max(v))
-                    })
-            };
-            for (got, want) in [
-                (cos_range(lo, hi), dense(f64::cos)),
-                (sin_range(lo, hi), dense(f64::sin)),
-            ] {
-                // The range contains every sample and is tight to the sampling resolution.
-                assert!(
-                    got.0 <= want.0 && got.1 >= want.1,
-                    "{lo} {hi}: {got:?} {want:?}"
-                );
-                assert!(got.0 > want.0 - 1e-6 && got.1 < want.1 + 1e-6, "{lo} {hi}");
-            }
-        }
-    }
+pub(crate) fn test_pendulum() -> Ode<2, 1> {
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let parameters = [("g".to_string(), 9.81), ("l".to_string(), 1.0)].into();
+    let model = crate::equations::Model::new(&crate::equations::Equations {
+        states: &names(&["theta", "omega"]),
+        inputs: &names(&["u"]),
+        parameters: &parameters,
+        definitions: &Default::default(),
+        f: &names(&["omega", "-(g / l) * sin(theta) + u"]),
+    })
+    .expect("the pendulum's equations parse");
+    Ode::new(model)
 }

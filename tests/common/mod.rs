@@ -255,3 +255,37 @@ pub fn assert_names(message: &str, name: &str, words: &[&str]) {
         assert!(message.contains(w), "`{w}` missing from: {message}");
     }
 }
+
+/// The typed system of an experiment file, with `--set` overrides.
+pub fn system_of<const N: usize, const M: usize>(
+    file: &str,
+    overrides: &[&str],
+) -> tempo::system::Ode<N, M> {
+    let overrides: Vec<_> = overrides
+        .iter()
+        .map(|o| tempo::plan::Override::parse(o).unwrap())
+        .collect();
+    let exp = tempo::plan::Experiment::load_with(std::path::Path::new(file), &overrides).unwrap();
+    tempo::plan::ode_system(&exp.config.system).expect("the file's dimensions")
+}
+
+/// The paper's vehicle as its experiment files write it, closed-form flow included.
+pub fn vehicle() -> tempo::system::Ode<3, 2> {
+    system_of("experiments/path_planning.toml", &[])
+}
+
+/// The paper's pendulum as its experiment files write it, at gravity `g` and length `l`.
+pub fn pendulum_with(g: f64, l: f64) -> tempo::system::Ode<2, 1> {
+    system_of(
+        "experiments/pendulum.toml",
+        &[
+            &format!("system.parameters.g={g:?}"),
+            &format!("system.parameters.l={l:?}"),
+        ],
+    )
+}
+
+/// The paper's pendulum, `g = 9.81`, `l = 1`.
+pub fn pendulum() -> tempo::system::Ode<2, 1> {
+    pendulum_with(9.81, 1.0)
+}
