@@ -66,8 +66,8 @@ fn a_flipped_sign_is_refused_before_any_work() {
     );
     assert!(heading.contains("excludes 0"), "{heading}");
     let half_turn = problem(
-        "cos(alpha + theta + turn * t / 2)",
-        "cos(alpha + theta - turn * t / 2)",
+        "cos(alpha + theta) * cos(turn * t / 2) - sin",
+        "cos(alpha + theta) * cos(turn * t / 2) + sin",
     )
     .unwrap_err();
     assert!(half_turn.contains("key `system.flow[0]`"), "{half_turn}");
@@ -110,9 +110,10 @@ fn a_linear_flow_is_decided_symbolically() {
                 "f = [\n  \"speed\",\n  \"steer - 0.5 * y\",",
             )
             .replace(
-                "flow = [\n  \"x + speed / cos(alpha) * t * sinc(turn * t / 2) * cos(alpha + \
-                 theta + turn * t / 2)\",\n  \"y + speed / cos(alpha) * t * sinc(turn * t / 2) \
-                 * sin(alpha + theta + turn * t / 2)\",",
+                "flow = [\n  \"x + speed / cos(alpha) * t * sinc(turn * t / 2) * (cos(alpha + \
+                 theta) * cos(turn * t / 2) - sin(alpha + theta) * sin(turn * t / 2))\",\n  \
+                 \"y + speed / cos(alpha) * t * sinc(turn * t / 2) * (sin(alpha + theta) * \
+                 cos(turn * t / 2) + cos(alpha + theta) * sin(turn * t / 2))\",",
                 "flow = [\n  \"x + speed * t\",\n  \"2 * steer + (y - 2 * steer) * exp(-0.5 * \
                  t)\",",
             ),
@@ -159,6 +160,78 @@ fn the_vehicles_flow_is_the_closed_form_of_its_motion() {
         (0..3).all(|i| (fine[i] - exact[i]).abs() < 1e-10),
         "{fine:?} {exact:?}"
     );
+}
+
+/// The system evaluates what the flow computes of the start once per start, and the rest at
+/// each time: the values are those of the whole flow's tape, bit for bit, at every time of
+/// a pass.
+#[test]
+fn the_flow_split_at_its_start_terms_is_the_whole_flow_bit_for_bit() {
+    use rand::{RngExt, SeedableRng};
+    let ode = common::vehicle();
+    let flow = ode.model().flow.as_ref().unwrap();
+    let whole = tempo::equations::tape::Tape::new(&flow.exprs);
+    let times = [0.0, 0.1, 0.3, 0.7, 1.1, 1.5, 1.9, 2.4];
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(11);
+    for _ in 0..300 {
+        let u = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        let terms = ode.input_terms(&u);
+        let pass = ode.exact_pass(&terms, &times).unwrap();
+        let x0: State<3> = [
+            rng.random_range(-0.1..10.1),
+            rng.random_range(-0.1..10.1),
+            rng.random_range(-3.5..3.5),
+        ];
+        let mut out = [[0.0; 3]; 8];
+        ode.exact_states(&pass, &x0, &mut out);
+        for (k, &t) in times.iter().enumerate() {
+            let ut = [u[0], u[1], t];
+            let mut want = [0.0; 3];
+            whole.eval(&x0, &ut, &whole.terms(&ut), &mut want);
+            assert_eq!(
+                out[k].map(f64::to_bits),
+                want.map(f64::to_bits),
+                "{x0:?} {u:?} t = {t}"
+            );
+        }
+    }
+}
+
+/// The vehicle's flow is written the way the hand-written vehicle tempo had before every
+/// plant became equations computed it (the chord by the angle sum, its cosine and sine once
+/// per start): its values are those of that code, bit for bit.
+#[test]
+fn the_vehicles_flow_is_the_former_hand_written_flow_bit_for_bit() {
+    use rand::{RngExt, SeedableRng};
+    let ode = common::vehicle();
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(12);
+    for _ in 0..2_000 {
+        let u: [f64; 2] = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        let x0: State<3> = [
+            rng.random_range(-0.1..10.1),
+            rng.random_range(-0.1..10.1),
+            rng.random_range(-3.5..3.5),
+        ];
+        let t: f64 = rng.random_range(0.0..2.0);
+        // What src/system/vehicle.rs computed, operation for operation.
+        let alpha = (u[1].tan() / 2.0).atan();
+        let (speed, turn_rate) = (u[0] / alpha.cos(), u[0] * u[1].tan());
+        let half_turn = 0.5 * turn_rate * t;
+        let (sin, cos) = half_turn.sin_cos();
+        let length = speed * t * tempo::system::sinc(half_turn);
+        let (s0, c0) = (alpha + x0[2]).sin_cos();
+        let by_hand = [
+            x0[0] + length * (c0 * cos - s0 * sin),
+            x0[1] + length * (s0 * cos + c0 * sin),
+            x0[2] + turn_rate * t,
+        ];
+        let ours = ode.exact_flow(&x0, &ode.input_terms(&u), t).unwrap();
+        assert_eq!(
+            ours.map(f64::to_bits),
+            by_hand.map(f64::to_bits),
+            "{x0:?} {u:?} t = {t}"
+        );
+    }
 }
 
 #[test]

@@ -12,6 +12,7 @@ pub mod inequality;
 pub mod parse;
 pub mod periodicity;
 pub mod refine;
+pub mod start_terms;
 pub mod tape;
 
 use crate::interval::{Interval, IntervalError};

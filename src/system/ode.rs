@@ -13,6 +13,8 @@ use crate::equations::Model;
 use crate::equations::compiled::CompiledTape;
 use crate::equations::eval::eval;
 use crate::equations::expr::Expr;
+use crate::equations::expr::Var;
+use crate::equations::start_terms::split_start;
 use crate::equations::tape::{MAX_TERMS, Tape};
 use crate::geometry::Hyperbox;
 use crate::interval::Interval;
@@ -34,18 +36,54 @@ pub struct Ode<const N: usize, const M: usize> {
     flow: Option<Arc<FlowCode>>,
 }
 
-/// A closed-form flow as a tape, and as machine code where the host has a code generator.
+/// A closed-form flow as tapes, and as machine code where the host has a code generator:
+/// what it computes of the start alone, once per start ([`split_start`]), and the rest,
+/// which reads those values as states after the system's own, at every time.
 #[derive(Debug)]
 struct FlowCode {
+    start: Option<Code>,
+    /// The number of values `start` computes.
+    start_values: usize,
+    at_time: Code,
+}
+
+/// A tape and its machine code.
+#[derive(Debug)]
+struct Code {
     tape: Tape,
     compiled: Option<CompiledTape>,
 }
 
+impl Code {
+    fn new(exprs: &[Expr], states: usize, inputs: usize) -> Self {
+        let tape = Tape::new(exprs);
+        Self {
+            compiled: CompiledTape::field_only(&tape, states, inputs).ok(),
+            tape,
+        }
+    }
+
+    /// The values at `x` (the states, then the start values where the tape reads them),
+    /// written to `out`.
+    fn eval(&self, x: &[f64], u: &[f64], terms: &[f64; MAX_TERMS], out: &mut [f64]) {
+        match &self.compiled {
+            Some(code) => code.eval(x, u, terms, out),
+            None => self.tape.eval(x, u, terms, out),
+        }
+    }
+}
+
+/// At most this many states and start values a flow's tape reads; a flow with more start
+/// values is evaluated whole at every time.
+const MAX_FLOW_STATES: usize = 32;
+
 /// The flow of one input at a list of times: each time's input (the system's, then `t`)
-/// and the flow's terms that depend on them alone, computed once for every start state.
+/// and the flow's terms that depend on them alone, computed once for every start state, and
+/// the input-only terms of what the flow computes of the start.
 #[derive(Clone, Debug)]
 pub struct OdePass {
     at: Vec<(Vec<f64>, [f64; MAX_TERMS])>,
+    start_terms: [f64; MAX_TERMS],
 }
 
 /// The input and its input-only terms.
@@ -66,10 +104,20 @@ impl<const N: usize, const M: usize> Ode<N, M> {
         let invariant = model.invariant_dims();
         let tape = Tape::new(&model.f);
         let flow = model.flow.as_ref().map(|flow| {
-            let tape = Tape::new(&flow.exprs);
-            Arc::new(FlowCode {
-                compiled: CompiledTape::field_only(&tape, N, M + 1).ok(),
-                tape,
+            let split = split_start(&flow.exprs, N, Var::Input(M));
+            let k = split.start.len();
+            Arc::new(if k == 0 || N + k > MAX_FLOW_STATES {
+                FlowCode {
+                    start: None,
+                    start_values: 0,
+                    at_time: Code::new(&flow.exprs, N, M + 1),
+                }
+            } else {
+                FlowCode {
+                    start: Some(Code::new(&split.start, N, M)),
+                    start_values: k,
+                    at_time: Code::new(&split.flow, N + k, M + 1),
+                }
             })
         });
         Self {
@@ -198,12 +246,16 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
     fn exact_pass(&self, terms: &OdeTerms<M>, times: &[f64]) -> Option<OdePass> {
         let flow = self.flow.as_ref()?;
         Some(OdePass {
+            start_terms: flow
+                .start
+                .as_ref()
+                .map_or([0.0; MAX_TERMS], |s| s.tape.terms(&terms.u)),
             at: times
                 .iter()
                 .map(|&t| {
                     let mut ut = terms.u.to_vec();
                     ut.push(t);
-                    let terms = flow.tape.terms(&ut);
+                    let terms = flow.at_time.tape.terms(&ut);
                     (ut, terms)
                 })
                 .collect(),
@@ -212,15 +264,20 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
 
     fn exact_states(&self, pass: &OdePass, x0: &State<N>, out: &mut [State<N>]) {
         let flow = self.flow.as_ref().expect("a pass is made from the flow");
+        let Some((first, _)) = pass.at.first() else {
+            return;
+        };
+        // The start and what the flow computes of it alone, once for every time.
+        let mut start = [0.0; MAX_FLOW_STATES];
+        start[..N].copy_from_slice(x0);
+        let k = flow.start_values;
+        if let Some(code) = &flow.start {
+            code.eval(x0, &first[..M], &pass.start_terms, &mut start[N..N + k]);
+        }
         for (x, (ut, terms)) in out.iter_mut().zip(&pass.at) {
-            match &flow.compiled {
-                Some(code) => {
-                    let mut v = [0.0; N];
-                    code.eval(x0, ut, terms, &mut v);
-                    *x = read_each(&v);
-                }
-                None => flow.tape.eval(x0, ut, terms, x),
-            }
+            let mut v = [0.0; N];
+            flow.at_time.eval(&start[..N + k], ut, terms, &mut v);
+            *x = read_each(&v);
         }
     }
 
