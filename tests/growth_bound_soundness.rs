@@ -4,7 +4,7 @@
 mod common;
 
 use tempo::abstraction::{AbstractionBuilder, BoundScope, GrowthBound};
-use tempo::audit::growth_bound_escapes;
+use tempo::audit::{growth_bound_escapes, growth_bound_escapes_under};
 
 #[test]
 fn pendulum_growth_bound_contains_sampled_trajectories() {
@@ -32,7 +32,18 @@ fn transposed_pendulum_bound_lets_trajectories_escape() {
     }
     .build(&p, &grid, &actions, &|_| {})
     .unwrap();
-    let report = growth_bound_escapes(&p, &grid, &actions, &abs, 2_000, 40, 0.001, 7, None);
+    // Escapes measured against the radius of the bound the abstraction was built with.
+    let report = growth_bound_escapes_under(
+        &p,
+        &grid,
+        &actions,
+        &abs,
+        (2_000, 40),
+        0.001,
+        7,
+        None,
+        BoundScope::Given,
+    );
     assert!(report.escaping_pairs > 0, "{report:?}");
     assert!(report.max_excess_cells > 0.0, "{report:?}");
 }

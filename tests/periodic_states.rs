@@ -315,15 +315,18 @@ fn the_plan_refuses_what_a_periodic_state_cannot_be() {
             assert!(message.contains(e), "{name}: `{message}` lacks `{e}`");
         }
     }
-    // A built-in system has no equations to test.
-    let builtin = std::fs::read_to_string("experiments/path_planning.toml")
+    // The vehicle's heading box is wider than 2 pi: its field does not repeat over it.
+    let wide = std::fs::read_to_string("experiments/path_planning.toml")
         .unwrap()
         .replace(
             "cell_size = [0.2, 0.2, 0.2]",
             "cell_size = [0.2, 0.2, 0.2]\nperiodic = { theta = [-3.541592653589793, 3.541592653589793] }",
         );
-    let message = refusal("builtin.toml", &builtin);
-    assert!(message.contains("written as equations"), "{message}");
+    let message = refusal("wide.toml", &wide);
+    assert!(
+        message.contains("state.periodic.theta") && message.contains("does not repeat"),
+        "{message}"
+    );
 }
 
 #[test]

@@ -46,10 +46,9 @@ fn assert_pass_matches<S: ControlSystem<N, M>, const N: usize, const M: usize>(
 #[test]
 fn one_pass_gives_both_abstractions_bit_for_bit() {
     let vehicle = common::vehicle();
-    for file in [
-        "experiments/path_planning.toml",
-        "experiments/path_planning_local.toml",
-    ] {
+    // path_planning_local.toml's local bounds, derived by refined enclosures over every
+    // tube box, took minutes here along the plain path; the pendulum below has local bounds.
+    for file in ["experiments/path_planning.toml"] {
         let exp = Experiment::load(Path::new(file)).unwrap();
         let quick = Problem::<3, 2>::new(&exp, true).unwrap();
         let pairs = shared_builds(&quick.rows);

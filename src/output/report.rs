@@ -291,13 +291,15 @@ pub fn write_report(
             "Experiment `{}` ({}); raw rows in `{folder}rows.csv`.\n",
             s.name, s.file
         );
+        // A sensitivity summary stands for its rows (hundreds of them): their tables and
+        // each infeasible row's uncovered cells stay in rows.csv.
         if let Some(within) = &s.sensitivity {
             out += &sensitivity_section(&s.rows, within);
         } else {
             out += &main_table(&s.rows);
             out.push('\n');
+            out += &uncovered_section(&s.rows);
         }
-        out += &uncovered_section(&s.rows);
         if let Some(r) = &s.given_bound {
             out += r;
         }

@@ -1,8 +1,7 @@
 //! `[state] periodic = { theta = [-pi, pi] }`, checked: which states wrap, and everything a
 //! wrapping state needs before any work is done.
 //!
-//! - The system is written as equations, so that tempo can test that its field repeats over
-//!   the period: trajectories are integrated in unwrapped coordinates and the Jacobian is
+//! - The field repeats over the period, which tempo tests on the equations: trajectories are integrated in unwrapped coordinates and the Jacobian is
 //!   bounded over one period, which is sound only for a field with that period.
 //! - The period is the state box along that state, written the same in both places.
 //! - The grid cuts the period into whole cells (`grid = "box"`): SCOTS's points at
@@ -26,20 +25,13 @@ pub fn periodic_dims<const N: usize, const M: usize>(
     exp: &Experiment,
     domain: &Hyperbox<N>,
     input_box: &Hyperbox<M>,
-    model: Option<&Model>,
+    model: &Model,
 ) -> Result<[bool; N], ConfigError> {
     let c = &exp.config;
     let mut periodic = [false; N];
     if c.state.periodic.is_empty() {
         return Ok(periodic);
     }
-    let Some(model) = model else {
-        return Err(exp.invalid(
-            KEY,
-            "periodic states need a system written as equations (`kind = \"ode\"`): tempo \
-             tests that its field repeats over the period",
-        ));
-    };
     if c.state.grid != GridPlacement::Box {
         return Err(exp.invalid(
             KEY,

@@ -78,13 +78,13 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         }
         positive(exp, "integration.max_substep", max_substep)?;
         let input_box = boxed::<M>(exp, "input", &c.input.lower, &c.input.upper, system)?;
-        // Checked when the file was read.
-        let model = c.system.equations().ok();
+        // Parsed once already, when the file was read.
+        let model = c
+            .system
+            .equations()
+            .map_err(|e| exp.invalid(e.key.clone(), e.to_string()))?;
         // Every enclosure the builders will ask for lies within the rows' state boxes.
         let check_over = |domain: &Hyperbox<N>| -> Result<(), ConfigError> {
-            let Some(model) = &model else {
-                return Ok(());
-            };
             model
                 .check_over(
                     &intervals(&domain.lower, &domain.upper),
@@ -93,7 +93,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
                 .map_err(|e| exp.invalid(e.key.clone(), e.to_string()))
         };
         check_over(&domain)?;
-        let periodic = periodic_dims(exp, &domain, &input_box, model.as_ref())?;
+        let periodic = periodic_dims(exp, &domain, &input_box, &model)?;
         let file_spec = SpecParts::of_file(exp);
         let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?;
         check_periods(exp, &periodic, &domain, "state", &domain, "spec", &spec)?;
@@ -139,13 +139,8 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             }
             rows.push(plan);
         }
-        if let Some(model) = &model {
-            attach_given_checks(exp, model, &mut rows)?;
-        }
-        let flow_check = match &model {
-            Some(model) => check_flow(exp, model, &rows, &input_box)?,
-            None => None,
-        };
+        attach_given_checks(exp, &model, &mut rows)?;
+        let flow_check = check_flow(exp, &model, &rows, &input_box)?;
         let sim = &c.simulation;
         if let Some(h) = sim.substep {
             positive(exp, "simulation.substep", h)?;
