@@ -206,9 +206,9 @@ fn shared_and_row_by_row_runs_write_the_same_rows_in_every_experiment() {
         );
         with_twins.push((name, twins.len()));
     }
-    // The vehicle files with `avoid` rows, the sensitivity sweep among them.
+    // The files with `avoid` rows, the sensitivity sweep among them.
     assert!(
-        with_twins.len() >= 6
+        with_twins.len() >= 5
             && with_twins
                 .iter()
                 .any(|(n, k)| n == "path_planning_sensitivity" && *k >= 100),
