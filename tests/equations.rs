@@ -322,9 +322,9 @@ fn the_derived_vehicle_has_the_invariant_dimensions_and_jacobian_derived_by_hand
     let l = m.growth_bound(&x, &u).unwrap();
     let speed = 1.0 / (1f64.tan() / 2.0).atan().cos();
     let by_hand = |i: usize, j: usize| if j == 2 && i < 2 { speed } else { 0.0 };
-    for i in 0..3 {
-        for j in 0..3 {
-            let (a, b) = (l[i][j], by_hand(i, j));
+    for (i, row) in l.iter().enumerate() {
+        for (j, &a) in row.iter().enumerate() {
+            let b = by_hand(i, j);
             assert!(
                 a >= b && a <= b + 1e-12 * (1.0 + b.abs()),
                 "L[{i}][{j}]: {a} against {b}"
