@@ -41,9 +41,8 @@ pub struct Ode<const N: usize, const M: usize> {
 /// which reads those values as states after the system's own, at every time.
 #[derive(Debug)]
 struct FlowCode {
-    start: Option<Code>,
-    /// The number of values `start` computes.
-    start_values: usize,
+    /// The start tape and the number of values it computes.
+    start: Option<(Code, usize)>,
     at_time: Code,
 }
 
@@ -109,13 +108,11 @@ impl<const N: usize, const M: usize> Ode<N, M> {
             Arc::new(if k == 0 || N + k > MAX_FLOW_STATES {
                 FlowCode {
                     start: None,
-                    start_values: 0,
                     at_time: Code::new(&flow.exprs, N, M + 1),
                 }
             } else {
                 FlowCode {
-                    start: Some(Code::new(&split.start, N, M)),
-                    start_values: k,
+                    start: Some((Code::new(&split.start, N, M), k)),
                     at_time: Code::new(&split.flow, N + k, M + 1),
                 }
             })
@@ -249,7 +246,7 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
             start_terms: flow
                 .start
                 .as_ref()
-                .map_or([0.0; MAX_TERMS], |s| s.tape.terms(&terms.u)),
+                .map_or([0.0; MAX_TERMS], |(s, _)| s.tape.terms(&terms.u)),
             at: times
                 .iter()
                 .map(|&t| {
@@ -270,8 +267,8 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
         // The start and what the flow computes of it alone, once for every time.
         let mut start = [0.0; MAX_FLOW_STATES];
         start[..N].copy_from_slice(x0);
-        let k = flow.start_values;
-        if let Some(code) = &flow.start {
+        let k = flow.start.as_ref().map_or(0, |&(_, k)| k);
+        if let Some((code, _)) = &flow.start {
             code.eval(x0, &first[..M], &pass.start_terms, &mut start[N..N + k]);
         }
         for (x, (ut, terms)) in out.iter_mut().zip(&pass.at) {
