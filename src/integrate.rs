@@ -353,9 +353,7 @@ impl Schedule {
     {
         let mut x = *x0;
         for (segment, &(h, steps)) in self.segments.iter().enumerate() {
-            for _ in 0..steps {
-                x = rk4_step(system, terms, &x, h);
-            }
+            x = system.rk4_steps(&x, terms, h, steps);
             if !visit(self.snapshot_of_segment[segment], &x) {
                 return;
             }

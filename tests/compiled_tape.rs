@@ -154,6 +154,24 @@ fn compare_steps(m: Model, rng: &mut Xoshiro256PlusPlus, points: usize, what: &s
                 got[i]
             );
         }
+        // Consecutive steps in one compiled call: each step `x + increment` of the
+        // interpreter, none fused (0 steps leave the state).
+        let steps = rng.random_range(0..7);
+        let mut want = x;
+        for _ in 0..steps {
+            let d = classical_rk4_increment(&interpreted, &interpreted.input_terms(&u), &want, h);
+            want = std::array::from_fn(|i| want[i] + d[i]);
+        }
+        let got = ode.rk4_steps(&x, &ode.input_terms(&u), h, steps);
+        for i in 0..3 {
+            assert!(
+                same(want[i], got[i]),
+                "{what}: {steps} RK4 steps, state {i} from x = {x:?}, u = {u:?}, h = {h}: \
+                 interpreted {:e}, compiled {:e}",
+                want[i],
+                got[i]
+            );
+        }
     }
 }
 
@@ -192,4 +210,20 @@ fn long_and_shared_tapes_compile_to_the_same_values() {
     let m = model(&f).expect("a valid field");
     assert!(Tape::new(&m.f).len().0 > 64);
     assert!(compare(&m.f, &mut rng, 1000, "the long tape") > 2900);
+}
+
+/// A sine and a cosine of one argument are one fused call in the compiled code: the same
+/// values as the interpreter's two calls, at moderate and large arguments (where the
+/// argument reduction takes its slow path), in the field and in the RK4 step.
+#[test]
+fn a_sine_and_cosine_of_one_argument_keep_their_values() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(37);
+    let f = [
+        "sin(x0 * u0) + cos(x0 * u0)".to_string(),
+        "cos(1e6 * x1) * sin(1e6 * x1) - sin(x2)".to_string(),
+        "sin(x2 + u1) / (2 + cos(x2 + u1))".to_string(),
+    ];
+    let m = model(&f).expect("a valid field");
+    assert!(compare(&m.f, &mut rng, 20_000, "sine and cosine pairs") > 59_000);
+    compare_steps(m, &mut rng, 5_000, "sine and cosine pairs");
 }

@@ -6,16 +6,21 @@
 //! arithmetic operations, the square root and the absolute value are exact IEEE operations
 //! in both, a comparison and a choice are exact, and every other function (the
 //! trigonometry, `exp`, `powi`, `min`, ...) is a call to the very Rust function the
-//! interpreter calls. `tests/compiled_tape.rs` checks it on random expressions.
+//! interpreter calls, but for a sine and a cosine of one argument, which are one call of
+//! [`crate::special::sin_cos`] (the same values, tested). `tests/compiled_tape.rs` checks it
+//! on random expressions.
 
 use super::expr::{Func, sign};
 use super::tape::{MAX_TERMS, Op, Tape};
-use cranelift_codegen::ir::condcodes::FloatCC;
-use cranelift_codegen::ir::{AbiParam, InstBuilder, MemFlagsData, Signature, Type, Value, types};
+use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
+use cranelift_codegen::ir::{
+    AbiParam, BlockArg, InstBuilder, MemFlagsData, Signature, Type, Value, types,
+};
 use cranelift_codegen::settings::{self, Configurable};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{Linkage, Module};
+use std::collections::{HashMap, HashSet};
 
 /// Why a tape could not be compiled (the caller falls back to the interpreter).
 #[derive(Debug, thiserror::Error)]
@@ -30,6 +35,8 @@ fn failed(e: impl std::fmt::Display) -> CompileError {
 type FieldEntry = unsafe extern "C" fn(*const f64, *const f64, *const f64, *mut f64);
 /// `(states, inputs, terms, h, out)`: one RK4 step's increment.
 type StepEntry = unsafe extern "C" fn(*const f64, *const f64, *const f64, f64, *mut f64);
+/// `(states, inputs, terms, h, steps, out)`: the state after `steps` RK4 steps.
+type StepsEntry = unsafe extern "C" fn(*const f64, *const f64, *const f64, f64, u64, *mut f64);
 
 /// A tape's state expressions as machine code: the vector field, and one classical RK4
 /// step's increment with the field inlined in its four stages (one call per step, the
@@ -38,6 +45,8 @@ pub struct CompiledTape {
     field: FieldEntry,
     /// `None` for a tape compiled for its values only ([`CompiledTape::field_only`]).
     step: Option<StepEntry>,
+    /// Consecutive steps in one call, the state in registers from step to step.
+    steps: Option<StepsEntry>,
     outputs: usize,
     states: usize,
     inputs: usize,
@@ -75,6 +84,7 @@ impl Drop for CompiledTape {
 enum Body {
     Field,
     Step,
+    Steps,
 }
 
 impl CompiledTape {
@@ -112,26 +122,38 @@ impl CompiledTape {
             cranelift_module::default_libcall_names(),
         ));
         let field = define(&mut module, tape, states, inputs, Body::Field)?;
-        let step = if with_step {
-            Some(define(&mut module, tape, states, inputs, Body::Step)?)
+        let stepping = if with_step {
+            Some((
+                define(&mut module, tape, states, inputs, Body::Step)?,
+                define(&mut module, tape, states, inputs, Body::Steps)?,
+            ))
         } else {
             None
         };
         module.finalize_definitions().map_err(failed)?;
         // SAFETY: each pointer is the function just defined with the signature of its
-        // entry type (pointer arguments, `h` as an f64, no result), in the platform's C
-        // calling convention (the module's default).
-        let (field, step) = unsafe {
-            (
-                std::mem::transmute::<*const u8, FieldEntry>(module.get_finalized_function(field)),
-                step.map(|step| {
-                    std::mem::transmute::<*const u8, StepEntry>(module.get_finalized_function(step))
-                }),
-            )
+        // entry type (pointer arguments, `h` as an f64, `steps` as a 64-bit integer, no
+        // result), in the platform's C calling convention (the module's default).
+        let (field, step, steps) = unsafe {
+            let field =
+                std::mem::transmute::<*const u8, FieldEntry>(module.get_finalized_function(field));
+            match stepping {
+                Some((step, steps)) => (
+                    field,
+                    Some(std::mem::transmute::<*const u8, StepEntry>(
+                        module.get_finalized_function(step),
+                    )),
+                    Some(std::mem::transmute::<*const u8, StepsEntry>(
+                        module.get_finalized_function(steps),
+                    )),
+                ),
+                None => (field, None, None),
+            }
         };
         Ok(Self {
             field,
             step,
+            steps,
             outputs: tape.outputs().len(),
             states,
             inputs,
@@ -180,6 +202,37 @@ impl CompiledTape {
         // SAFETY: the lengths are checked; the function touches nothing else.
         unsafe { step(x.as_ptr(), u.as_ptr(), terms.as_ptr(), h, out.as_mut_ptr()) }
     }
+
+    /// The state after `steps` classical RK4 steps of length `h` from `x`, written to
+    /// `out`: each step `x + rk4_increment(x)`, bit for bit, in one call.
+    #[inline]
+    pub fn rk4_steps(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        terms: &[f64; MAX_TERMS],
+        h: f64,
+        steps: u64,
+        out: &mut [f64],
+    ) {
+        self.check(x, u, out);
+        assert_eq!(
+            self.outputs, self.states,
+            "a step needs one derivative per state"
+        );
+        let run = self.steps.expect("a tape compiled with its RK4 step");
+        // SAFETY: the lengths are checked; the function touches nothing else.
+        unsafe {
+            run(
+                x.as_ptr(),
+                u.as_ptr(),
+                terms.as_ptr(),
+                h,
+                steps,
+                out.as_mut_ptr(),
+            )
+        }
+    }
 }
 
 /// Declares and defines one function of `tape` in `module`.
@@ -195,8 +248,11 @@ fn define(
     let mut ctx = module.make_context();
     let params = &mut ctx.func.signature.params;
     params.extend([AbiParam::new(pointer); 3]);
-    if body == Body::Step {
+    if body != Body::Field {
         params.push(AbiParam::new(types::F64));
+    }
+    if body == Body::Steps {
+        params.push(AbiParam::new(types::I64));
     }
     params.push(AbiParam::new(pointer));
     let mut builder_context = FunctionBuilderContext::new();
@@ -213,13 +269,29 @@ fn define(
         inputs: Vec::new(),
         terms: Vec::new(),
     };
-    // Inputs and terms are read once, whatever the number of stages that use them.
-    e.inputs = (0..inputs).map(|j| e.load(args[1], j)).collect();
-    e.terms = (0..MAX_TERMS).map(|t| e.load(args[2], t)).collect();
-    let x: Vec<Value> = (0..states).map(|i| e.load(args[0], i)).collect();
+    // Only what the tape reads is loaded (the optimizer keeps a load nobody uses), and
+    // once, whatever the number of stages that use it. The step's stages read every state.
+    let reads = Reads::of(tape);
+    let load_if = |e: &mut Emitter<'_>, used: bool, base: Value, k: usize| {
+        if used {
+            e.load(base, k)
+        } else {
+            e.b.ins().f64const(0.0)
+        }
+    };
+    e.inputs = (0..inputs)
+        .map(|j| load_if(&mut e, reads.input(j), args[1], j))
+        .collect();
+    e.terms = (0..MAX_TERMS)
+        .map(|t| load_if(&mut e, reads.term(t), args[2], t))
+        .collect();
+    let x: Vec<Value> = (0..states)
+        .map(|i| load_if(&mut e, body != Body::Field || reads.state(i), args[0], i))
+        .collect();
     let result = match body {
         Body::Field => e.tape(tape, &x),
         Body::Step => e.rk4_increment(tape, &x, args[3]),
+        Body::Steps => e.rk4_steps(tape, &x, args[3], args[4]),
     };
     for (k, v) in result.into_iter().enumerate() {
         e.b.ins().store(MemFlagsData::trusted(), v, out, offset(k));
@@ -229,6 +301,7 @@ fn define(
     let name = match body {
         Body::Field => "vector_field",
         Body::Step => "rk4_increment",
+        Body::Steps => "rk4_steps",
     };
     let id = module
         .declare_function(name, Linkage::Local, &ctx.func.signature)
@@ -236,6 +309,51 @@ fn define(
     module.define_function(id, &mut ctx).map_err(failed)?;
     module.clear_context(&mut ctx);
     Ok(id)
+}
+
+/// Which states, inputs and terms a tape reads.
+struct Reads {
+    states: Vec<bool>,
+    inputs: Vec<bool>,
+    terms: Vec<bool>,
+}
+
+impl Reads {
+    fn of(tape: &Tape) -> Self {
+        let mut r = Reads {
+            states: Vec::new(),
+            inputs: Vec::new(),
+            terms: Vec::new(),
+        };
+        let mark = |v: &mut Vec<bool>, k: u16| {
+            let k = usize::from(k);
+            if v.len() <= k {
+                v.resize(k + 1, false);
+            }
+            v[k] = true;
+        };
+        for &op in tape.ops() {
+            match op {
+                Op::State(i) => mark(&mut r.states, i),
+                Op::Input(j) => mark(&mut r.inputs, j),
+                Op::Term(t) => mark(&mut r.terms, t),
+                _ => {}
+            }
+        }
+        r
+    }
+
+    fn state(&self, i: usize) -> bool {
+        self.states.get(i).copied().unwrap_or(false)
+    }
+
+    fn input(&self, j: usize) -> bool {
+        self.inputs.get(j).copied().unwrap_or(false)
+    }
+
+    fn term(&self, t: usize) -> bool {
+        self.terms.get(t).copied().unwrap_or(false)
+    }
 }
 
 fn offset(k: usize) -> i32 {
@@ -259,10 +377,24 @@ impl Emitter<'_> {
     }
 
     /// The tape's outputs at the states `x`.
+    ///
+    /// A sine and a cosine of the same slot are one call that computes both
+    /// ([`sin_cos`]): they share the argument's reduction, which is most of their cost.
     fn tape(&mut self, tape: &Tape, x: &[Value]) -> Vec<Value> {
+        let paired = sin_cos_pairs(tape);
+        let mut fused: HashMap<u32, (Value, Value)> = HashMap::new();
         let mut slots: Vec<Value> = Vec::with_capacity(tape.ops().len());
         for &op in tape.ops() {
-            let v = self.op(op, x, &slots);
+            let v = match op {
+                Op::Call(f @ (Func::Sin | Func::Cos), p) if paired.contains(&p) => {
+                    let (sin, cos) = *fused.entry(p).or_insert_with(|| {
+                        let sc = sin_cos as extern "C" fn(f64) -> SinCos;
+                        self.call_pair(sc as usize, slots[p as usize])
+                    });
+                    if f == Func::Sin { sin } else { cos }
+                }
+                _ => self.op(op, x, &slots),
+            };
             slots.push(v);
         }
         tape.outputs().iter().map(|&s| slots[s as usize]).collect()
@@ -303,6 +435,47 @@ impl Emitter<'_> {
             .collect()
     }
 
+    /// The state after `steps` RK4 steps of length `h` from `x`: a loop whose block
+    /// carries the step count and the state, each step `x + rk4_increment(x)`.
+    fn rk4_steps(&mut self, tape: &Tape, x: &[Value], h: Value, steps: Value) -> Vec<Value> {
+        let (body, done) = (self.b.create_block(), self.b.create_block());
+        let count = self.b.append_block_param(body, types::I64);
+        let state: Vec<Value> = x
+            .iter()
+            .map(|_| self.b.append_block_param(body, types::F64))
+            .collect();
+        let end: Vec<Value> = x
+            .iter()
+            .map(|_| self.b.append_block_param(done, types::F64))
+            .collect();
+        let args = |count: Value, x: &[Value]| -> Vec<BlockArg> {
+            std::iter::once(count)
+                .chain(x.iter().copied())
+                .map(BlockArg::Value)
+                .collect()
+        };
+        let zero = self.b.ins().iconst(types::I64, 0);
+        let start = args(zero, x);
+        let skip: Vec<BlockArg> = x.iter().copied().map(BlockArg::Value).collect();
+        self.b.ins().brif(steps, body, &start, done, &skip);
+        self.b.switch_to_block(body);
+        let increment = self.rk4_increment(tape, &state, h);
+        let next: Vec<Value> = state
+            .iter()
+            .zip(&increment)
+            .map(|(&a, &d)| self.b.ins().fadd(a, d))
+            .collect();
+        let count = self.b.ins().iadd_imm_u(count, 1);
+        let more = self.b.ins().icmp(IntCC::UnsignedLessThan, count, steps);
+        let again = args(count, &next);
+        let finished: Vec<BlockArg> = next.iter().copied().map(BlockArg::Value).collect();
+        self.b.ins().brif(more, body, &again, done, &finished);
+        self.b.seal_block(body);
+        self.b.switch_to_block(done);
+        self.b.seal_block(done);
+        end
+    }
+
     /// A call of the host function at `address` with the signature `params -> f64`.
     fn call(&mut self, address: usize, params: &[Type], args: &[Value]) -> Value {
         let mut sig = Signature::new(self.b.func.signature.call_conv);
@@ -312,6 +485,20 @@ impl Emitter<'_> {
         let callee = self.b.ins().iconst(self.pointer, address as i64);
         let call = self.b.ins().call_indirect(sig, callee, args);
         self.b.inst_results(call)[0]
+    }
+
+    /// A call of [`sin_cos`] at `address`: its two results, in `xmm0` and `xmm1` as the C
+    /// calling convention returns a struct of two doubles.
+    fn call_pair(&mut self, address: usize, a: Value) -> (Value, Value) {
+        let mut sig = Signature::new(self.b.func.signature.call_conv);
+        sig.params.push(AbiParam::new(types::F64));
+        sig.returns
+            .extend([AbiParam::new(types::F64), AbiParam::new(types::F64)]);
+        let sig = self.b.import_signature(sig);
+        let callee = self.b.ins().iconst(self.pointer, address as i64);
+        let call = self.b.ins().call_indirect(sig, callee, &[a]);
+        let results = self.b.inst_results(call);
+        (results[0], results[1])
     }
 
     fn unary(&mut self, f: extern "C" fn(f64) -> f64, a: Value) -> Value {
@@ -385,6 +572,36 @@ fn host_function(f: Func) -> extern "C" fn(f64) -> f64 {
         Func::Sinc => host!(Sinc),
         Func::Dsinc => host!(Dsinc),
     }
+}
+
+/// The slots of which a tape takes both the sine and the cosine.
+fn sin_cos_pairs(tape: &Tape) -> HashSet<u32> {
+    let (mut sines, mut cosines) = (HashSet::new(), HashSet::new());
+    for &op in tape.ops() {
+        match op {
+            Op::Call(Func::Sin, p) => {
+                sines.insert(p);
+            }
+            Op::Call(Func::Cos, p) => {
+                cosines.insert(p);
+            }
+            _ => {}
+        }
+    }
+    sines.intersection(&cosines).copied().collect()
+}
+
+/// Two doubles as the C calling convention returns them, in two registers.
+#[repr(C)]
+struct SinCos {
+    sin: f64,
+    cos: f64,
+}
+
+/// `(x.sin(), x.cos())` in one call ([`crate::special::sin_cos`]).
+extern "C" fn sin_cos(x: f64) -> SinCos {
+    let (sin, cos) = crate::special::sin_cos(x);
+    SinCos { sin, cos }
 }
 
 extern "C" fn powi(a: f64, n: i32) -> f64 {

@@ -70,8 +70,16 @@ impl Splitter {
         }
         let r = match self.reads(e) {
             (true, false) if !matches!(e, Expr::Var(_)) => {
-                self.start.push(e.clone());
-                Expr::Var(Var::State(self.n + self.start.len() - 1))
+                // A term written twice (`cos(alpha + theta)` in both positions) is one
+                // start value.
+                let k = match self.start.iter().position(|s| s == e) {
+                    Some(k) => k,
+                    None => {
+                        self.start.push(e.clone());
+                        self.start.len() - 1
+                    }
+                };
+                Expr::Var(Var::State(self.n + k))
             }
             (true, true) => self.rebuilt(e),
             // Nothing of the start in it: as it is.
@@ -176,6 +184,25 @@ mod tests {
             rest.eval(&extended, &u, &rest.terms(&u), &mut got);
             assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{x:?} {u:?}");
         }
+    }
+
+    /// The vehicle's flow writes `cos(alpha + theta)` in two outputs, parsed as two nodes:
+    /// they are one start value.
+    #[test]
+    fn a_start_term_written_twice_is_one_start_value() {
+        let (x, th, t) = (var(Var::State(0)), var(Var::State(1)), var(Var::Input(0)));
+        let cos_th = || {
+            Arc::new(Expr::Call(
+                crate::equations::expr::Func::Cos,
+                var(Var::State(1)),
+            ))
+        };
+        let flow = vec![
+            Expr::Add(x, Arc::new(Expr::Mul(t.clone(), cos_th()))),
+            Expr::Add(th, Arc::new(Expr::Mul(t, cos_th()))),
+        ];
+        let split = split_start(&flow, 2, Var::Input(0));
+        assert_eq!(split.start.len(), 1, "{:?}", split.start);
     }
 
     #[test]

@@ -45,6 +45,18 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
         classical_rk4_increment(self, terms, x, h)
     }
 
+    /// The state after `steps` classical RK4 steps of length `h` from `x`, each step
+    /// `x + rk4_increment(x)`. A system may run them faster (the equations run them in one
+    /// call of compiled code), but must give this loop's value bit for bit.
+    fn rk4_steps(&self, x: &State<N>, terms: &Self::InputTerms, h: f64, steps: u32) -> State<N> {
+        let mut x = *x;
+        for _ in 0..steps {
+            let increment = self.rk4_increment(&x, terms, h);
+            x = std::array::from_fn(|i| x[i] + increment[i]);
+        }
+        x
+    }
+
     /// A Metzler matrix `L(u)` bounding the Jacobian `df/dx(x, u)` over `states`:
     /// `L_ii >= sup df_i/dx_i` and `L_ij >= sup |df_i/dx_j|` for `i != j`. It is what makes
     /// `exp(L(u) t) r0` a growth bound (Reissig et al., Definition VIII.2).

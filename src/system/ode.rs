@@ -208,6 +208,24 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
         }
     }
 
+    fn rk4_steps(&self, x: &State<N>, t: &OdeTerms<M>, h: f64, steps: u32) -> State<N> {
+        match &self.compiled {
+            Some(code) => {
+                let mut out = [0.0; N];
+                code.rk4_steps(x, &t.u, &t.terms, h, u64::from(steps), &mut out);
+                read_each(&out)
+            }
+            None => {
+                let mut x = *x;
+                for _ in 0..steps {
+                    let increment = classical_rk4_increment(self, t, &x, h);
+                    x = std::array::from_fn(|i| x[i] + increment[i]);
+                }
+                x
+            }
+        }
+    }
+
     fn growth_bound(&self, u: &Input<M>, states: &Hyperbox<N>) -> GrowthMatrix<N> {
         match self.model.growth_bound(&intervals(states), &points(u)) {
             Ok(l) => GrowthMatrix::<N>::from_fn(|i, j| l[i][j]),
