@@ -3,6 +3,7 @@
 //! enclosures of `f` and of every Jacobian entry over any box in outward-rounded interval
 //! arithmetic, the Metzler growth bound, and the dimensions `f` does not read.
 
+mod codegen;
 pub mod compiled;
 pub mod diff;
 pub mod eval;
