@@ -28,6 +28,7 @@ pub mod machine;
 pub mod output;
 pub mod periodic;
 pub mod plan;
+pub mod radius_enclosure;
 pub mod row_result;
 pub mod run;
 pub mod safe_set;
