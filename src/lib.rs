@@ -41,3 +41,4 @@ pub mod stats;
 pub mod synthesis;
 pub mod system;
 pub mod tune_result;
+pub mod validated;

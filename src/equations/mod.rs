@@ -15,6 +15,7 @@ pub mod periodicity;
 pub mod refine;
 pub mod start_terms;
 pub mod tape;
+pub mod taylor;
 
 use crate::interval::{Interval, IntervalError};
 use expr::{Expr, Named, Var};
@@ -373,6 +374,12 @@ impl Model {
         self.jacobian_tape = IntervalTape::new(&entries);
         self.jacobian_points = Tape::new(&entries);
         self
+    }
+
+    /// The field's tape for the Taylor coefficients of validated integration, its errors
+    /// naming expressions with this model's names.
+    pub fn taylor_tape(&self) -> taylor::TaylorTape {
+        taylor::TaylorTape::new(&self.f, |e| self.show(e).to_string())
     }
 
     /// `expr` with this model's names.

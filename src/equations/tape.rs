@@ -61,8 +61,8 @@ fn key(op: &Op) -> Key {
 }
 
 #[derive(Clone, Debug, Default)]
-struct Builder {
-    ops: Vec<Op>,
+pub(super) struct Builder {
+    pub(super) ops: Vec<Op>,
     seen: HashMap<Key, u32>,
     /// The slot of each node compiled so far: a shared subexpression is walked once.
     compiled: HashMap<*const Expr, u32>,
@@ -285,7 +285,7 @@ fn compile_fresh(
 }
 
 /// Compiles `e` as it stands (no terms): the input tape, and the interval tape.
-fn plain(e: &Expr, b: &mut Builder) -> u32 {
+pub(super) fn plain(e: &Expr, b: &mut Builder) -> u32 {
     b.remembered(e, |b| {
         let op = op_of(e, |a| plain(a, b));
         b.push(op)

@@ -1,0 +1,198 @@
+//! Validated integration of a trajectory under a held input: boxes that provably contain
+//! the exact flow, the chain CAPD and VNODE-LP use.
+//!
+//! Each step of length `h` from a box `X`:
+//! 1. **An a-priori enclosure.** A box `B` with `X + [0, h] f(B) ⊆ B`: then every solution
+//!    from `X` exists on `[0, h]` and stays in `X + [0, h] f(B)` (the Picard operator maps
+//!    `B` into itself). `B` is guessed from `f(X)`, widened, and checked; a step whose check
+//!    fails is split in two.
+//! 2. **A Taylor expansion with its remainder over the enclosure.** Component by component,
+//!    `x_i(h) = sum_{k<K} x_ik(x(0)) h^k + x_iK(x(xi_i)) h^K` for some `xi_i` in `[0, h]`
+//!    (Lagrange's remainder); the coefficients at `x(0)` lie in their enclosures over `X`,
+//!    and those at `x(xi_i)` in their enclosures over the a-priori box. The sum is
+//!    evaluated by Horner's rule in outward interval arithmetic.
+//!
+//! The coefficients come from [`crate::equations::taylor`]. Nothing here is rounded to
+//! nearest: every enclosure holds in exact arithmetic.
+
+use crate::equations::taylor::{TaylorError, TaylorTape};
+use crate::interval::{Interval, IntervalError};
+
+/// Taylor order of a step: the remainder is `h^ORDER` times the order's coefficient over
+/// the a-priori box.
+pub const ORDER: usize = 12;
+
+/// Halvings of a step whose a-priori enclosure cannot be verified, before giving up.
+const MAX_SPLITS: u32 = 12;
+
+/// Why a trajectory could not be enclosed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ValidationError {
+    #[error(transparent)]
+    Taylor(#[from] TaylorError),
+    #[error(
+        "no a-priori enclosure over a step of {step:e} s from {from:?}: the field grows too fast there"
+    )]
+    NoEnclosure { step: f64, from: Vec<Interval> },
+}
+
+impl From<IntervalError> for ValidationError {
+    fn from(e: IntervalError) -> Self {
+        ValidationError::Taylor(e.into())
+    }
+}
+
+/// The enclosures of one step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepEnclosure {
+    /// Contains `x(h)` for every start in the step's box.
+    pub end: Vec<Interval>,
+    /// Contains `x(t)` for every `t` in `[0, h]` and every start in the box.
+    pub over_step: Vec<Interval>,
+}
+
+/// A box around `b`: each side moved out by a tenth of its width and a little more.
+fn widened(b: &[Interval]) -> Vec<Interval> {
+    b.iter()
+        .map(|v| {
+            let d = 0.1 * v.width() + 1e-14 * (1.0 + v.mag()) + f64::MIN_POSITIVE;
+            Interval::new(v.lo - d, v.hi + d)
+        })
+        .collect()
+}
+
+/// `x + [0, h] f(b)`, component by component.
+fn picard(
+    tape: &TaylorTape,
+    x: &[Interval],
+    b: &[Interval],
+    u: &[Interval],
+    h: f64,
+) -> Result<Vec<Interval>, ValidationError> {
+    let field = tape.solution(b, u, 1)?;
+    let span = Interval::new(0.0, h);
+    x.iter()
+        .zip(&field)
+        .map(|(xi, fi)| Ok(xi.add(span.mul(fi[1])?)?))
+        .collect()
+}
+
+fn inside(a: &[Interval], b: &[Interval]) -> bool {
+    a.iter().zip(b).all(|(p, q)| q.lo <= p.lo && p.hi <= q.hi)
+}
+
+/// The a-priori enclosure of a step of `h` from `x`, or `None` where ten widenings do not
+/// verify one.
+fn a_priori(
+    tape: &TaylorTape,
+    x: &[Interval],
+    u: &[Interval],
+    h: f64,
+) -> Result<Option<Vec<Interval>>, ValidationError> {
+    let mut guess = widened(&picard(tape, x, x, u, h)?);
+    for _ in 0..10 {
+        let image = match picard(tape, x, &guess, u, h) {
+            Ok(image) => image,
+            // The field is not defined over the guess (a pole, a log's domain): a shorter
+            // step may keep inside its domain.
+            Err(ValidationError::Taylor(TaylorError::Interval(_))) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        if inside(&image, &guess) {
+            return Ok(Some(image));
+        }
+        let hull: Vec<Interval> = image.iter().zip(&guess).map(|(a, b)| a.hull(*b)).collect();
+        guess = widened(&hull);
+    }
+    Ok(None)
+}
+
+/// One validated step of `h` from the box `x` under the inputs `u` (points or boxes), or
+/// `None` where no a-priori enclosure is verified (the caller splits the step).
+pub fn try_step(
+    tape: &TaylorTape,
+    x: &[Interval],
+    u: &[Interval],
+    h: f64,
+) -> Result<Option<StepEnclosure>, ValidationError> {
+    let Some(over_step) = a_priori(tape, x, u, h)? else {
+        return Ok(None);
+    };
+    let at_start = tape.solution(x, u, ORDER - 1)?;
+    let remainder = tape.solution(&over_step, u, ORDER)?;
+    let hh = Interval::point(h);
+    let end = at_start
+        .iter()
+        .zip(&remainder)
+        .map(|(c, r)| {
+            // Horner: ((r_K h + c_(K-1)) h + ...) h + c_0.
+            let mut v = r[ORDER];
+            for k in (0..ORDER).rev() {
+                v = v.mul(hh)?.add(c[k])?;
+            }
+            Ok(v)
+        })
+        .collect::<Result<Vec<_>, ValidationError>>()?;
+    Ok(Some(StepEnclosure { end, over_step }))
+}
+
+/// A validated step of `h` from `x`, split in halves (up to 2^12 parts) where an a-priori
+/// enclosure over the whole step is not verified; the enclosure over the step is the hull
+/// of the parts'.
+pub fn step(
+    tape: &TaylorTape,
+    x: &[Interval],
+    u: &[Interval],
+    h: f64,
+) -> Result<StepEnclosure, ValidationError> {
+    split_step(tape, x, u, h, 0)
+}
+
+fn split_step(
+    tape: &TaylorTape,
+    x: &[Interval],
+    u: &[Interval],
+    h: f64,
+    depth: u32,
+) -> Result<StepEnclosure, ValidationError> {
+    if let Some(s) = try_step(tape, x, u, h)? {
+        return Ok(s);
+    }
+    if depth == MAX_SPLITS {
+        return Err(ValidationError::NoEnclosure {
+            step: h,
+            from: x.to_vec(),
+        });
+    }
+    // Two halves: h / 2 is exact, and the second half starts where the first ends.
+    let first = split_step(tape, x, u, h / 2.0, depth + 1)?;
+    let second = split_step(tape, &first.end, u, h / 2.0, depth + 1)?;
+    let over_step = first
+        .over_step
+        .iter()
+        .zip(&second.over_step)
+        .map(|(a, b)| a.hull(*b))
+        .collect();
+    Ok(StepEnclosure {
+        end: second.end,
+        over_step,
+    })
+}
+
+/// The validated trajectory from `x0` over `steps` steps of `h`: each step's enclosures.
+pub fn trajectory(
+    tape: &TaylorTape,
+    x0: &[Interval],
+    u: &[Interval],
+    h: f64,
+    steps: u32,
+) -> Result<Vec<StepEnclosure>, ValidationError> {
+    let mut x = x0.to_vec();
+    let mut out = Vec::with_capacity(steps as usize);
+    for _ in 0..steps {
+        let s = step(tape, &x, u, h)?;
+        x.clone_from(&s.end);
+        out.push(s);
+    }
+    Ok(out)
+}
