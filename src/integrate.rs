@@ -80,6 +80,16 @@ impl Schedule {
         self.segments.is_empty()
     }
 
+    /// Per segment in time order: its substep length, its number of substeps, the time it
+    /// ends at (a timestep, exactly) and that timestep's index in the caller's list.
+    pub fn segments(&self) -> impl Iterator<Item = (f64, u32, f64, usize)> + '_ {
+        self.segments
+            .iter()
+            .zip(&self.ends)
+            .zip(&self.snapshot_of_segment)
+            .map(|((&(h, steps), &end), &timestep)| (h, steps, end, timestep))
+    }
+
     /// Total number of RK4 steps of one pass.
     pub fn steps(&self) -> u64 {
         self.segments.iter().map(|s| u64::from(s.1)).sum()

@@ -122,7 +122,7 @@ impl<const N: usize> RadiusEnclosure<N> {
 }
 
 /// `a + b` rounded up, for `a, b` not NaN (a correctly rounded sum is within one unit).
-fn add_up(a: f64, b: f64) -> f64 {
+pub(crate) fn add_up(a: f64, b: f64) -> f64 {
     if a == 0.0 {
         b
     } else if b == 0.0 {

@@ -31,9 +31,9 @@ pub enum ValidationError {
     #[error(transparent)]
     Taylor(#[from] TaylorError),
     #[error(
-        "no a-priori enclosure over a step of {step:e} s from {from:?}: the field grows too fast there"
+        "no a-priori enclosure over a step of {step} s from {from:?}: the field grows too fast there"
     )]
-    NoEnclosure { step: f64, from: Vec<Interval> },
+    NoEnclosure { step: Interval, from: Vec<Interval> },
 }
 
 impl From<IntervalError> for ValidationError {
@@ -61,16 +61,16 @@ fn widened(b: &[Interval]) -> Vec<Interval> {
         .collect()
 }
 
-/// `x + [0, h] f(b)`, component by component.
+/// `x + [0, h] f(b)`, component by component (`h` the step's longest length).
 fn picard(
     tape: &TaylorTape,
     x: &[Interval],
     b: &[Interval],
     u: &[Interval],
-    h: f64,
+    h: Interval,
 ) -> Result<Vec<Interval>, ValidationError> {
     let field = tape.solution(b, u, 1)?;
-    let span = Interval::new(0.0, h);
+    let span = Interval::new(0.0, h.hi);
     x.iter()
         .zip(&field)
         .map(|(xi, fi)| Ok(xi.add(span.mul(fi[1])?)?))
@@ -87,7 +87,7 @@ fn a_priori(
     tape: &TaylorTape,
     x: &[Interval],
     u: &[Interval],
-    h: f64,
+    h: Interval,
 ) -> Result<Option<Vec<Interval>>, ValidationError> {
     let mut guess = widened(&picard(tape, x, x, u, h)?);
     for _ in 0..10 {
@@ -107,20 +107,22 @@ fn a_priori(
     Ok(None)
 }
 
-/// One validated step of `h` from the box `x` under the inputs `u` (points or boxes), or
-/// `None` where no a-priori enclosure is verified (the caller splits the step).
+/// One validated step from the box `x` under the inputs `u` (points or boxes), of a length
+/// in `h` (a point, or an interval where the step's end time is known only to rounding):
+/// the end box holds `x(t)` for every length `t` in `h`. `None` where no a-priori
+/// enclosure is verified (the caller splits the step).
 pub fn try_step(
     tape: &TaylorTape,
     x: &[Interval],
     u: &[Interval],
-    h: f64,
+    h: Interval,
 ) -> Result<Option<StepEnclosure>, ValidationError> {
     let Some(over_step) = a_priori(tape, x, u, h)? else {
         return Ok(None);
     };
     let at_start = tape.solution(x, u, ORDER - 1)?;
     let remainder = tape.solution(&over_step, u, ORDER)?;
-    let hh = Interval::point(h);
+    let hh = h;
     let end = at_start
         .iter()
         .zip(&remainder)
@@ -143,7 +145,7 @@ pub fn step(
     tape: &TaylorTape,
     x: &[Interval],
     u: &[Interval],
-    h: f64,
+    h: Interval,
 ) -> Result<StepEnclosure, ValidationError> {
     split_step(tape, x, u, h, 0)
 }
@@ -152,7 +154,7 @@ fn split_step(
     tape: &TaylorTape,
     x: &[Interval],
     u: &[Interval],
-    h: f64,
+    h: Interval,
     depth: u32,
 ) -> Result<StepEnclosure, ValidationError> {
     if let Some(s) = try_step(tape, x, u, h)? {
@@ -164,9 +166,11 @@ fn split_step(
             from: x.to_vec(),
         });
     }
-    // Two halves: h / 2 is exact, and the second half starts where the first ends.
-    let first = split_step(tape, x, u, h / 2.0, depth + 1)?;
-    let second = split_step(tape, &first.end, u, h / 2.0, depth + 1)?;
+    // Two halves: halving the ends is exact, and the second half starts where the first
+    // ends.
+    let half = Interval::new(h.lo / 2.0, h.hi / 2.0);
+    let first = split_step(tape, x, u, half, depth + 1)?;
+    let second = split_step(tape, &first.end, u, half, depth + 1)?;
     let over_step = first
         .over_step
         .iter()
@@ -179,17 +183,17 @@ fn split_step(
     })
 }
 
-/// The validated trajectory from `x0` over `steps` steps of `h`: each step's enclosures.
+/// The validated trajectory from `x0` over steps of the given lengths: each step's
+/// enclosures.
 pub fn trajectory(
     tape: &TaylorTape,
     x0: &[Interval],
     u: &[Interval],
-    h: f64,
-    steps: u32,
+    lengths: &[Interval],
 ) -> Result<Vec<StepEnclosure>, ValidationError> {
     let mut x = x0.to_vec();
-    let mut out = Vec::with_capacity(steps as usize);
-    for _ in 0..steps {
+    let mut out = Vec::with_capacity(lengths.len());
+    for &h in lengths {
         let s = step(tape, &x, u, h)?;
         x.clone_from(&s.end);
         out.push(s);

@@ -53,7 +53,8 @@ fn check_against(
     width: f64,
     mut exact: impl FnMut(&BigFloat) -> Vec<BigFloat>,
 ) {
-    let boxes = trajectory(tape, &points(x0), &points(u), h, steps).expect("enclosed");
+    let lengths = vec![Interval::point(h); steps as usize];
+    let boxes = trajectory(tape, &points(x0), &points(u), &lengths).expect("enclosed");
     for (k, s) in boxes.iter().enumerate() {
         let t = big(h).mul(&big((k + 1) as f64), P, RM);
         let want = exact(&t);
@@ -192,8 +193,13 @@ fn the_pendulum_is_enclosed_against_a_256_bit_integration() {
 #[test]
 fn a_square_is_enclosed_from_a_box_around_zero_and_toward_its_blow_up() {
     let tape = model(&["x"], &["x^2"]).taylor_tape();
-    let boxes =
-        trajectory(&tape, &[Interval::new(-0.1, 0.1)], &points(&[0.0]), 0.1, 10).expect("enclosed");
+    let boxes = trajectory(
+        &tape,
+        &[Interval::new(-0.1, 0.1)],
+        &points(&[0.0]),
+        &[Interval::point(0.1); 10],
+    )
+    .expect("enclosed");
     for (k, s) in boxes.iter().enumerate() {
         let t = 0.1 * (k + 1) as f64;
         for x0 in [-0.1, -0.05, 0.0, 0.05, 0.1] {
@@ -211,7 +217,13 @@ fn a_square_is_enclosed_from_a_box_around_zero_and_toward_its_blow_up() {
 #[test]
 fn a_kink_is_refused_by_name_and_its_smooth_side_is_enclosed() {
     let tape = model(&["x"], &["abs(x) - 1"]).taylor_tape();
-    let err = trajectory(&tape, &points(&[0.0]), &points(&[0.0]), 0.1, 3).unwrap_err();
+    let err = trajectory(
+        &tape,
+        &points(&[0.0]),
+        &points(&[0.0]),
+        &[Interval::point(0.1); 3],
+    )
+    .unwrap_err();
     match err {
         ValidationError::Taylor(TaylorError::NotSmooth { expr, .. }) => {
             assert!(expr.contains("abs(x)"), "{expr}");

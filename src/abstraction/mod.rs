@@ -8,6 +8,7 @@ pub mod sampled;
 mod successors;
 pub mod tube;
 mod tube_screen;
+pub mod validated_growth_bound;
 
 pub use actions::{
     ActionId, ActionSet, InputGridError, InputSpacing, check_input_list, input_values,
@@ -18,6 +19,7 @@ pub use sampled::{OutOfDomain, SampleStats, Sampled};
 pub use successors::{
     BlockShape, BlockStore, CellBlock, MAX_BLOCK_DIMS, SuccessorIter, Successors,
 };
+pub use validated_growth_bound::{ValidatedGrowthBound, ValidatedStats};
 
 use crate::grid::{CellId, Grid};
 use crate::integrate::ScheduleError;
@@ -49,6 +51,8 @@ pub enum AbstractionError {
     TooManyActions(usize),
     #[error("a sampled abstraction needs at least one sample per cell")]
     NoSamples,
+    #[error("validated integration needs {0}")]
+    NotValidatable(&'static str),
 }
 
 /// A finite abstraction: for every pair, its successor set. A pair with no successor is an

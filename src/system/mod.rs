@@ -97,6 +97,12 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
         [false; N]
     }
 
+    /// The field's tape for the Taylor coefficients of validated integration
+    /// ([`crate::validated`]); `None` (the default) for a system not written as equations.
+    fn taylor_tape(&self) -> Option<&crate::equations::taylor::TaylorTape> {
+        None
+    }
+
     /// The bounds of the additive disturbance `w` (`xdot = f(x, u) + w`, `|w_i| <= w_i` at
     /// every time) and of the measurement error (the controller reads `x + e`,
     /// `|e_i| <= z_i`). Zero by default.

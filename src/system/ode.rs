@@ -16,6 +16,7 @@ use crate::equations::expr::Expr;
 use crate::equations::expr::Var;
 use crate::equations::start_terms::split_start;
 use crate::equations::tape::{MAX_TERMS, Tape};
+use crate::equations::taylor::TaylorTape;
 use crate::geometry::Hyperbox;
 use crate::interval::Interval;
 use std::sync::Arc;
@@ -34,6 +35,8 @@ pub struct Ode<const N: usize, const M: usize> {
     given: Option<Arc<Vec<Vec<Expr>>>>,
     /// The closed-form flow the file gives (its time the input after the system's own).
     flow: Option<Arc<FlowCode>>,
+    /// The field for validated integration.
+    taylor: Arc<TaylorTape>,
 }
 
 /// A closed-form flow as tapes, and as machine code where the host has a code generator:
@@ -119,6 +122,7 @@ impl<const N: usize, const M: usize> Ode<N, M> {
         });
         Self {
             flow,
+            taylor: Arc::new(model.taylor_tape()),
             compiled: CompiledTape::new(&tape, N, M).ok().map(Arc::new),
             tape: Arc::new(tape),
             invariant: std::array::from_fn(|i| invariant[i]),
@@ -298,5 +302,9 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
 
     fn uncertainty(&self) -> Uncertainty<N> {
         self.uncertainty
+    }
+
+    fn taylor_tape(&self) -> Option<&TaylorTape> {
+        Some(&self.taylor)
     }
 }

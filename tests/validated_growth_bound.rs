@@ -1,0 +1,155 @@
+//! The validated growth-bound abstraction holds where rounding breaks the RK4 one, and holds
+//! the true end states everywhere:
+//! - the drift case: `z' = 1e-21` on `z <= 0`. A trajectory from the top face ends at
+//!   `5e-22 > 0`, outside X, but rounded to nearest the top cells' end boxes end at exactly
+//!   0.0 and their actions count as available. Validated, they are unavailable;
+//! - the pendulum on a small grid: every sampled start's end state (RK4 at a step 500 times
+//!   finer, far from every cell face) lies in a successor of an available pair, no pair is
+//!   left unproved, and the abstraction's transitions are within a few percent of the RK4
+//!   one's, so that it does not hold by being coarse.
+
+mod common;
+
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use std::collections::BTreeMap;
+use tempo::abstraction::{
+    AbstractionBuilder, ActionId, ActionSet, BoundScope, GrowthBound, ValidatedGrowthBound,
+};
+use tempo::equations::{Equations, Model};
+use tempo::geometry::Hyperbox;
+use tempo::grid::Grid;
+use tempo::system::{ControlSystem, Ode};
+
+fn rk4(max_substep: f64) -> GrowthBound {
+    GrowthBound {
+        max_substep,
+        replay_invariant: true,
+        explicit_lists: false,
+        bound: BoundScope::Global,
+    }
+}
+
+fn drift() -> Ode<2, 1> {
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let model = Model::new(&Equations {
+        states: &names(&["z", "y"]),
+        inputs: &names(&["u"]),
+        parameters: &BTreeMap::new(),
+        definitions: &BTreeMap::new(),
+        f: &names(&["1e-21", "y + 0 * u"]),
+    })
+    .expect("a valid field");
+    Ode::new(model)
+}
+
+#[test]
+fn the_drift_past_the_top_face_makes_the_top_cells_unavailable() {
+    let system = drift();
+    let grid = Grid::new(
+        Hyperbox::new([-3.0, -1.0], [0.0, 1.0]).unwrap(),
+        [0.25, 0.25],
+    )
+    .unwrap();
+    let actions = ActionSet::new(vec![[0.0]], vec![0.5]);
+    let a = ActionId(0);
+    let top = |c| grid.cell_box(c).upper[0] == 0.0;
+    // Only pairs whose y-successors stay in X can be available at all.
+    let rounded = rk4(0.1).build(&system, &grid, &actions, &|_| {}).unwrap();
+    let escaping = grid
+        .cells()
+        .filter(|&c| top(c) && !rounded.successors(c, a).is_empty())
+        .count();
+    assert!(
+        escaping > 0,
+        "rounded to nearest, some top cell keeps its action"
+    );
+    let (validated, stats) = ValidatedGrowthBound { max_substep: 0.1 }
+        .build_with_stats(&system, &grid, &actions, &|_| {})
+        .unwrap();
+    assert_eq!(stats.unproved_pairs, 0);
+    for c in grid.cells().filter(|&c| top(c)) {
+        assert!(
+            validated.successors(c, a).is_empty(),
+            "cell {c:?}: every trajectory from its top face leaves X"
+        );
+    }
+    // Below the top row the pairs the rounded build keeps are kept.
+    let kept = grid
+        .cells()
+        .filter(|&c| !top(c) && !rounded.successors(c, a).is_empty())
+        .filter(|&c| !validated.successors(c, a).is_empty())
+        .count();
+    // The 11 rows below the top keep (nearly all) their actions: rounding outward may drop
+    // a pair whose y-box ends on X's face.
+    assert!(
+        10 * kept >= 9 * 11 * escaping,
+        "{kept} pairs below the top kept, of {}",
+        11 * escaping
+    );
+}
+
+/// RK4 from `x` over `tau` at `steps` steps: the reference end state.
+fn fine_end<S: ControlSystem<2, 1>>(system: &S, x: [f64; 2], u: [f64; 1], tau: f64) -> [f64; 2] {
+    let terms = system.input_terms(&u);
+    let steps = 3000;
+    let h = tau / f64::from(steps);
+    system.rk4_steps(&x, &terms, h, steps)
+}
+
+#[test]
+fn every_sampled_end_state_of_the_pendulum_is_a_successor() {
+    let system = common::pendulum();
+    let grid = Grid::new(Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(), [0.1, 0.1]).unwrap();
+    let actions = ActionSet::new(vec![[-1.0], [0.0], [1.0]], vec![0.15, 0.3]);
+    let (validated, stats) = ValidatedGrowthBound { max_substep: 0.05 }
+        .build_with_stats(&system, &grid, &actions, &|_| {})
+        .unwrap();
+    assert_eq!(stats.unproved_pairs, 0);
+    let rounded = rk4(0.05).build(&system, &grid, &actions, &|_| {}).unwrap();
+    let (v, r) = (validated.num_transitions(), rounded.num_transitions());
+    // Within a few percent of the RK4 build's: fewer where the Jacobian bounded over the
+    // trajectories' region is below the bound over X, more where boxes round outward.
+    assert!(
+        (v as f64) < 1.05 * r as f64 && (v as f64) > 0.9 * r as f64,
+        "{v} validated, {r} rounded"
+    );
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(36);
+    let (mut checked, mut available) = (0, 0);
+    for cell in grid.cells() {
+        let b = grid.cell_box(cell);
+        for (input, u) in actions.inputs().iter().enumerate() {
+            for (t, &tau) in actions.timesteps().iter().enumerate() {
+                let a = actions.action(input, t);
+                let succ = validated.successors(cell, a);
+                if succ.is_empty() {
+                    continue;
+                }
+                available += 1;
+                for _ in 0..4 {
+                    let x = std::array::from_fn(|i| rng.random_range(b.lower[i]..=b.upper[i]));
+                    let end = fine_end(&system, x, *u, tau);
+                    let far_from_faces = (0..2).all(|i| {
+                        let q = (end[i] - grid.domain().lower[i]) / grid.cell_size()[i];
+                        (q - q.round()).abs() > 1e-6
+                    });
+                    if !far_from_faces {
+                        continue;
+                    }
+                    let cell_of = grid.cell_of(&end).unwrap_or_else(|| {
+                        panic!("{cell:?} {u:?} {tau}: {end:?} left X from an available pair")
+                    });
+                    assert!(
+                        succ.contains(cell_of),
+                        "{cell:?} {u:?} {tau}: {end:?} escapes"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        available > 1000 && checked > 4000,
+        "{available} pairs, {checked} ends"
+    );
+}
