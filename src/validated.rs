@@ -19,7 +19,8 @@ use crate::equations::taylor::{TaylorError, TaylorTape};
 use crate::interval::{Interval, IntervalError};
 
 /// Taylor order of a step: the remainder is `h^ORDER` times the order's coefficient over
-/// the a-priori box.
+/// the a-priori box. Lower orders left boxes of 1e-9 and more on the paper's plants (whose
+/// coefficients grow like `(L h)^k`); 12 keeps them near 1e-12.
 pub const ORDER: usize = 12;
 
 /// Halvings of a step whose a-priori enclosure cannot be verified, before giving up.
@@ -120,16 +121,17 @@ pub fn try_step(
     let Some(over_step) = a_priori(tape, x, u, h)? else {
         return Ok(None);
     };
-    let at_start = tape.solution(x, u, ORDER - 1)?;
-    let remainder = tape.solution(&over_step, u, ORDER)?;
+    let order = ORDER;
+    let at_start = tape.solution(x, u, order - 1)?;
+    let remainder = tape.solution(&over_step, u, order)?;
     let hh = h;
     let end = at_start
         .iter()
         .zip(&remainder)
         .map(|(c, r)| {
             // Horner: ((r_K h + c_(K-1)) h + ...) h + c_0.
-            let mut v = r[ORDER];
-            for k in (0..ORDER).rev() {
+            let mut v = r[order];
+            for k in (0..order).rev() {
                 v = v.mul(hh)?.add(c[k])?;
             }
             Ok(v)
@@ -181,6 +183,57 @@ fn split_step(
         end: second.end,
         over_step,
     })
+}
+
+/// Enclosures of every trajectory from the box `x0` over steps of the given lengths, by the
+/// a-priori enclosures alone: each step's box (one per length, the hull of its halves where
+/// it was split) holds the trajectories over the whole step, and the next step starts from
+/// its last part. Looser than [`trajectory`] (no Taylor expansion), and
+/// far cheaper: what a region that must hold every trajectory needs.
+pub fn hull_trajectory(
+    tape: &TaylorTape,
+    x0: &[Interval],
+    u: &[Interval],
+    lengths: &[Interval],
+) -> Result<Vec<Vec<Interval>>, ValidationError> {
+    let mut x = x0.to_vec();
+    let mut out = Vec::with_capacity(lengths.len());
+    for &h in lengths {
+        let parts = split_hull(tape, &x, u, h, 0)?;
+        let mut over = parts[0].clone();
+        for part in &parts[1..] {
+            for (o, p) in over.iter_mut().zip(part) {
+                *o = o.hull(*p);
+            }
+        }
+        x.clone_from(parts.last().unwrap_or(&over));
+        out.push(over);
+    }
+    Ok(out)
+}
+
+/// The a-priori enclosures of a step of `h` from `x`, halved where one is not verified.
+fn split_hull(
+    tape: &TaylorTape,
+    x: &[Interval],
+    u: &[Interval],
+    h: Interval,
+    depth: u32,
+) -> Result<Vec<Vec<Interval>>, ValidationError> {
+    if let Some(b) = a_priori(tape, x, u, h)? {
+        return Ok(vec![b]);
+    }
+    if depth == MAX_SPLITS {
+        return Err(ValidationError::NoEnclosure {
+            step: h,
+            from: x.to_vec(),
+        });
+    }
+    let half = Interval::new(h.lo / 2.0, h.hi / 2.0);
+    let mut parts = split_hull(tape, x, u, half, depth + 1)?;
+    let last = parts.last().cloned().unwrap_or_else(|| x.to_vec());
+    parts.extend(split_hull(tape, &last, u, half, depth + 1)?);
+    Ok(parts)
 }
 
 /// The validated trajectory from `x0` over steps of the given lengths: each step's

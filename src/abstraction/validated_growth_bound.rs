@@ -6,10 +6,11 @@
 //! 1. **The centre.** [`crate::validated`] encloses the exact flow from `c` in a box at
 //!    `tau` (a Taylor expansion with its remainder over an a-priori enclosure, in outward
 //!    interval arithmetic), instead of RK4's point.
-//! 2. **The region of the Jacobian bound.** The same integration from the whole start box
-//!    `c +- r0` gives a-priori enclosures that hold every trajectory from it over each
-//!    substep: `L(u)` is bounded over their hull up to `tau` (the growth-bound lemma needs
-//!    the bound on a convex set that holds both trajectories), instead of over X.
+//! 2. **The region of the Jacobian bound.** A-priori enclosures from the whole start box
+//!    `c +- r0`, each substep starting from the last one's, hold every trajectory from it
+//!    ([`crate::validated::hull_trajectory`]): `L(u)` is bounded over their hull up to
+//!    `tau` (the growth-bound lemma needs the bound on a convex set that holds both
+//!    trajectories), instead of over X.
 //! 3. **The radius.** [`crate::radius_enclosure`] bounds `exp(L tau) r0` from above with
 //!    every rounding directed up.
 //! 4. **The box and its cells.** The successor box is the centre box grown by the radius
@@ -34,7 +35,7 @@ use crate::integrate::Schedule;
 use crate::interval::Interval;
 use crate::radius_enclosure::{RadiusEnclosure, add_up};
 use crate::system::{ControlSystem, Input, State};
-use crate::validated::trajectory;
+use crate::validated::{hull_trajectory, trajectory};
 use rayon::prelude::*;
 
 const CELLS_PER_CHUNK: usize = 64;
@@ -142,7 +143,7 @@ impl ValidatedGrowthBound {
                         let u = points(input);
                         let proved =
                             trajectory(tape, &points(&c), &u, &lengths).and_then(|centre| {
-                                trajectory(tape, &start, &u, &lengths)
+                                hull_trajectory(tape, &start, &u, &lengths)
                                     .map(|from_box| (centre, from_box))
                             });
                         let Ok((centre, from_box)) = proved else {
@@ -188,7 +189,7 @@ impl ValidatedGrowthBound {
         input: &Input<M>,
         tau: f64,
         centre: &[Interval],
-        from_box: &[crate::validated::StepEnclosure],
+        from_box: &[Vec<Interval>],
         r0: &State<N>,
         z: &State<N>,
         succ: &mut Vec<CellId>,
@@ -197,9 +198,9 @@ impl ValidatedGrowthBound {
         S: ControlSystem<N, M>,
     {
         // Every trajectory from the start box, over [0, tau].
-        let mut region = from_box[0].over_step.clone();
+        let mut region = from_box[0].clone();
         for s in &from_box[1..] {
-            for (r, o) in region.iter_mut().zip(&s.over_step) {
+            for (r, o) in region.iter_mut().zip(s) {
                 *r = r.hull(*o);
             }
         }
