@@ -2,7 +2,8 @@
 //! `(q, (u, tau))` provably hold every state the true system reaches from `q` (grown by the
 //! measurement error) under `u` held for exactly `tau`, in exact arithmetic.
 //!
-//! The chain, for a cell of centre `c` and start radius `r0 = eta / 2 + z` (rounded up):
+//! The chain, for a cell of centre `c` and start radius `r0` (the float centre's distance to
+//! the cell's faces, rounded up, plus `z`):
 //! 1. **The centre.** [`crate::validated`] encloses the exact flow from `c` in a box at
 //!    `tau` (a Taylor expansion with its remainder over an a-priori enclosure, in outward
 //!    interval arithmetic), instead of RK4's point.
@@ -23,8 +24,9 @@
 //! [`ValidatedStats`] counts it. Systems with an additive disturbance are refused for now:
 //! a disturbance signal has no Taylor series, and its validated treatment is not built.
 //!
-//! The cost is that of interval Taylor arithmetic at every substep, twice per pair, with no
-//! replay along invariant dimensions: many times an RK4 build.
+//! Along the system's invariant dimensions the boxes of one cell serve every cell of its
+//! class, shifted with outward rounding. The cost is that of interval Taylor arithmetic at
+//! every substep of every class and input: many times an RK4 build.
 
 use super::{
     Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress, check_actions,
@@ -122,10 +124,66 @@ impl ValidatedGrowthBound {
             upto[*timestep] = taken;
         }
         let z = uncertainty.measurement_error;
-        // Half a cell is exact (a halving); the sum with z is rounded up.
-        let r0: State<N> = std::array::from_fn(|i| add_up(0.5 * grid.cell_size()[i], z[i]));
-        let cells: Vec<CellId> = grid.cells().collect();
+        // The start boxes whose trajectories bound the Jacobian: half a cell plus z, and a
+        // relative 1e-9 more, so that the box of every cell of a class (its centre is
+        // rounded, its radius below) lies inside its representative's shifted.
+        let r0_region: State<N> =
+            std::array::from_fn(|i| add_up(0.5 * grid.cell_size()[i], z[i]) * (1.0 + 1e-9));
         let taus = actions.timesteps().len();
+        // A class is the cells that differ only along the invariant dimensions; its
+        // representative, the cell at index 0 along them, is integrated, and every other
+        // cell's boxes are its boxes shifted (the flow commutes with the shift, and the
+        // Jacobian, which does not read those dimensions, has the same bound over the
+        // shifted region).
+        let invariant = system.invariant_dims();
+        let representative = |cell: CellId| {
+            let mut index = grid.multi_index(cell);
+            for d in 0..N {
+                if invariant[d] {
+                    index[d] = 0;
+                }
+            }
+            grid.cell_at(&index)
+        };
+        let classes: Vec<CellId> = grid.cells().filter(|&c| representative(c) == c).collect();
+        let class_index: std::collections::HashMap<CellId, usize> =
+            classes.iter().enumerate().map(|(k, &c)| (c, k)).collect();
+        // Per class and input: per timestep the centre's box and the radius, or None where
+        // the trajectories could not be enclosed.
+        let class_pairs: Vec<Vec<Option<ClassPair<N>>>> = classes
+            .par_iter()
+            .map(|&cell| {
+                let c = grid.centre(cell);
+                let start: Vec<Interval> = (0..N)
+                    .map(|i| {
+                        Interval::new(
+                            (c[i] - r0_region[i]).next_down(),
+                            (c[i] + r0_region[i]).next_up(),
+                        )
+                    })
+                    .collect();
+                actions
+                    .inputs()
+                    .iter()
+                    .map(|input| {
+                        let u = points(input);
+                        let centre = trajectory(tape, &points(&c), &u, &lengths).ok()?;
+                        let from_box = hull_trajectory(tape, &start, &u, &lengths).ok()?;
+                        let per_timestep = actions
+                            .timesteps()
+                            .iter()
+                            .enumerate()
+                            .map(|(t, &tau)| {
+                                let growth = class_growth(system, input, tau, &from_box[..upto[t]]);
+                                (centre[upto[t] - 1].end.clone(), growth)
+                            })
+                            .collect();
+                        Some(ClassPair { per_timestep })
+                    })
+                    .collect()
+            })
+            .collect();
+        let cells: Vec<CellId> = grid.cells().collect();
         let chunks: Vec<(Vec<u32>, Vec<CellId>, u64)> = cells
             .par_chunks(CELLS_PER_CHUNK)
             .map(|chunk| {
@@ -133,36 +191,40 @@ impl ValidatedGrowthBound {
                 let mut succ = Vec::new();
                 let mut unproved = 0u64;
                 for &cell in chunk {
-                    let c = grid.centre(cell);
-                    let start: Vec<Interval> = (0..N)
+                    let rep = representative(cell);
+                    let (c, c_rep) = (grid.centre(cell), grid.centre(rep));
+                    // The exact shift, enclosed (0 along the other dimensions).
+                    let shift: Vec<Interval> = (0..N)
                         .map(|i| {
-                            Interval::new((c[i] - r0[i]).next_down(), (c[i] + r0[i]).next_up())
+                            Interval::point(c[i])
+                                .sub(Interval::point(c_rep[i]))
+                                .unwrap_or(Interval::new(f64::NEG_INFINITY, f64::INFINITY))
                         })
                         .collect();
-                    for input in actions.inputs() {
-                        let u = points(input);
-                        let proved =
-                            trajectory(tape, &points(&c), &u, &lengths).and_then(|centre| {
-                                hull_trajectory(tape, &start, &u, &lengths)
-                                    .map(|from_box| (centre, from_box))
-                            });
-                        let Ok((centre, from_box)) = proved else {
+                    // This cell's own start radius: the float centre's distance to its
+                    // faces, rounded up, plus z. It lies within the class's region radius.
+                    let b = grid.cell_box(cell);
+                    let r0: State<N> = std::array::from_fn(|i| {
+                        let half = (c[i] - b.lower[i])
+                            .next_up()
+                            .max((b.upper[i] - c[i]).next_up());
+                        add_up(half, z[i])
+                    });
+                    let covered = (0..N).all(|i| r0[i] <= r0_region[i]);
+                    for pair in &class_pairs[class_index[&rep]] {
+                        let Some(pair) = pair.as_ref().filter(|_| covered) else {
                             unproved += 1;
                             counts.extend(std::iter::repeat_n(0, taus));
                             continue;
                         };
-                        for (t, &tau) in actions.timesteps().iter().enumerate() {
-                            let n = self.successors_at(
-                                system,
-                                grid,
-                                input,
-                                tau,
-                                &centre[upto[t] - 1].end,
-                                &from_box[..upto[t]],
-                                &r0,
-                                &z,
-                                &mut succ,
-                            );
+                        for (centre, growth) in &pair.per_timestep {
+                            let n = match growth {
+                                Some(g) => {
+                                    let r = g.radius(&r0, &[0.0; N]);
+                                    push_successors(grid, centre, &shift, &r, &z, &mut succ)
+                                }
+                                None => 0,
+                            };
                             counts.push(n);
                         }
                     }
@@ -178,61 +240,82 @@ impl ValidatedGrowthBound {
             ValidatedStats { unproved_pairs },
         ))
     }
+}
 
-    /// Appends the successors of one (cell, input, timestep) and returns their number (0:
-    /// unavailable).
-    #[allow(clippy::too_many_arguments)]
-    fn successors_at<S, const N: usize, const M: usize>(
-        &self,
-        system: &S,
-        grid: &Grid<N>,
-        input: &Input<M>,
-        tau: f64,
-        centre: &[Interval],
-        from_box: &[Vec<Interval>],
-        r0: &State<N>,
-        z: &State<N>,
-        succ: &mut Vec<CellId>,
-    ) -> u32
-    where
-        S: ControlSystem<N, M>,
-    {
-        // Every trajectory from the start box, over [0, tau].
-        let mut region = from_box[0].clone();
-        for s in &from_box[1..] {
-            for (r, o) in region.iter_mut().zip(s) {
-                *r = r.hull(*o);
-            }
+/// A class's boxes for one input: per timestep, the centre's box and the enclosure of
+/// `exp(L tau)` (`None` where `L` gave no finite bound).
+struct ClassPair<const N: usize> {
+    per_timestep: Vec<(Vec<Interval>, Option<RadiusEnclosure<N>>)>,
+}
+
+/// The enclosure of `exp(L tau)`, with `L` bounded over the hull of `from_box` (every
+/// trajectory from the class's start box up to `tau`).
+fn class_growth<S, const N: usize, const M: usize>(
+    system: &S,
+    input: &Input<M>,
+    tau: f64,
+    from_box: &[Vec<Interval>],
+) -> Option<RadiusEnclosure<N>>
+where
+    S: ControlSystem<N, M>,
+{
+    let mut region = from_box[0].clone();
+    for s in &from_box[1..] {
+        for (r, o) in region.iter_mut().zip(s) {
+            *r = r.hull(*o);
         }
-        let region = Hyperbox {
-            lower: std::array::from_fn(|i| region[i].lo),
-            upper: std::array::from_fn(|i| region[i].hi),
-        };
-        let l = system.growth_bound(input, &region);
-        let Ok(enclosure) = RadiusEnclosure::new(&l, tau) else {
-            return 0;
-        };
-        let r = enclosure.radius(r0, &[0.0; N]);
-        let reach = Hyperbox {
-            lower: std::array::from_fn(|i| (centre[i].lo - add_up(r[i], z[i])).next_down()),
-            upper: std::array::from_fn(|i| (centre[i].hi + add_up(r[i], z[i])).next_up()),
-        };
-        if !(reach
-            .lower
-            .iter()
-            .chain(&reach.upper)
-            .all(|v| v.is_finite())
-            && grid.contains_box(&reach))
-        {
-            return 0;
-        }
-        let Some(range) = grid.cells_meeting(&reach) else {
-            return 0;
-        };
-        let before = succ.len();
-        grid.push_cells_in(&range, succ);
-        (succ.len() - before) as u32
     }
+    let region = Hyperbox {
+        lower: std::array::from_fn(|i| region[i].lo),
+        upper: std::array::from_fn(|i| region[i].hi),
+    };
+    let l = system.growth_bound(input, &region);
+    let enclosure = RadiusEnclosure::new(&l, tau).ok()?;
+    enclosure
+        .phi
+        .iter()
+        .all(|v| v.is_finite())
+        .then_some(enclosure)
+}
+
+/// Appends the cells that meet the centre's box shifted by `shift` and grown by `r + z`,
+/// its ends rounded outward, and returns their number: 0 (unavailable) where the box
+/// leaves X.
+fn push_successors<const N: usize>(
+    grid: &Grid<N>,
+    centre: &[Interval],
+    shift: &[Interval],
+    r: &[f64],
+    z: &State<N>,
+    succ: &mut Vec<CellId>,
+) -> u32 {
+    let mut reach = Hyperbox {
+        lower: [0.0; N],
+        upper: [0.0; N],
+    };
+    for i in 0..N {
+        let Ok(c) = centre[i].add(shift[i]) else {
+            return 0;
+        };
+        let grow = add_up(r[i], z[i]);
+        reach.lower[i] = (c.lo - grow).next_down();
+        reach.upper[i] = (c.hi + grow).next_up();
+    }
+    if !(reach
+        .lower
+        .iter()
+        .chain(&reach.upper)
+        .all(|v| v.is_finite())
+        && grid.contains_box(&reach))
+    {
+        return 0;
+    }
+    let Some(range) = grid.cells_meeting(&reach) else {
+        return 0;
+    };
+    let before = succ.len();
+    grid.push_cells_in(&range, succ);
+    (succ.len() - before) as u32
 }
 
 impl<S, const N: usize, const M: usize> AbstractionBuilder<S, N, M> for ValidatedGrowthBound
