@@ -153,3 +153,79 @@ fn every_sampled_end_state_of_the_pendulum_is_a_successor() {
         "{available} pairs, {checked} ends"
     );
 }
+
+/// The Jacobian region: a start box at the aircraft's corner (lowest speed, highest flight
+/// path angle) grown by the measurement error reaches beyond X, where `d(gamma')/d(gamma) =
+/// g sin(gamma) / v` exceeds the bound derived over X. The validated builder bounds the
+/// Jacobian over the a-priori enclosures of the box's trajectories instead: that bound
+/// covers the Jacobian at every state of 400 sampled trajectories (fine RK4, 0.25 s), at
+/// every input the file checks its matrix at, while the bound over X is exceeded there.
+#[test]
+fn the_jacobian_bound_covers_the_trajectories_from_a_corner_of_x_grown_by_z() {
+    use tempo::interval::Interval;
+    use tempo::validated::hull_trajectory;
+    let file = "experiments/aircraft.toml";
+    let ode: Ode<3, 2> = common::system_of(file, &[]);
+    let model = ode.model();
+    let exp = tempo::plan::Experiment::load(std::path::Path::new(file)).unwrap();
+    let (lo, hi) = (&exp.config.state.lower, &exp.config.state.upper);
+    let x: Vec<Interval> = (0..3).map(|i| Interval::new(lo[i], hi[i])).collect();
+    let eta = &exp.config.state.cell_size;
+    let z = ode.uncertainty().measurement_error;
+    let corner = [lo[0], hi[1], 0.5 * (lo[2] + hi[2])];
+    let r0: Vec<f64> = (0..3).map(|i| 0.5 * eta[i] + z[i]).collect();
+    let start: Vec<Interval> = (0..3)
+        .map(|i| Interval::new(corner[i] - r0[i], corner[i] + r0[i]))
+        .collect();
+    let tape = model.taylor_tape();
+    let lengths = [Interval::point(0.05); 5];
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let mut beyond_x = 0;
+    for u in [
+        [0.0, 0.0],
+        [32000.0, 0.0],
+        [32000.0, 0.0785],
+        [32000.0, 0.1374],
+    ] {
+        let boxes =
+            hull_trajectory(&tape, &start, &u.map(Interval::point), &lengths).expect("enclosed");
+        let mut region = boxes[0].clone();
+        for b in &boxes[1..] {
+            for (r, o) in region.iter_mut().zip(b) {
+                *r = r.hull(*o);
+            }
+        }
+        let bound = ode.growth_bound(
+            &u,
+            &Hyperbox {
+                lower: std::array::from_fn(|i| region[i].lo),
+                upper: std::array::from_fn(|i| region[i].hi),
+            },
+        );
+        let over_x = model.growth_bound(&x, &u.map(Interval::point)).unwrap();
+        let terms = ode.input_terms(&u);
+        for _ in 0..100 {
+            let mut s: [f64; 3] =
+                std::array::from_fn(|i| rng.random_range(start[i].lo..=start[i].hi));
+            for _ in 0..250 {
+                s = ode.rk4_steps(&s, &terms, 0.001, 1);
+                let j = model.jacobian_at(&s, &u);
+                for a in 0..3 {
+                    for b in 0..3 {
+                        let v = if a == b { j[a][b] } else { j[a][b].abs() };
+                        assert!(
+                            v <= bound[(a, b)],
+                            "u = {u:?}, state {s:?}: J[{a}][{b}] = {v:e} above {:e}",
+                            bound[(a, b)]
+                        );
+                        beyond_x += usize::from(v > over_x[a][b]);
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        beyond_x > 0,
+        "the bound over X holds there: the test shows nothing"
+    );
+}
