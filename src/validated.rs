@@ -78,6 +78,11 @@ fn picard(
         .collect()
 }
 
+/// The box that holds the boxes `a` and `b`, component by component.
+pub fn hull(a: &[Interval], b: &[Interval]) -> Vec<Interval> {
+    a.iter().zip(b).map(|(p, q)| p.hull(*q)).collect()
+}
+
 fn inside(a: &[Interval], b: &[Interval]) -> bool {
     a.iter().zip(b).all(|(p, q)| q.lo <= p.lo && p.hi <= q.hi)
 }
@@ -102,8 +107,7 @@ fn a_priori(
         if inside(&image, &guess) {
             return Ok(Some(image));
         }
-        let hull: Vec<Interval> = image.iter().zip(&guess).map(|(a, b)| a.hull(*b)).collect();
-        guess = widened(&hull);
+        guess = widened(&hull(&image, &guess));
     }
     Ok(None)
 }
@@ -121,18 +125,16 @@ pub fn try_step(
     let Some(over_step) = a_priori(tape, x, u, h)? else {
         return Ok(None);
     };
-    let order = ORDER;
-    let at_start = tape.solution(x, u, order - 1)?;
-    let remainder = tape.solution(&over_step, u, order)?;
-    let hh = h;
+    let at_start = tape.solution(x, u, ORDER - 1)?;
+    let remainder = tape.solution(&over_step, u, ORDER)?;
     let end = at_start
         .iter()
         .zip(&remainder)
         .map(|(c, r)| {
             // Horner: ((r_K h + c_(K-1)) h + ...) h + c_0.
-            let mut v = r[order];
-            for k in (0..order).rev() {
-                v = v.mul(hh)?.add(c[k])?;
+            let mut v = r[ORDER];
+            for k in (0..ORDER).rev() {
+                v = v.mul(h)?.add(c[k])?;
             }
             Ok(v)
         })
@@ -149,17 +151,23 @@ pub fn step(
     u: &[Interval],
     h: Interval,
 ) -> Result<StepEnclosure, ValidationError> {
-    split_step(tape, x, u, h, 0)
+    split(x, h, 0, &|x, h| try_step(tape, x, u, h))
 }
 
-fn split_step(
-    tape: &TaylorTape,
+/// What one attempt at a step from a box gives: its enclosures, or `None` where the step
+/// must be split.
+type Attempt<'a> =
+    dyn Fn(&[Interval], Interval) -> Result<Option<StepEnclosure>, ValidationError> + 'a;
+
+/// `attempt` over the step `h` from `x`, or over its two halves (the second from the first's
+/// end box) where it fails, down to `MAX_SPLITS` halvings.
+fn split(
     x: &[Interval],
-    u: &[Interval],
     h: Interval,
     depth: u32,
+    attempt: &Attempt<'_>,
 ) -> Result<StepEnclosure, ValidationError> {
-    if let Some(s) = try_step(tape, x, u, h)? {
+    if let Some(s) = attempt(x, h)? {
         return Ok(s);
     }
     if depth == MAX_SPLITS {
@@ -168,72 +176,55 @@ fn split_step(
             from: x.to_vec(),
         });
     }
-    // Two halves: halving the ends is exact, and the second half starts where the first
-    // ends.
+    // Halving the ends is exact.
     let half = Interval::new(h.lo / 2.0, h.hi / 2.0);
-    let first = split_step(tape, x, u, half, depth + 1)?;
-    let second = split_step(tape, &first.end, u, half, depth + 1)?;
-    let over_step = first
-        .over_step
-        .iter()
-        .zip(&second.over_step)
-        .map(|(a, b)| a.hull(*b))
-        .collect();
+    let first = split(x, half, depth + 1, attempt)?;
+    let second = split(&first.end, half, depth + 1, attempt)?;
     Ok(StepEnclosure {
+        over_step: hull(&first.over_step, &second.over_step),
         end: second.end,
-        over_step,
     })
+}
+
+/// Steps of the given lengths from `x0`, each by `attempt` (split where it fails), each
+/// from the last one's end box.
+fn steps(
+    x0: &[Interval],
+    lengths: &[Interval],
+    attempt: &Attempt<'_>,
+) -> Result<Vec<StepEnclosure>, ValidationError> {
+    let mut x = x0.to_vec();
+    let mut out = Vec::with_capacity(lengths.len());
+    for &h in lengths {
+        let s = split(&x, h, 0, attempt)?;
+        x.clone_from(&s.end);
+        out.push(s);
+    }
+    Ok(out)
 }
 
 /// Enclosures of every trajectory from the box `x0` over steps of the given lengths, by the
 /// a-priori enclosures alone: each step's box (one per length, the hull of its halves where
 /// it was split) holds the trajectories over the whole step, and the next step starts from
-/// its last part. Looser than [`trajectory`] (no Taylor expansion), and
-/// far cheaper: what a region that must hold every trajectory needs.
+/// its last part. Looser than [`trajectory`] (no Taylor expansion), and far cheaper: what
+/// a region that must hold every trajectory needs.
 pub fn hull_trajectory(
     tape: &TaylorTape,
     x0: &[Interval],
     u: &[Interval],
     lengths: &[Interval],
 ) -> Result<Vec<Vec<Interval>>, ValidationError> {
-    let mut x = x0.to_vec();
-    let mut out = Vec::with_capacity(lengths.len());
-    for &h in lengths {
-        let parts = split_hull(tape, &x, u, h, 0)?;
-        let mut over = parts[0].clone();
-        for part in &parts[1..] {
-            for (o, p) in over.iter_mut().zip(part) {
-                *o = o.hull(*p);
-            }
-        }
-        x.clone_from(parts.last().unwrap_or(&over));
-        out.push(over);
-    }
-    Ok(out)
-}
-
-/// The a-priori enclosures of a step of `h` from `x`, halved where one is not verified.
-fn split_hull(
-    tape: &TaylorTape,
-    x: &[Interval],
-    u: &[Interval],
-    h: Interval,
-    depth: u32,
-) -> Result<Vec<Vec<Interval>>, ValidationError> {
-    if let Some(b) = a_priori(tape, x, u, h)? {
-        return Ok(vec![b]);
-    }
-    if depth == MAX_SPLITS {
-        return Err(ValidationError::NoEnclosure {
-            step: h,
-            from: x.to_vec(),
-        });
-    }
-    let half = Interval::new(h.lo / 2.0, h.hi / 2.0);
-    let mut parts = split_hull(tape, x, u, half, depth + 1)?;
-    let last = parts.last().cloned().unwrap_or_else(|| x.to_vec());
-    parts.extend(split_hull(tape, &last, u, half, depth + 1)?);
-    Ok(parts)
+    // The a-priori box holds the step's end too: it is the end box here.
+    let attempt = |x: &[Interval], h| {
+        Ok(a_priori(tape, x, u, h)?.map(|b| StepEnclosure {
+            end: b.clone(),
+            over_step: b,
+        }))
+    };
+    Ok(steps(x0, lengths, &attempt)?
+        .into_iter()
+        .map(|s| s.over_step)
+        .collect())
 }
 
 /// The validated trajectory from `x0` over steps of the given lengths: each step's
@@ -244,12 +235,5 @@ pub fn trajectory(
     u: &[Interval],
     lengths: &[Interval],
 ) -> Result<Vec<StepEnclosure>, ValidationError> {
-    let mut x = x0.to_vec();
-    let mut out = Vec::with_capacity(lengths.len());
-    for &h in lengths {
-        let s = step(tape, &x, u, h)?;
-        x.clone_from(&s.end);
-        out.push(s);
-    }
-    Ok(out)
+    steps(x0, lengths, &|x, h| try_step(tape, x, u, h))
 }

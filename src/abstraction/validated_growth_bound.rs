@@ -37,7 +37,7 @@ use crate::integrate::Schedule;
 use crate::interval::Interval;
 use crate::radius_enclosure::{RadiusEnclosure, add_up};
 use crate::system::{ControlSystem, Input, State};
-use crate::validated::{hull_trajectory, trajectory};
+use crate::validated::{hull, hull_trajectory, trajectory};
 use rayon::prelude::*;
 
 const CELLS_PER_CHUNK: usize = 64;
@@ -83,10 +83,6 @@ fn substep_lengths(schedule: &Schedule) -> Result<Vec<(Vec<Interval>, usize)>, A
         start = end;
     }
     Ok(out)
-}
-
-fn points<const K: usize>(x: &[f64; K]) -> Vec<Interval> {
-    x.iter().map(|&v| Interval::point(v)).collect()
 }
 
 impl ValidatedGrowthBound {
@@ -166,10 +162,11 @@ impl ValidatedGrowthBound {
                     .inputs()
                     .iter()
                     .map(|input| {
-                        let u = points(input);
-                        let centre = trajectory(tape, &points(&c), &u, &lengths).ok()?;
+                        let u = input.map(Interval::point);
+                        let centre =
+                            trajectory(tape, &c.map(Interval::point), &u, &lengths).ok()?;
                         let from_box = hull_trajectory(tape, &start, &u, &lengths).ok()?;
-                        let per_timestep = actions
+                        let boxes = actions
                             .timesteps()
                             .iter()
                             .enumerate()
@@ -178,7 +175,7 @@ impl ValidatedGrowthBound {
                                 (centre[upto[t] - 1].end.clone(), growth)
                             })
                             .collect();
-                        Some(ClassPair { per_timestep })
+                        Some(boxes)
                     })
                     .collect()
             })
@@ -217,7 +214,7 @@ impl ValidatedGrowthBound {
                             counts.extend(std::iter::repeat_n(0, taus));
                             continue;
                         };
-                        for (centre, growth) in &pair.per_timestep {
+                        for (centre, growth) in pair {
                             let n = match growth {
                                 Some(g) => {
                                     let r = g.radius(&r0, &[0.0; N]);
@@ -244,9 +241,7 @@ impl ValidatedGrowthBound {
 
 /// A class's boxes for one input: per timestep, the centre's box and the enclosure of
 /// `exp(L tau)` (`None` where `L` gave no finite bound).
-struct ClassPair<const N: usize> {
-    per_timestep: Vec<(Vec<Interval>, Option<RadiusEnclosure<N>>)>,
-}
+type ClassPair<const N: usize> = Vec<(Vec<Interval>, Option<RadiusEnclosure<N>>)>;
 
 /// The enclosure of `exp(L tau)`, with `L` bounded over the hull of `from_box` (every
 /// trajectory from the class's start box up to `tau`).
@@ -259,12 +254,9 @@ fn class_growth<S, const N: usize, const M: usize>(
 where
     S: ControlSystem<N, M>,
 {
-    let mut region = from_box[0].clone();
-    for s in &from_box[1..] {
-        for (r, o) in region.iter_mut().zip(s) {
-            *r = r.hull(*o);
-        }
-    }
+    let region = from_box[1..]
+        .iter()
+        .fold(from_box[0].clone(), |r, b| hull(&r, b));
     let region = Hyperbox {
         lower: std::array::from_fn(|i| region[i].lo),
         upper: std::array::from_fn(|i| region[i].hi),

@@ -150,6 +150,16 @@ impl CompiledTape {
         );
     }
 
+    /// [`CompiledTape::check`] for the RK4 step functions, which also need one derivative
+    /// per state.
+    fn check_step(&self, x: &[f64], u: &[f64], out: &[f64]) {
+        self.check(x, u, out);
+        assert_eq!(
+            self.outputs, self.states,
+            "a step needs one derivative per state"
+        );
+    }
+
     /// What [`Tape::eval`] writes to `out`, computed by the machine code.
     #[inline]
     pub fn eval(&self, x: &[f64], u: &[f64], terms: &[f64; MAX_TERMS], out: &mut [f64]) {
@@ -170,11 +180,7 @@ impl CompiledTape {
         h: f64,
         out: &mut [f64],
     ) {
-        self.check(x, u, out);
-        assert_eq!(
-            self.outputs, self.states,
-            "a step needs one derivative per state"
-        );
+        self.check_step(x, u, out);
         let step = self.step.expect("a tape compiled with its RK4 step");
         // SAFETY: the lengths are checked; the function touches nothing else.
         unsafe { step(x.as_ptr(), u.as_ptr(), terms.as_ptr(), h, out.as_mut_ptr()) }
@@ -192,11 +198,7 @@ impl CompiledTape {
         steps: u64,
         out: &mut [f64],
     ) {
-        self.check(x, u, out);
-        assert_eq!(
-            self.outputs, self.states,
-            "a step needs one derivative per state"
-        );
+        self.check_step(x, u, out);
         let run = self.steps.expect("a tape compiled with its RK4 step");
         // SAFETY: the lengths are checked; the function touches nothing else.
         unsafe {

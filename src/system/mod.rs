@@ -49,12 +49,7 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
     /// `x + rk4_increment(x)`. A system may run them faster (the equations run them in one
     /// call of compiled code), but must give this loop's value bit for bit.
     fn rk4_steps(&self, x: &State<N>, terms: &Self::InputTerms, h: f64, steps: u32) -> State<N> {
-        let mut x = *x;
-        for _ in 0..steps {
-            let increment = self.rk4_increment(&x, terms, h);
-            x = std::array::from_fn(|i| x[i] + increment[i]);
-        }
-        x
+        rk4_steps_by_increments(self, terms, x, h, steps)
     }
 
     /// A Metzler matrix `L(u)` bounding the Jacobian `df/dx(x, u)` over `states`:
@@ -138,6 +133,27 @@ pub trait ControlSystem<const N: usize, const M: usize>: Sync {
         self.exact_states(&pass, x, &mut out);
         Some(out[0])
     }
+}
+
+/// `steps` RK4 steps of length `h` from `x`, each `x + system.rk4_increment(x)`: what
+/// [`ControlSystem::rk4_steps`] must give.
+#[inline]
+pub fn rk4_steps_by_increments<S, const N: usize, const M: usize>(
+    system: &S,
+    terms: &S::InputTerms,
+    x: &State<N>,
+    h: f64,
+    steps: u32,
+) -> State<N>
+where
+    S: ControlSystem<N, M> + ?Sized,
+{
+    let mut x = *x;
+    for _ in 0..steps {
+        let increment = system.rk4_increment(&x, terms, h);
+        x = std::array::from_fn(|i| x[i] + increment[i]);
+    }
+    x
 }
 
 /// One classical RK4 step's increment through [`ControlSystem::vector_field_with`]:

@@ -8,7 +8,10 @@
 //! the bound is infinite, and the pair's successors leave X, which makes it unavailable:
 //! conservative, never unsound.
 
-use super::{ControlSystem, GrowthMatrix, Input, State, Uncertainty, classical_rk4_increment};
+use super::{
+    ControlSystem, GrowthMatrix, Input, State, Uncertainty, classical_rk4_increment,
+    rk4_steps_by_increments,
+};
 use crate::equations::Model;
 use crate::equations::compiled::CompiledTape;
 use crate::equations::eval::eval;
@@ -19,7 +22,7 @@ use crate::equations::tape::{MAX_TERMS, Tape};
 use crate::equations::taylor::TaylorTape;
 use crate::geometry::Hyperbox;
 use crate::interval::Interval;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// A system of `N` states and `M` inputs given by equations.
 #[derive(Clone, Debug)]
@@ -35,8 +38,9 @@ pub struct Ode<const N: usize, const M: usize> {
     given: Option<Arc<Vec<Vec<Expr>>>>,
     /// The closed-form flow the file gives (its time the input after the system's own).
     flow: Option<Arc<FlowCode>>,
-    /// The field for validated integration.
-    taylor: Arc<TaylorTape>,
+    /// The field for validated integration, made the first time a validated build asks
+    /// (no other build needs it).
+    taylor: Arc<OnceLock<TaylorTape>>,
 }
 
 /// A closed-form flow as tapes, and as machine code where the host has a code generator:
@@ -122,7 +126,7 @@ impl<const N: usize, const M: usize> Ode<N, M> {
         });
         Self {
             flow,
-            taylor: Arc::new(model.taylor_tape()),
+            taylor: Arc::new(OnceLock::new()),
             compiled: CompiledTape::new(&tape, N, M).ok().map(Arc::new),
             tape: Arc::new(tape),
             invariant: std::array::from_fn(|i| invariant[i]),
@@ -219,14 +223,7 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
                 code.rk4_steps(x, &t.u, &t.terms, h, u64::from(steps), &mut out);
                 read_each(&out)
             }
-            None => {
-                let mut x = *x;
-                for _ in 0..steps {
-                    let increment = classical_rk4_increment(self, t, &x, h);
-                    x = std::array::from_fn(|i| x[i] + increment[i]);
-                }
-                x
-            }
+            None => rk4_steps_by_increments(self, t, x, h, steps),
         }
     }
 
@@ -305,6 +302,6 @@ impl<const N: usize, const M: usize> ControlSystem<N, M> for Ode<N, M> {
     }
 
     fn taylor_tape(&self) -> Option<&TaylorTape> {
-        Some(&self.taylor)
+        Some(self.taylor.get_or_init(|| self.model.taylor_tape()))
     }
 }
