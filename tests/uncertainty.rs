@@ -1,6 +1,8 @@
 //! Disturbances, measurement errors and sets cut down by inequalities: each is sound where
 //! it is modelled, and leaving it out of the abstraction is caught.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use tempo::abstraction::growth_bound::start_radius;
@@ -10,7 +12,6 @@ use tempo::abstraction::{
 };
 use tempo::cost::Time;
 use tempo::equations::inequality::Conditions;
-use tempo::equations::{Equations, Model};
 use tempo::geometry::Hyperbox;
 use tempo::grid::{CellId, Grid};
 use tempo::integrate::{Schedule, rk4_step};
@@ -20,20 +21,8 @@ use tempo::spec::{AbstractSpec, BetweenSamples, ReachAvoid, SetConditions};
 use tempo::synthesis::{SynthesisOptions, worst_case_value};
 use tempo::system::{ControlSystem, Disturbed, Ode, State, Uncertainty};
 
-fn model(states: &[&str], inputs: &[&str], f: &[&str]) -> Model {
-    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    Model::new(&Equations {
-        states: &names(states),
-        inputs: &names(inputs),
-        parameters: &BTreeMap::new(),
-        definitions: &BTreeMap::new(),
-        f: &names(f),
-    })
-    .unwrap()
-}
-
 fn disturbed(w: State<2>) -> Ode<2, 1> {
-    let m = model(
+    let m = common::model_of(
         &["theta", "omega"],
         &["u"],
         &["omega", "-9.81 * sin(theta) + u"],
@@ -222,7 +211,7 @@ fn every_signal_kind_is_drawn_and_constant_signals_hold_still() {
 /// A one-dimensional integrator `xdot = u` whose controller reads `x` with an error of
 /// 0.55, more than a cell (0.5): a reading lands up to two cells away.
 fn integrator(z: f64) -> Ode<1, 1> {
-    Ode::new(model(&["x"], &["u"], &["u"])).with_uncertainty(Uncertainty {
+    Ode::new(common::model_of(&["x"], &["u"], &["u"])).with_uncertainty(Uncertainty {
         disturbance: [0.0],
         measurement_error: [z],
     })

@@ -11,9 +11,7 @@ mod common;
 use astro_float::{BigFloat, Consts, RoundingMode};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use std::collections::BTreeMap;
 use tempo::equations::taylor::{TaylorError, TaylorTape};
-use tempo::equations::{Equations, Model};
 use tempo::interval::Interval;
 use tempo::validated::{ValidationError, trajectory};
 
@@ -22,20 +20,6 @@ const RM: RoundingMode = RoundingMode::ToEven;
 
 fn big(x: f64) -> BigFloat {
     BigFloat::from_f64(x, P)
-}
-
-fn model(states: &[&str], f: &[&str]) -> Model {
-    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let (states, inputs) = (names(states), vec!["u".to_string()]);
-    let f = names(f);
-    Model::new(&Equations {
-        states: &states,
-        inputs: &inputs,
-        parameters: &BTreeMap::new(),
-        definitions: &BTreeMap::new(),
-        f: &f,
-    })
-    .expect("a valid field")
 }
 
 fn points(x: &[f64]) -> Vec<Interval> {
@@ -78,7 +62,7 @@ fn check_against(
 
 #[test]
 fn the_logistic_flow_is_enclosed() {
-    let tape = model(&["x"], &["x * (1 - x)"]).taylor_tape();
+    let tape = common::model_of(&["x"], &["u"], &["x * (1 - x)"]).taylor_tape();
     let mut cc = Consts::new().unwrap();
     for x0 in [0.1, 0.5, 0.9, 1.7] {
         check_against(&tape, &[x0], &[0.0], 0.1, 30, 1e-9, |t| {
@@ -92,7 +76,7 @@ fn the_logistic_flow_is_enclosed() {
 
 #[test]
 fn a_rotation_is_enclosed() {
-    let tape = model(&["x", "y"], &["y", "-x + 0 * u"]).taylor_tape();
+    let tape = common::model_of(&["x", "y"], &["u"], &["y", "-x + 0 * u"]).taylor_tape();
     let mut cc = Consts::new().unwrap();
     check_against(&tape, &[1.0, 0.0], &[0.0], 0.3, 20, 1e-10, |t| {
         vec![t.cos(P, RM, &mut cc), t.sin(P, RM, &mut cc).neg()]
@@ -192,7 +176,7 @@ fn the_pendulum_is_enclosed_against_a_256_bit_integration() {
 /// toward the blow-up of `1 / (1 - t)`.
 #[test]
 fn a_square_is_enclosed_from_a_box_around_zero_and_toward_its_blow_up() {
-    let tape = model(&["x"], &["x^2"]).taylor_tape();
+    let tape = common::model_of(&["x"], &["u"], &["x^2"]).taylor_tape();
     let boxes = trajectory(
         &tape,
         &[Interval::new(-0.1, 0.1)],
@@ -216,7 +200,7 @@ fn a_square_is_enclosed_from_a_box_around_zero_and_toward_its_blow_up() {
 /// smooth branch: `x' = x - 1` from 5 is `1 + 4 e^t`.
 #[test]
 fn a_kink_is_refused_by_name_and_its_smooth_side_is_enclosed() {
-    let tape = model(&["x"], &["abs(x) - 1"]).taylor_tape();
+    let tape = common::model_of(&["x"], &["u"], &["abs(x) - 1"]).taylor_tape();
     let err = trajectory(
         &tape,
         &points(&[0.0]),
@@ -289,7 +273,7 @@ fn every_function_series_integrates_to_its_antiderivative() {
     for (g, x0, anti) in cases {
         let f = ["1 + 0 * u".to_string(), g.to_string()];
         let f: Vec<&str> = f.iter().map(String::as_str).collect();
-        let tape = model(&["x", "y"], &f).taylor_tape();
+        let tape = common::model_of(&["x", "y"], &["u"], &f).taylor_tape();
         let base = anti(&big(x0), &mut cc);
         check_against(&tape, &[x0, 0.0], &[0.0], 0.1, 5, 1e-10, |t| {
             let x = big(x0).add(t, P, RM);

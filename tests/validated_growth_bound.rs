@@ -12,11 +12,9 @@ mod common;
 
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use std::collections::BTreeMap;
 use tempo::abstraction::{
     AbstractionBuilder, ActionId, ActionSet, BoundScope, GrowthBound, ValidatedGrowthBound,
 };
-use tempo::equations::{Equations, Model};
 use tempo::geometry::Hyperbox;
 use tempo::grid::Grid;
 use tempo::system::{ControlSystem, Ode};
@@ -31,16 +29,11 @@ fn rk4(max_substep: f64) -> GrowthBound {
 }
 
 fn drift() -> Ode<2, 1> {
-    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let model = Model::new(&Equations {
-        states: &names(&["z", "y"]),
-        inputs: &names(&["u"]),
-        parameters: &BTreeMap::new(),
-        definitions: &BTreeMap::new(),
-        f: &names(&["1e-21", "y + 0 * u"]),
-    })
-    .expect("a valid field");
-    Ode::new(model)
+    Ode::new(common::model_of(
+        &["z", "y"],
+        &["u"],
+        &["1e-21", "y + 0 * u"],
+    ))
 }
 
 #[test]

@@ -289,3 +289,16 @@ pub fn pendulum_with(g: f64, l: f64) -> tempo::system::Ode<2, 1> {
 pub fn pendulum() -> tempo::system::Ode<2, 1> {
     pendulum_with(9.81, 1.0)
 }
+
+/// The model of `f` over the named states and inputs, without parameters or definitions.
+pub fn model_of(states: &[&str], inputs: &[&str], f: &[&str]) -> tempo::equations::Model {
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    tempo::equations::Model::new(&tempo::equations::Equations {
+        states: &names(states),
+        inputs: &names(inputs),
+        parameters: &std::collections::BTreeMap::new(),
+        definitions: &std::collections::BTreeMap::new(),
+        f: &names(f),
+    })
+    .expect("a valid field")
+}
