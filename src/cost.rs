@@ -12,6 +12,12 @@ pub trait CostModel<const N: usize, const M: usize>: Sync {
 
     /// An upper bound of `c1` over the cell.
     fn abstract_cost(&self, cell: &Hyperbox<N>, u: &[f64; M], tau: f64) -> f64;
+
+    /// Whether `abstract_cost` ignores the cell, so that one value per action serves every
+    /// cell (the synthesis then looks it up instead of building each cell's box).
+    fn is_state_independent(&self) -> bool {
+        false
+    }
 }
 
 /// Control effort `|u|^2 tau + epsilon` (paper, section V-B); `epsilon > 0` keeps the cost of
@@ -34,6 +40,10 @@ impl<const N: usize, const M: usize> CostModel<N, M> for Effort {
         // State-independent: the bound over the cell is the cost itself.
         self.concrete_cost(&cell.lower, u, tau)
     }
+
+    fn is_state_independent(&self) -> bool {
+        true
+    }
 }
 
 /// Elapsed time `tau` (paper, section V-C).
@@ -51,5 +61,9 @@ impl<const N: usize, const M: usize> CostModel<N, M> for Time {
 
     fn abstract_cost(&self, _cell: &Hyperbox<N>, _u: &[f64; M], tau: f64) -> f64 {
         tau
+    }
+
+    fn is_state_independent(&self) -> bool {
+        true
     }
 }

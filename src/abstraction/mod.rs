@@ -215,6 +215,14 @@ impl Abstraction {
         matches!(self.store, Store::Blocks(_))
     }
 
+    /// The grid shape its blocks index, when the successor sets are stored as blocks.
+    pub fn block_shape(&self) -> Option<&BlockShape> {
+        match &self.store {
+            Store::Blocks(b) => Some(b.shape()),
+            Store::Lists { .. } => None,
+        }
+    }
+
     /// Cells per slab of the slowest grid dimension when sets are blocks (a range of
     /// whole slabs is what [`Successors::for_each_run_in`] takes), 1 for lists.
     pub fn slab_cells(&self) -> u32 {

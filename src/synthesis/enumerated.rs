@@ -327,14 +327,11 @@ impl Enumerated {
                 odd
             })
             .collect();
-        let odd_pairs: u64 = odd_ids.iter().map(|v| v.len() as u64).sum();
-        let odd = (odd_pairs > 0).then(|| {
-            let mut is_odd = vec![0u64; (abs.num_pairs() as usize).div_ceil(64)];
-            for &p in odd_ids.iter().flatten() {
-                is_odd[(p / 64) as usize] |= 1 << (p % 64);
-            }
-            Predecessors::new(abs, |p| is_odd[(p / 64) as usize] & (1 << (p % 64)) != 0)
-        });
+        let mut odd_ids: Vec<u64> = odd_ids.into_iter().flatten().collect();
+        // Cells are in order and each cell's pairs too, so this leaves the list as it is.
+        odd_ids.sort_unstable();
+        let odd_pairs = odd_ids.len() as u64;
+        let odd = (odd_pairs > 0).then(|| Predecessors::of_pairs(abs, &odd_ids));
         drop(odd_ids);
         // Per target class, the ids whose window covers it: count, then fill, in id order.
         let cover = |w: &Window, f: &mut dyn FnMut(u32)| {

@@ -7,6 +7,7 @@
 
 pub mod completions;
 pub mod enumerated;
+pub mod obstacle_free;
 pub mod predecessors;
 pub mod uncovered;
 
@@ -14,6 +15,7 @@ use crate::abstraction::{Abstraction, ActionId, Progress};
 use crate::grid::CellId;
 use crate::spec::AbstractSpec;
 use completions::Completions;
+use obstacle_free::ObstacleFree;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -174,29 +176,18 @@ fn sweep(
     options: SynthesisOptions,
     progress: Progress<'_>,
 ) -> Solution {
-    // Obstacle cells before each id: a run of successors is obstacle-free when the count
-    // does not change across it (one subtraction per run instead of a test per cell).
-    let mut obstacles_before = Vec::with_capacity(abs.num_cells() + 1);
-    obstacles_before.push(0u32);
-    for (c, &o) in spec.obstacle.iter().enumerate() {
-        obstacles_before.push(obstacles_before[c] + u32::from(o));
-    }
-    // Per pair, its successor count if it is usable, else 0 (it never completes). Without
-    // obstacles every available pair is usable.
-    let any_obstacle = spec.obstacle.iter().any(|&o| o);
+    // Per pair, its successor count if it is usable, else 0 (it never completes).
+    let free = ObstacleFree::new(abs, &spec.obstacle);
     let usable_successors = |cell: CellId, action: ActionId| -> u32 {
         if spec.is_target(cell) || spec.is_obstacle(cell) || !allowed(cell, action) {
             return 0;
         }
         let succ = abs.successors(cell, action);
-        let mut clear = true;
-        if any_obstacle {
-            succ.for_each_run(|first, len| {
-                let (first, last) = (first as usize, (first + len) as usize);
-                clear &= obstacles_before[last] == obstacles_before[first];
-            });
+        if free.is_free(&succ) {
+            succ.len() as u32
+        } else {
+            0
         }
-        if clear { succ.len() as u32 } else { 0 }
     };
     let completions = Completions::new(abs, usable_successors);
     sweep_with(abs, spec, cost, completions, options, progress)

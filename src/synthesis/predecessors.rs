@@ -34,6 +34,17 @@ impl Predecessors {
     /// not depend on the chunking or the number of threads: each is the sorted set of its
     /// pairs.
     pub fn new(abs: &Abstraction, listed: impl Fn(u64) -> bool + Sync) -> Self {
+        Self::of(abs, &Filter(listed))
+    }
+
+    /// The predecessors through the pairs of a sorted list of pair ids (a few among many:
+    /// only the listed pairs are visited).
+    pub fn of_pairs(abs: &Abstraction, sorted: &[u64]) -> Self {
+        debug_assert!(sorted.is_sorted());
+        Self::of(abs, &Sorted(sorted))
+    }
+
+    fn of(abs: &Abstraction, listed: &impl PairSource) -> Self {
         let cells = abs.num_cells() as u32;
         let slab = abs.slab_cells().max(1);
         let slabs = cells.div_ceil(slab);
@@ -48,14 +59,12 @@ impl Predecessors {
             .map(|g| {
                 let (mut lo, mut hi) = (u32::MAX, 0u32);
                 let (from, to) = slab_pairs(g, slab, cells, actions);
-                for p in from..to {
-                    if listed(p)
-                        && let Some((first, last)) = abs.successors_of(PairId(p)).first_last()
-                    {
+                listed.each_in(from, to, |p| {
+                    if let Some((first, last)) = abs.successors_of(PairId(p)).first_last() {
                         lo = lo.min(first);
                         hi = hi.max(last);
                     }
-                }
+                });
                 (lo, hi)
             })
             .collect();
@@ -72,7 +81,7 @@ impl Predecessors {
                     .collect();
                 let visit = Visit {
                     abs,
-                    listed: &listed,
+                    listed,
                     sources: &sources,
                     slab,
                     cells,
@@ -138,27 +147,54 @@ struct Visit<'a, L> {
     range: (u32, u32),
 }
 
-impl<L: Fn(u64) -> bool> Visit<'_, L> {
+impl<L: PairSource> Visit<'_, L> {
     /// Calls `f(cell - range.0, pair)` for every transition into the range, in increasing
     /// pair order.
     fn run(&self, mut f: impl FnMut(usize, u64)) {
         let c0 = self.range.0;
         for &g in self.sources {
             let (from, to) = slab_pairs(g, self.slab, self.cells, self.actions);
-            for p in from..to {
-                if (self.listed)(p) {
-                    self.abs.successors_of(PairId(p)).for_each_run_in(
-                        self.range,
-                        self.slab,
-                        |first, len| {
-                            for c in first - c0..first - c0 + len {
-                                f(c as usize, p);
-                            }
-                        },
-                    );
-                }
-            }
+            self.listed.each_in(from, to, |p| {
+                self.abs.successors_of(PairId(p)).for_each_run_in(
+                    self.range,
+                    self.slab,
+                    |first, len| {
+                        for c in first - c0..first - c0 + len {
+                            f(c as usize, p);
+                        }
+                    },
+                );
+            });
         }
+    }
+}
+
+/// The pairs whose predecessor lists are built.
+trait PairSource: Sync {
+    /// Calls `f` with each listed pair id in `from..to`, in increasing order.
+    fn each_in(&self, from: u64, to: u64, f: impl FnMut(u64));
+}
+
+/// The pairs a predicate selects, tested one by one.
+struct Filter<L>(L);
+
+impl<L: Fn(u64) -> bool + Sync> PairSource for Filter<L> {
+    fn each_in(&self, from: u64, to: u64, mut f: impl FnMut(u64)) {
+        (from..to).filter(|&p| (self.0)(p)).for_each(&mut f);
+    }
+}
+
+/// The pairs of a sorted list.
+struct Sorted<'a>(&'a [u64]);
+
+impl PairSource for Sorted<'_> {
+    fn each_in(&self, from: u64, to: u64, f: impl FnMut(u64)) {
+        let start = self.0.partition_point(|&p| p < from);
+        self.0[start..]
+            .iter()
+            .copied()
+            .take_while(|&p| p < to)
+            .for_each(f);
     }
 }
 
@@ -231,13 +267,17 @@ mod tests {
             .map(|p| if usable[p] { lists[p].len() as u32 } else { 0 })
             .collect();
         let preds = Predecessors::new(&abs, |p| remaining[p as usize] > 0);
+        let ids: Vec<u64> = (0..12).filter(|&p| remaining[p as usize] > 0).collect();
+        let of_list = Predecessors::of_pairs(&abs, &ids);
         for c in 0..6u32 {
-            let mut got = Vec::new();
-            preds.for_each(CellId(c), |p| got.push(p.0));
             let expect: Vec<u64> = (0..12u64)
                 .filter(|&p| usable[p as usize] && lists[p as usize].contains(&c))
                 .collect();
-            assert_eq!(got, expect, "cell {c}");
+            for (how, preds) in [("filter", &preds), ("list", &of_list)] {
+                let mut got = Vec::new();
+                preds.for_each(CellId(c), |p| got.push(p.0));
+                assert_eq!(got, expect, "cell {c} by {how}");
+            }
         }
     }
 
