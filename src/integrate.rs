@@ -3,6 +3,29 @@
 
 use crate::system::{ControlSystem, State};
 
+/// How a growth-bound build integrates a cell's centre and bounds its radius.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegrationMethod {
+    /// RK4 for the centre, the radius `exp(L tau) r0` in floating point, `L` over X: what
+    /// SCOTS and Dionysos compute. Fast; its truncation error and roundings are not bounded.
+    #[default]
+    Rk4,
+    /// Every link enclosed: the centre by a Taylor expansion with its remainder over an
+    /// a-priori enclosure, `L` over the trajectories' enclosure, the radius and the box
+    /// ends rounded outward (see `abstraction::validated_growth_bound`).
+    Validated,
+}
+
+impl IntegrationMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegrationMethod::Rk4 => "rk4",
+            IntegrationMethod::Validated => "validated",
+        }
+    }
+}
+
 /// Why a set of timesteps or a step bound was refused.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ScheduleError {

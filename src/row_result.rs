@@ -57,6 +57,13 @@ pub struct RowResult {
     /// Where the growth bound bounds the Jacobian: `global` or `local`.
     #[serde(default = "global_bound")]
     pub growth_bound: String,
+    /// How the growth-bound build integrated: `rk4` or `validated` (a sampled row: `rk4`).
+    #[serde(default = "rk4")]
+    pub integration: String,
+    /// A validated build's (cell, input) pairs whose trajectories it could not enclose:
+    /// their actions are unavailable. `None` for an RK4 build.
+    #[serde(default)]
+    pub unproved_pairs: Option<u64>,
     /// The row whose build pass this row's abstraction came from, both rows' abstractions
     /// from one pass (`ignore` and `avoid` of the same settings): `build_s` is then that
     /// pass's time, the same in both rows. `None`: built on its own.
@@ -77,6 +84,10 @@ pub struct RowResult {
 
 fn global_bound() -> String {
     "global".to_string()
+}
+
+fn rk4() -> String {
+    "rk4".to_string()
 }
 
 /// The groups of some rows, each once, in the order of their first row.

@@ -112,8 +112,32 @@ impl AbstractSpec {
     /// target, and a cell free of obstacles holds no true state in one (SCOTS's aircraft
     /// target is built the same way).
     pub fn under<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>, z: &[f64; N]) -> Self {
+        Self::labelled(SetCells {
+            grid,
+            spec,
+            z,
+            exact: false,
+        })
+    }
+
+    /// [`AbstractSpec::under`] with every test exact, for a validated row: each cell's box
+    /// is grown by `z` with its ends rounded outward, and a target cell is one whose grown
+    /// box lies inside the target box in exact comparison (the grid's tolerance for cell
+    /// edges that fall on a set's face, rounding aside, is not extended to targets). The
+    /// obstacle and initial tests, which ask whether a grown box may meet a set, only gain
+    /// cells by the outward rounding.
+    pub fn exactly<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>, z: &[f64; N]) -> Self {
+        Self::labelled(SetCells {
+            grid,
+            spec,
+            z,
+            exact: true,
+        })
+    }
+
+    fn labelled<const N: usize>(sets: SetCells<'_, N>) -> Self {
+        let (grid, spec) = (sets.grid, sets.spec);
         let n = grid.num_cells();
-        let sets = SetCells { grid, spec, z };
         let mut target = vec![false; n];
         let mut obstacle = vec![false; n];
         for k in 0..spec.targets.len() {
@@ -158,8 +182,18 @@ pub struct SetCellCounts {
 }
 
 impl SetCellCounts {
-    pub fn new<const N: usize>(grid: &Grid<N>, spec: &ReachAvoid<N>, z: &[f64; N]) -> Self {
-        let sets = SetCells { grid, spec, z };
+    pub fn new<const N: usize>(
+        grid: &Grid<N>,
+        spec: &ReachAvoid<N>,
+        z: &[f64; N],
+        exact: bool,
+    ) -> Self {
+        let sets = SetCells {
+            grid,
+            spec,
+            z,
+            exact,
+        };
         let targets = (0..spec.targets.len())
             .map(|k| {
                 let mut n = 0;
@@ -187,14 +221,26 @@ struct SetCells<'a, const N: usize> {
     grid: &'a Grid<N>,
     spec: &'a ReachAvoid<N>,
     z: &'a [f64; N],
+    /// Grown boxes rounded outward and target containment compared exactly.
+    exact: bool,
 }
 
 impl<const N: usize> SetCells<'_, N> {
     fn grow(&self, b: &Hyperbox<N>) -> Hyperbox<N> {
+        // Outward: a zero error leaves the end exact; any other may have rounded inward.
+        let out = |v: f64, z: f64, round: fn(f64) -> f64| {
+            if z != 0.0 && self.exact { round(v) } else { v }
+        };
         Hyperbox {
-            lower: std::array::from_fn(|i| b.lower[i] - self.z[i]),
-            upper: std::array::from_fn(|i| b.upper[i] + self.z[i]),
+            lower: std::array::from_fn(|i| out(b.lower[i] - self.z[i], self.z[i], f64::next_down)),
+            upper: std::array::from_fn(|i| out(b.upper[i] + self.z[i], self.z[i], f64::next_up)),
         }
+    }
+
+    /// Whether the grown cell box `g` lies in the target box `t`: always, under the grid's
+    /// edge tolerance, except in exact mode, where it is compared.
+    fn inside_exactly(&self, g: &Hyperbox<N>, t: &Hyperbox<N>) -> bool {
+        !self.exact || (0..N).all(|i| t.lower[i] <= g.lower[i] && g.upper[i] <= t.upper[i])
     }
 
     fn shrink(&self, b: &Hyperbox<N>) -> Option<Hyperbox<N>> {
@@ -212,9 +258,9 @@ impl<const N: usize> SetCells<'_, N> {
         let cond = condition(&self.spec.conditions.targets, k);
         if let Some(range) = self.shrink(t).and_then(|inner| grid.cells_inside(&inner)) {
             for c in grid.cells_in(&range) {
-                if cond
-                    .as_ref()
-                    .is_none_or(|q| proved_over(q, &self.grow(&grid.cell_box(c))))
+                let grown = self.grow(&grid.cell_box(c));
+                if self.inside_exactly(&grown, t)
+                    && cond.as_ref().is_none_or(|q| proved_over(q, &grown))
                 {
                     f(c);
                 }
@@ -298,5 +344,42 @@ mod tests {
         // The closed obstacle touches cells x = 0 and 1 in rows y = 0 and 1.
         assert_eq!(a.num_obstacles(), 4);
         assert!(a.is_obstacle(grid.cell_at(&[0, 1])));
+    }
+
+    /// A target face 1e-12 below a cell edge (within the grid's edge tolerance): the
+    /// tolerant test counts the cell as a target, the exact one does not, and a measurement
+    /// error that the grown box's rounding would hide is not hidden.
+    #[test]
+    fn the_exact_target_test_does_not_extend_the_edge_tolerance() {
+        let grid = Grid::new(Hyperbox::new([0.0], [1.0]).unwrap(), [0.25]).unwrap();
+        let spec = |upper: f64| ReachAvoid {
+            initial: Hyperbox::new([0.1], [0.1]).unwrap(),
+            targets: vec![Hyperbox::new([0.0], [upper]).unwrap()],
+            obstacles: vec![],
+            conditions: SetConditions::default(),
+        };
+        let below = spec(0.5 - 1e-12);
+        assert_eq!(AbstractSpec::under(&grid, &below, &[0.0]).num_targets(), 2);
+        assert_eq!(
+            AbstractSpec::exactly(&grid, &below, &[0.0]).num_targets(),
+            1
+        );
+        // On the face exactly, both count both cells.
+        let on = spec(0.5);
+        assert_eq!(AbstractSpec::exactly(&grid, &on, &[0.0]).num_targets(), 2);
+        // 0.25 + 0.1 rounds to nearest below the exact sum: a target ending at the rounded
+        // sum holds the first cell grown by z only when rounded to nearest.
+        let z = 0.1;
+        let rounded = 0.25 + z;
+        assert!(rounded - 0.25 < z, "the sum rounds down");
+        let edge = ReachAvoid {
+            targets: vec![Hyperbox::new([-1.0], [rounded]).unwrap()],
+            ..spec(0.5)
+        };
+        let (tolerant, exact) = (
+            AbstractSpec::under(&grid, &edge, &[z]).num_targets(),
+            AbstractSpec::exactly(&grid, &edge, &[z]).num_targets(),
+        );
+        assert_eq!((tolerant, exact), (1, 0));
     }
 }

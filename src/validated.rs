@@ -62,19 +62,33 @@ fn widened(b: &[Interval]) -> Vec<Interval> {
         .collect()
 }
 
-/// `x + [0, h] f(b)`, component by component (`h` the step's longest length).
+/// An additive disturbance `xdot = f(x, u) + d`, `d_i` in `[-w_i, w_i]` at every instant:
+/// `None` for the undisturbed system. It has no Taylor series (a measurable signal), so it
+/// enters only the a-priori enclosures, which hold every solution of the differential
+/// inclusion: a Picard step `x + [0, h] (f(B) + D)` inside `B` proves it as for `f` alone.
+pub type Disturbance<'a> = Option<&'a [Interval]>;
+
+/// `x + [0, h] (f(b) + d)`, component by component (`h` the step's longest length).
 fn picard(
     tape: &TaylorTape,
     x: &[Interval],
     b: &[Interval],
     u: &[Interval],
+    d: Disturbance<'_>,
     h: Interval,
 ) -> Result<Vec<Interval>, ValidationError> {
     let field = tape.solution(b, u, 1)?;
     let span = Interval::new(0.0, h.hi);
     x.iter()
         .zip(&field)
-        .map(|(xi, fi)| Ok(xi.add(span.mul(fi[1])?)?))
+        .enumerate()
+        .map(|(i, (xi, fi))| {
+            let rate = match d {
+                Some(d) => fi[1].add(d[i])?,
+                None => fi[1],
+            };
+            Ok(xi.add(span.mul(rate)?)?)
+        })
         .collect()
 }
 
@@ -87,17 +101,18 @@ fn inside(a: &[Interval], b: &[Interval]) -> bool {
     a.iter().zip(b).all(|(p, q)| q.lo <= p.lo && p.hi <= q.hi)
 }
 
-/// The a-priori enclosure of a step of `h` from `x`, or `None` where ten widenings do not
-/// verify one.
+/// The a-priori enclosure of a step of `h` from `x` (under the disturbance `d`), or `None`
+/// where ten widenings do not verify one.
 fn a_priori(
     tape: &TaylorTape,
     x: &[Interval],
     u: &[Interval],
+    d: Disturbance<'_>,
     h: Interval,
 ) -> Result<Option<Vec<Interval>>, ValidationError> {
-    let mut guess = widened(&picard(tape, x, x, u, h)?);
+    let mut guess = widened(&picard(tape, x, x, u, d, h)?);
     for _ in 0..10 {
-        let image = match picard(tape, x, &guess, u, h) {
+        let image = match picard(tape, x, &guess, u, d, h) {
             Ok(image) => image,
             // The field is not defined over the guess (a pole, a log's domain): a shorter
             // step may keep inside its domain.
@@ -122,7 +137,7 @@ pub fn try_step(
     u: &[Interval],
     h: Interval,
 ) -> Result<Option<StepEnclosure>, ValidationError> {
-    let Some(over_step) = a_priori(tape, x, u, h)? else {
+    let Some(over_step) = a_priori(tape, x, u, None, h)? else {
         return Ok(None);
     };
     let at_start = tape.solution(x, u, ORDER - 1)?;
@@ -207,16 +222,18 @@ fn steps(
 /// a-priori enclosures alone: each step's box (one per length, the hull of its halves where
 /// it was split) holds the trajectories over the whole step, and the next step starts from
 /// its last part. Looser than [`trajectory`] (no Taylor expansion), and far cheaper: what
-/// a region that must hold every trajectory needs.
+/// a region that must hold every trajectory needs. Under a disturbance `d`, every solution
+/// of the disturbed system.
 pub fn hull_trajectory(
     tape: &TaylorTape,
     x0: &[Interval],
     u: &[Interval],
+    d: Disturbance<'_>,
     lengths: &[Interval],
 ) -> Result<Vec<Vec<Interval>>, ValidationError> {
     // The a-priori box holds the step's end too: it is the end box here.
     let attempt = |x: &[Interval], h| {
-        Ok(a_priori(tape, x, u, h)?.map(|b| StepEnclosure {
+        Ok(a_priori(tape, x, u, d, h)?.map(|b| StepEnclosure {
             end: b.clone(),
             over_step: b,
         }))

@@ -90,6 +90,8 @@ fn row(label: &str, timesteps: &[f64], guarantee: Option<f64>) -> RowResult {
         setting: Vec::new(),
         max_substep: 0.01,
         growth_bound: "global".into(),
+        integration: "rk4".into(),
+        unproved_pairs: None,
         build_shared_with: None,
         ..RowResult::default()
     }

@@ -147,6 +147,93 @@ fn every_sampled_end_state_of_the_pendulum_is_a_successor() {
     );
 }
 
+/// Under a disturbance `|d_2| <= 0.05`, every end state of a disturbed trajectory lies in a
+/// successor: disturbances held constant at a corner of their box or drawn inside it, and
+/// switched at mid-step, so that the signal is not one value. The boxes grow with the
+/// disturbance's integral term: more transitions than without it, and within a few percent
+/// of the RK4 build under the same disturbance.
+#[test]
+fn every_disturbed_end_state_of_the_pendulum_is_a_successor() {
+    use tempo::system::{Disturbed, Uncertainty};
+    let w = [0.0, 0.05];
+    let system = common::pendulum().with_uncertainty(Uncertainty {
+        disturbance: w,
+        measurement_error: [0.0; 2],
+    });
+    let grid = Grid::new(Hyperbox::new([-1.0, -1.0], [1.0, 1.0]).unwrap(), [0.1, 0.1]).unwrap();
+    let actions = ActionSet::new(vec![[-1.0], [0.0], [1.0]], vec![0.15, 0.3]);
+    let (validated, stats) = ValidatedGrowthBound { max_substep: 0.05 }
+        .build_with_stats(&system, &grid, &actions, &|_| {})
+        .unwrap();
+    assert_eq!(stats.unproved_pairs, 0);
+    let undisturbed = ValidatedGrowthBound { max_substep: 0.05 }
+        .build(&common::pendulum(), &grid, &actions, &|_| {})
+        .unwrap();
+    let rounded = rk4(0.05).build(&system, &grid, &actions, &|_| {}).unwrap();
+    let (v, r) = (validated.num_transitions(), rounded.num_transitions());
+    assert!(
+        v > undisturbed.num_transitions(),
+        "{v} disturbed, {} undisturbed",
+        undisturbed.num_transitions()
+    );
+    assert!(
+        (v as f64) < 1.05 * r as f64 && (v as f64) > 0.9 * r as f64,
+        "{v} validated, {r} rounded"
+    );
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(37);
+    let (mut checked, mut available) = (0, 0);
+    for cell in grid.cells() {
+        let b = grid.cell_box(cell);
+        for (input, u) in actions.inputs().iter().enumerate() {
+            for (t, &tau) in actions.timesteps().iter().enumerate() {
+                let succ = validated.successors(cell, actions.action(input, t));
+                if succ.is_empty() {
+                    continue;
+                }
+                available += 1;
+                for k in 0..4 {
+                    let x = std::array::from_fn(|i| rng.random_range(b.lower[i]..=b.upper[i]));
+                    let mut d = || -> [f64; 2] {
+                        std::array::from_fn(|i| match k {
+                            0 => w[i],
+                            1 => -w[i],
+                            _ => rng.random_range(-w[i]..=w[i]),
+                        })
+                    };
+                    let (first, second) = (d(), d());
+                    let half = |x: [f64; 2], value| {
+                        let disturbed = Disturbed {
+                            system: &system,
+                            value,
+                        };
+                        fine_end(&disturbed, x, *u, 0.5 * tau)
+                    };
+                    let end = half(half(x, first), second);
+                    let far_from_faces = (0..2).all(|i| {
+                        let q = (end[i] - grid.domain().lower[i]) / grid.cell_size()[i];
+                        (q - q.round()).abs() > 1e-6
+                    });
+                    if !far_from_faces {
+                        continue;
+                    }
+                    let cell_of = grid.cell_of(&end).unwrap_or_else(|| {
+                        panic!("{cell:?} {u:?} {tau}: {end:?} left X from an available pair")
+                    });
+                    assert!(
+                        succ.contains(cell_of),
+                        "{cell:?} {u:?} {tau}: {end:?} escapes"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        available > 1000 && checked > 4000,
+        "{available} pairs, {checked} ends"
+    );
+}
+
 /// The Jacobian region: a start box at the aircraft's corner (lowest speed, highest flight
 /// path angle) grown by the measurement error reaches beyond X, where `d(gamma')/d(gamma) =
 /// g sin(gamma) / v` exceeds the bound derived over X. The validated builder bounds the
@@ -165,6 +252,12 @@ fn the_jacobian_bound_covers_the_trajectories_from_a_corner_of_x_grown_by_z() {
     let x: Vec<Interval> = (0..3).map(|i| Interval::new(lo[i], hi[i])).collect();
     let eta = &exp.config.state.cell_size;
     let z = ode.uncertainty().measurement_error;
+    let disturbance: Vec<Interval> = ode
+        .uncertainty()
+        .disturbance
+        .iter()
+        .map(|&w| Interval::new(-w, w))
+        .collect();
     let corner = [lo[0], hi[1], 0.5 * (lo[2] + hi[2])];
     let r0: Vec<f64> = (0..3).map(|i| 0.5 * eta[i] + z[i]).collect();
     let start: Vec<Interval> = (0..3)
@@ -180,8 +273,15 @@ fn the_jacobian_bound_covers_the_trajectories_from_a_corner_of_x_grown_by_z() {
         [32000.0, 0.0785],
         [32000.0, 0.1374],
     ] {
-        let boxes =
-            hull_trajectory(&tape, &start, &u.map(Interval::point), &lengths).expect("enclosed");
+        // As the builder does: every trajectory under the file's disturbance.
+        let boxes = hull_trajectory(
+            &tape,
+            &start,
+            &u.map(Interval::point),
+            Some(&disturbance),
+            &lengths,
+        )
+        .expect("enclosed");
         let mut region = boxes[0].clone();
         for b in &boxes[1..] {
             for (r, o) in region.iter_mut().zip(b) {

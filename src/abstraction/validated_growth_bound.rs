@@ -12,8 +12,8 @@
 //!    ([`crate::validated::hull_trajectory`]): `L(u)` is bounded over their hull up to
 //!    `tau` (the growth-bound lemma needs the bound on a convex set that holds both
 //!    trajectories), instead of over X.
-//! 3. **The radius.** [`crate::radius_enclosure`] bounds `exp(L tau) r0` from above with
-//!    every rounding directed up.
+//! 3. **The radius.** [`crate::radius_enclosure`] bounds `exp(L tau) r0 + (integral of
+//!    exp(L s) over [0, tau]) w` from above with every rounding directed up.
 //! 4. **The box and its cells.** The successor box is the centre box grown by the radius
 //!    and `z`, its ends rounded outward; a box that leaves X makes the action unavailable,
 //!    and the cells that meet it are its successors (`cells_meeting` rounds outward too).
@@ -21,18 +21,24 @@
 //! Substep times are intervals: `i h` is not exact in floating point, the timestep is.
 //! A pair the integrator cannot enclose (a kink of `abs` or `min` inside the region, a
 //! field that blows up within the step) is unavailable: nothing is claimed for it, and
-//! [`ValidatedStats`] counts it. Systems with an additive disturbance are refused for now:
-//! a disturbance signal has no Taylor series, and its validated treatment is not built.
+//! [`ValidatedStats`] counts it.
+//!
+//! An additive disturbance `|d_i| <= w_i` enters as in the growth-bound lemma for the
+//! differential inclusion: the centre is the undisturbed flow from `c`, the region's
+//! a-priori enclosures hold every disturbed trajectory (the Picard operator with `f + [-w,
+//! w]`), and the radius adds the integral term. The centre's trajectory is one of the
+//! disturbed ones (`d = 0`), so the region holds both, as the lemma needs.
 //!
 //! Along the system's invariant dimensions the boxes of one cell serve every cell of its
 //! class, shifted with outward rounding. The cost is that of interval Taylor arithmetic at
 //! every substep of every class and input: many times an RK4 build.
 
 use super::{
-    Abstraction, AbstractionBuilder, AbstractionError, ActionSet, Progress, check_actions,
+    Abstraction, AbstractionBuilder, AbstractionError, ActionSet, BlockShape, BlockStore, Progress,
+    check_actions,
 };
 use crate::geometry::Hyperbox;
-use crate::grid::{CellId, Grid};
+use crate::grid::{CellId, CellRange, Grid};
 use crate::integrate::Schedule;
 use crate::interval::Interval;
 use crate::radius_enclosure::{RadiusEnclosure, add_up};
@@ -105,11 +111,16 @@ impl ValidatedGrowthBound {
                 "a system written as equations",
             ))?;
         let uncertainty = system.uncertainty();
-        if uncertainty.has_disturbance() {
+        let w = uncertainty.disturbance;
+        if !w.iter().all(|v| v.is_finite() && *v >= 0.0) {
             return Err(AbstractionError::NotValidatable(
-                "a system without an additive disturbance (its validated treatment is not built)",
+                "a disturbance bound that is finite and non-negative",
             ));
         }
+        // The disturbance enters the region's enclosures (every disturbed trajectory) and the
+        // radius (its integral term); the centre is the undisturbed flow.
+        let w_box: Vec<Interval> = w.iter().map(|&v| Interval::new(-v, v)).collect();
+        let disturbance = uncertainty.has_disturbance().then_some(&w_box[..]);
         let segments = substep_lengths(&schedule)?;
         let lengths: Vec<Interval> = segments.iter().flat_map(|s| s.0.clone()).collect();
         // The substeps up to each timestep, in the caller's order.
@@ -165,7 +176,8 @@ impl ValidatedGrowthBound {
                         let u = input.map(Interval::point);
                         let centre =
                             trajectory(tape, &c.map(Interval::point), &u, &lengths).ok()?;
-                        let from_box = hull_trajectory(tape, &start, &u, &lengths).ok()?;
+                        let from_box =
+                            hull_trajectory(tape, &start, &u, disturbance, &lengths).ok()?;
                         let boxes = actions
                             .timesteps()
                             .iter()
@@ -181,63 +193,110 @@ impl ValidatedGrowthBound {
             })
             .collect();
         let cells: Vec<CellId> = grid.cells().collect();
-        let chunks: Vec<(Vec<u32>, Vec<CellId>, u64)> = cells
-            .par_chunks(CELLS_PER_CHUNK)
-            .map(|chunk| {
-                let mut counts = Vec::with_capacity(chunk.len() * actions.len());
-                let mut succ = Vec::new();
-                let mut unproved = 0u64;
-                for &cell in chunk {
-                    let rep = representative(cell);
-                    let (c, c_rep) = (grid.centre(cell), grid.centre(rep));
-                    // The exact shift, enclosed (0 along the other dimensions).
-                    let shift: Vec<Interval> = (0..N)
-                        .map(|i| {
-                            Interval::point(c[i])
-                                .sub(Interval::point(c_rep[i]))
-                                .unwrap_or(Interval::new(f64::NEG_INFINITY, f64::INFINITY))
-                        })
-                        .collect();
-                    // This cell's own start radius: the float centre's distance to its
-                    // faces, rounded up, plus z. It lies within the class's region radius.
-                    let b = grid.cell_box(cell);
-                    let r0: State<N> = std::array::from_fn(|i| {
-                        let half = (c[i] - b.lower[i])
-                            .next_up()
-                            .max((b.upper[i] - c[i]).next_up());
-                        add_up(half, z[i])
-                    });
-                    let covered = (0..N).all(|i| r0[i] <= r0_region[i]);
-                    for pair in &class_pairs[class_index[&rep]] {
-                        let Some(pair) = pair.as_ref().filter(|_| covered) else {
-                            unproved += 1;
-                            counts.extend(std::iter::repeat_n(0, taus));
-                            continue;
-                        };
-                        for (centre, growth) in pair {
-                            let n = match growth {
-                                Some(g) => {
-                                    let r = g.radius(&r0, &[0.0; N]);
-                                    push_successors(grid, centre, &shift, &r, &z, &mut succ)
-                                }
-                                None => 0,
-                            };
-                            counts.push(n);
-                        }
+        // The successor block of every (cell, action) of a chunk, in pair order (`None`:
+        // unavailable), and the chunk's unproved pairs.
+        let ranges_of = |chunk: &[CellId], emit: &mut dyn FnMut(Option<CellRange<N>>)| {
+            let mut unproved = 0u64;
+            for &cell in chunk {
+                let rep = representative(cell);
+                let (c, c_rep) = (grid.centre(cell), grid.centre(rep));
+                // The exact shift, enclosed (0 along the other dimensions).
+                let shift: Vec<Interval> = (0..N)
+                    .map(|i| {
+                        Interval::point(c[i])
+                            .sub(Interval::point(c_rep[i]))
+                            .unwrap_or(Interval::new(f64::NEG_INFINITY, f64::INFINITY))
+                    })
+                    .collect();
+                // This cell's own start radius: the float centre's distance to its faces,
+                // rounded up, plus z. It lies within the class's region radius.
+                let b = grid.cell_box(cell);
+                let r0: State<N> = std::array::from_fn(|i| {
+                    let half = (c[i] - b.lower[i])
+                        .next_up()
+                        .max((b.upper[i] - c[i]).next_up());
+                    add_up(half, z[i])
+                });
+                let covered = (0..N).all(|i| r0[i] <= r0_region[i]);
+                for pair in &class_pairs[class_index[&rep]] {
+                    let Some(pair) = pair.as_ref().filter(|_| covered) else {
+                        unproved += 1;
+                        (0..taus).for_each(|_| emit(None));
+                        continue;
+                    };
+                    for (centre, growth) in pair {
+                        emit(growth.as_ref().and_then(|g| {
+                            successor_range(grid, centre, &shift, &g.radius(&r0, &w), &z)
+                        }));
                     }
                 }
-                progress(chunk.len() as u64);
-                (counts, succ, unproved)
-            })
-            .collect();
-        let unproved_pairs = chunks.iter().map(|c| c.2).sum();
-        let parts = chunks.into_iter().map(|(c, s, _)| (c, s)).collect();
-        Ok((
-            Abstraction::from_chunks(grid.num_cells(), actions, parts),
-            ValidatedStats { unproved_pairs },
-        ))
+            }
+            progress(chunk.len() as u64);
+            unproved
+        };
+        let (abstraction, unproved_pairs) = match BlockShape::of(grid) {
+            Some(shape) => {
+                // Every pair's bounds have the same width: each chunk of cells writes its
+                // own slice of the final array, as the RK4 builder does.
+                let width = actions.len() * 2 * N;
+                let mut bounds = vec![0u16; cells.len() * width];
+                let unproved = bounds
+                    .par_chunks_mut(CELLS_PER_CHUNK * width)
+                    .zip(cells.par_chunks(CELLS_PER_CHUNK))
+                    .map(|(slots, chunk)| {
+                        let mut at = 0;
+                        ranges_of(chunk, &mut |range| {
+                            let slot = &mut slots[at..at + 2 * N];
+                            match range {
+                                Some(r) => BlockStore::write(slot, &r),
+                                None => BlockStore::write_empty(slot),
+                            }
+                            at += 2 * N;
+                        })
+                    })
+                    .sum();
+                // A cell's block is its class's shifted along the invariant dimensions, up
+                // to the outward rounding of the shift, which the synthesis checks.
+                let abstraction = Abstraction::from_blocks(
+                    grid.num_cells(),
+                    actions.len(),
+                    Abstraction::timesteps_of(actions),
+                    BlockStore::new(shape, bounds),
+                )
+                .repeating_along(&invariant);
+                (abstraction, unproved)
+            }
+            None => {
+                let chunks: Vec<(Lists, u64)> = cells
+                    .par_chunks(CELLS_PER_CHUNK)
+                    .map(|chunk| {
+                        let mut counts = Vec::with_capacity(chunk.len() * actions.len());
+                        let mut succ = Vec::new();
+                        let unproved = ranges_of(chunk, &mut |range| match range {
+                            Some(r) => {
+                                let before = succ.len();
+                                grid.push_cells_in(&r, &mut succ);
+                                counts.push((succ.len() - before) as u32);
+                            }
+                            None => counts.push(0),
+                        });
+                        ((counts, succ), unproved)
+                    })
+                    .collect();
+                let unproved = chunks.iter().map(|c| c.1).sum();
+                let parts = chunks.into_iter().map(|c| c.0).collect();
+                (
+                    Abstraction::from_chunks(grid.num_cells(), actions, parts),
+                    unproved,
+                )
+            }
+        };
+        Ok((abstraction, ValidatedStats { unproved_pairs }))
     }
 }
+
+/// Per chunk of cells, its pairs' successor counts and their concatenated successors.
+type Lists = (Vec<u32>, Vec<CellId>);
 
 /// A class's boxes for one input: per timestep, the centre's box and the enclosure of
 /// `exp(L tau)` (`None` where `L` gave no finite bound).
@@ -270,44 +329,34 @@ where
         .then_some(enclosure)
 }
 
-/// Appends the cells that meet the centre's box shifted by `shift` and grown by `r + z`,
-/// its ends rounded outward, and returns their number: 0 (unavailable) where the box
-/// leaves X.
-fn push_successors<const N: usize>(
+/// The cells that meet the centre's box shifted by `shift` and grown by `r + z`, its ends
+/// rounded outward: `None` (unavailable) where the box leaves X.
+fn successor_range<const N: usize>(
     grid: &Grid<N>,
     centre: &[Interval],
     shift: &[Interval],
     r: &[f64],
     z: &State<N>,
-    succ: &mut Vec<CellId>,
-) -> u32 {
+) -> Option<CellRange<N>> {
     let mut reach = Hyperbox {
         lower: [0.0; N],
         upper: [0.0; N],
     };
     for i in 0..N {
-        let Ok(c) = centre[i].add(shift[i]) else {
-            return 0;
-        };
+        let c = centre[i].add(shift[i]).ok()?;
         let grow = add_up(r[i], z[i]);
         reach.lower[i] = (c.lo - grow).next_down();
         reach.upper[i] = (c.hi + grow).next_up();
     }
-    if !(reach
+    let finite = reach
         .lower
         .iter()
         .chain(&reach.upper)
-        .all(|v| v.is_finite())
-        && grid.contains_box(&reach))
-    {
-        return 0;
+        .all(|v| v.is_finite());
+    if !(finite && grid.contains_box(&reach)) {
+        return None;
     }
-    let Some(range) = grid.cells_meeting(&reach) else {
-        return 0;
-    };
-    let before = succ.len();
-    grid.push_cells_in(&range, succ);
-    (succ.len() - before) as u32
+    grid.cells_meeting(&reach)
 }
 
 impl<S, const N: usize, const M: usize> AbstractionBuilder<S, N, M> for ValidatedGrowthBound

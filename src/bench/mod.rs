@@ -6,6 +6,7 @@
 mod hand_written;
 mod problems;
 mod targets;
+mod validated;
 
 pub use problems::{
     SCALING_CELLS, build_row, build_row_under, pendulum_problem, pendulum_system, scaled_vehicle,
@@ -69,7 +70,7 @@ impl Measurement {
 }
 
 /// The targets, in the order `tempo bench` runs them.
-pub const TARGETS: [&str; 10] = [
+pub const TARGETS: [&str; 11] = [
     "reference",
     "avoid",
     "temporal",
@@ -80,6 +81,7 @@ pub const TARGETS: [&str; 10] = [
     "scaling",
     "reproduce",
     "aircraft",
+    "validated",
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -133,6 +135,13 @@ pub struct TargetReport {
     pub scaling: Vec<ScalingPoint>,
 }
 
+/// SCOTS v0.2's solve of the classic vehicle (its example at the classic settings, 91,035
+/// cells x 49 inputs, the same problem as the reference row), best of four runs on the
+/// machine of results/bench.md, alternating with tempo's (0.167 to 0.175 s). tempo's solve
+/// counts its counters' setup; SCOTS's does not count its inverted lists, built with its
+/// abstraction.
+const SCOTS_REFERENCE_SOLVE_S: f64 = 0.167;
+
 /// Runs one target in this process.
 pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
     let measurements = match name {
@@ -141,8 +150,11 @@ pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
             0,
             GrowthBoundLimits {
                 build_s: 0.20,
-                solve_s: 0.12,
+                solve_s: SCOTS_REFERENCE_SOLVE_S,
                 memory_mb: 150.0,
+                solve_from: Some(
+                    "SCOTS v0.2's solve_reachability_game on the same grid and inputs, here",
+                ),
             },
         )?,
         "avoid" => avoid_target()?,
@@ -153,6 +165,7 @@ pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
                 build_s: 0.25,
                 solve_s: 0.12,
                 memory_mb: 150.0,
+                solve_from: None,
             },
         )?,
         "sampled" => sampled_target()?,
@@ -161,6 +174,7 @@ pub fn run_target(name: &str) -> Result<TargetReport, BenchError> {
         "reproduce" => reproduce_target(Path::new("experiments"), Path::new("results"))?,
         "equations" => equations_target()?,
         "aircraft" => aircraft_target()?,
+        "validated" => validated::validated_target()?,
         "scaling" => {
             let (measurements, scaling) = scaling_target()?;
             return Ok(TargetReport {

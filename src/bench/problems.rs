@@ -83,7 +83,8 @@ where
     let setup = RowSetup::under(plan, between);
     let abs = setup
         .growth_bound(system, plan, &|_| {})
-        .map_err(|e| BenchError::Build("growth-bound", e.to_string()))?;
+        .map_err(|e| BenchError::Build("growth-bound", e.to_string()))?
+        .abstraction;
     Ok((setup, abs))
 }
 

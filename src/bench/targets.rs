@@ -51,6 +51,8 @@ pub(super) struct GrowthBoundLimits {
     pub(super) build_s: f64,
     pub(super) solve_s: f64,
     pub(super) memory_mb: f64,
+    /// Where the solve limit comes from, when it is another tool's time.
+    pub(super) solve_from: Option<&'static str>,
 }
 
 /// The reference problem (`row` 0) or the temporal abstraction of the same size (`row` 1).
@@ -87,7 +89,10 @@ pub(super) fn growth_bound_target(
             solve_s,
             limits.solve_s,
             "s",
-            "best of 3".into(),
+            match limits.solve_from {
+                Some(from) => format!("best of 3; limit: {from}"),
+                None => "best of 3".into(),
+            },
         ),
         Measurement::at_most(
             &format!("{name}: peak memory, build and solve"),
@@ -123,7 +128,8 @@ pub(super) fn aircraft_target() -> Result<Vec<Measurement>, BenchError> {
     let start = std::time::Instant::now();
     let abs = setup
         .growth_bound(&ode, plan, &|_| {})
-        .map_err(|e| BenchError::Build("aircraft", e.to_string()))?;
+        .map_err(|e| BenchError::Build("aircraft", e.to_string()))?
+        .abstraction;
     let build_s = start.elapsed().as_secs_f64();
     let cost = crate::plan::models::cost_model::<3, 2>(&exp.config.cost);
     let solution = setup.solve(&abs, cost.as_ref(), &|_| {});

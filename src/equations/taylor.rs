@@ -36,6 +36,8 @@ pub struct TaylorTape {
     outputs: Vec<u32>,
     /// The expressions of the slots that may be refused, for the error.
     labels: HashMap<u32, String>,
+    /// The first expression that has no series anywhere (`sinc`, `dsinc`), if any.
+    without_series: Option<String>,
 }
 
 /// One coefficient per order, for every slot, and the auxiliary series some operations
@@ -114,6 +116,7 @@ impl TaylorTape {
         let mut labels = HashMap::new();
         let mut stack: Vec<&Expr> = f.iter().collect();
         let mut visited = std::collections::HashSet::new();
+        let mut without_series = None;
         while let Some(e) = stack.pop() {
             if !visited.insert(e as *const Expr) {
                 continue; // a shared subexpression, walked once
@@ -131,13 +134,23 @@ impl TaylorTape {
                 let slot = plain(e, &mut b);
                 labels.entry(slot).or_insert_with(|| label(e));
             }
+            if without_series.is_none() && matches!(e, Expr::Call(Func::Sinc | Func::Dsinc, _)) {
+                without_series = Some(label(e));
+            }
             stack.extend(e.children());
         }
         Self {
             ops: b.ops,
             outputs,
             labels,
+            without_series,
         }
+    }
+
+    /// An expression of the field that this mode has no series for at any point (so every
+    /// enclosure would fail), if there is one.
+    pub fn without_series(&self) -> Option<&str> {
+        self.without_series.as_deref()
     }
 
     fn refused(&self, slot: usize, why: &'static str) -> TaylorError {

@@ -39,12 +39,12 @@ pub fn render_table(title: &str, rows: &[RowResult]) -> String {
             let certificate_s = r.sampled.as_ref().map(|s| s.audit.certificate_s);
             let mut line = vec![
                 r.row.clone(),
-                if r.sampled.is_some() {
-                    "sampled"
-                } else {
-                    "growth bound"
-                }
-                .to_string(),
+                match (r.sampled.is_some(), r.unproved_pairs) {
+                    (true, _) => "sampled".to_string(),
+                    (false, Some(0)) => "growth bound (validated)".to_string(),
+                    (false, Some(n)) => format!("growth bound (validated, {n} pairs unproved)"),
+                    (false, None) => "growth bound".to_string(),
+                },
                 r.inputs.to_string(),
                 r.actions.to_string(),
                 r.stats.cells.to_string(),

@@ -50,6 +50,49 @@ fn success(r: &RowResult) -> String {
     })
 }
 
+/// Which rows' guarantees are proofs: one line before the table.
+fn rigor_line(rows: &[RowResult]) -> String {
+    let growth: Vec<&RowResult> = rows.iter().filter(|r| r.sampled.is_none()).collect();
+    let validated: Vec<&RowResult> = growth
+        .iter()
+        .copied()
+        .filter(|r| r.integration == "validated")
+        .collect();
+    let sampled = rows.len() - growth.len();
+    let mut parts = Vec::new();
+    if validated.len() == growth.len() && !growth.is_empty() {
+        parts.push(
+            "every growth-bound row is validated (each link of its chain enclosed, in \
+                    outward arithmetic)"
+                .to_string(),
+        );
+    } else if !validated.is_empty() {
+        let names: Vec<String> = validated.iter().map(|r| format!("`{}`", r.row)).collect();
+        parts.push(format!(
+            "the growth-bound rows {} are validated (each link of their chain enclosed, in \
+             outward arithmetic); the others rest on RK4 centres and floating-point radii",
+            names.join(", ")
+        ));
+    } else if !growth.is_empty() {
+        parts.push(
+            "the growth-bound rows rest on RK4 centres and floating-point radii (`[integration] \
+             method = \"validated\"` encloses every link)"
+                .to_string(),
+        );
+    }
+    let unproved: u64 = validated.iter().filter_map(|r| r.unproved_pairs).sum();
+    if unproved > 0 {
+        parts.push(format!(
+            "{unproved} (cell, input) pairs of the validated rows could not be enclosed and \
+             are unavailable"
+        ));
+    }
+    if sampled > 0 {
+        parts.push("sampled rows claim no guarantee; their audit measures it".to_string());
+    }
+    format!("Rigor: {}.", parts.join("; "))
+}
+
 fn main_table(rows: &[RowResult]) -> String {
     let with_paper = rows.iter().any(|r| r.paper.is_some());
     let mut header: Vec<String> = [
@@ -291,6 +334,7 @@ pub fn write_report(
             "Experiment `{}` ({}); raw rows in `{folder}rows.csv`.\n",
             s.name, s.file
         );
+        let _ = writeln!(out, "{}\n", rigor_line(&s.rows));
         // A sensitivity summary stands for its rows (hundreds of them): their tables and
         // each infeasible row's uncovered cells stay in rows.csv.
         if let Some(within) = &s.sensitivity {

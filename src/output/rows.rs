@@ -101,6 +101,8 @@ pub const CSV_COLUMNS: &[&str] = &[
     "setting",
     "max_substep",
     "growth_bound",
+    "integration",
+    "unproved_pairs",
     "pac_confidence",
     "pac_steps",
     "pac_violation_upper",
@@ -279,6 +281,8 @@ impl RowResult {
         fields.push(self.setting_text());
         fields.push(format!("{}", self.max_substep));
         fields.push(self.growth_bound.clone());
+        fields.push(self.integration.clone());
+        fields.push(self.unproved_pairs.map_or(String::new(), |n| n.to_string()));
         let audit = self.sampled.as_ref().map(|s| &s.audit);
         let pac = audit.and_then(|a| a.pac.as_ref());
         fields.push(pac.map_or(String::new(), |c| format!("{}", c.confidence)));

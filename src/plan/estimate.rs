@@ -9,6 +9,7 @@ use super::schema::ConfigError;
 use super::shards::WorkUnit;
 use super::sharing::shared_builds;
 use crate::abstraction::{BlockShape, BoundScope, GrowthBound};
+use crate::integrate::IntegrationMethod;
 use crate::machine::meminfo;
 use crate::spec::{BetweenSamples, SetCellCounts};
 use crate::system::ControlSystem;
@@ -62,7 +63,8 @@ where
     let predecessor = (pairs.max(2.0).log2() / 7.0).ceil();
     let lists = pairs * 12.0 + transitions * (8.0 + predecessor);
     // A grid too long for two-byte block bounds keeps growth-bound successors in lists.
-    let growth_bound = match (BlockShape::of(&grid), sample) {
+    let blocks = BlockShape::of(&grid);
+    let growth_bound = match (blocks, sample) {
         (Some(_), Some(sample)) => {
             let built = pairs * sample.successors;
             pairs * (4.0 * N as f64 + 8.0) + enumerated + 0.02 * built * predecessor
@@ -249,8 +251,15 @@ where
 }
 
 /// What a growth-bound pair costs beyond the plain build: the reach tube under `avoid`,
-/// the tube bounds of local growth bounds.
+/// the tube bounds of local growth bounds, the interval Taylor steps of a validated build.
 fn row_cost_factor<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> f64 {
+    if plan.integration == IntegrationMethod::Validated {
+        // Measured (tempo bench): 7.1 times the RK4 build on the reference vehicle,
+        // rounded up. Its cost is per class of cells, not per cell: on SCOTS's aircraft,
+        // whose classes are far smaller (335 cells each), it was 41 times, which this
+        // factor underestimates.
+        return 9.0;
+    }
     let avoid = match plan.between_samples {
         BetweenSamples::Avoid => 2.0,
         BetweenSamples::Ignore => 1.0,
@@ -291,7 +300,7 @@ where
 #[derive(Clone, Debug, PartialEq)]
 pub struct RowSummary {
     pub label: String,
-    /// `growth_bound` or `sampled (N = ..)`.
+    /// `growth_bound`, `growth_bound (validated)` or `sampled (N = ..)`.
     pub method: String,
     pub timesteps: Vec<f64>,
     pub inputs: usize,
@@ -333,7 +342,10 @@ impl RowSummary {
         Self {
             label: plan.label.clone(),
             method: match &plan.method {
-                RowMethod::GrowthBound => "growth_bound".into(),
+                RowMethod::GrowthBound => match plan.integration {
+                    IntegrationMethod::Rk4 => "growth_bound".into(),
+                    IntegrationMethod::Validated => "growth_bound (validated)".into(),
+                },
                 RowMethod::Sampled { builder, .. } => format!("sampled (N = {})", builder.samples),
             },
             timesteps: plan.timesteps.clone(),
@@ -342,7 +354,12 @@ impl RowSummary {
             cells: grid.num_cells() as u64,
             cell_size: grid.cell_size().to_vec(),
             requested_cell_size: plan.cell_size.to_vec(),
-            set_cells: SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error),
+            set_cells: SetCellCounts::new(
+                &grid,
+                &plan.spec,
+                &plan.measurement_error,
+                plan.integration == IntegrationMethod::Validated,
+            ),
             between_samples: plan.between_samples.name(),
             // A row on the file's matrix says what its check found: `tempo check` warns
             // before anything runs.

@@ -23,6 +23,7 @@ pub mod sharing;
 pub mod sweep;
 mod system_config;
 mod validate;
+mod validated_rows;
 
 pub use claims::check_flow_to;
 pub use dispatch::{SystemTask, ode_system, with_system};

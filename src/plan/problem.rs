@@ -10,10 +10,11 @@ use super::sampling::sampled_method;
 use super::schema::{ConfigError, CostConfig, FigureKind, MethodKind, PaperValue};
 use super::scots_grid::GridPlacement;
 use super::search::{TuneSettings, check_settings};
+use super::validated_rows::check_validated_rows;
 use crate::abstraction::{self, ActionSet, InputSpacing};
 use crate::equations::flow::FlowCheck;
 use crate::geometry::Hyperbox;
-use crate::integrate::Schedule;
+use crate::integrate::{IntegrationMethod, Schedule};
 use crate::interval::intervals;
 use crate::spec::ReachAvoid;
 
@@ -140,6 +141,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
             rows.push(plan);
         }
         attach_given_checks(exp, &model, &mut rows)?;
+        check_validated_rows(exp, &model, &rows)?;
         let flow_check = check_flow(exp, &model, &rows, &input_box)?;
         let sim = &c.simulation;
         if let Some(h) = sim.substep {
@@ -320,6 +322,17 @@ fn row_plan<const N: usize, const M: usize>(
             }
         }
     };
+    let own_integration = row.integration.as_ref().and_then(|o| o.method);
+    let integration = match (&method, own_integration) {
+        (RowMethod::Sampled { .. }, Some(IntegrationMethod::Validated)) => {
+            return Err(exp.invalid(
+                key("integration.method"),
+                "a sampled row claims no soundness and integrates its samples with RK4:                  `validated` applies to growth-bound rows",
+            ));
+        }
+        (RowMethod::Sampled { .. }, _) => IntegrationMethod::Rk4,
+        (RowMethod::GrowthBound, own) => own.unwrap_or(c.integration.method),
+    };
     let growth_bound = row.growth_bound.unwrap_or(c.system.growth_bound());
     let label = exp.row_label(i);
     Ok(RowPlan {
@@ -334,6 +347,7 @@ fn row_plan<const N: usize, const M: usize>(
         input_values,
         paper: row.paper.clone(),
         max_substep: row_substep,
+        integration,
         method,
         between_samples,
         growth_bound,

@@ -7,6 +7,7 @@ use crate::abstraction::{ActionSet, BoundScope, Sampled};
 use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
+use crate::integrate::IntegrationMethod;
 use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use std::sync::Arc;
 
@@ -23,6 +24,8 @@ pub struct RowPlan<const N: usize, const M: usize> {
     pub input_values: [Vec<f64>; M],
     pub paper: Option<PaperValue>,
     pub max_substep: f64,
+    /// How the row's growth-bound build integrates (RK4 for a sampled row's own build).
+    pub integration: IntegrationMethod,
     pub method: RowMethod,
     /// What the row's specification says between sampling instants.
     pub between_samples: BetweenSamples,
@@ -43,9 +46,17 @@ pub struct RowPlan<const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> RowPlan<N, M> {
-    /// The abstract specification on `grid` under the system's measurement error.
+    /// The abstract specification on `grid` under the system's measurement error, with
+    /// every test exact for a validated row.
     pub fn abstract_spec(&self, grid: &Grid<N>) -> AbstractSpec {
-        AbstractSpec::under(grid, &self.spec, &self.measurement_error)
+        match self.integration {
+            IntegrationMethod::Rk4 => {
+                AbstractSpec::under(grid, &self.spec, &self.measurement_error)
+            }
+            IntegrationMethod::Validated => {
+                AbstractSpec::exactly(grid, &self.spec, &self.measurement_error)
+            }
+        }
     }
 
     pub fn grid(&self) -> Grid<N> {
@@ -57,6 +68,10 @@ impl<const N: usize, const M: usize> RowPlan<N, M> {
     /// How rows.csv and `tempo check` name the row's bound: its scope, or for a row on the
     /// file's matrix what the matrix's check found.
     pub fn growth_bound_label(&self) -> &'static str {
+        if self.integration == IntegrationMethod::Validated {
+            // The Jacobian bound over the enclosure of each step's trajectories.
+            return "enclosure";
+        }
         self.given_check
             .as_ref()
             .map_or(self.growth_bound.name(), |c| c.verdict().row_label())

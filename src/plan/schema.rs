@@ -3,6 +3,7 @@
 
 use crate::abstraction::BoundScope;
 pub use crate::figures::config::{FigureConfig, FigureKind};
+use crate::integrate::IntegrationMethod;
 pub use crate::row_result::PaperValue;
 use serde::Deserialize;
 use std::path::PathBuf;
@@ -117,6 +118,9 @@ pub struct InputConfig {
 pub struct IntegrationConfig {
     /// Longest RK4 substep [s].
     pub max_substep: f64,
+    /// How growth-bound rows integrate: `rk4` or `validated` (sampled rows always RK4).
+    #[serde(default)]
+    pub method: IntegrationMethod,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -385,6 +389,7 @@ pub struct StateOverride {
 #[serde(deny_unknown_fields)]
 pub struct IntegrationOverride {
     pub max_substep: Option<f64>,
+    pub method: Option<IntegrationMethod>,
 }
 
 /// What a row may override of `[spec]` (not `constrains`: it says how the boxes read).

@@ -34,10 +34,11 @@ impl SharedBuild {
 fn build_key<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> Option<String> {
     match plan.method {
         RowMethod::GrowthBound => Some(format!(
-            "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
+            "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
             plan.timesteps,
             plan.input_values,
             plan.max_substep,
+            plan.integration,
             plan.growth_bound,
             plan.domain,
             plan.cell_size,

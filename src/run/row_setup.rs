@@ -4,16 +4,24 @@
 
 use crate::abstraction::{
     Abstraction, AbstractionError, ActionId, ActionSet, BetweenSamplesPair, GrowthBound, Progress,
-    SampleStats, Sampled,
+    SampleStats, Sampled, ValidatedGrowthBound,
 };
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
+use crate::integrate::IntegrationMethod;
 use crate::plan::{RowPlan, SimulationPlan};
 use crate::safe_set::SafeSet;
 use crate::simulate::{ClosedLoop, SimulationOptions};
 use crate::spec::{AbstractSpec, BetweenSamples};
 use crate::synthesis::{Solution, SynthesisOptions, worst_case_value_with_progress};
 use crate::system::ControlSystem;
+
+/// A row's growth-bound abstraction, and for a validated build the (cell, input) pairs whose
+/// trajectories it could not enclose (unavailable in the abstraction).
+pub struct GrowthBuild {
+    pub abstraction: Abstraction,
+    pub unproved_pairs: Option<u64>,
+}
 
 /// What the stages of a row share, built once from its plan.
 pub struct RowSetup<const N: usize, const M: usize> {
@@ -61,17 +69,40 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
         system: &S,
         plan: &RowPlan<N, M>,
         progress: Progress<'_>,
-    ) -> Result<Abstraction, AbstractionError>
+    ) -> Result<GrowthBuild, AbstractionError>
     where
         S: ControlSystem<N, M>,
     {
-        Self::builder(plan).build_within(
-            system,
-            &self.grid,
-            &self.actions,
-            self.safe.as_ref(),
-            progress,
-        )
+        match plan.integration {
+            IntegrationMethod::Rk4 => Ok(GrowthBuild {
+                abstraction: Self::builder(plan).build_within(
+                    system,
+                    &self.grid,
+                    &self.actions,
+                    self.safe.as_ref(),
+                    progress,
+                )?,
+                unproved_pairs: None,
+            }),
+            IntegrationMethod::Validated => {
+                // The plan refuses `avoid` for validated rows: the builder does not enclose
+                // the tube, and a row built without it would claim what it did not check.
+                if self.safe.is_some() {
+                    return Err(AbstractionError::NotValidatable(
+                        "between_samples = \"ignore\" (the tube is not enclosed yet)",
+                    ));
+                }
+                let builder = ValidatedGrowthBound {
+                    max_substep: plan.max_substep,
+                };
+                let (abstraction, stats) =
+                    builder.build_with_stats(system, &self.grid, &self.actions, progress)?;
+                Ok(GrowthBuild {
+                    abstraction,
+                    unproved_pairs: Some(stats.unproved_pairs),
+                })
+            }
+        }
     }
 
     /// The growth-bound abstractions of the row under `ignore` and under `avoid` from one
@@ -127,6 +158,22 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
         cost: &dyn CostModel<N, M>,
         progress: Progress<'_>,
     ) -> Solution {
+        if cost.is_state_independent() {
+            // The same value in every cell: one per action, taken at any cell.
+            let any = CellId(0);
+            let per_action: Vec<f64> = self
+                .actions
+                .ids()
+                .map(|a| self.transition_cost(cost, any, a))
+                .collect();
+            return worst_case_value_with_progress(
+                abs,
+                &self.spec,
+                |_, a| per_action[a.index()],
+                SynthesisOptions::default(),
+                progress,
+            );
+        }
         worst_case_value_with_progress(
             abs,
             &self.spec,

@@ -4,7 +4,7 @@
 use super::error::RunError;
 use super::options::{ControllerFormat, RunOptions};
 use super::progress::{progress_bar, stage};
-use super::row_setup::{RowSetup, simulation_options};
+use super::row_setup::{GrowthBuild, RowSetup, simulation_options};
 use crate::abstraction::{Abstraction, AbstractionError, ActionId, SampleStats, Sampled};
 use crate::audit::{
     EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes_under,
@@ -54,6 +54,8 @@ pub(super) struct Built {
     sampled: Option<(Sampled, ValidationOptions, SampleStats)>,
     /// The label of the row whose pass built this abstraction too.
     shared_with: Option<String>,
+    /// A validated build's (cell, input) pairs it could not enclose.
+    unproved_pairs: Option<u64>,
 }
 
 /// [`Built`] with the worst-case value and controller.
@@ -101,7 +103,7 @@ where
     }
 
     /// The growth-bound abstraction of the row under its between-samples specification.
-    fn growth_bound(&self) -> Result<(Abstraction, f64), RunError> {
+    fn growth_bound(&self) -> Result<(GrowthBuild, f64), RunError> {
         stage(
             &self.bar,
             "abstraction: cells",
@@ -149,12 +151,13 @@ where
     fn build(&self) -> Result<Built, RunError> {
         match &self.plan.method {
             RowMethod::GrowthBound => {
-                let (abstraction, build_s) = self.growth_bound()?;
+                let (growth, build_s) = self.growth_bound()?;
                 Ok(Built {
-                    abstraction,
+                    abstraction: growth.abstraction,
                     build_s,
                     sampled: None,
                     shared_with: None,
+                    unproved_pairs: growth.unproved_pairs,
                 })
             }
             RowMethod::Sampled {
@@ -176,6 +179,7 @@ where
                     build_s: started.elapsed().as_secs_f64(),
                     sampled: Some((*builder, *validation, stats)),
                     shared_with: None,
+                    unproved_pairs: None,
                 })
             }
         }
@@ -228,6 +232,7 @@ where
             });
         };
         let (growth, gb_build_s) = self.growth_bound()?;
+        let growth = growth.abstraction;
         let (gb_solution, _) = self.solve(&growth);
         stage(&self.bar, "audit", 0);
         let started = Instant::now();
@@ -435,6 +440,8 @@ where
             setting: self.plan.setting.clone(),
             max_substep: self.plan.max_substep,
             growth_bound: self.plan.growth_bound_label().into(),
+            integration: self.plan.integration.name().into(),
+            unproved_pairs: built.unproved_pairs,
             build_shared_with: built.shared_with,
             check_s,
             initial_in_domain: coverage.in_domain,
@@ -491,6 +498,7 @@ where
         build_s,
         sampled: None,
         shared_with: Some(twin.label.clone()),
+        unproved_pairs: None,
     };
     Ok((built(both.ignore, avoid), built(both.avoid, ignore)))
 }

@@ -1,0 +1,156 @@
+//! `[integration] method = "validated"` in experiment files: what it refuses, before any
+//! work and naming the key, and what a validated row reports.
+
+mod common;
+
+use std::path::Path;
+use tempo::plan::{Experiment, validate};
+
+/// The drift case: z moves by 1e-21 per second, so from z = 0 (X's top face) a trajectory
+/// ends 1e-22 outside X after 0.1 s. Rounded to nearest, the top cells' end boxes end at
+/// exactly 0.0 and their pairs count as available.
+const DRIFT: &str = r#"
+title = "drift"
+[system]
+kind = "ode"
+states = ["z", "y"]
+inputs = ["u"]
+f = ["1e-21", "-y + u"]
+[state]
+lower = [-3.0, -1.0]
+upper = [0.0, 1.0]
+cell_size = [0.25, 0.25]
+[input]
+lower = [-0.5]
+upper = [0.5]
+[integration]
+max_substep = 0.05
+method = "validated"
+[spec]
+between_samples = "ignore"
+initial = { lower = [-2.9, 0.1], upper = [-2.9, 0.1] }
+targets = [{ lower = [-3.0, -0.5], upper = [0.0, 0.5] }]
+[cost]
+kind = "time"
+[simulation]
+runs = 20
+stress_runs = 20
+[audit]
+escape_pairs = 2000
+escape_samples = 20
+[[rows]]
+timesteps = [0.1, 0.2]
+input_step = [0.5]
+"#;
+
+fn refused(from: &str, to: &str) -> String {
+    let m = common::edited_refusal(DRIFT, "drift.toml", from, to);
+    assert!(m.contains("experiments/drift.toml"), "no file in: {m}");
+    m
+}
+
+fn assert_says(message: &str, words: &[&str]) {
+    for w in words {
+        assert!(message.contains(w), "`{w}` missing from: {message}");
+    }
+}
+
+#[test]
+fn a_validated_file_is_accepted() {
+    let exp = Experiment::parse(Path::new("drift.toml"), DRIFT).unwrap();
+    validate(&exp, false, false).unwrap();
+}
+
+#[test]
+fn avoid_is_refused_naming_the_key_that_set_it() {
+    // The default between_samples is avoid.
+    let m = refused("between_samples = \"ignore\"\n", "");
+    assert_says(&m, &["spec.between_samples", "avoid", "integration.method"]);
+    let m = refused(
+        "input_step = [0.5]\n",
+        "input_step = [0.5]\nbetween_samples = \"avoid\"\n",
+    );
+    assert_says(&m, &["rows[0].between_samples", "ignore"]);
+}
+
+#[test]
+fn a_local_or_given_scope_is_refused() {
+    let m = refused(
+        "input_step = [0.5]\n",
+        "input_step = [0.5]\ngrowth_bound = \"local\"\n",
+    );
+    assert_says(&m, &["rows[0].growth_bound", "local", "enclosure"]);
+}
+
+#[test]
+fn a_disturbance_is_accepted() {
+    let text = DRIFT.replace(
+        "f = [\"1e-21\", \"-y + u\"]\n",
+        "f = [\"1e-21\", \"-y + u\"]\ndisturbance = [0.0, 0.01]\n",
+    );
+    let exp = Experiment::parse(Path::new("drift.toml"), &text).unwrap();
+    validate(&exp, false, false).unwrap();
+}
+
+#[test]
+fn a_function_without_a_series_is_refused_by_name() {
+    let m = refused("\"-y + u\"", "\"-y + sinc(u)\"");
+    assert_says(&m, &["system.f", "sinc(u)", "sin(z) / z"]);
+}
+
+#[test]
+fn a_sampled_row_cannot_ask_for_it() {
+    let text = DRIFT
+        .replace(
+            "input_step = [0.5]\n",
+            "input_step = [0.5]\nmethod = \"sampled\"\nintegration = { method = \"validated\" }\n",
+        )
+        .replace("[cost]", "[sampling]\nsamples = 10\nseed = 1\n[cost]");
+    let m = common::refusal("drift.toml", &text);
+    assert_says(&m, &["rows[0].integration.method", "sampled"]);
+}
+
+#[test]
+fn the_drift_case_has_no_escape_validated_and_escapes_under_rk4() {
+    let dir = common::scratch("validated-drift");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let rows_of = |text: &str, name: &str| {
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join(format!("out-{name}"));
+        let (ok, _, stderr) = common::tempo(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{stderr}");
+        let csv = std::fs::read_to_string(out.join(name).join("rows.csv")).unwrap();
+        let mut lines = csv.lines();
+        let header = common::split_csv(lines.next().unwrap());
+        let row = common::split_csv(lines.next().unwrap());
+        let field = |k: &str| row[header.iter().position(|h| h == k).unwrap()].clone();
+        (
+            field("integration"),
+            field("unproved_pairs"),
+            field("escaping_pairs").parse::<u64>().unwrap(),
+            field("growth_bound"),
+        )
+    };
+    let (integration, unproved, escaping, scope) = rows_of(DRIFT, "drift");
+    assert_eq!(integration, "validated");
+    assert_eq!(unproved, "0");
+    assert_eq!(scope, "enclosure");
+    assert_eq!(escaping, 0, "a validated successor missed a trajectory");
+    // The same file under RK4: the top cells' pairs are available, and their trajectories
+    // leave X.
+    let rk4 = DRIFT.replace("method = \"validated\"", "method = \"rk4\"");
+    let (integration, unproved, escaping, _) = rows_of(&rk4, "drift_rk4");
+    assert_eq!(integration, "rk4");
+    assert_eq!(unproved, "");
+    assert!(
+        escaping > 0,
+        "RK4 rounding was expected to let pairs escape"
+    );
+}
