@@ -157,6 +157,12 @@ impl ValidatedGrowthBound {
             classes.iter().enumerate().map(|(k, &c)| (c, k)).collect();
         // Per class and input: per timestep the centre's box and the radius, or None where
         // the trajectories could not be enclosed.
+        // The interval Taylor work per class is nearly all of the build: progress counts a
+        // class's cells when its boxes are done, so the bar moves through that phase.
+        let class_cells: u64 = (0..N)
+            .filter(|&d| invariant[d])
+            .map(|d| u64::from(grid.counts()[d]))
+            .product();
         let class_pairs: Vec<Vec<Option<ClassPair<N>>>> = classes
             .par_iter()
             .map(|&cell| {
@@ -169,7 +175,7 @@ impl ValidatedGrowthBound {
                         )
                     })
                     .collect();
-                actions
+                let pairs = actions
                     .inputs()
                     .iter()
                     .map(|input| {
@@ -189,7 +195,9 @@ impl ValidatedGrowthBound {
                             .collect();
                         Some(boxes)
                     })
-                    .collect()
+                    .collect::<Vec<_>>();
+                progress(class_cells);
+                pairs
             })
             .collect();
         let cells: Vec<CellId> = grid.cells().collect();
@@ -231,7 +239,6 @@ impl ValidatedGrowthBound {
                     }
                 }
             }
-            progress(chunk.len() as u64);
             unproved
         };
         let (abstraction, unproved_pairs) = match BlockShape::of(grid) {
