@@ -6,9 +6,8 @@ target cells and the guarantee.
     scripts/validated-rows.py [--tempo target/release/tempo] [--out target/validated-rows]
                               [--results results] [--skip aircraft,...] [--reuse] [FILE ...]
 
-A row is rerun when the validated mode can build it: a growth-bound row under
-`between_samples = "ignore"`, on a grid without periodic states, at the default growth-bound
-scope. Each file's eligible rows are copied into a file of their own, each row with
+A row is rerun when the validated mode can build it: a growth-bound row (under `ignore`
+or `avoid`), on a grid without periodic states, at the default growth-bound scope. Each file's eligible rows are copied into a file of their own, each row with
 `integration = { method = "validated" }`, and run with the file's full settings (its figures
 left out, since they name rows by index). Rows that
 are not eligible are listed with the reason. Files with tune or sensitivity sections are
@@ -25,17 +24,6 @@ import tomllib
 from pathlib import Path
 
 
-def effective(row, config, key, default):
-    """A row's setting: its own, else its `spec` table's, else the file's."""
-    if key in row:
-        return row[key]
-    if key in row.get("spec", {}):
-        return row["spec"][key]
-    if key == "between_samples":
-        return config.get("spec", {}).get(key, default)
-    return default
-
-
 def why_not(row, config):
     """Why the validated mode cannot build a row, or None."""
     if "sweep" in row:
@@ -43,8 +31,6 @@ def why_not(row, config):
     method = row.get("method", config.get("method", {}).get("kind", "growth_bound"))
     if method != "growth_bound":
         return f"method {method}"
-    if effective(row, config, "between_samples", "avoid") != "ignore":
-        return "between_samples = avoid"
     if config.get("state", {}).get("periodic"):
         return "periodic states"
     file_scope = config["system"].get("growth_bound", "global")

@@ -322,3 +322,82 @@ fn the_jacobian_bound_covers_the_trajectories_from_a_corner_of_x_grown_by_z() {
         "the bound over X holds there: the test shows nothing"
     );
 }
+
+/// Under `avoid` the validated tube holds every trajectory between samples: on the small
+/// vehicle maze, from random starts of every available pair, RK4 paths 400 substeps per
+/// timestep never meet the wall or leave X. The tube drops pairs whose end boxes are safe
+/// (the ignore build keeps them), and it is not coarse: it keeps most of the pairs the RK4
+/// build under `avoid` keeps.
+#[test]
+fn every_sampled_path_of_an_available_pair_stays_safe_under_avoid() {
+    let system = common::vehicle();
+    let (grid, actions, spec) = common::small_vehicle_maze();
+    let safe = spec.safe_set(&grid);
+    let builder = ValidatedGrowthBound { max_substep: 0.1 };
+    let (avoid, stats) = builder
+        .build_within(&system, &grid, &actions, Some(&safe), &|_| {})
+        .unwrap();
+    assert_eq!(stats.unproved_pairs, 0);
+    let (ignore, _) = builder
+        .build_with_stats(&system, &grid, &actions, &|_| {})
+        .unwrap();
+    let rounded = rk4(0.1)
+        .build_avoiding(&system, &grid, &actions, &safe, &|_| {})
+        .unwrap();
+    let available = |a: &tempo::abstraction::Abstraction| {
+        grid.cells()
+            .flat_map(|c| (0..actions.len()).map(move |k| (c, ActionId(k as u32))))
+            .filter(|&(c, k)| !a.successors(c, k).is_empty())
+            .count()
+    };
+    let (n_avoid, n_ignore, n_rounded) =
+        (available(&avoid), available(&ignore), available(&rounded));
+    let mut dropped = 0;
+    for c in grid.cells() {
+        for k in 0..actions.len() {
+            let a = ActionId(k as u32);
+            let (kept, ends) = (
+                !avoid.successors(c, a).is_empty(),
+                !ignore.successors(c, a).is_empty(),
+            );
+            assert!(
+                !kept || ends,
+                "{c:?} {a:?}: available under avoid, not under ignore"
+            );
+            dropped += u64::from(ends && !kept);
+        }
+    }
+    assert!(dropped > 100, "{dropped} pairs dropped by the tube");
+    assert!(
+        10 * n_avoid >= 8 * n_rounded,
+        "{n_avoid} pairs validated under avoid, {n_rounded} under RK4 ({n_ignore} under ignore)"
+    );
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(37);
+    let mut paths = 0;
+    for cell in grid.cells() {
+        let b = grid.cell_box(cell);
+        for (input, u) in actions.inputs().iter().enumerate() {
+            let terms = system.input_terms(u);
+            for (t, &tau) in actions.timesteps().iter().enumerate() {
+                if avoid.successors(cell, actions.action(input, t)).is_empty() {
+                    continue;
+                }
+                for _ in 0..2 {
+                    let mut x: [f64; 3] =
+                        std::array::from_fn(|i| rng.random_range(b.lower[i]..=b.upper[i]));
+                    let steps = 400;
+                    let h = tau / f64::from(steps);
+                    for step in 0..=steps {
+                        assert!(
+                            safe.contains_point(&x),
+                            "{cell:?} {u:?} {tau}: {x:?} unsafe at substep {step}"
+                        );
+                        x = system.rk4_steps(&x, &terms, h, 1);
+                    }
+                    paths += 1;
+                }
+            }
+        }
+    }
+    assert!(paths > 20_000, "{paths} paths");
+}

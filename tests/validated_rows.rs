@@ -62,18 +62,6 @@ fn a_validated_file_is_accepted() {
 }
 
 #[test]
-fn avoid_is_refused_naming_the_key_that_set_it() {
-    // The default between_samples is avoid.
-    let m = refused("between_samples = \"ignore\"\n", "");
-    assert_says(&m, &["spec.between_samples", "avoid", "integration.method"]);
-    let m = refused(
-        "input_step = [0.5]\n",
-        "input_step = [0.5]\nbetween_samples = \"avoid\"\n",
-    );
-    assert_says(&m, &["rows[0].between_samples", "ignore"]);
-}
-
-#[test]
 fn a_local_or_given_scope_is_refused() {
     let m = refused(
         "input_step = [0.5]\n",
@@ -152,5 +140,54 @@ fn the_drift_case_has_no_escape_validated_and_escapes_under_rk4() {
     assert!(
         escaping > 0,
         "RK4 rounding was expected to let pairs escape"
+    );
+}
+
+/// The drift file under `avoid` with a wall across the middle: the validated row encloses
+/// the tube, and its audit finds no sample that escapes its successors or meets the wall
+/// before its timestep; the wall removes pairs the `ignore` row keeps.
+#[test]
+fn a_validated_row_under_avoid_has_no_unsafe_sample() {
+    let dir = common::scratch("validated-avoid");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let walled = DRIFT
+        .replace("between_samples = \"ignore\"\n", "")
+        .replace(
+            "targets = [",
+            "obstacles = [{ lower = [-2.0, 0.6], upper = [-1.0, 0.65] }]\ntargets = [",
+        )
+        .replace(
+            "input_step = [0.5]\n",
+            "input_step = [0.5]\n\n[[rows]]\ntimesteps = [0.1, 0.2]\ninput_step = [0.5]\nlabel = \"ignore\"\nbetween_samples = \"ignore\"\n",
+        );
+    let file = dir.join("walled.toml");
+    std::fs::write(&file, &walled).unwrap();
+    let out = dir.join("out");
+    let (ok, _, stderr) = common::tempo(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let csv = std::fs::read_to_string(out.join("walled").join("rows.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = common::split_csv(lines.next().unwrap());
+    let rows: Vec<Vec<String>> = lines.map(common::split_csv).collect();
+    let field = |r: usize, k: &str| rows[r][header.iter().position(|h| h == k).unwrap()].clone();
+    for r in 0..2 {
+        assert_eq!(field(r, "integration"), "validated");
+        assert_eq!(field(r, "unproved_pairs"), "0");
+        assert_eq!(field(r, "escaping_pairs"), "0", "row {r}");
+    }
+    assert_eq!(field(0, "between_samples"), "avoid");
+    assert_eq!(field(0, "escape_unsafe_samples"), "0");
+    let transitions = |r: usize| field(r, "transitions").parse::<u64>().unwrap();
+    assert!(
+        transitions(0) < transitions(1),
+        "{} under avoid, {} under ignore",
+        transitions(0),
+        transitions(1)
     );
 }

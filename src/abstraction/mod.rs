@@ -9,6 +9,7 @@ mod successors;
 pub mod tube;
 mod tube_screen;
 pub mod validated_growth_bound;
+mod validated_tube;
 
 pub use actions::{
     ActionId, ActionSet, InputGridError, InputSpacing, check_input_list, input_values,

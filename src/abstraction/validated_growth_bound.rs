@@ -29,10 +29,15 @@
 //! w]`), and the radius adds the integral term. The centre's trajectory is one of the
 //! disturbed ones (`d = 0`), so the region holds both, as the lemma needs.
 //!
+//! Under `between_samples = "avoid"` the whole reach tube over `[0, tau]` must stay in the
+//! safe set too: [`super::validated_tube`] encloses it, and an action whose tube may meet an
+//! obstacle or leave X is unavailable.
+//!
 //! Along the system's invariant dimensions the boxes of one cell serve every cell of its
 //! class, shifted with outward rounding. The cost is that of interval Taylor arithmetic at
 //! every substep of every class and input: many times an RK4 build.
 
+use super::validated_tube::{ClassTube, TubeParts};
 use super::{
     Abstraction, AbstractionBuilder, AbstractionError, ActionSet, BlockShape, BlockStore, Progress,
     check_actions,
@@ -42,7 +47,8 @@ use crate::grid::{CellId, CellRange, Grid};
 use crate::integrate::Schedule;
 use crate::interval::Interval;
 use crate::radius_enclosure::{RadiusEnclosure, add_up};
-use crate::system::{ControlSystem, Input, State};
+use crate::safe_set::SafeSet;
+use crate::system::{ControlSystem, GrowthMatrix, Input, State};
 use crate::validated::{hull, hull_trajectory, trajectory};
 use rayon::prelude::*;
 
@@ -92,12 +98,30 @@ fn substep_lengths(schedule: &Schedule) -> Result<Vec<(Vec<Interval>, usize)>, A
 }
 
 impl ValidatedGrowthBound {
-    /// Builds the abstraction and counts the pairs it could not prove.
+    /// Builds the abstraction and counts the pairs it could not prove (`ignore`: the
+    /// trajectories are enclosed at the timesteps only).
     pub fn build_with_stats<S, const N: usize, const M: usize>(
         &self,
         system: &S,
         grid: &Grid<N>,
         actions: &ActionSet<M>,
+        progress: Progress<'_>,
+    ) -> Result<(Abstraction, ValidatedStats), AbstractionError>
+    where
+        S: ControlSystem<N, M>,
+    {
+        self.build_within(system, grid, actions, None, progress)
+    }
+
+    /// [`ValidatedGrowthBound::build_with_stats`] with, when `safe` is given (`avoid`), the
+    /// reach tube of every action enclosed up to its timestep: an action whose tube may
+    /// leave `safe` (X minus the obstacles) is unavailable in the cell.
+    pub fn build_within<S, const N: usize, const M: usize>(
+        &self,
+        system: &S,
+        grid: &Grid<N>,
+        actions: &ActionSet<M>,
+        safe: Option<&SafeSet<N>>,
         progress: Progress<'_>,
     ) -> Result<(Abstraction, ValidatedStats), AbstractionError>
     where
@@ -123,6 +147,7 @@ impl ValidatedGrowthBound {
         let disturbance = uncertainty.has_disturbance().then_some(&w_box[..]);
         let segments = substep_lengths(&schedule)?;
         let lengths: Vec<Interval> = segments.iter().flat_map(|s| s.0.clone()).collect();
+        let longest_substep = lengths.iter().map(|h| h.hi).fold(0.0, f64::max);
         // The substeps up to each timestep, in the caller's order.
         let mut upto = vec![0usize; actions.timesteps().len()];
         let mut taken = 0;
@@ -137,6 +162,11 @@ impl ValidatedGrowthBound {
         let r0_region: State<N> =
             std::array::from_fn(|i| add_up(0.5 * grid.cell_size()[i], z[i]) * (1.0 + 1e-9));
         let taus = actions.timesteps().len();
+        if safe.is_some() && taus > 64 {
+            return Err(AbstractionError::NotValidatable(
+                "at most 64 timesteps under avoid (a bit per timestep marks a safe tube)",
+            ));
+        }
         // A class is the cells that differ only along the invariant dimensions; its
         // representative, the cell at index 0 along them, is integrated, and every other
         // cell's boxes are its boxes shifted (the flow commutes with the shift, and the
@@ -153,16 +183,14 @@ impl ValidatedGrowthBound {
             grid.cell_at(&index)
         };
         let classes: Vec<CellId> = grid.cells().filter(|&c| representative(c) == c).collect();
+        let layout = ClassLayout::new(grid, &invariant);
         let class_index: std::collections::HashMap<CellId, usize> =
             classes.iter().enumerate().map(|(k, &c)| (c, k)).collect();
         // Per class and input: per timestep the centre's box and the radius, or None where
         // the trajectories could not be enclosed.
         // The interval Taylor work per class is nearly all of the build: progress counts a
         // class's cells when its boxes are done, so the bar moves through that phase.
-        let class_cells: u64 = (0..N)
-            .filter(|&d| invariant[d])
-            .map(|d| u64::from(grid.counts()[d]))
-            .product();
+        let class_cells = layout.cells as u64;
         let class_pairs: Vec<Vec<Option<ClassPair<N>>>> = classes
             .par_iter()
             .map(|&cell| {
@@ -184,16 +212,45 @@ impl ValidatedGrowthBound {
                             trajectory(tape, &c.map(Interval::point), &u, &lengths).ok()?;
                         let from_box =
                             hull_trajectory(tape, &start, &u, disturbance, &lengths).ok()?;
-                        let boxes = actions
+                        let bounds: Vec<GrowthMatrix<N>> = upto
+                            .iter()
+                            .map(|&k| region_bound(system, input, &from_box[..k]))
+                            .collect();
+                        let ends = actions
                             .timesteps()
                             .iter()
                             .enumerate()
                             .map(|(t, &tau)| {
-                                let growth = class_growth(system, input, tau, &from_box[..upto[t]]);
+                                let growth = class_growth(&bounds[t], tau);
                                 (centre[upto[t] - 1].end.clone(), growth)
                             })
                             .collect();
-                        Some(boxes)
+                        // Under `avoid`: which timesteps' tubes stay safe, per cell of the
+                        // class.
+                        let safe_bits = safe.map(|safe| {
+                            let tube =
+                                ClassTube::new(upto.iter().zip(&bounds).map(|(&k, l)| TubeParts {
+                                    centre: &centre,
+                                    from_box: &from_box,
+                                    l,
+                                    r0: &r0_region,
+                                    w: &w,
+                                    longest_substep,
+                                    substeps: k,
+                                }));
+                            let mut bits = vec![0u64; (layout.cells * taus).div_ceil(64)];
+                            for pos in 0..layout.cells {
+                                let member = layout.cell_at(grid, cell, pos);
+                                let shift = shift_between(grid, member, cell);
+                                let timesteps = tube.safe_timesteps(safe, &shift);
+                                for t in (0..taus).filter(|t| timesteps >> t & 1 == 1) {
+                                    let at = pos * taus + t;
+                                    bits[at / 64] |= 1 << (at % 64);
+                                }
+                            }
+                            bits
+                        });
+                        Some(ClassPair { ends, safe_bits })
                     })
                     .collect::<Vec<_>>();
                 progress(class_cells);
@@ -207,15 +264,9 @@ impl ValidatedGrowthBound {
             let mut unproved = 0u64;
             for &cell in chunk {
                 let rep = representative(cell);
-                let (c, c_rep) = (grid.centre(cell), grid.centre(rep));
-                // The exact shift, enclosed (0 along the other dimensions).
-                let shift: Vec<Interval> = (0..N)
-                    .map(|i| {
-                        Interval::point(c[i])
-                            .sub(Interval::point(c_rep[i]))
-                            .unwrap_or(Interval::new(f64::NEG_INFINITY, f64::INFINITY))
-                    })
-                    .collect();
+                let c = grid.centre(cell);
+                let shift = shift_between(grid, cell, rep);
+                let pos = layout.position(grid, cell);
                 // This cell's own start radius: the float centre's distance to its faces,
                 // rounded up, plus z. It lies within the class's region radius.
                 let b = grid.cell_box(cell);
@@ -232,8 +283,14 @@ impl ValidatedGrowthBound {
                         (0..taus).for_each(|_| emit(None));
                         continue;
                     };
-                    for (centre, growth) in pair {
-                        emit(growth.as_ref().and_then(|g| {
+                    for (t, (centre, growth)) in pair.ends.iter().enumerate() {
+                        // Under `avoid`, an action whose tube may leave the safe set before
+                        // its timestep is unavailable.
+                        let tube_safe = pair.safe_bits.as_ref().is_none_or(|bits| {
+                            let at = pos * taus + t;
+                            bits[at / 64] >> (at % 64) & 1 == 1
+                        });
+                        emit(growth.as_ref().filter(|_| tube_safe).and_then(|g| {
                             successor_range(grid, centre, &shift, &g.radius(&r0, &w), &z)
                         }));
                     }
@@ -305,18 +362,79 @@ impl ValidatedGrowthBound {
 /// Per chunk of cells, its pairs' successor counts and their concatenated successors.
 type Lists = (Vec<u32>, Vec<CellId>);
 
-/// A class's boxes for one input: per timestep, the centre's box and the enclosure of
-/// `exp(L tau)` (`None` where `L` gave no finite bound).
-type ClassPair<const N: usize> = Vec<(Vec<Interval>, Option<RadiusEnclosure<N>>)>;
+/// A class's boxes for one input.
+struct ClassPair<const N: usize> {
+    /// Per timestep, the centre's box and the enclosure of `exp(L tau)` (`None` where `L`
+    /// gave no finite bound).
+    ends: Vec<(Vec<Interval>, Option<RadiusEnclosure<N>>)>,
+    /// Under `avoid`, a bit per cell of the class and timestep (`position * timesteps + t`):
+    /// whether the tube up to the timestep stays in the safe set.
+    safe_bits: Option<Vec<u64>>,
+}
 
-/// The enclosure of `exp(L tau)`, with `L` bounded over the hull of `from_box` (every
-/// trajectory from the class's start box up to `tau`).
-fn class_growth<S, const N: usize, const M: usize>(
+/// Where the cells of a class lie: its cells differ along the invariant dimensions only,
+/// and a cell's position in its class is its index along them.
+struct ClassLayout {
+    /// The invariant dimensions and the stride of each in a position.
+    dims: Vec<(usize, usize)>,
+    /// Cells per class.
+    cells: usize,
+}
+
+impl ClassLayout {
+    fn new<const N: usize>(grid: &Grid<N>, invariant: &[bool; N]) -> Self {
+        let mut cells = 1;
+        let mut dims = Vec::new();
+        for d in (0..N).filter(|&d| invariant[d]) {
+            dims.push((d, cells));
+            cells *= grid.counts()[d] as usize;
+        }
+        Self { dims, cells }
+    }
+
+    fn position<const N: usize>(&self, grid: &Grid<N>, cell: CellId) -> usize {
+        let index = grid.multi_index(cell);
+        self.dims
+            .iter()
+            .map(|&(d, stride)| index[d] as usize * stride)
+            .sum()
+    }
+
+    /// The cell at `position` in the class of `representative`.
+    fn cell_at<const N: usize>(
+        &self,
+        grid: &Grid<N>,
+        representative: CellId,
+        position: usize,
+    ) -> CellId {
+        let mut index = grid.multi_index(representative);
+        for &(d, stride) in &self.dims {
+            index[d] = ((position / stride) % grid.counts()[d] as usize) as u32;
+        }
+        grid.cell_at(&index)
+    }
+}
+
+/// The exact shift from the centre of `from` to that of `to`, enclosed (0 along the
+/// dimensions where they agree).
+fn shift_between<const N: usize>(grid: &Grid<N>, to: CellId, from: CellId) -> Vec<Interval> {
+    let (c, c_from) = (grid.centre(to), grid.centre(from));
+    (0..N)
+        .map(|i| {
+            Interval::point(c[i])
+                .sub(Interval::point(c_from[i]))
+                .unwrap_or(Interval::new(f64::NEG_INFINITY, f64::INFINITY))
+        })
+        .collect()
+}
+
+/// `L(u)` bounded over the hull of `from_box` (every trajectory from the class's start box
+/// up to the timestep).
+fn region_bound<S, const N: usize, const M: usize>(
     system: &S,
     input: &Input<M>,
-    tau: f64,
     from_box: &[Vec<Interval>],
-) -> Option<RadiusEnclosure<N>>
+) -> GrowthMatrix<N>
 where
     S: ControlSystem<N, M>,
 {
@@ -327,8 +445,12 @@ where
         lower: std::array::from_fn(|i| region[i].lo),
         upper: std::array::from_fn(|i| region[i].hi),
     };
-    let l = system.growth_bound(input, &region);
-    let enclosure = RadiusEnclosure::new(&l, tau).ok()?;
+    system.growth_bound(input, &region)
+}
+
+/// The enclosure of `exp(L tau)`, `None` where it is not finite.
+fn class_growth<const N: usize>(l: &GrowthMatrix<N>, tau: f64) -> Option<RadiusEnclosure<N>> {
+    let enclosure = RadiusEnclosure::new(l, tau).ok()?;
     enclosure
         .phi
         .iter()

@@ -4,6 +4,7 @@
 //! both abstractions, each the same bit for bit as its own build.
 
 use super::problem::{RowMethod, RowPlan};
+use crate::integrate::IntegrationMethod;
 use crate::spec::BetweenSamples;
 
 /// Two rows that one build pass serves: `ignore` and `avoid`, 0-based rows of the plan.
@@ -33,6 +34,8 @@ impl SharedBuild {
 /// specification, exactly (`Debug` of an `f64` round-trips, and tells -0.0 from 0.0).
 fn build_key<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> Option<String> {
     match plan.method {
+        // The validated builder has no pass for both: each of its rows is built alone.
+        RowMethod::GrowthBound if plan.integration == IntegrationMethod::Validated => None,
         RowMethod::GrowthBound => Some(format!(
             "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
             plan.timesteps,

@@ -9,7 +9,6 @@ use super::schema::ConfigError;
 use crate::abstraction::BoundScope;
 use crate::equations::Model;
 use crate::integrate::IntegrationMethod;
-use crate::spec::BetweenSamples;
 
 pub(super) fn check_validated_rows<const N: usize, const M: usize>(
     exp: &Experiment,
@@ -59,31 +58,6 @@ pub(super) fn check_validated_rows<const N: usize, const M: usize>(
     }
     for &i in &validated {
         let row = &rows[i];
-        if row.between_samples == BetweenSamples::Avoid {
-            let own = &c.rows[i];
-            let key = if own.between_samples.is_some() {
-                exp.row_key(i, "between_samples")
-            } else if own
-                .spec
-                .as_ref()
-                .is_some_and(|s| s.between_samples.is_some())
-            {
-                exp.row_key(i, "spec.between_samples")
-            } else {
-                "spec.between_samples".to_string()
-            };
-            return Err(exp.invalid(
-                key,
-                format!(
-                    "is `avoid` (the default) for row `{}`, which `{}` makes validated: the \
-                     validated builder encloses the trajectories at sampling instants, not \
-                     yet between them, so it cannot prove `avoid`; set `between_samples = \
-                     \"ignore\"`, or use \"rk4\"",
-                    row.label,
-                    method_key(i)
-                ),
-            ));
-        }
         if row.growth_bound != BoundScope::Global {
             let key = if c.rows[i].growth_bound.is_some() {
                 exp.row_key(i, "growth_bound")

@@ -85,18 +85,16 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
                 unproved_pairs: None,
             }),
             IntegrationMethod::Validated => {
-                // The plan refuses `avoid` for validated rows: the builder does not enclose
-                // the tube, and a row built without it would claim what it did not check.
-                if self.safe.is_some() {
-                    return Err(AbstractionError::NotValidatable(
-                        "between_samples = \"ignore\" (the tube is not enclosed yet)",
-                    ));
-                }
                 let builder = ValidatedGrowthBound {
                     max_substep: plan.max_substep,
                 };
-                let (abstraction, stats) =
-                    builder.build_with_stats(system, &self.grid, &self.actions, progress)?;
+                let (abstraction, stats) = builder.build_within(
+                    system,
+                    &self.grid,
+                    &self.actions,
+                    self.safe.as_ref(),
+                    progress,
+                )?;
                 Ok(GrowthBuild {
                     abstraction,
                     unproved_pairs: Some(stats.unproved_pairs),
