@@ -191,3 +191,38 @@ fn a_validated_row_under_avoid_has_no_unsafe_sample() {
         transitions(1)
     );
 }
+
+/// `tempo check`'s estimate of a validated build is per class of cells: the pendulum, whose
+/// every cell is a class, costs hundreds of times its RK4 build, the vehicle, whose
+/// classes are 2,601 cells along x and y, a few times (measured: 400x and 7x).
+#[test]
+fn the_validated_estimate_is_per_class_of_cells() {
+    use tempo::plan::Override;
+    use tempo::plan::estimate::estimate_seconds;
+    fn ratio<const N: usize, const M: usize>(file: &str) -> f64 {
+        let build = |method: &str| {
+            let set = [Override::parse(&format!("integration.method=\"{method}\"")).unwrap()];
+            let exp = Experiment::load_with(Path::new(file), &set).unwrap();
+            let system: tempo::system::Ode<N, M> =
+                tempo::plan::ode_system(&exp.config.system).unwrap();
+            let problem = tempo::plan::Problem::<N, M>::new(&exp, false).unwrap();
+            let row = problem
+                .rows
+                .iter()
+                .find(|r| r.between_samples == tempo::spec::BetweenSamples::Ignore)
+                .unwrap();
+            estimate_seconds(&system, row, &problem.simulation, &exp.config.audit).build
+        };
+        build("validated") / build("rk4")
+    }
+    let pendulum = ratio::<2, 1>("experiments/pendulum.toml");
+    let vehicle = ratio::<3, 2>("experiments/bench_vehicle.toml");
+    assert!(
+        pendulum > 50.0,
+        "pendulum: validated {pendulum:.1}x its RK4 estimate"
+    );
+    assert!(
+        vehicle > 2.0 && vehicle < 20.0,
+        "vehicle: validated {vehicle:.1}x its RK4 estimate"
+    );
+}

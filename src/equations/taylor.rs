@@ -147,6 +147,11 @@ impl TaylorTape {
         }
     }
 
+    /// The tape's operations: what one Taylor expansion costs, roughly in proportion.
+    pub fn operations(&self) -> usize {
+        self.ops.len()
+    }
+
     /// An expression of the field that this mode has no series for at any point (so every
     /// enclosure would fail), if there is one.
     pub fn without_series(&self) -> Option<&str> {

@@ -168,6 +168,12 @@ mod throughput {
     /// Audit of a sampled row, per substep of a validation sample (the certificate's own
     /// samples, drawn on the controller's pairs, included in the fit).
     pub const AUDIT_PER_SAMPLE_STEP: f64 = 6.0e-8;
+    /// Validated build, per operation of the field's Taylor tape and substep of a class
+    /// trace (one per class of cells and input: an input's timesteps share it): the
+    /// centre's order-12 interval expansion, the start box's a-priori enclosures and the
+    /// bounds over their region. Fitted to `tempo bench`'s validated builds: 4.4e-6 on the
+    /// reference vehicle, 4.0e-6 on SCOTS's aircraft; the pendulum's (2 states) took half.
+    pub const VALIDATED_PER_OP_STEP: f64 = 4.4e-6;
     /// Synthesis, per estimated transition.
     pub const SYNTHESIS_PER_TRANSITION: f64 = 2.2e-9;
     /// Soundness check of a growth-bound row, per fine RK4 step of its sampled starts.
@@ -192,8 +198,10 @@ where
     let longest = plan.timesteps.iter().copied().fold(0.0, f64::max);
     let steps = (longest / plan.max_substep).ceil().max(1.0);
     let traces = class_count(system, &grid) * actions.len() as f64;
+    let inputs = actions.inputs().len() as f64;
     let growth_bound_build = row_cost_factor(plan)
-        * (pairs * throughput::BUILD_PER_PAIR + traces * steps * throughput::BUILD_PER_TRACE_STEP);
+        * (pairs * throughput::BUILD_PER_PAIR + traces * steps * throughput::BUILD_PER_TRACE_STEP)
+        + validated_seconds(system, plan, class_count(system, &grid) * inputs, steps);
     let transitions = estimate_transitions(system, plan);
     let synthesis = transitions * throughput::SYNTHESIS_PER_TRANSITION;
     let (build, check) = match &plan.method {
@@ -250,16 +258,29 @@ where
         .product()
 }
 
-/// What a growth-bound pair costs beyond the plain build: the reach tube under `avoid`,
-/// the tube bounds of local growth bounds, the interval Taylor steps of a validated build.
-fn row_cost_factor<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> f64 {
-    if plan.integration == IntegrationMethod::Validated {
-        // Measured (tempo bench): 7.1 times the RK4 build on the reference vehicle,
-        // rounded up. Its cost is per class of cells, not per cell: on SCOTS's aircraft,
-        // whose classes are far smaller (335 cells each), it was 41 times, which this
-        // factor underestimates.
-        return 9.0;
+/// What the interval Taylor work of a validated build adds to the pairs' (0 for an RK4
+/// row): per class trace of an input, substep and operation of the field's tape. It is per
+/// class, not per cell: 7 times the RK4 build on the reference vehicle (2,601 cells a
+/// class), 41 times on SCOTS's aircraft (335), hundreds on the pendulum (1).
+fn validated_seconds<S, const N: usize, const M: usize>(
+    system: &S,
+    plan: &RowPlan<N, M>,
+    traces: f64,
+    steps: f64,
+) -> f64
+where
+    S: ControlSystem<N, M>,
+{
+    if plan.integration != IntegrationMethod::Validated {
+        return 0.0;
     }
+    let operations = system.taylor_tape().map_or(0, |t| t.operations()) as f64;
+    traces * steps * operations * throughput::VALIDATED_PER_OP_STEP
+}
+
+/// What a growth-bound pair costs beyond the plain build: the reach tube under `avoid`, the
+/// tube bounds of local growth bounds.
+fn row_cost_factor<const N: usize, const M: usize>(plan: &RowPlan<N, M>) -> f64 {
     let avoid = match plan.between_samples {
         BetweenSamples::Avoid => 2.0,
         BetweenSamples::Ignore => 1.0,
