@@ -261,7 +261,7 @@ where
 /// What the interval Taylor work of a validated build adds to the pairs' (0 for an RK4
 /// row): per class trace of an input, substep and operation of the field's tape. It is per
 /// class, not per cell: 7 times the RK4 build on the reference vehicle (2,601 cells a
-/// class), 41 times on SCOTS's aircraft (335), hundreds on the pendulum (1).
+/// class), 41-45 times on SCOTS's aircraft (335), hundreds on the pendulum (1).
 fn validated_seconds<S, const N: usize, const M: usize>(
     system: &S,
     plan: &RowPlan<N, M>,
