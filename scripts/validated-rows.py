@@ -76,6 +76,14 @@ def read_rows(path):
 COLUMNS = ["transitions", "domain_cells", "target_cells", "guarantee"]
 
 
+def rounded(value, digits):
+    """A number of a rows.csv cell to `digits` decimals; other text as it is."""
+    try:
+        return f"{float(value):.{digits}f}"
+    except ValueError:
+        return value
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("files", nargs="*", help="experiment files (default: experiments/*.toml)")
@@ -94,8 +102,9 @@ def main():
     skip = set(filter(None, a.skip.split(",")))
     files = [Path(f) for f in a.files] or sorted(Path("experiments").glob("*.toml"))
     lines = [
-        "| file | row | transitions (rk4 / validated) | domain | targets | guarantee | build s |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| file | row | transitions (rk4 / validated) | domain | targets | guarantee | "
+        "escaping pairs | unsafe samples | build s |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     skipped = []
     for file in files:
@@ -142,14 +151,19 @@ def main():
                 lines.append(f"| {name} | {label} | no committed row | | | | |")
                 continue
 
-            def pair(c):
+            def pair(c, digits=None):
                 o, n = old.get(c, ""), new.get(c, "")
+                if digits is not None:
+                    o, n = rounded(o, digits), rounded(n, digits)
+                if c == "guarantee":
+                    o, n = o or "infeasible", n or "infeasible"
                 return f"{o} / {n}" if o != n else f"{o} (same)"
 
             lines.append(
                 f"| {name} | {label} | {pair('transitions')} | {pair('domain_cells')} | "
-                f"{pair('target_cells')} | {pair('guarantee')} | "
-                f"{old.get('build_s', '')} / {new.get('build_s', '')} |"
+                f"{pair('target_cells')} | {pair('guarantee', 2)} | {pair('escaping_pairs')} | "
+                f"{pair('escape_unsafe_samples')} | "
+                f"{rounded(old.get('build_s', ''), 2)} / {rounded(new.get('build_s', ''), 2)} |"
             )
     report = "\n".join(lines) + "\n\nNot rerun:\n\n" + "\n".join(f"- {s}" for s in skipped)
     (out / "validated-rows.md").write_text(report + "\n")
