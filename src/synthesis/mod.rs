@@ -9,6 +9,7 @@ pub mod completions;
 pub mod enumerated;
 pub mod obstacle_free;
 pub mod predecessors;
+pub mod safety;
 pub mod uncovered;
 
 use crate::abstraction::{Abstraction, ActionId, Progress};
