@@ -90,6 +90,29 @@ fn fine_end<S: ControlSystem<2, 1>>(system: &S, x: [f64; 2], u: [f64; 1], tau: f
     system.rk4_steps(&x, &terms, h, steps)
 }
 
+/// Whether `end` is far enough from every cell face to be checked (an end within 1e-6
+/// cells of a face is skipped: the reference's own error could put it either side), and if
+/// so, asserts that it lies in a successor of the pair `what`.
+fn end_is_a_successor(
+    grid: &Grid<2>,
+    succ: &tempo::abstraction::Successors<'_>,
+    end: [f64; 2],
+    what: &str,
+) -> bool {
+    let far_from_faces = (0..2).all(|i| {
+        let q = (end[i] - grid.domain().lower[i]) / grid.cell_size()[i];
+        (q - q.round()).abs() > 1e-6
+    });
+    if !far_from_faces {
+        return false;
+    }
+    let cell_of = grid
+        .cell_of(&end)
+        .unwrap_or_else(|| panic!("{what}: {end:?} left X from an available pair"));
+    assert!(succ.contains(cell_of), "{what}: {end:?} escapes");
+    true
+}
+
 #[test]
 fn every_sampled_end_state_of_the_pendulum_is_a_successor() {
     let system = common::pendulum();
@@ -122,21 +145,8 @@ fn every_sampled_end_state_of_the_pendulum_is_a_successor() {
                 for _ in 0..4 {
                     let x = std::array::from_fn(|i| rng.random_range(b.lower[i]..=b.upper[i]));
                     let end = fine_end(&system, x, *u, tau);
-                    let far_from_faces = (0..2).all(|i| {
-                        let q = (end[i] - grid.domain().lower[i]) / grid.cell_size()[i];
-                        (q - q.round()).abs() > 1e-6
-                    });
-                    if !far_from_faces {
-                        continue;
-                    }
-                    let cell_of = grid.cell_of(&end).unwrap_or_else(|| {
-                        panic!("{cell:?} {u:?} {tau}: {end:?} left X from an available pair")
-                    });
-                    assert!(
-                        succ.contains(cell_of),
-                        "{cell:?} {u:?} {tau}: {end:?} escapes"
-                    );
-                    checked += 1;
+                    let what = format!("{cell:?} {u:?} {tau}");
+                    checked += u64::from(end_is_a_successor(&grid, &succ, end, &what));
                 }
             }
         }
@@ -209,21 +219,8 @@ fn every_disturbed_end_state_of_the_pendulum_is_a_successor() {
                         fine_end(&disturbed, x, *u, 0.5 * tau)
                     };
                     let end = half(half(x, first), second);
-                    let far_from_faces = (0..2).all(|i| {
-                        let q = (end[i] - grid.domain().lower[i]) / grid.cell_size()[i];
-                        (q - q.round()).abs() > 1e-6
-                    });
-                    if !far_from_faces {
-                        continue;
-                    }
-                    let cell_of = grid.cell_of(&end).unwrap_or_else(|| {
-                        panic!("{cell:?} {u:?} {tau}: {end:?} left X from an available pair")
-                    });
-                    assert!(
-                        succ.contains(cell_of),
-                        "{cell:?} {u:?} {tau}: {end:?} escapes"
-                    );
-                    checked += 1;
+                    let what = format!("{cell:?} {u:?} {tau}");
+                    checked += u64::from(end_is_a_successor(&grid, &succ, end, &what));
                 }
             }
         }
