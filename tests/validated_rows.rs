@@ -233,3 +233,40 @@ fn the_validated_estimate_is_per_class_of_cells() {
         "vehicle: validated {vehicle:.1}x its RK4 estimate"
     );
 }
+
+/// `tempo check` warns when a validated row loses target cells to rounding: on y in
+/// [-0.1, 10.1] with 51 cells the edge meant to be 0.3 is 0.29999999999999993, so the cell
+/// above it sticks out of a target whose face is 0.3: of the 12 x 2 cells in [0.3, 0.7] the
+/// validated row keeps the upper 12. An RK4 row, which allows the grid's edge tolerance,
+/// gets no such warning.
+#[test]
+fn tempo_check_warns_of_target_cells_lost_to_rounding() {
+    let dir = common::scratch("validated-edges");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let edges = DRIFT
+        .replace("lower = [-3.0, -1.0]", "lower = [-3.0, -0.1]")
+        .replace("upper = [0.0, 1.0]", "upper = [0.0, 10.1]")
+        .replace("cell_size = [0.25, 0.25]", "cell_size = [0.25, 0.2]")
+        .replace(
+            "targets = [{ lower = [-3.0, -0.5], upper = [0.0, 0.5] }]",
+            "targets = [{ lower = [-3.0, 0.3], upper = [0.0, 0.8] }]",
+        );
+    let check = |text: &str, name: &str| {
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let (ok, stdout, stderr) = common::tempo(&["check", file.to_str().unwrap()]);
+        assert!(ok, "{stderr}");
+        format!("{stdout}{stderr}")
+    };
+    let validated = check(&edges, "edges");
+    assert!(
+        validated.contains("holds 12 cells in this validated row, 24 in an RK4 one"),
+        "{validated}"
+    );
+    let rk4 = check(
+        &edges.replace("method = \"validated\"", "method = \"rk4\""),
+        "edges_rk4",
+    );
+    assert!(!rk4.contains("in this validated row"), "{rk4}");
+}

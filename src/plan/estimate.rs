@@ -333,6 +333,9 @@ pub struct RowSummary {
     pub requested_cell_size: Vec<f64>,
     /// The cells of I, of each target and of each obstacle on the row's grid.
     pub set_cells: SetCellCounts,
+    /// A validated row's cells of each target where the grid's edge tolerance, which it
+    /// does not grant, would count more: `(counted, under the tolerance)`.
+    pub exact_targets_short: Vec<(usize, usize)>,
     pub between_samples: &'static str,
     pub growth_bound: &'static str,
     pub max_substep: f64,
@@ -381,6 +384,14 @@ impl RowSummary {
                 &plan.measurement_error,
                 plan.integration == IntegrationMethod::Validated,
             ),
+            exact_targets_short: if plan.integration == IntegrationMethod::Validated {
+                let exact = SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error, true);
+                let tolerant =
+                    SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error, false);
+                exact.targets.into_iter().zip(tolerant.targets).collect()
+            } else {
+                Vec::new()
+            },
             between_samples: plan.between_samples.name(),
             // A row on the file's matrix says what its check found: `tempo check` warns
             // before anything runs.
@@ -417,6 +428,17 @@ impl RowSummary {
                     } else {
                         ""
                     }
+                ));
+            }
+        }
+        for (k, &(counted, tolerated)) in self.exact_targets_short.iter().enumerate() {
+            if counted < tolerated {
+                out.push(format!(
+                    "target {} holds {counted} cells in this validated row, {tolerated} in an \
+                     RK4 one: some cells stick out of it by a rounding error (a grid edge, or \
+                     an edge grown by z, just past one of its faces), which a validated row \
+                     does not forgive; a target wider by a fraction of a cell keeps them",
+                    k + 1
                 ));
             }
         }
