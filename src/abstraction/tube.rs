@@ -163,7 +163,7 @@ pub fn shifted<const N: usize>(b: &Hyperbox<N>, shift: &State<N>) -> Hyperbox<N>
 }
 
 /// The smallest box holding every box of `boxes`, `None` when there is none.
-fn hull<const N: usize>(boxes: &[Hyperbox<N>]) -> Option<Hyperbox<N>> {
+pub(super) fn hull<const N: usize>(boxes: &[Hyperbox<N>]) -> Option<Hyperbox<N>> {
     let (&first, rest) = boxes.split_first()?;
     Some(rest.iter().fold(first, |h, s| Hyperbox {
         lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),

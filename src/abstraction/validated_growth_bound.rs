@@ -173,17 +173,10 @@ impl ValidatedGrowthBound {
         // Jacobian, which does not read those dimensions, has the same bound over the
         // shifted region).
         let invariant = system.invariant_dims();
-        let representative = |cell: CellId| {
-            let mut index = grid.multi_index(cell);
-            for d in 0..N {
-                if invariant[d] {
-                    index[d] = 0;
-                }
-            }
-            grid.cell_at(&index)
-        };
-        let classes: Vec<CellId> = grid.cells().filter(|&c| representative(c) == c).collect();
         let layout = ClassLayout::new(grid, &invariant);
+        // The cell at position 0 of a class: index 0 along the invariant dimensions.
+        let representative = |cell: CellId| layout.cell_at(grid, cell, 0);
+        let classes: Vec<CellId> = grid.cells().filter(|&c| representative(c) == c).collect();
         let class_index: std::collections::HashMap<CellId, usize> =
             classes.iter().enumerate().map(|(k, &c)| (c, k)).collect();
         // Per class and input: per timestep the centre's box and the radius, or None where

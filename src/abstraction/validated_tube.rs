@@ -23,6 +23,7 @@
 //! Every box end is rounded outward, and the class's tube serves its other cells shifted,
 //! rounded outward again, as the end boxes do.
 
+use super::tube::hull;
 use crate::geometry::Hyperbox;
 use crate::interval::Interval;
 use crate::radius_enclosure::RadiusEnclosure;
@@ -113,10 +114,7 @@ fn segments<const N: usize>(p: &TubeParts<'_, N>) -> Option<(Vec<Hyperbox<N>>, H
         }
         boxes.push(segment);
     }
-    let hull = boxes.iter().skip(1).fold(*boxes.first()?, |h, s| Hyperbox {
-        lower: std::array::from_fn(|i| h.lower[i].min(s.lower[i])),
-        upper: std::array::from_fn(|i| h.upper[i].max(s.upper[i])),
-    });
+    let hull = hull(&boxes)?;
     Some((boxes, hull))
 }
 

@@ -363,6 +363,9 @@ impl RowSummary {
     {
         let actions = plan.actions();
         let grid = plan.grid();
+        // A validated row's cells are counted exactly: its own counts are those.
+        let validated = plan.integration == IntegrationMethod::Validated;
+        let set_cells = SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error, validated);
         Self {
             label: plan.label.clone(),
             method: match &plan.method {
@@ -378,20 +381,19 @@ impl RowSummary {
             cells: grid.num_cells() as u64,
             cell_size: grid.cell_size().to_vec(),
             requested_cell_size: plan.cell_size.to_vec(),
-            set_cells: SetCellCounts::new(
-                &grid,
-                &plan.spec,
-                &plan.measurement_error,
-                plan.integration == IntegrationMethod::Validated,
-            ),
-            exact_targets_short: if plan.integration == IntegrationMethod::Validated {
-                let exact = SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error, true);
+            exact_targets_short: if validated {
                 let tolerant =
                     SetCellCounts::new(&grid, &plan.spec, &plan.measurement_error, false);
-                exact.targets.into_iter().zip(tolerant.targets).collect()
+                set_cells
+                    .targets
+                    .iter()
+                    .copied()
+                    .zip(tolerant.targets)
+                    .collect()
             } else {
                 Vec::new()
             },
+            set_cells,
             between_samples: plan.between_samples.name(),
             // A row on the file's matrix says what its check found: `tempo check` warns
             // before anything runs.
