@@ -97,6 +97,42 @@ impl<const N: usize> fmt::Display for Hyperbox<N> {
     }
 }
 
+/// Boxes whose union is the closure of `domain` minus the boxes `inside`: the product of
+/// the slabs between every face of `domain` and of `inside` (clipped to it), less the slab
+/// boxes that lie in one of `inside`. Each slab box lies in an `inside` box or meets the
+/// union only on faces, so the boxes cover exactly the part of `domain` outside it.
+pub fn complement_boxes<const N: usize>(
+    domain: &Hyperbox<N>,
+    inside: &[Hyperbox<N>],
+) -> Vec<Hyperbox<N>> {
+    let breaks: [Vec<f64>; N] = std::array::from_fn(|i| {
+        let mut b = vec![domain.lower[i], domain.upper[i]];
+        for s in inside {
+            b.extend([s.lower[i], s.upper[i]].map(|v| v.clamp(domain.lower[i], domain.upper[i])));
+        }
+        b.sort_by(f64::total_cmp);
+        b.dedup();
+        b
+    });
+    let counts: [usize; N] = std::array::from_fn(|i| breaks[i].len().saturating_sub(1));
+    let total: usize = counts.iter().product();
+    let mut out = Vec::new();
+    for k in 0..total {
+        let mut rest = k;
+        let mut slab = *domain;
+        for i in 0..N {
+            let j = rest % counts[i];
+            rest /= counts[i];
+            slab.lower[i] = breaks[i][j];
+            slab.upper[i] = breaks[i][j + 1];
+        }
+        if !inside.iter().any(|s| s.contains_box(&slab)) {
+            out.push(slab);
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,5 +160,42 @@ mod tests {
         assert!(!a.meets(&c));
         assert!(a.contains_box(&Hyperbox::new([0.0, 0.2], [1.0, 0.3]).unwrap()));
         assert!(!a.contains_box(&b));
+    }
+
+    #[test]
+    fn the_complement_covers_what_the_boxes_leave_and_nothing_inside_them() {
+        let domain = Hyperbox::new([0.0, 0.0], [4.0, 3.0]).unwrap();
+        let inside = [
+            Hyperbox::new([1.0, 1.0], [2.0, 2.0]).unwrap(),
+            Hyperbox::new([2.0, 0.5], [5.0, 1.5]).unwrap(),
+        ];
+        let out = complement_boxes(&domain, &inside);
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..20_000 {
+            let x = [4.0 * next(), 3.0 * next()];
+            let strictly_in = inside
+                .iter()
+                .any(|b| (0..2).all(|i| b.lower[i] < x[i] && x[i] < b.upper[i]));
+            let in_union = inside.iter().any(|b| b.contains_point(&x));
+            let covered = out.iter().any(|b| b.contains_point(&x));
+            assert!(
+                !(strictly_in && covered),
+                "{x:?} inside a box is in the complement"
+            );
+            assert!(
+                in_union || covered,
+                "{x:?} outside the boxes is not covered"
+            );
+        }
+        // No safe boxes: the domain itself.
+        assert_eq!(complement_boxes(&domain, &[]), vec![domain]);
+        // A box covering the domain leaves nothing.
+        assert!(complement_boxes(&domain, &[domain]).is_empty());
     }
 }

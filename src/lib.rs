@@ -25,6 +25,7 @@ pub mod growth_radius;
 pub mod integrate;
 pub mod interval;
 pub mod machine;
+pub mod objective;
 pub mod output;
 pub mod periodic;
 pub mod plan;

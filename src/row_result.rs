@@ -3,6 +3,7 @@
 
 use crate::abstraction::AbstractionStats;
 use crate::audit::{EscapeReport, SampledAudit};
+use crate::objective::SpecKind;
 use crate::simulate::MonteCarlo;
 use crate::synthesis::uncovered::UncoveredCell;
 use serde::Deserialize;
@@ -80,6 +81,16 @@ pub struct RowResult {
     /// The initial cells without a value, each with its box and why.
     #[serde(default)]
     pub uncovered_initial: Vec<UncoveredCell>,
+    /// What the controller was asked to do (`reach_avoid` in results written before kinds).
+    #[serde(default)]
+    pub spec: SpecKind,
+    /// Safety: the cells the safe set gives (obstacle cells left out).
+    #[serde(default)]
+    pub safe_cells: Option<usize>,
+    /// Safety and reach-and-stay: the cells of the controlled-invariant set the controller
+    /// holds (safety: its whole domain; reach-and-stay: the target's invariant part).
+    #[serde(default)]
+    pub held_cells: Option<usize>,
 }
 
 fn global_bound() -> String {

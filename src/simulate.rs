@@ -14,6 +14,7 @@ use crate::audit::{Witness, WitnessSource};
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::rk4_step;
+use crate::objective::SpecKind;
 use crate::safe_set::SafeSet;
 use crate::signal::RunNoise;
 use crate::spec::{BetweenSamples, ReachAvoid};
@@ -48,6 +49,41 @@ pub enum Outcome {
     /// Under `avoid`: met an obstacle or left the state box between two sampling instants
     /// (at a fine step of the integrator).
     BetweenSamples,
+    /// Safety and reach-and-stay: stayed in the set for the horizon (a success).
+    Held,
+    /// Safety: left the safe set at a sampling instant; reach-and-stay: left the target
+    /// after arriving in the set the controller holds.
+    LeftSet,
+}
+
+/// What a run must do to succeed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Goal {
+    /// Reach the target within the bound (reach-avoid).
+    Reach,
+    /// Stay in the safe set at every sampling instant for `horizon` of them.
+    Stay { horizon: u32 },
+    /// Reach the set the controller holds (its cells of value 0) within the bound, then stay
+    /// in the target for `horizon` sampling instants.
+    ReachAndStay { horizon: u32 },
+}
+
+impl Goal {
+    pub fn of(kind: SpecKind, horizon: u32) -> Self {
+        match kind {
+            SpecKind::ReachAvoid => Goal::Reach,
+            SpecKind::Safety => Goal::Stay { horizon },
+            SpecKind::ReachAndStay => Goal::ReachAndStay { horizon },
+        }
+    }
+
+    /// The horizon of a goal that holds a set.
+    pub fn horizon(self) -> Option<u32> {
+        match self {
+            Goal::Reach => None,
+            Goal::Stay { horizon } | Goal::ReachAndStay { horizon } => Some(horizon),
+        }
+    }
 }
 
 /// One sampling instant of a run: the state, then the input and timestep applied from it
@@ -99,6 +135,7 @@ pub struct SimulationOptions {
     /// failure. `Ignore`: obstacle crossings between samples are counted apart
     /// (`intersample`) and the run goes on.
     pub between_samples: BetweenSamples,
+    pub goal: Goal,
 }
 
 /// A concretized controller and everything needed to run it against the concrete system.
@@ -196,6 +233,8 @@ where
         };
         let mut x = *x0;
         let mut fine: Vec<State<N>> = Vec::new();
+        // Reach-and-stay: the step at which the run arrived in the held set.
+        let mut arrived: Option<u32> = None;
         loop {
             let push_final = |run: &mut Run, x: &State<N>| {
                 if record {
@@ -209,13 +248,43 @@ where
                     });
                 }
             };
-            if self.spec.in_target(&x) {
-                // Relative slack for the summation's rounding only.
-                run.outcome = if run.cost <= run.bound * (1.0 + 1e-12) + 1e-12 {
-                    Outcome::Reached
-                } else {
-                    Outcome::OverBound
-                };
+            // Relative slack for the summation's rounding only.
+            let within_bound = |run: &Run| run.cost <= run.bound * (1.0 + 1e-12) + 1e-12;
+            let ended = match self.options.goal {
+                Goal::Reach => self.spec.in_target(&x).then(|| {
+                    if within_bound(&run) {
+                        Outcome::Reached
+                    } else {
+                        Outcome::OverBound
+                    }
+                }),
+                Goal::Stay { horizon } => {
+                    if !self.spec.in_safe(&x) {
+                        Some(Outcome::LeftSet)
+                    } else {
+                        (run.steps >= horizon).then_some(Outcome::Held)
+                    }
+                }
+                Goal::ReachAndStay { horizon } => {
+                    let held = self
+                        .grid
+                        .cell_of(&measured)
+                        .is_some_and(|c| self.value[c.index()] == 0.0);
+                    if arrived.is_none() && held {
+                        arrived = Some(run.steps);
+                    }
+                    match arrived {
+                        None => None,
+                        Some(at) if at == run.steps && !within_bound(&run) => {
+                            Some(Outcome::OverBound)
+                        }
+                        Some(_) if !self.spec.in_target(&x) => Some(Outcome::LeftSet),
+                        Some(at) => (run.steps - at >= horizon).then_some(Outcome::Held),
+                    }
+                }
+            };
+            if let Some(outcome) = ended {
+                run.outcome = outcome;
                 push_final(&mut run, &x);
                 return run;
             }
@@ -304,7 +373,10 @@ where
             // A periodic state is carried in its period from one step to the next: the
             // field repeats, so the trajectory is the same, and the state stays bounded.
             x = self.grid.wrap(&x);
-            run.cost += step_cost;
+            // A reach-and-stay run's cost is its cost of arriving.
+            if arrived.is_none() {
+                run.cost += step_cost;
+            }
             run.steps += 1;
             run.steps_per_timestep[self.actions.split(action).1] += 1;
             if record {
@@ -458,6 +530,8 @@ impl Outcome {
             Outcome::OverBound => "reached the target above the bound",
             Outcome::StepLimit => "step limit",
             Outcome::BetweenSamples => "met an obstacle or left X between samples",
+            Outcome::Held => "stayed in the set for the horizon",
+            Outcome::LeftSet => "left the set it must stay in",
         }
     }
 }

@@ -1,4 +1,5 @@
-//! Reach-avoid specifications `[I, F, O]`, concrete and abstract.
+//! Specifications, concrete and abstract: the sets `[I, F, O]` of reach-avoid, and the safe
+//! set that safety keeps the state in.
 
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
@@ -10,6 +11,7 @@ pub struct SetConditions {
     pub initial: Condition,
     pub targets: Vec<Condition>,
     pub obstacles: Vec<Condition>,
+    pub safe: Vec<Condition>,
 }
 
 fn holds<const N: usize>(c: &Condition, x: &[f64; N]) -> bool {
@@ -42,28 +44,50 @@ impl BetweenSamples {
     }
 }
 
-/// A concrete reach-avoid specification: from every state of `initial`, reach a `target` box
-/// without visiting an `obstacle` box (at sampling instants, or at every time: see
-/// [`BetweenSamples`]).
+/// A concrete specification's sets. Reach-avoid: from every state of `initial`, reach a
+/// `target` box without visiting an `obstacle` box (at sampling instants, or at every time:
+/// see [`BetweenSamples`]). Safety keeps the state in the `safe` boxes (all of X when there
+/// are none) and out of the obstacles; reach-and-stay reaches a target and stays in it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReachAvoid<const N: usize> {
     pub initial: Hyperbox<N>,
     pub targets: Vec<Hyperbox<N>>,
     pub obstacles: Vec<Hyperbox<N>>,
+    /// The safe set of a safety specification; empty: the state box.
+    pub safe: Vec<Hyperbox<N>>,
     /// Inequalities that cut the boxes down (`where`); none by default.
     pub conditions: SetConditions,
 }
 
 impl<const N: usize> ReachAvoid<N> {
     /// Where trajectories must stay under [`BetweenSamples::Avoid`].
-    /// On `grid`'s state box, wrapping where it does.
+    /// On `grid`'s state box, wrapping where it does. The part of the state box outside the
+    /// safe boxes joins the obstacles, as boxes (their `where` conditions are not read here:
+    /// the plan refuses them under `avoid`).
     pub fn safe_set(&self, grid: &Grid<N>) -> crate::safe_set::SafeSet<N> {
-        let conditions = (0..self.obstacles.len())
+        let mut conditions: Vec<Condition> = (0..self.obstacles.len())
             .map(|k| condition(&self.conditions.obstacles, k).clone())
             .collect();
-        crate::safe_set::SafeSet::new(*grid.domain(), self.obstacles.clone())
+        let mut obstacles = self.obstacles.clone();
+        if !self.safe.is_empty() {
+            let outside = crate::geometry::complement_boxes(grid.domain(), &self.safe);
+            conditions.extend(outside.iter().map(|_| None));
+            obstacles.extend(outside);
+        }
+        crate::safe_set::SafeSet::new(*grid.domain(), obstacles)
             .with_conditions(conditions)
             .with_periods(*grid.periods())
+    }
+
+    /// Whether `x` is in the safe set: in a safe box satisfying its inequalities (anywhere,
+    /// when there are none) and in no obstacle.
+    pub fn in_safe(&self, x: &[f64; N]) -> bool {
+        let inside =
+            self.safe.is_empty()
+                || self.safe.iter().enumerate().any(|(k, b)| {
+                    b.contains_point(x) && holds(condition(&self.conditions.safe, k), x)
+                });
+        inside && !self.in_obstacle(x)
     }
 
     /// Whether `x` is in the target: in a target box and satisfying its inequalities,
@@ -170,6 +194,37 @@ impl AbstractSpec {
     }
 }
 
+/// The safe cells of a safety specification on a grid, under a measurement error `z`: the
+/// cells whose box grown by `z` lies in a safe box (its inequalities proved over it), or
+/// every cell when there are no safe boxes, less the obstacle cells of `spec`. With `exact`,
+/// as [`AbstractSpec::exactly`] tests targets.
+pub fn safe_cells<const N: usize>(
+    grid: &Grid<N>,
+    spec: &ReachAvoid<N>,
+    z: &[f64; N],
+    exact: bool,
+    obstacle: &[bool],
+) -> Vec<bool> {
+    let sets = SetCells {
+        grid,
+        spec,
+        z,
+        exact,
+    };
+    let mut safe = vec![spec.safe.is_empty(); grid.num_cells()];
+    for k in 0..spec.safe.len() {
+        sets.each_cell_inside(
+            &spec.safe[k],
+            condition(&spec.conditions.safe, k),
+            &mut |c| safe[c.index()] = true,
+        );
+    }
+    for (s, &o) in safe.iter_mut().zip(obstacle) {
+        *s &= !o;
+    }
+    safe
+}
+
 /// How many cells each set of a specification gives on a grid, counted set by set as
 /// [`AbstractSpec::under`] labels them: what `tempo check` warns about before a run.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -254,8 +309,13 @@ impl<const N: usize> SetCells<'_, N> {
     /// Calls `f` on every cell of target `k`: the cell grown by `z` lies in the box and
     /// interval evaluation proves its inequalities over it.
     fn each_target_cell(&self, k: usize, f: &mut dyn FnMut(CellId)) {
-        let (grid, t) = (self.grid, &self.spec.targets[k]);
         let cond = condition(&self.spec.conditions.targets, k);
+        self.each_cell_inside(&self.spec.targets[k], cond, f);
+    }
+
+    /// Calls `f` on every cell whose box grown by `z` lies in `t`, with `cond` proved over it.
+    fn each_cell_inside(&self, t: &Hyperbox<N>, cond: &Condition, f: &mut dyn FnMut(CellId)) {
+        let grid = self.grid;
         if let Some(range) = self.shrink(t).and_then(|inner| grid.cells_inside(&inner)) {
             for c in grid.cells_in(&range) {
                 let grown = self.grow(&grid.cell_box(c));
@@ -334,6 +394,7 @@ mod tests {
             initial: Hyperbox::new([0.5, 0.5], [0.5, 0.5]).unwrap(),
             targets: vec![Hyperbox::new([2.5, 2.0], [4.0, 4.0]).unwrap()],
             obstacles: vec![Hyperbox::new([1.0, 0.0], [1.5, 1.0]).unwrap()],
+            safe: Vec::new(),
             conditions: SetConditions::default(),
         };
         let a = AbstractSpec::new(&grid, &spec);
@@ -356,6 +417,7 @@ mod tests {
             initial: Hyperbox::new([0.1], [0.1]).unwrap(),
             targets: vec![Hyperbox::new([0.0], [upper]).unwrap()],
             obstacles: vec![],
+            safe: Vec::new(),
             conditions: SetConditions::default(),
         };
         let below = spec(0.5 - 1e-12);

@@ -45,6 +45,7 @@ fn pendulum_case() -> PendulumCase {
         initial: Hyperbox::new([-0.0873, -0.5], [0.0873, 0.5]).unwrap(),
         targets: vec![Hyperbox::new([2.8362, -1.0], [3.4470, 1.0]).unwrap()],
         obstacles: vec![],
+        safe: Vec::new(),
         conditions: Default::default(),
     };
     let abs = GrowthBound::new(0.03)
@@ -92,6 +93,7 @@ fn loop_of<'a>(
             substep: 0.003,
             max_steps: 10_000,
             between_samples: BetweenSamples::Ignore,
+            goal: tempo::simulate::Goal::Reach,
         },
     }
 }
@@ -224,6 +226,7 @@ fn sampled_controllers_are_caught_failing() {
             substep: 0.01,
             max_steps: 10_000,
             between_samples: BetweenSamples::Ignore,
+            goal: tempo::simulate::Goal::Reach,
         },
     };
     let mc = closed.monte_carlo(Starts::Domain, 2_000, 3);
@@ -258,10 +261,12 @@ fn an_exported_controller_reads_back_with_the_same_actions() {
         &case.grid,
         &case.actions,
         &case.spec,
+        tempo::objective::SpecKind::ReachAvoid,
         BetweenSamples::Ignore,
         SimulationHeader {
             substep: 0.003,
             max_steps: 10_000,
+            horizon: None,
         },
         &case.solution,
         Some(1.0),
@@ -314,6 +319,7 @@ fn stress_runs_start_all_over_the_domain() {
         initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
         targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
         obstacles: Vec::new(),
+        safe: Vec::new(),
         conditions: Default::default(),
     };
     // A controller on every cell: the starts, not the synthesis, are under test.
@@ -332,6 +338,7 @@ fn stress_runs_start_all_over_the_domain() {
             substep: 0.01,
             max_steps: 10,
             between_samples: BetweenSamples::Avoid,
+            goal: tempo::simulate::Goal::Reach,
         },
     };
     let layers = grid.counts()[2] as usize;

@@ -56,6 +56,13 @@ fn count(row: &HashMap<String, String>, column: &str) -> u64 {
     })
 }
 
+/// Whether a row is reach-avoid (results written before specification kinds all are): the
+/// certificate follows values that fall to the target, so only those rows have one.
+fn reaches(row: &HashMap<String, String>) -> bool {
+    row.get("spec")
+        .is_none_or(|k| k.is_empty() || k == "reach_avoid")
+}
+
 /// The Monte Carlo runs (from I, over the domain) an experiment file asks for.
 fn configured_runs(experiment: &str) -> (u64, u64) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -111,6 +118,7 @@ fn feasible_avoid_growth_bound_rows_never_fail_in_closed_loop() {
                 "step_limit",
                 "between_samples",
                 "intersample",
+                "left_set",
             ]
             .iter()
             .map(|c| count(r, &format!("{batch}_{c}")))
@@ -136,7 +144,12 @@ fn every_feasible_sampled_row_has_its_certificate_and_closed_loop_check() {
     let rows = committed_rows();
     let sampled: Vec<_> = rows
         .iter()
-        .filter(|r| r["method"] == "sampled" && r["quick"] == "false" && !r["guarantee"].is_empty())
+        .filter(|r| {
+            r["method"] == "sampled"
+                && r["quick"] == "false"
+                && !r["guarantee"].is_empty()
+                && reaches(r)
+        })
         .collect();
     assert!(sampled.len() >= 10, "the sweep of N is committed");
     for r in sampled {
@@ -165,7 +178,7 @@ fn no_outcome_or_bound_from_i_lies_below_the_failures_of_its_runs() {
     let (mut exact, mut bounds) = (0, 0);
     for r in rows
         .iter()
-        .filter(|r| r["method"] == "sampled" && count(r, "mc_runs") > 0)
+        .filter(|r| r["method"] == "sampled" && count(r, "mc_runs") > 0 && reaches(r))
     {
         let label = format!("{} [{}]", r["experiment"], r["row"]);
         let failures = 1.0 - r["mc_success"].parse::<f64>().unwrap();

@@ -177,6 +177,7 @@ fn abstraction_and_controller_do_not_depend_on_the_thread_count() {
             initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
             targets: vec![Hyperbox::new([8.0, 8.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
             obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.5, 7.0, 3.5]).unwrap()],
+            safe: Vec::new(),
             conditions: Default::default(),
         },
     );

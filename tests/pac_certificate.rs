@@ -71,6 +71,7 @@ fn problem() -> Problem {
             initial,
             targets: vec![Hyperbox::new([10.0], [CELLS as f64]).unwrap()],
             obstacles: vec![],
+            safe: Vec::new(),
             conditions: Default::default(),
         },
     );
@@ -160,6 +161,7 @@ fn options(seed: u64, confidence: f64, pac_samples: u32) -> ValidationOptions {
         pac_confidence: confidence,
         pac_samples,
         pac_target: 0.05,
+        certify: true,
     }
 }
 

@@ -194,6 +194,7 @@ fn the_periodic_controller_is_as_good_everywhere_and_its_loop_crosses_the_seam_s
             substep: plan.max_substep / 10.0,
             max_steps: 1000,
             between_samples: BetweenSamples::Avoid,
+            goal: tempo::simulate::Goal::Reach,
         },
     };
     let mc = closed.monte_carlo(Starts::Domain, 2000, 5);

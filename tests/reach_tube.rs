@@ -232,6 +232,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
         initial: Hyperbox::new([0.9, 0.9, 0.0], [0.9, 0.9, 0.0]).unwrap(),
         targets: vec![Hyperbox::new([4.6, 0.4, -3.5], [5.4, 1.4, 3.5]).unwrap()],
         obstacles: vec![Hyperbox::new([2.88, 0.0, -3.5], [2.92, 2.0, 3.5]).unwrap()],
+        safe: Vec::new(),
         conditions: Default::default(),
     };
     let abstract_spec = AbstractSpec::new(&grid, &spec);
@@ -265,6 +266,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
                 substep: 0.005,
                 max_steps: 10_000,
                 between_samples: between,
+                goal: tempo::simulate::Goal::Reach,
             },
         };
         let mc = closed.monte_carlo(Starts::Domain, 2_000, 9);

@@ -31,6 +31,7 @@ fn pendulum_problem() -> (Ode<2, 1>, Grid<2>, ActionSet<1>, AbstractSpec) {
             initial: Hyperbox::new([-0.087, -0.5], [0.087, 0.5]).unwrap(),
             targets: vec![Hyperbox::new([2.836, -1.0], [3.447, 1.0]).unwrap()],
             obstacles: vec![],
+            safe: Vec::new(),
             conditions: Default::default(),
         },
     );
@@ -52,6 +53,7 @@ fn validation() -> ValidationOptions {
         pac_confidence: 0.95,
         pac_samples: 1000,
         pac_target: 0.05,
+        certify: true,
     }
 }
 

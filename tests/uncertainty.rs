@@ -230,6 +230,7 @@ fn measured_loop_outcome(abstraction_error: f64) -> tempo::simulate::MonteCarlo 
         initial: Hyperbox::new([1.0], [2.0]).unwrap(),
         targets: vec![Hyperbox::new([6.0], [12.0]).unwrap()],
         obstacles: vec![],
+        safe: Vec::new(),
         conditions: SetConditions::default(),
     };
     let model_of_abstraction = integrator(abstraction_error);
@@ -262,6 +263,7 @@ fn measured_loop_outcome(abstraction_error: f64) -> tempo::simulate::MonteCarlo 
             substep: 0.01,
             max_steps: 1000,
             between_samples: BetweenSamples::Ignore,
+            goal: tempo::simulate::Goal::Reach,
         },
     };
     closed.monte_carlo(Starts::Domain, 3000, 4)
@@ -328,10 +330,12 @@ fn inequality_labels_agree_with_dense_sampling_and_a_centre_test_is_caught() {
         initial: Hyperbox::new([0.1, 0.1], [0.2, 0.2]).unwrap(),
         targets: vec![Hyperbox::new([2.0, 2.0], [4.0, 4.0]).unwrap()],
         obstacles: vec![Hyperbox::new([0.0, 1.0], [2.0, 3.0]).unwrap()],
+        safe: Vec::new(),
         conditions: SetConditions {
             initial: None,
             targets: vec![parse("x * y >= 6")],
             obstacles: vec![parse("(x - 1)^2 + (y - 2)^2 <= 0.6")],
+            safe: Vec::new(),
         },
     };
     for z in [0.0, 0.1] {

@@ -55,39 +55,6 @@ fn assert_says(message: &str, words: &[&str]) {
     }
 }
 
-/// The rows.csv of a file run by `tempo run` in `dir`, as header and rows.
-struct Rows {
-    header: Vec<String>,
-    rows: Vec<Vec<String>>,
-}
-
-impl Rows {
-    fn field(&self, row: usize, key: &str) -> String {
-        let at = self.header.iter().position(|h| h == key);
-        self.rows[row][at.unwrap_or_else(|| panic!("no column {key}"))].clone()
-    }
-}
-
-fn run_rows(dir: &Path, name: &str, text: &str) -> Rows {
-    let file = dir.join(format!("{name}.toml"));
-    std::fs::write(&file, text).unwrap();
-    let out = dir.join(format!("out-{name}"));
-    let (ok, _, stderr) = common::tempo(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(ok, "{stderr}");
-    let csv = std::fs::read_to_string(out.join(name).join("rows.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header = common::split_csv(lines.next().unwrap());
-    Rows {
-        header,
-        rows: lines.map(common::split_csv).collect(),
-    }
-}
-
 #[test]
 fn a_validated_file_is_accepted() {
     let exp = Experiment::parse(Path::new("drift.toml"), DRIFT).unwrap();
@@ -137,7 +104,7 @@ fn the_drift_case_has_no_escape_validated_and_escapes_under_rk4() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let rows_of = |text: &str, name: &str| {
-        let rows = run_rows(&dir, name, text);
+        let rows = common::run_rows(&dir, name, text);
         let field = |k: &str| rows.field(0, k);
         (
             field("integration"),
@@ -181,7 +148,7 @@ fn a_validated_row_under_avoid_has_no_unsafe_sample() {
             "input_step = [0.5]\n",
             "input_step = [0.5]\n\n[[rows]]\ntimesteps = [0.1, 0.2]\ninput_step = [0.5]\nlabel = \"ignore\"\nbetween_samples = \"ignore\"\n",
         );
-    let rows = run_rows(&dir, "walled", &walled);
+    let rows = common::run_rows(&dir, "walled", &walled);
     let field = |r: usize, k: &str| rows.field(r, k);
     for r in 0..2 {
         assert_eq!(field(r, "integration"), "validated");

@@ -40,6 +40,10 @@ pub struct ValidationOptions {
     /// The violation bound a user asks for: the certificate says how many fresh samples per
     /// controller pair would reach it with no miss.
     pub pac_target: f64,
+    /// Whether the controller gets the certificate and the certification on the sound
+    /// abstraction: both follow values that fall along every run to the target, so they
+    /// apply to reach-avoid, not to a controller that holds a set.
+    pub certify: bool,
 }
 
 /// Where a counterexample was found.
@@ -373,7 +377,7 @@ where
         CellId(u32::MAX),
         usize::MAX,
     );
-    let from_initial = if solution.guarantee(spec).is_some() {
+    let from_initial = if options.certify && solution.guarantee(spec).is_some() {
         reachable(sampled, spec, solution, &spec.initial)
     } else {
         Vec::new()
@@ -486,6 +490,9 @@ where
         first[cell.index()] = Some(e);
     }
     let certify = |starts, first: Option<&[Option<PairEvidence>]>| {
+        if !options.certify {
+            return None;
+        }
         certificate(
             sampled,
             spec,
@@ -509,12 +516,16 @@ where
     certificate_s += certificate_started.elapsed().as_secs_f64();
 
     // Certification: the sampled controller's worst case on the sound abstraction.
-    let certified = evaluate_controller(growth, spec, cost, &solution.controller);
+    let certified = if options.certify {
+        evaluate_controller(growth, spec, cost, &solution.controller)
+    } else {
+        vec![f64::INFINITY; grid.num_cells()]
+    };
     let certified_cells = controller_cells
         .iter()
         .filter(|(c, _)| certified[c.index()].is_finite())
         .count();
-    let certified_guarantee = if spec.initial.is_empty() {
+    let certified_guarantee = if spec.initial.is_empty() || !options.certify {
         None
     } else {
         let worst = spec

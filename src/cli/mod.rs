@@ -109,7 +109,7 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             let run = simulate_controller_file(&controller, &from, substep, max_steps)?;
             print!("{}", run.text);
-            if run.outcome != tempo::simulate::Outcome::Reached {
+            if !run.outcome.is_success() {
                 // A script tells a run that failed from a command that could not run.
                 eprintln!(
                     "the closed loop did not succeed: it {}",

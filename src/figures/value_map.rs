@@ -57,9 +57,13 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
         .copied()
         .filter(|v| v.is_finite())
         .fold(0.0, f64::max);
-    if max <= 0.0 {
-        return Err(nothing("no finite positive value"));
+    // A safety controller's value is 0 on its whole domain, the invariant set: the map then
+    // shows that set in one colour, without a colour bar.
+    let set_only = max <= 0.0;
+    if set_only && !grid.value.iter().any(|v| v.is_finite()) {
+        return Err(nothing("no cell with a value"));
     }
+    let max = if set_only { 1.0 } else { max };
     let run = row.initial_run();
     let mut legend: Vec<(Mark, String)> = row
         .result
@@ -75,6 +79,12 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
         .collect();
     legend.push((Mark::Outline(TARGET), "target F".into()));
     legend.push((Mark::Outline(INITIAL), "initial set I".into()));
+    if set_only {
+        legend.push((
+            Mark::Patch(level_colour(0)),
+            "the controller's domain (value 0: the set it holds)".into(),
+        ));
+    }
     legend.push((
         Mark::Patch(NEUTRAL),
         "outside the controller's domain".into(),
@@ -94,7 +104,9 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
         let (plot, legend_area) = with_legend(root, &legend);
         let (map_area, bar_area) = plot.split_horizontally(840);
         draw_map(&map_area, scene, row, grid, max, title)?;
-        draw_colour_bar(&bar_area, max, &scene.cost)?;
+        if !set_only {
+            draw_colour_bar(&bar_area, max, &scene.cost)?;
+        }
         draw_legend(&legend_area, &legend)
     })
 }

@@ -1,6 +1,7 @@
 //! The tables printed on the console after a run: the paper table, the audit of sampled rows,
 //! the closed loop, and the summary of several experiments.
 
+use crate::objective::SpecKind;
 use crate::row_result::{PaperValue, RowResult};
 use crate::simulate::MonteCarlo;
 use crate::synthesis::uncovered::uncovered_lines;
@@ -9,6 +10,29 @@ use crate::synthesis::uncovered::uncovered_lines;
 pub fn render_guarantee(g: Option<f64>) -> String {
     g.map(|g| format!("{g:.2}"))
         .unwrap_or_else(|| "infeasible".into())
+}
+
+/// What a row found, as its tables print it: the guarantee of a reach-avoid row; a safety
+/// row's invariant set (cells and share of X) and whether I lies in it; a reach-and-stay
+/// row's guarantee (the cost of reaching the part of the target it can stay in) and the size
+/// of that part.
+pub fn render_outcome(r: &RowResult) -> String {
+    let held = r.held_cells.unwrap_or(0);
+    match r.spec {
+        SpecKind::ReachAvoid => render_guarantee(r.guarantee),
+        SpecKind::Safety => {
+            let share = 100.0 * held as f64 / r.stats.cells.max(1) as f64;
+            let initial = if r.guarantee.is_some() {
+                "I inside"
+            } else {
+                "I not inside"
+            };
+            format!("invariant {held} cells ({share:.1}% of X), {initial}")
+        }
+        SpecKind::ReachAndStay => {
+            format!("{} (stays in {held} cells)", render_guarantee(r.guarantee))
+        }
+    }
 }
 
 /// A plain-text table of the rows, for the terminal: what each row built and found, the
@@ -56,7 +80,7 @@ pub fn render_table(title: &str, rows: &[RowResult]) -> String {
                 certificate_s.map_or("-".into(), |c| format!("{c:.2}")),
                 format!("{:.2}", r.sim_s),
                 format!("{} of {}", r.initial_in_domain, r.initial_cells),
-                render_guarantee(r.guarantee),
+                render_outcome(r),
             ];
             if with_paper {
                 line.push(r.paper.as_ref().map(PaperValue::render).unwrap_or_default());
@@ -186,6 +210,9 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
         "stress max ratio",
     ];
     let failures = |m: &MonteCarlo| m.failures().to_string();
+    // Rows that hold a set count the runs that left it (safety: the safe set at a sampling
+    // instant; reach-and-stay: the target after arriving).
+    let holds = rows.iter().any(|r| r.spec.holds_a_set());
     let body: Vec<Vec<String>> = rows
         .iter()
         .filter(|r| r.mc.is_some() || r.stress.is_some())
@@ -196,7 +223,7 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
                     e.escaping_pairs, e.pairs_checked, e.max_excess_cells
                 )
             });
-            let mut line = vec![r.row.clone(), render_guarantee(r.guarantee), escaping];
+            let mut line = vec![r.row.clone(), render_outcome(r), escaping];
             match &r.mc {
                 Some(m) => {
                     line.extend([
@@ -226,13 +253,21 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
                 ]),
                 None => line.extend(std::iter::repeat_n("-".to_string(), 4)),
             }
+            if holds {
+                for m in [&r.mc, &r.stress] {
+                    line.push(m.as_ref().map_or("-".into(), |m| m.left_set.to_string()));
+                }
+            }
             line
         })
         .collect();
     if body.is_empty() {
         return None;
     }
-    let head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    let mut head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    if holds {
+        head.extend(["left set".to_string(), "stress left set".to_string()]);
+    }
     Some(format!(
         "Soundness and closed loop: sampled trajectories escaping the growth-bound successors \
          (pairs, and how far outside the predicted box); runs of the concrete ODE from I, failures by class (obstacle, left the box, \
@@ -264,7 +299,7 @@ pub fn render_summary(experiments: &[(String, Vec<RowResult>)]) -> String {
                     name.clone(),
                     r.row.clone(),
                     r.method.clone(),
-                    render_guarantee(r.guarantee),
+                    render_outcome(r),
                     r.paper.as_ref().map(PaperValue::render).unwrap_or_default(),
                     r.mc.as_ref().map_or("-".into(), |m| {
                         format!("{:.2}% success", 100.0 * m.success())

@@ -6,6 +6,7 @@ use crate::abstraction::{ActionId, ActionSet};
 use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
+use crate::objective::SpecKind;
 use crate::plan::schema::{CostConfig, SystemConfig};
 use crate::signal::SIGNAL_DESCRIPTION;
 use crate::spec::{AbstractSpec, BetweenSamples, Condition, ReachAvoid, SetConditions};
@@ -75,9 +76,16 @@ pub struct ControllerHeader {
     /// `a % timesteps.len()`.
     pub inputs: Vec<Vec<f64>>,
     pub timesteps: Vec<f64>,
+    /// What the controller does with the sets: reach a target (files written before kinds
+    /// existed), stay in the safe set, or reach a target and stay in it.
+    #[serde(default, skip_serializing_if = "is_reach_avoid")]
+    pub kind: SpecKind,
     pub initial: BoxJson,
     pub targets: Vec<BoxJson>,
     pub obstacles: Vec<BoxJson>,
+    /// A safety controller's safe set (the state box when empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub safe: Vec<BoxJson>,
     /// What the specification required between sampling instants (`avoid`: no trajectory
     /// meets an obstacle or leaves the state box at any time). Files written before the
     /// option existed were all `ignore`.
@@ -104,6 +112,13 @@ pub struct SimulationHeader {
     pub substep: f64,
     /// Sampling instants after which a run counts as a step-limit failure.
     pub max_steps: u32,
+    /// Safety and reach-and-stay: the sampling instants a run stays in its set for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizon: Option<u32>,
+}
+
+fn is_reach_avoid(kind: &SpecKind) -> bool {
+    *kind == SpecKind::ReachAvoid
 }
 
 fn ignore_between_samples() -> BetweenSamples {
@@ -180,6 +195,7 @@ pub fn write_controller<const N: usize, const M: usize>(
     grid: &Grid<N>,
     actions: &ActionSet<M>,
     spec: &ReachAvoid<N>,
+    kind: SpecKind,
     between_samples: BetweenSamples,
     simulation: SimulationHeader,
     solution: &Solution,
@@ -200,9 +216,11 @@ pub fn write_controller<const N: usize, const M: usize>(
         periodic: (0..N).filter(|&d| grid.periods().is_periodic(d)).collect(),
         inputs: actions.inputs().iter().map(|u| u.to_vec()).collect(),
         timesteps: actions.timesteps().to_vec(),
+        kind,
         initial: BoxJson::with(&(&spec.initial).into(), &spec.conditions.initial),
         targets: boxes(&spec.targets, &spec.conditions.targets),
         obstacles: boxes(&spec.obstacles, &spec.conditions.obstacles),
+        safe: boxes(&spec.safe, &spec.conditions.safe),
         between_samples,
         simulation: Some(simulation),
         uncertainty_signals: has_uncertainty(system).then(|| SIGNAL_DESCRIPTION.to_string()),
@@ -362,6 +380,11 @@ pub fn load_controller<const N: usize, const M: usize>(
             .iter()
             .map(|b| to_box::<N>(path, "obstacles", b))
             .collect::<Result<_, _>>()?,
+        safe: header
+            .safe
+            .iter()
+            .map(|b| to_box::<N>(path, "safe", b))
+            .collect::<Result<_, _>>()?,
         conditions: SetConditions {
             initial: conditions_of(path, &header.system, "initial", &header.initial)?,
             targets: (header.targets.iter())
@@ -369,6 +392,9 @@ pub fn load_controller<const N: usize, const M: usize>(
                 .collect::<Result<_, _>>()?,
             obstacles: (header.obstacles.iter())
                 .map(|b| conditions_of(path, &header.system, "obstacles", b))
+                .collect::<Result<_, _>>()?,
+            safe: (header.safe.iter())
+                .map(|b| conditions_of(path, &header.system, "safe", b))
                 .collect::<Result<_, _>>()?,
         },
     };
@@ -379,13 +405,16 @@ pub fn load_controller<const N: usize, const M: usize>(
     })?;
     let mut controller = vec![None; grid.num_cells()];
     let mut value = vec![f64::INFINITY; grid.num_cells()];
-    // Target cells have value 0 and no action: the cells the abstraction called targets,
-    // under the file's measurement error.
-    let z = header.system.uncertainty::<N>().measurement_error;
-    let targets = AbstractSpec::under(&grid, &spec, &z);
-    for c in grid.cells() {
-        if targets.is_target(c) {
-            value[c.index()] = 0.0;
+    // Reach-avoid: target cells have value 0 and no action, the cells the abstraction
+    // called targets under the file's measurement error. The other kinds list every cell
+    // with a value, the set they hold included.
+    if header.kind == SpecKind::ReachAvoid {
+        let z = header.system.uncertainty::<N>().measurement_error;
+        let targets = AbstractSpec::under(&grid, &spec, &z);
+        for c in grid.cells() {
+            if targets.is_target(c) {
+                value[c.index()] = 0.0;
+            }
         }
     }
     let width = 1 + N + 1 + M + 1;

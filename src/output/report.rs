@@ -3,12 +3,13 @@
 //! experiment file's own `notes` for what the numbers cannot say by themselves.
 
 use super::certificate::{certificate_findings, certificate_table};
-use super::console::render_guarantee;
+use super::console::{render_guarantee, render_outcome};
 use super::findings::{between_samples_findings, local_bound_findings, measured};
 use super::sensitivity_report::sensitivity_section;
 use super::tables::md_row;
 use super::tune::tune_table;
 use crate::figures::DrawnFigure;
+use crate::objective::SpecKind;
 use crate::row_result::{PaperValue, RowResult};
 use crate::synthesis::uncovered::uncovered_lines;
 use crate::tune_result::TuneOutcome;
@@ -93,6 +94,29 @@ fn rigor_line(rows: &[RowResult]) -> String {
     format!("Rigor: {}.", parts.join("; "))
 }
 
+/// What the outcome column means for rows that hold a set, and what their runs must do.
+fn specification_line(rows: &[RowResult]) -> Option<String> {
+    let kind = rows.iter().map(|r| r.spec).find(|k| k.holds_a_set())?;
+    Some(match kind {
+        SpecKind::Safety => "Specification: safety. The outcome column gives the maximal \
+             controlled-invariant set of each row's abstraction (the cells from which some \
+             action keeps every successor in the set, for ever), its share of X, and whether \
+             every initial cell lies in it; the controller takes the safe action of the \
+             longest timestep unless the file prefers the shortest. A closed-loop run succeeds \
+             when it stays in the safe set at every sampling instant of the horizon (and, \
+             under `avoid`, at every fine step between them); \"left set\" counts the runs \
+             that did not."
+            .to_string(),
+        SpecKind::ReachAndStay => "Specification: reach and stay. The outcome column gives \
+             the worst-case cost of reaching the target's maximal controlled-invariant part, \
+             and that part's size; a closed-loop run succeeds when it arrives there within \
+             its bound and then stays in the target for the horizon; \"left set\" counts \
+             the runs that arrived and left."
+            .to_string(),
+        SpecKind::ReachAvoid => return None,
+    })
+}
+
 fn main_table(rows: &[RowResult]) -> String {
     let with_paper = rows.iter().any(|r| r.paper.is_some());
     let mut header: Vec<String> = [
@@ -131,7 +155,7 @@ fn main_table(rows: &[RowResult]) -> String {
             format!("{:.1}%", 100.0 * r.stats.self_loop_share()),
             r.domain_cells.to_string(),
             format!("{} of {}", r.initial_in_domain, r.initial_cells),
-            format!("**{}**", render_guarantee(r.guarantee)),
+            format!("**{}**", render_outcome(r)),
         ];
         if with_paper {
             line.push(paper(r));
@@ -335,6 +359,9 @@ pub fn write_report(
             s.name, s.file
         );
         let _ = writeln!(out, "{}\n", rigor_line(&s.rows));
+        if let Some(line) = specification_line(&s.rows) {
+            let _ = writeln!(out, "{line}\n");
+        }
         // A sensitivity summary stands for its rows (hundreds of them): their tables and
         // each infeasible row's uncovered cells stay in rows.csv.
         if let Some(within) = &s.sensitivity {

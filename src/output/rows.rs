@@ -120,6 +120,11 @@ pub const CSV_COLUMNS: &[&str] = &[
     "certificate_s",
     "initial_in_domain",
     "uncovered_initial",
+    "spec",
+    "safe_cells",
+    "held_cells",
+    "mc_left_set",
+    "stress_left_set",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -318,6 +323,13 @@ impl RowResult {
         );
         fields.push(self.initial_in_domain.to_string());
         fields.push(uncovered_field(&self.uncovered_initial));
+        fields.push(self.spec.name().to_string());
+        let count = |n: Option<usize>| n.map_or(String::new(), |n| n.to_string());
+        fields.push(count(self.safe_cells));
+        fields.push(count(self.held_cells));
+        for m in [&self.mc, &self.stress] {
+            fields.push(m.as_ref().map_or(String::new(), |m| m.left_set.to_string()));
+        }
         fields
     }
 }

@@ -1,7 +1,7 @@
 //! The paper-style tables of an experiment: `table.md` (GitHub Markdown) and `table.tex`
 //! (booktabs), one line per row with the paper's value beside ours.
 
-use super::console::render_guarantee;
+use super::console::render_outcome;
 use crate::row_result::{PaperValue, RowResult};
 
 fn paper_cell(r: &RowResult) -> String {
@@ -13,7 +13,7 @@ fn paper_cell(r: &RowResult) -> String {
 }
 
 fn ours_cell(r: &RowResult) -> String {
-    capitalize(&render_guarantee(r.guarantee))
+    capitalize(&render_outcome(r))
 }
 
 fn capitalize(s: &str) -> String {

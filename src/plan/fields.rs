@@ -7,6 +7,7 @@ use super::schema::{BoxConfig, ConfigError};
 use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
+use crate::objective::SpecKind;
 use crate::spec::{Condition, ReachAvoid, SetConditions};
 use std::sync::Arc;
 
@@ -29,6 +30,8 @@ pub(super) struct SpecParts<'a> {
     pub(super) initial: &'a BoxConfig,
     pub(super) targets: &'a [BoxConfig],
     pub(super) obstacles: &'a [BoxConfig],
+    pub(super) safe: &'a [BoxConfig],
+    pub(super) kind: SpecKind,
 }
 
 impl<'a> SpecParts<'a> {
@@ -39,6 +42,8 @@ impl<'a> SpecParts<'a> {
             initial: &s.initial,
             targets: &s.targets,
             obstacles: &s.obstacles,
+            safe: &s.safe,
+            kind: s.kind,
         }
     }
 }
@@ -163,11 +168,35 @@ pub(super) fn spec<const N: usize>(
             format!("the initial set {initial} is not inside the state box {domain}"),
         ));
     }
-    if s.targets.is_empty() {
-        return Err(exp.invalid(
-            format!("{prefix}.targets"),
-            "at least one target box is needed",
-        ));
+    match s.kind {
+        SpecKind::Safety if !s.targets.is_empty() => {
+            return Err(exp.invalid(
+                format!("{prefix}.targets"),
+                "a safety specification has no target (to reach a target and then stay in it, \
+                 write kind = \"reach_and_stay\")",
+            ));
+        }
+        SpecKind::ReachAvoid | SpecKind::ReachAndStay if s.targets.is_empty() => {
+            return Err(exp.invalid(
+                format!("{prefix}.targets"),
+                format!(
+                    "at least one target box is needed for kind = \"{}\" (a specification \
+                     that only stays in a set is kind = \"safety\", with `safe` boxes)",
+                    s.kind.name()
+                ),
+            ));
+        }
+        SpecKind::ReachAvoid | SpecKind::ReachAndStay if !s.safe.is_empty() => {
+            return Err(exp.invalid(
+                format!("{prefix}.safe"),
+                format!(
+                    "only a safety specification has a safe set, this one is kind = \"{}\" \
+                     (keep the state out of a region with `obstacles`)",
+                    s.kind.name()
+                ),
+            ));
+        }
+        _ => {}
     }
     let mut targets = Vec::new();
     for (i, t) in s.targets.iter().enumerate() {
@@ -196,10 +225,22 @@ pub(super) fn spec<const N: usize>(
         obstacles.push(o);
         conditions.obstacles.push(condition);
     }
+    let mut safe = Vec::new();
+    for (i, b) in s.safe.iter().enumerate() {
+        let key = format!("{prefix}.safe[{i}]");
+        let condition = conditions_of(&key, b)?;
+        let b = lift(&key, b)?;
+        if !domain.meets(&b) {
+            return Err(exp.invalid(key, format!("the safe box {b} misses the state box")));
+        }
+        safe.push(b);
+        conditions.safe.push(condition);
+    }
     Ok(ReachAvoid {
         initial,
         targets,
         obstacles,
+        safe,
         conditions,
     })
 }

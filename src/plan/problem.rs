@@ -16,7 +16,7 @@ use crate::equations::flow::FlowCheck;
 use crate::geometry::Hyperbox;
 use crate::integrate::{IntegrationMethod, Schedule};
 use crate::interval::intervals;
-use crate::spec::ReachAvoid;
+use crate::spec::{BetweenSamples, ReachAvoid};
 
 /// The settings of an experiment, checked: the file's state box and specification (which
 /// rows may override), the input box, the Monte Carlo, and every row's plan.
@@ -42,6 +42,8 @@ pub struct SimulationPlan {
     /// Explicit RK4 substep; `None`: a tenth of each row's abstraction substep.
     pub substep: Option<f64>,
     pub max_steps: u32,
+    /// Sampling instants a safety run stays safe for, a reach-and-stay run in the target.
+    pub horizon: u32,
 }
 
 impl SimulationPlan {
@@ -150,12 +152,16 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         if sim.max_steps == 0 {
             return Err(exp.invalid("simulation.max_steps", "must be at least 1"));
         }
+        if sim.horizon == 0 {
+            return Err(exp.invalid("simulation.horizon", "must be at least 1"));
+        }
         let mut simulation = SimulationPlan {
             runs: sim.runs,
             stress_runs: sim.stress_runs,
             seed: sim.seed,
             substep: sim.substep,
             max_steps: sim.max_steps,
+            horizon: sim.horizon,
         };
         if quick && let Some(cap) = c.quick.runs {
             simulation.runs = simulation.runs.min(cap);
@@ -293,7 +299,8 @@ fn row_plan<const N: usize, const M: usize>(
     };
     let overrides_spec = spec_override.initial.is_some()
         || spec_override.targets.is_some()
-        || spec_override.obstacles.is_some();
+        || spec_override.obstacles.is_some()
+        || spec_override.safe.is_some();
     let parts = SpecParts {
         initial: spec_override.initial.as_ref().unwrap_or(file_spec.initial),
         targets: spec_override
@@ -304,6 +311,8 @@ fn row_plan<const N: usize, const M: usize>(
             .obstacles
             .as_deref()
             .unwrap_or(file_spec.obstacles),
+        safe: spec_override.safe.as_deref().unwrap_or(file_spec.safe),
+        kind: file_spec.kind,
         constrains: file_spec.constrains,
     };
     let spec_key = if overrides_spec || state_key != "state" {
@@ -312,6 +321,7 @@ fn row_plan<const N: usize, const M: usize>(
         "spec".to_string()
     };
     let spec = spec::<N>(exp, &domain, system, &parts, &spec_key)?;
+    check_safe_between_samples(exp, &spec, &domain, between_samples, &spec_key)?;
     let method = match row.method.unwrap_or(c.method.kind) {
         MethodKind::GrowthBound => RowMethod::GrowthBound,
         MethodKind::Sampled => {
@@ -327,7 +337,8 @@ fn row_plan<const N: usize, const M: usize>(
         (RowMethod::Sampled { .. }, Some(IntegrationMethod::Validated)) => {
             return Err(exp.invalid(
                 key("integration.method"),
-                "a sampled row claims no soundness and integrates its samples with RK4:                  `validated` applies to growth-bound rows",
+                "a sampled row claims no soundness and integrates its samples with RK4: \
+                 `validated` applies to growth-bound rows",
             ));
         }
         (RowMethod::Sampled { .. }, _) => IntegrationMethod::Rk4,
@@ -356,10 +367,50 @@ fn row_plan<const N: usize, const M: usize>(
         domain,
         cell_size,
         spec,
+        kind: c.spec.kind,
+        prefer: c.spec.prefer.unwrap_or_default(),
         measurement_error: c.system.uncertainty::<N>().measurement_error,
         // Set by the caller, which checks the file's periods once.
         periodic: [false; N],
     })
+}
+
+/// Most boxes the part of X outside the safe boxes may take (see
+/// [`crate::geometry::complement_boxes`]): each is an obstacle every tube is tested against.
+const MAX_OUTSIDE_BOXES: usize = 4096;
+
+/// Under `avoid`, the part of X outside the safe boxes is an obstacle between samples, made
+/// of boxes: a safe box's `where` cannot be read there, and too many boxes are refused.
+fn check_safe_between_samples<const N: usize>(
+    exp: &Experiment,
+    spec: &ReachAvoid<N>,
+    domain: &Hyperbox<N>,
+    between_samples: BetweenSamples,
+    spec_key: &str,
+) -> Result<(), ConfigError> {
+    if between_samples != BetweenSamples::Avoid || spec.safe.is_empty() {
+        return Ok(());
+    }
+    if let Some(k) = spec.conditions.safe.iter().position(Option::is_some) {
+        return Err(exp.invalid(
+            format!("{spec_key}.safe[{k}].where"),
+            "under between_samples = \"avoid\" every tube must stay in the safe set, and a \
+             safe box's `where` cannot be checked over a tube: write the region to leave out as \
+             an obstacle with `where`, or use between_samples = \"ignore\"",
+        ));
+    }
+    let outside = crate::geometry::complement_boxes(domain, &spec.safe).len();
+    if outside > MAX_OUTSIDE_BOXES {
+        return Err(exp.invalid(
+            format!("{spec_key}.safe"),
+            format!(
+                "the state box outside the safe boxes takes {outside} boxes (at most \
+                 {MAX_OUTSIDE_BOXES}), each tested against every tube under avoid: merge safe \
+                 boxes or use between_samples = \"ignore\""
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Row `i`'s input values per dimension, from exactly one of `input_step`, `input_count`
@@ -432,6 +483,14 @@ fn check_tune<const N: usize, const M: usize>(
     let Some(t) = &exp.config.tune else {
         return Ok(());
     };
+    if exp.config.spec.kind == crate::objective::SpecKind::Safety {
+        return Err(exp.invalid(
+            "tune",
+            "the search minimizes the worst-case guarantee, and a safety specification has \
+             none (every cell of its invariant set is worth 0): compare timestep sets by their \
+             invariant sets as rows instead",
+        ));
+    }
     if !rows.iter().any(|r| r.label == t.row) {
         let labels: Vec<&str> = rows.iter().map(|r| r.label.as_str()).collect();
         return Err(exp.invalid(

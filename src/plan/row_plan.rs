@@ -8,6 +8,7 @@ use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::IntegrationMethod;
+use crate::objective::{Preference, SpecKind};
 use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use std::sync::Arc;
 
@@ -35,6 +36,10 @@ pub struct RowPlan<const N: usize, const M: usize> {
     pub domain: Hyperbox<N>,
     pub cell_size: [f64; N],
     pub spec: ReachAvoid<N>,
+    /// What the controller is asked to do with the specification's sets.
+    pub kind: SpecKind,
+    /// Which safe action a safety controller takes.
+    pub prefer: Preference,
     /// The system's measurement error bound `z` (zero without one): the abstract
     /// specification tests each cell grown by it.
     pub measurement_error: [f64; N],
@@ -57,6 +62,20 @@ impl<const N: usize, const M: usize> RowPlan<N, M> {
                 AbstractSpec::exactly(grid, &self.spec, &self.measurement_error)
             }
         }
+    }
+
+    /// The cells a safety specification keeps to on `grid` (no obstacle cell among them),
+    /// with every test exact for a validated row; `None` for a reach-avoid row.
+    pub fn safe_cells(&self, grid: &Grid<N>, spec: &AbstractSpec) -> Option<Vec<bool>> {
+        (self.kind == SpecKind::Safety).then(|| {
+            crate::spec::safe_cells(
+                grid,
+                &self.spec,
+                &self.measurement_error,
+                self.integration == IntegrationMethod::Validated,
+                &spec.obstacle,
+            )
+        })
     }
 
     pub fn grid(&self) -> Grid<N> {

@@ -139,10 +139,21 @@ pub struct SpecConfig {
     /// The state dimensions the boxes below constrain, in order; the others are free (the
     /// whole state range). Defaults to every dimension.
     pub constrains: Option<Vec<usize>>,
+    /// What the controller is asked to do: `"reach_avoid"` (the default), `"safety"` (stay
+    /// in `safe` forever) or `"reach_and_stay"` (reach a target, then stay in it).
+    #[serde(default)]
+    pub kind: crate::objective::SpecKind,
     pub initial: BoxConfig,
+    #[serde(default)]
     pub targets: Vec<BoxConfig>,
     #[serde(default)]
     pub obstacles: Vec<BoxConfig>,
+    /// A safety specification's safe set; the state box when there is none.
+    #[serde(default)]
+    pub safe: Vec<BoxConfig>,
+    /// Which safe action a safety controller takes where several keep the state safe:
+    /// `"longest"` timestep (the default) or `"shortest"`.
+    pub prefer: Option<crate::objective::Preference>,
     /// What holds between sampling instants: `"avoid"` (the default: no trajectory meets an
     /// obstacle or leaves X at any time) or `"ignore"` (sampling instants only, the paper's
     /// text). A row may override it.
@@ -295,6 +306,10 @@ pub struct SimulationConfig {
     /// Sampling instants after which a run counts as a step-limit failure.
     #[serde(default = "default_max_steps")]
     pub max_steps: u32,
+    /// Safety and reach-and-stay: the sampling instants a run must stay in the set for (after
+    /// it arrives, for reach-and-stay) to count as a success.
+    #[serde(default = "default_horizon")]
+    pub horizon: u32,
 }
 
 impl Default for SimulationConfig {
@@ -305,6 +320,7 @@ impl Default for SimulationConfig {
             seed: default_seed(),
             substep: None,
             max_steps: default_max_steps(),
+            horizon: default_horizon(),
         }
     }
 }
@@ -319,6 +335,10 @@ fn default_seed() -> u64 {
 
 fn default_max_steps() -> u32 {
     100_000
+}
+
+fn default_horizon() -> u32 {
+    100
 }
 
 /// Overrides for `--quick`: coarser settings that exercise every stage fast.
@@ -399,6 +419,7 @@ pub struct SpecOverride {
     pub initial: Option<BoxConfig>,
     pub targets: Option<Vec<BoxConfig>>,
     pub obstacles: Option<Vec<BoxConfig>>,
+    pub safe: Option<Vec<BoxConfig>>,
     pub between_samples: Option<crate::spec::BetweenSamples>,
 }
 

@@ -9,10 +9,12 @@ use crate::abstraction::{
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::IntegrationMethod;
+use crate::objective::{Preference, SpecKind};
 use crate::plan::{RowPlan, SimulationPlan};
 use crate::safe_set::SafeSet;
-use crate::simulate::{ClosedLoop, SimulationOptions};
+use crate::simulate::{ClosedLoop, Goal, SimulationOptions};
 use crate::spec::{AbstractSpec, BetweenSamples};
+use crate::synthesis::safety::{Invariance, reach_and_stay};
 use crate::synthesis::{Solution, SynthesisOptions, worst_case_value_with_progress};
 use crate::system::ControlSystem;
 
@@ -30,6 +32,19 @@ pub struct RowSetup<const N: usize, const M: usize> {
     pub spec: AbstractSpec,
     /// Where trajectories must stay at every time: `Some` under `avoid`.
     pub safe: Option<SafeSet<N>>,
+    /// What the controller is asked to do, which safe action it prefers, and for safety
+    /// the cells it keeps to.
+    pub kind: SpecKind,
+    pub prefer: Preference,
+    pub safe_cells: Option<Vec<bool>>,
+}
+
+/// A solved specification: the value and controller, and for the kinds that hold a set, the
+/// size of the controlled-invariant set they hold (safety: the whole domain; reach-and-stay:
+/// the target's part the reach leads to).
+pub struct Solved {
+    pub solution: Solution,
+    pub held_cells: Option<usize>,
 }
 
 impl<const N: usize, const M: usize> RowSetup<N, M> {
@@ -41,10 +56,14 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
     /// The row under `between` (a benchmark compares `avoid` with `ignore`).
     pub fn under(plan: &RowPlan<N, M>, between: BetweenSamples) -> Self {
         let grid = plan.grid();
+        let spec = plan.abstract_spec(&grid);
         Self {
             actions: plan.actions(),
-            spec: plan.abstract_spec(&grid),
             safe: (between == BetweenSamples::Avoid).then(|| plan.spec.safe_set(&grid)),
+            kind: plan.kind,
+            prefer: plan.prefer,
+            safe_cells: plan.safe_cells(&grid, &spec),
+            spec,
             grid,
         }
     }
@@ -181,6 +200,60 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
         )
     }
 
+    /// The row's specification solved on `abs`, by its kind: the worst-case reach-avoid
+    /// value ([`RowSetup::solve`]), the maximal controlled-invariant set of the safe cells
+    /// (value 0 on it, infinite elsewhere), or reach-and-stay (the worst-case cost of
+    /// reaching the target's invariant part, 0 on it).
+    pub fn solve_spec(
+        &self,
+        abs: &Abstraction,
+        cost: &dyn CostModel<N, M>,
+        progress: Progress<'_>,
+    ) -> Solved {
+        let lengths = self.actions.timesteps();
+        match self.kind {
+            SpecKind::ReachAvoid => Solved {
+                solution: self.solve(abs, cost, progress),
+                held_cells: None,
+            },
+            SpecKind::Safety => {
+                let safe = self
+                    .safe_cells
+                    .as_ref()
+                    .expect("a safety row's setup has its safe cells");
+                let invariant = Invariance::maximal(abs, safe);
+                progress(self.grid.num_cells() as u64);
+                let controller = invariant.controller(abs, lengths, self.prefer);
+                let value = invariant
+                    .inside
+                    .iter()
+                    .map(|&i| if i { 0.0 } else { f64::INFINITY })
+                    .collect();
+                Solved {
+                    held_cells: Some(invariant.size()),
+                    solution: Solution { value, controller },
+                }
+            }
+            SpecKind::ReachAndStay => {
+                let solved = reach_and_stay(
+                    abs,
+                    &self.spec,
+                    |c, a| self.transition_cost(cost, c, a),
+                    lengths,
+                    self.prefer,
+                );
+                progress(self.grid.num_cells() as u64);
+                Solved {
+                    held_cells: Some(solved.stay.size()),
+                    solution: Solution {
+                        value: solved.reach.value,
+                        controller: solved.controller,
+                    },
+                }
+            }
+        }
+    }
+
     /// The closed loop of `solution` on the concrete system, its transitions checked
     /// against `abs` where given, integrated as the simulation plan says for this row.
     #[allow(clippy::too_many_arguments)]
@@ -220,5 +293,6 @@ pub fn simulation_options<const N: usize, const M: usize>(
         substep: simulation.substep_for(plan.max_substep),
         max_steps: simulation.max_steps,
         between_samples: plan.between_samples,
+        goal: Goal::of(plan.kind, simulation.horizon),
     }
 }

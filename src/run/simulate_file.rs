@@ -60,6 +60,9 @@ pub fn simulate_controller_file(
     )
 }
 
+/// The horizon of a safety controller whose file does not record one.
+const DEFAULT_HORIZON: u32 = 100;
+
 fn simulate_typed<S, const N: usize, const M: usize>(
     path: &Path,
     system: &S,
@@ -90,6 +93,14 @@ where
             substep,
             max_steps,
             between_samples: loaded.header.between_samples,
+            goal: crate::simulate::Goal::of(
+                loaded.header.kind,
+                loaded
+                    .header
+                    .simulation
+                    .and_then(|s| s.horizon)
+                    .unwrap_or(DEFAULT_HORIZON),
+            ),
         },
     };
     let run = closed_loop.run(&x0, true);

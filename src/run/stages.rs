@@ -4,7 +4,7 @@
 use super::error::RunError;
 use super::options::{ControllerFormat, RunOptions};
 use super::progress::{progress_bar, stage};
-use super::row_setup::{GrowthBuild, RowSetup, simulation_options};
+use super::row_setup::{GrowthBuild, RowSetup, Solved, simulation_options};
 use crate::abstraction::{Abstraction, AbstractionError, ActionId, SampleStats, Sampled};
 use crate::audit::{
     EscapeReport, ValidationOptions, Witness, audit_sampled, growth_bound_escapes_under,
@@ -62,6 +62,8 @@ pub(super) struct Built {
 struct Synthesized {
     built: Built,
     solution: Solution,
+    /// Safety and reach-and-stay: the cells of the invariant set the controller holds.
+    held_cells: Option<usize>,
     synth_s: f64,
     /// The initial cells the domain covers, and why the others have no value.
     coverage: InitialCoverage,
@@ -136,15 +138,15 @@ where
             .map_err(|e| self.failed(e))
     }
 
-    fn solve(&self, abs: &Abstraction) -> (Solution, f64) {
+    fn solve(&self, abs: &Abstraction) -> (Solved, f64) {
         stage(
             &self.bar,
             "synthesis: cells settled",
             self.setup.grid.num_cells() as u64,
         );
         let started = Instant::now();
-        let solution = self.setup.solve(abs, self.cost, &|n| self.bar.inc(n));
-        (solution, started.elapsed().as_secs_f64())
+        let solved = self.setup.solve_spec(abs, self.cost, &|n| self.bar.inc(n));
+        (solved, started.elapsed().as_secs_f64())
     }
 
     /// Stage 1: the abstraction, by the row's method.
@@ -187,7 +189,8 @@ where
 
     /// Stage 2: the worst-case value and controller.
     fn synthesize(&self, built: Built) -> Synthesized {
-        let (solution, synth_s) = self.solve(&built.abstraction);
+        let (solved, synth_s) = self.solve(&built.abstraction);
+        let solution = solved.solution;
         let coverage = initial_coverage(
             &self.setup.grid,
             &built.abstraction,
@@ -199,6 +202,7 @@ where
         Synthesized {
             built,
             solution,
+            held_cells: solved.held_cells,
             synth_s,
             coverage,
         }
@@ -233,7 +237,7 @@ where
         };
         let (growth, gb_build_s) = self.growth_bound()?;
         let growth = growth.abstraction;
-        let (gb_solution, _) = self.solve(&growth);
+        let gb_solution = self.solve(&growth).0.solution;
         stage(&self.bar, "audit", 0);
         let started = Instant::now();
         let mut audit = audit_sampled(
@@ -343,6 +347,7 @@ where
         let Synthesized {
             built,
             solution,
+            held_cells,
             synth_s,
             coverage,
         } = synthesized;
@@ -371,10 +376,12 @@ where
                 &self.setup.grid,
                 &self.setup.actions,
                 &self.plan.spec,
+                self.plan.kind,
                 self.plan.between_samples,
                 SimulationHeader {
                     substep: sim.substep,
                     max_steps: sim.max_steps,
+                    horizon: sim.goal.horizon(),
                 },
                 &solution,
                 guarantee,
@@ -446,6 +453,13 @@ where
             check_s,
             initial_in_domain: coverage.in_domain,
             uncovered_initial: coverage.uncovered,
+            spec: self.plan.kind,
+            safe_cells: self
+                .setup
+                .safe_cells
+                .as_ref()
+                .map(|s| s.iter().filter(|&&s| s).count()),
+            held_cells,
         };
         Ok(RowOutput {
             result,

@@ -25,7 +25,10 @@ pub struct MonteCarlo {
     /// (the specification constrains sampling instants only), under `avoid` included in
     /// `between_samples`.
     pub intersample: u64,
-    /// Over the runs that reached the target (within the bound or not).
+    /// Safety and reach-and-stay: runs that left the set they had to stay in.
+    #[serde(default)]
+    pub left_set: u64,
+    /// Over the runs that reached the target (within the bound or not) or held their set.
     pub mean_cost: f64,
     pub max_cost: f64,
     /// Largest realized cost / `v1(x0)` over the runs that reached the target.
@@ -75,6 +78,13 @@ impl MonteCarlo {
     }
 }
 
+impl Outcome {
+    /// Whether the run did what its goal asks.
+    pub fn is_success(self) -> bool {
+        matches!(self, Outcome::Reached | Outcome::Held)
+    }
+}
+
 /// Folds runs in index order (deterministic floating-point sums).
 pub fn summarize(results: &[Run]) -> MonteCarlo {
     let mut mc = MonteCarlo {
@@ -90,11 +100,12 @@ pub fn summarize(results: &[Run]) -> MonteCarlo {
         for (total, n) in mc.steps_per_timestep.iter_mut().zip(&r.steps_per_timestep) {
             *total += n;
         }
-        if r.outcome != Outcome::Reached && mc.failing_runs.len() < FAILING_RUNS_KEPT {
+        if !r.outcome.is_success() && mc.failing_runs.len() < FAILING_RUNS_KEPT {
             mc.failing_runs.push(k as u64);
         }
         match r.outcome {
-            Outcome::Reached => mc.reached += 1,
+            Outcome::Reached | Outcome::Held => mc.reached += 1,
+            Outcome::LeftSet => mc.left_set += 1,
             Outcome::Obstacle => mc.obstacle += 1,
             Outcome::LeftDomain => mc.left_domain += 1,
             Outcome::Undefined => mc.undefined += 1,
@@ -104,7 +115,10 @@ pub fn summarize(results: &[Run]) -> MonteCarlo {
             Outcome::BetweenSamples => mc.between_samples += 1,
         }
         mc.intersample += u64::from(r.intersample);
-        if matches!(r.outcome, Outcome::Reached | Outcome::OverBound) {
+        if matches!(
+            r.outcome,
+            Outcome::Reached | Outcome::OverBound | Outcome::Held
+        ) {
             finished += 1;
             cost_sum += r.cost;
             mc.max_cost = mc.max_cost.max(r.cost);

@@ -17,17 +17,9 @@ use super::predecessors::Predecessors;
 use super::{Solution, SynthesisOptions, worst_case_value};
 use crate::abstraction::{Abstraction, ActionId, PairId};
 use crate::grid::CellId;
+pub use crate::objective::Preference;
 use crate::spec::AbstractSpec;
 use rayon::prelude::*;
-
-/// Which of a cell's safe actions a deterministic safety controller takes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Preference {
-    /// The longest timestep (the default): the fewest decisions, the input held longest.
-    Longest,
-    /// The shortest timestep: the most frequent corrections.
-    Shortest,
-}
 
 /// The maximal controlled-invariant set and the actions that keep it.
 #[derive(Clone, Debug, PartialEq)]

@@ -73,6 +73,7 @@ pub fn small_vehicle_maze() -> (Grid<3>, ActionSet<2>, ReachAvoid<3>) {
         initial: Hyperbox::new([0.5, 0.5, 0.0], [0.5, 0.5, 0.0]).unwrap(),
         targets: vec![Hyperbox::new([7.0, 7.0, -3.5], [9.5, 9.5, 3.5]).unwrap()],
         obstacles: vec![Hyperbox::new([4.0, 0.0, -3.5], [4.4, 6.0, 3.5]).unwrap()],
+        safe: Vec::new(),
         conditions: Default::default(),
     };
     (grid, actions, spec)
@@ -301,4 +302,37 @@ pub fn model_of(states: &[&str], inputs: &[&str], f: &[&str]) -> tempo::equation
         f: &names(f),
     })
     .expect("a valid field")
+}
+
+/// The rows.csv of a file run by `tempo run` in `dir`, as header and rows.
+pub struct Rows {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Rows {
+    pub fn field(&self, row: usize, key: &str) -> String {
+        let at = self.header.iter().position(|h| h == key);
+        self.rows[row][at.unwrap_or_else(|| panic!("no column {key}"))].clone()
+    }
+}
+
+pub fn run_rows(dir: &std::path::Path, name: &str, text: &str) -> Rows {
+    let file = dir.join(format!("{name}.toml"));
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join(format!("out-{name}"));
+    let (ok, _, stderr) = tempo(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let csv = std::fs::read_to_string(out.join(name).join("rows.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = split_csv(lines.next().unwrap());
+    Rows {
+        header,
+        rows: lines.map(split_csv).collect(),
+    }
 }
