@@ -24,6 +24,7 @@ pub mod grid;
 pub mod growth_radius;
 pub mod integrate;
 pub mod interval;
+pub mod ltl;
 pub mod machine;
 pub mod objective;
 pub mod output;

@@ -35,8 +35,12 @@ fn bound(c: &PacCertificate) -> String {
     )
 }
 
+/// The sampled rows that have a certificate: reach-avoid rows (the certificate follows
+/// values that fall to the target, which a controller holding a set does not have).
 fn certified_rows(rows: &[RowResult]) -> Vec<&RowResult> {
-    rows.iter().filter(|r| r.sampled.is_some()).collect()
+    rows.iter()
+        .filter(|r| r.sampled.is_some() && !r.spec.holds_a_set())
+        .collect()
 }
 
 /// The table, when the experiment has sampled rows.

@@ -164,9 +164,11 @@ pub fn render_sampled_table(rows: &[RowResult]) -> Option<String> {
                 format!("{:.1e}", a.missing_mass_upper),
                 format!("{:.1e}", a.good_turing),
                 render_guarantee(r.guarantee),
-                a.certified_guarantee
-                    .map(|g| format!("{g:.2}"))
-                    .unwrap_or_else(|| "not certified".into()),
+                match a.certified_guarantee {
+                    Some(g) => format!("{g:.2}"),
+                    None if r.spec.holds_a_set() => "not applicable".into(),
+                    None => "not certified".into(),
+                },
                 format!("{:.1}%", 100.0 * a.certified_share),
                 render_guarantee(s.gb_guarantee),
                 format!("{:.2}", r.build_s),

@@ -246,10 +246,12 @@ fn sampled_table(rows: &[RowResult]) -> Option<String> {
             format!("{:.1e}", a.missing_mass_upper),
             format!("{:.1e}", a.good_turing),
             render_guarantee(r.guarantee),
-            a.certified_guarantee.map_or(
-                format!("not certified ({:.1}% of cells)", 100.0 * a.certified_share),
-                |g| format!("{g:.2}"),
-            ),
+            match a.certified_guarantee {
+                Some(g) => format!("{g:.2}"),
+                // The certification evaluates a controller's worst-case cost to a target.
+                None if r.spec.holds_a_set() => "not applicable".into(),
+                None => format!("not certified ({:.1}% of cells)", 100.0 * a.certified_share),
+            },
             format!("{:.2}", r.build_s),
             format!("{:.2}", s.gb_build_s),
         ]);
