@@ -9,6 +9,7 @@ pub mod completions;
 pub mod enumerated;
 pub mod obstacle_free;
 pub mod predecessors;
+pub mod product;
 pub mod safety;
 pub mod uncovered;
 
