@@ -1,14 +1,15 @@
 //! The product of an abstraction with a formula's automaton, solved by the min-max sweep,
 //! against value iteration of the same game written from its definition (the adversary
-//! picks successors and, where a cell is ambiguous, the letter it reads), on small random
-//! abstractions and random labels.
+//! picks successors; the controller knows the set of automaton states the cells it read
+//! allow), on small random abstractions and random labels.
 
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
+use std::collections::{BTreeSet, HashMap, HashSet};
 use tempo::abstraction::{Abstraction, ActionId};
 use tempo::grid::CellId;
-use tempo::ltl::{Dfa, Formula, Letter};
-use tempo::synthesis::product::{CellLetters, Product, product_state};
+use tempo::ltl::{CellLetters, Dfa, Formula, Letter};
+use tempo::synthesis::product::Product;
 
 fn random_abstraction(rng: &mut Xoshiro256PlusPlus, cells: usize, actions: usize) -> Abstraction {
     let mut counts = Vec::new();
@@ -29,49 +30,93 @@ fn random_abstraction(rng: &mut Xoshiro256PlusPlus, cells: usize, actions: usize
     Abstraction::from_counts(cells, actions, vec![0; actions], counts, successors)
 }
 
-/// The least fixed point of the worst-case Bellman operator on the game, by iteration.
+/// What a run may know: the automaton states it may be in.
+type Known = BTreeSet<usize>;
+
+fn read(dfa: &Dfa, known: &Known, letters: CellLetters) -> Known {
+    let mut out = Known::new();
+    for &s in known {
+        letters.each(|l| {
+            out.insert(dfa.step(s, l));
+        });
+    }
+    out
+}
+
+/// The game from its definition: states (cell, what the run knows) reachable from `starts`,
+/// and the least fixed point of the worst-case Bellman operator on them, by iteration. A
+/// state is won when every state it knows accepts, lost when one of them can no longer.
 fn value_iteration(
     abs: &Abstraction,
     dfa: &Dfa,
     letters: &[CellLetters],
     cost: &dyn Fn(CellId, ActionId) -> f64,
-) -> Vec<f64> {
-    let (cells, states) = (abs.num_cells(), dfa.states());
+    starts: &[CellId],
+) -> HashMap<(u32, Known), f64> {
     let dead = dfa.dead();
-    let mut v = vec![f64::INFINITY; cells * states];
-    for c in 0..cells {
-        for s in 0..states {
-            if dfa.accepting[s] {
-                v[c * states + s] = 0.0;
-            }
-        }
-    }
-    loop {
-        let mut next = v.clone();
-        for c in 0..cells {
-            for s in (0..states).filter(|&s| !dfa.accepting[s] && !dead[s]) {
-                let mut best = f64::INFINITY;
-                for a in 0..abs.num_actions() as u32 {
-                    let succ = abs.successors(CellId(c as u32), ActionId(a));
-                    if succ.is_empty() {
-                        continue;
+    let won = |k: &Known| k.iter().all(|&s| dfa.accepting[s]);
+    let lost = |k: &Known| k.iter().any(|&s| dead[s]);
+    let mut states: Vec<(u32, Known)> = starts
+        .iter()
+        .map(|c| {
+            (
+                c.0,
+                read(dfa, &Known::from([dfa.initial]), letters[c.index()]),
+            )
+        })
+        .collect();
+    let mut seen: HashSet<(u32, Known)> = states.iter().cloned().collect();
+    let mut k = 0;
+    while k < states.len() {
+        let (c, known) = states[k].clone();
+        if !won(&known) && !lost(&known) {
+            for a in 0..abs.num_actions() as u32 {
+                for q in abs.successors(CellId(c), ActionId(a)).iter() {
+                    let next = (q.0, read(dfa, &known, letters[q.index()]));
+                    if seen.insert(next.clone()) {
+                        states.push(next);
                     }
-                    let mut worst = 0.0f64;
-                    for q in succ.iter() {
-                        letters[q.index()].each(|l| {
-                            worst = worst.max(v[q.index() * states + dfa.step(s, l)]);
-                        });
-                    }
-                    best = best.min(cost(CellId(c as u32), ActionId(a)) + worst);
                 }
-                next[c * states + s] = best;
             }
         }
-        if next == v {
+        k += 1;
+    }
+    let mut v: HashMap<(u32, Known), f64> = states
+        .iter()
+        .map(|s| (s.clone(), if won(&s.1) { 0.0 } else { f64::INFINITY }))
+        .collect();
+    loop {
+        let mut changed = false;
+        for (c, known) in &states {
+            if won(known) || lost(known) {
+                continue;
+            }
+            let mut best = f64::INFINITY;
+            for a in 0..abs.num_actions() as u32 {
+                let succ = abs.successors(CellId(*c), ActionId(a));
+                if succ.is_empty() {
+                    continue;
+                }
+                let worst = succ
+                    .iter()
+                    .map(|q| v[&(q.0, read(dfa, known, letters[q.index()]))])
+                    .fold(0.0, f64::max);
+                best = best.min(cost(CellId(*c), ActionId(a)) + worst);
+            }
+            let old = v.get_mut(&(*c, known.clone())).unwrap();
+            if best < *old {
+                *old = best;
+                changed = true;
+            }
+        }
+        if !changed {
             return v;
         }
-        v = next;
     }
+}
+
+fn known_of(mask: u64) -> Known {
+    (0..64).filter(|s| mask & (1 << s) != 0).collect()
 }
 
 #[test]
@@ -85,7 +130,7 @@ fn the_product_sweep_equals_value_iteration_of_the_game() {
         "G(!wall) & (a | X X b)",
     ];
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x9e0d);
-    let mut finite = 0;
+    let (mut finite, mut ambiguous) = (0, 0);
     for text in formulas {
         let dfa = Dfa::of(&Formula::parse(text, &names).unwrap(), 3);
         for _ in 0..40 {
@@ -107,42 +152,45 @@ fn the_product_sweep_equals_value_iteration_of_the_game() {
                 .map(|_| rng.random_range(1..5) as f64)
                 .collect();
             let cost = |c: CellId, a: ActionId| weights[c.index() * actions + a.index()];
-            let initial = vec![CellId(0)];
-            let product = Product::new(&abs, &dfa, &letters, &initial);
+            let initial = vec![CellId(0), CellId(1)];
+            let product = Product::new(&abs, &dfa, &letters, &initial).unwrap();
             let solution = product.solve(cost);
-            let want = value_iteration(&abs, &dfa, &letters, &cost);
-            assert_eq!(solution.value, want, "{text}");
-            finite += want.iter().filter(|v| v.is_finite() && **v > 0.0).count();
-            // The controller attains the value: its action's worst case is the value.
-            for c in 0..cells {
-                for s in 0..dfa.states() {
-                    let p = product_state(CellId(c as u32), s, &dfa);
-                    if let Some(a) = solution.action(p) {
-                        let mut worst = 0.0f64;
-                        for q in abs.successors(CellId(c as u32), a).iter() {
-                            letters[q.index()].each(|l| {
-                                worst = worst.max(want[q.index() * dfa.states() + dfa.step(s, l)])
-                            });
-                        }
-                        assert_eq!(cost(CellId(c as u32), a) + worst, want[p.index()], "{text}");
-                    }
+            let want = value_iteration(&abs, &dfa, &letters, &cost, &initial);
+            let n = product.sets.len() as u32;
+            // Every state of the game has the product's value.
+            for ((c, known), v) in &want {
+                let j = product
+                    .sets
+                    .iter()
+                    .position(|m| known_of(*m) == *known)
+                    .expect("the product has the game's set");
+                let p = CellId(*c * n + j as u32);
+                assert_eq!(solution.value(p), *v, "{text}: cell {c}, {known:?}");
+                finite += usize::from(v.is_finite() && *v > 0.0);
+                ambiguous += usize::from(v.is_finite() && known.len() > 1);
+                // The controller attains the value: its action's worst case is the value.
+                if let Some(a) = solution.action(p) {
+                    let worst = abs
+                        .successors(CellId(*c), a)
+                        .iter()
+                        .map(|q| want[&(q.0, read(&dfa, known, letters[q.index()]))])
+                        .fold(0.0, f64::max);
+                    assert_eq!(cost(CellId(*c), a) + worst, *v, "{text}");
                 }
             }
-            // The start states are those of cell 0's letters.
-            let starts = product.start_states(CellId(0));
-            assert!(
-                starts
-                    .iter()
-                    .all(|&s| product
-                        .spec
-                        .initial
-                        .contains(&product_state(CellId(0), s, &dfa)))
-            );
+            // The product starts where the game does.
+            for &c in &initial {
+                let j = product
+                    .next_set(product.start_set(), letters[c.index()])
+                    .unwrap();
+                assert!(product.spec.initial.contains(&product.state(c, j)));
+            }
         }
     }
+    assert!(finite > 100, "finite positive values: {finite}");
     assert!(
-        finite > 100,
-        "the games have finite positive values ({finite})"
+        ambiguous > 0,
+        "some won states know more than one automaton state"
     );
 }
 
@@ -175,7 +223,7 @@ fn visiting_in_order_goes_out_and_back_and_a_wall_on_the_way_forbids_it() {
         ]
     };
     let value_from_0 = |l: &[CellLetters]| {
-        let p = Product::new(&abs, &dfa, l, &[CellId(0)]);
+        let p = Product::new(&abs, &dfa, l, &[CellId(0)]).unwrap();
         let v = p.solve(|_, _| 1.0);
         p.spec
             .initial

@@ -229,3 +229,54 @@ fn a_safe_box_with_where_is_refused_under_avoid_and_read_at_samples_under_ignore
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The timestep of each cell's action in a row's controller table (the last column).
+fn timesteps_by_cell(csv: &std::path::Path) -> std::collections::HashMap<String, f64> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let fields: Vec<&str> = l.split(',').collect();
+            (
+                fields[0].to_string(),
+                fields[fields.len() - 1].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn the_preferred_timestep_is_the_longest_safe_one_or_the_shortest() {
+    let dir = common::scratch("safety-prefer");
+    let longest = common::run_rows(&dir, "longest", DCDC);
+    let shortest_text = DCDC.replace(
+        "kind = \"safety\"",
+        "kind = \"safety\"\nprefer = \"shortest\"",
+    );
+    let shortest = common::run_rows(&dir, "shortest", &shortest_text);
+    // The invariant set does not depend on the choice.
+    for r in 0..3 {
+        assert_eq!(
+            longest.field(r, "held_cells"),
+            shortest.field(r, "held_cells")
+        );
+        assert_eq!(number(&shortest, r, "stress_success"), 1.0, "row {r}");
+    }
+    let table = |name: &str| dir.join(format!("out-{name}/{name}/controllers/row02.csv"));
+    let (long, short) = (
+        timesteps_by_cell(&table("longest")),
+        timesteps_by_cell(&table("shortest")),
+    );
+    assert_eq!(long.len(), short.len(), "the same cells");
+    let mut longer = 0;
+    for (cell, tau) in &long {
+        assert!(*tau >= short[cell], "cell {cell}: {tau} < {}", short[cell]);
+        longer += usize::from(*tau > short[cell]);
+    }
+    assert!(
+        longer * 2 > long.len(),
+        "most cells have a choice: {longer} of {}",
+        long.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

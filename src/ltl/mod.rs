@@ -7,3 +7,25 @@ pub mod formula;
 
 pub use dfa::Dfa;
 pub use formula::{Formula, FormulaError, Letter};
+
+/// What a cell reads of the regions: the atoms that surely hold there, and those that may
+/// hold or not (the cell lies across the region's boundary).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct CellLetters {
+    pub must: Letter,
+    pub may: Letter,
+}
+
+impl CellLetters {
+    /// Every letter an instant in the cell may read: `must` with any subset of `may`.
+    pub fn each(self, mut f: impl FnMut(Letter)) {
+        let mut sub = self.may;
+        loop {
+            f(self.must | sub);
+            if sub == 0 {
+                break;
+            }
+            sub = (sub - 1) & self.may;
+        }
+    }
+}

@@ -1,84 +1,115 @@
 //! Co-safe temporal logic on an abstraction: the product of the abstraction with the
 //! formula's automaton, solved worst-case optimally until acceptance.
 //!
-//! A product state `(q, s)` is a cell and the automaton's state after reading the letters of
-//! the run's instants so far, this one included. A cell reads each region as holding (the
-//! cell lies inside it), failing (disjoint from it) or either (across its boundary); where it
-//! may read either, the adversary picks, so from `(q, s)` an action `a` leads to every
-//! `(q', step(s, l))` with `q'` a successor and `l` a letter `q'` may read. The targets are
-//! the accepting product states; states from which the automaton can no longer accept are
-//! obstacles. The min-max sweep on this abstraction gives the worst-case cost of satisfying
-//! the formula, and a controller with the automaton's state as its memory.
+//! A cell reads each region as holding (the cell, grown by the measurement error, lies
+//! inside it), failing (disjoint from it) or either (across its boundary). Where it reads
+//! either, the true letter is not something the controller can observe, so its memory is
+//! what it *knows*: the set of automaton states the run may be in, given the cells it has
+//! read. A product state is a cell and such a set, after reading that cell; an action leads,
+//! for each successor cell `q'`, to `q'` and the set of every state a letter `q'` may read
+//! leads to from the set. The adversary picks the successor cell; the set follows from it.
+//! A set of accepting states only is a target (whatever the true letters, the formula
+//! holds), and a set holding a state that can no longer accept is an obstacle (the true
+//! run may have failed for good). The min-max sweep then gives the worst-case cost of
+//! satisfying the formula, and a controller whose memory is the set.
 
 use super::{Solution, SynthesisOptions, worst_case_value};
 use crate::abstraction::{Abstraction, ActionId};
 use crate::grid::CellId;
-use crate::ltl::{Dfa, Letter};
+use crate::ltl::{CellLetters, Dfa};
 use crate::spec::AbstractSpec;
+use std::collections::HashMap;
 
-/// What a cell reads of the regions: the atoms that surely hold there, and those that may
-/// hold or not.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct CellLetters {
-    pub must: Letter,
-    pub may: Letter,
-}
+/// A set of automaton states, bit `s` for state `s`.
+pub type Knowledge = u64;
 
-impl CellLetters {
-    /// Every letter an instant in the cell may read: `must` with any subset of `may`.
-    pub fn each(self, mut f: impl FnMut(Letter)) {
-        let mut sub = self.may;
-        loop {
-            f(self.must | sub);
-            if sub == 0 {
-                break;
-            }
-            sub = (sub - 1) & self.may;
-        }
-    }
+/// Most automaton states a product tracks sets of.
+pub const MAX_DFA_STATES: usize = 64;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProductError {
+    #[error(
+        "the formula's automaton has {0} states; the product tracks sets of at most \
+         {MAX_DFA_STATES}"
+    )]
+    TooManyStates(usize),
 }
 
 /// The product of an abstraction and an automaton, and its specification.
-pub struct Product<'a> {
+pub struct Product {
     pub abstraction: Abstraction,
     pub spec: AbstractSpec,
-    dfa: &'a Dfa,
-    letters: &'a [CellLetters],
+    /// The sets that occur, by index: product state `cell * sets.len() + index`.
+    pub sets: Vec<Knowledge>,
+    /// The set after reading a cell's letters, from each set.
+    after: HashMap<(usize, CellLetters), usize>,
+    /// The set a run starts with, before reading its first cell.
+    start: usize,
 }
 
-/// The product state of cell `cell` with automaton state `s`.
-pub fn product_state(cell: CellId, s: usize, dfa: &Dfa) -> CellId {
-    CellId(cell.0 * dfa.states() as u32 + s as u32)
+/// Every state a letter of `letters` leads to from a state of `set`.
+fn read(dfa: &Dfa, set: Knowledge, letters: CellLetters) -> Knowledge {
+    let mut out = 0;
+    for s in (0..dfa.states()).filter(|s| set & (1 << s) != 0) {
+        letters.each(|l| out |= 1 << dfa.step(s, l));
+    }
+    out
 }
 
-impl<'a> Product<'a> {
+impl Product {
     /// The product of `abs` and `dfa` with the cells' `letters`, from the `initial` cells.
     pub fn new(
         abs: &Abstraction,
-        dfa: &'a Dfa,
-        letters: &'a [CellLetters],
+        dfa: &Dfa,
+        letters: &[CellLetters],
         initial: &[CellId],
-    ) -> Self {
-        let (cells, actions, states) = (abs.num_cells(), abs.num_actions(), dfa.states());
+    ) -> Result<Self, ProductError> {
+        if dfa.states() > MAX_DFA_STATES {
+            return Err(ProductError::TooManyStates(dfa.states()));
+        }
+        let (cells, actions) = (abs.num_cells(), abs.num_actions());
+        // The sets that occur: closed under reading each kind of cell.
+        let mut kinds: Vec<CellLetters> = letters.to_vec();
+        kinds.sort_unstable_by_key(|l| (l.must, l.may));
+        kinds.dedup();
+        let mut sets: Vec<Knowledge> = vec![1 << dfa.initial];
+        let mut index: HashMap<Knowledge, usize> = HashMap::from([(1 << dfa.initial, 0)]);
+        let mut after = HashMap::new();
+        let mut k = 0;
+        while k < sets.len() {
+            for &kind in &kinds {
+                let next = read(dfa, sets[k], kind);
+                let n = sets.len();
+                let j = *index.entry(next).or_insert_with(|| {
+                    sets.push(next);
+                    n
+                });
+                after.insert((k, kind), j);
+            }
+            k += 1;
+        }
         let dead = dfa.dead();
-        let mut counts = Vec::with_capacity(cells * states * actions);
+        let dead_set: Knowledge = (0..dfa.states())
+            .filter(|&s| dead[s])
+            .fold(0, |m, s| m | 1 << s);
+        let accepting_set: Knowledge = (0..dfa.states())
+            .filter(|&s| dfa.accepting[s])
+            .fold(0, |m, s| m | 1 << s);
+        let is_target = |set: Knowledge| set != 0 && set & !accepting_set == 0;
+        let is_obstacle = |set: Knowledge| set & dead_set != 0;
+        let n_sets = sets.len();
+        let mut counts = Vec::with_capacity(cells * n_sets * actions);
         let mut successors = Vec::new();
-        let mut reached = vec![false; states];
         for cell in 0..cells {
-            for s in 0..states {
+            for (j, &set) in sets.iter().enumerate() {
                 for a in 0..actions {
                     let before = successors.len();
-                    // An accepting or failed state is not left: its pairs have no successor.
-                    if !dfa.accepting[s] && !dead[s] {
-                        for next in abs
-                            .successors(CellId(cell as u32), ActionId(a as u32))
-                            .iter()
-                        {
-                            reached.fill(false);
-                            letters[next.index()].each(|l| reached[dfa.step(s, l)] = true);
-                            for (t, _) in reached.iter().enumerate().filter(|(_, r)| **r) {
-                                successors.push(product_state(next, t, dfa));
-                            }
+                    // A finished run (accepted, or failed for good) is not continued.
+                    if !is_target(set) && !is_obstacle(set) {
+                        let succ = abs.successors(CellId(cell as u32), ActionId(a as u32));
+                        for next in succ.iter() {
+                            let to = after[&(j, letters[next.index()])];
+                            successors.push(CellId((next.index() * n_sets + to) as u32));
                         }
                     }
                     counts.push((successors.len() - before) as u32);
@@ -89,47 +120,55 @@ impl<'a> Product<'a> {
             .map(|a| abs.timestep_of(ActionId(a as u32)))
             .collect();
         let abstraction =
-            Abstraction::from_counts(cells * states, actions, timesteps, counts, successors);
-        let state_of = |p: usize| p % states;
-        let mut starts = Vec::new();
-        for &c in initial {
-            letters[c.index()]
-                .each(|l| starts.push(product_state(c, dfa.step(dfa.initial, l), dfa)));
-        }
+            Abstraction::from_counts(cells * n_sets, actions, timesteps, counts, successors);
+        let mut starts: Vec<CellId> = initial
+            .iter()
+            .map(|&c| CellId((c.index() * n_sets + after[&(0, letters[c.index()])]) as u32))
+            .collect();
         starts.sort_unstable();
         starts.dedup();
         let spec = AbstractSpec {
             initial: starts,
-            target: (0..cells * states)
-                .map(|p| dfa.accepting[state_of(p)])
+            target: (0..cells * n_sets)
+                .map(|p| is_target(sets[p % n_sets]))
                 .collect(),
-            obstacle: (0..cells * states).map(|p| dead[state_of(p)]).collect(),
+            obstacle: (0..cells * n_sets)
+                .map(|p| is_obstacle(sets[p % n_sets]))
+                .collect(),
         };
-        Self {
+        Ok(Self {
             abstraction,
             spec,
-            dfa,
-            letters,
-        }
+            sets,
+            after,
+            start: 0,
+        })
+    }
+
+    /// The product state of `cell` with the set of index `set`.
+    pub fn state(&self, cell: CellId, set: usize) -> CellId {
+        CellId((cell.index() * self.sets.len() + set) as u32)
+    }
+
+    /// The index of the set a run knows after reading a cell with `letters` from the set of
+    /// index `set` (from [`Product::start_set`] for the first cell).
+    pub fn next_set(&self, set: usize, letters: CellLetters) -> Option<usize> {
+        self.after.get(&(set, letters)).copied()
+    }
+
+    /// The index of the set before any cell is read.
+    pub fn start_set(&self) -> usize {
+        self.start
     }
 
     /// The worst-case value and controller on the product, at cost `cost(cell, action)`.
     pub fn solve(&self, cost: impl Fn(CellId, ActionId) -> f64) -> Solution {
-        let states = self.dfa.states() as u32;
+        let n = self.sets.len() as u32;
         worst_case_value(
             &self.abstraction,
             &self.spec,
-            |p, a| cost(CellId(p.0 / states), a),
+            |p, a| cost(CellId(p.0 / n), a),
             SynthesisOptions::default(),
         )
-    }
-
-    /// The automaton states a run may be in when it starts in `cell`.
-    pub fn start_states(&self, cell: CellId) -> Vec<usize> {
-        let mut out = Vec::new();
-        self.letters[cell.index()].each(|l| out.push(self.dfa.step(self.dfa.initial, l)));
-        out.sort_unstable();
-        out.dedup();
-        out
     }
 }
