@@ -179,12 +179,6 @@ fn refused(from: &str, to: &str) -> String {
     m
 }
 
-fn assert_says(message: &str, words: &[&str]) {
-    for w in words {
-        assert!(message.contains(w), "`{w}` missing from: {message}");
-    }
-}
-
 #[test]
 fn a_specification_that_does_not_fit_its_kind_is_refused() {
     let safe = "safe = [{ lower = [1.15, 5.45], upper = [1.55, 5.85] }]";
@@ -192,16 +186,16 @@ fn a_specification_that_does_not_fit_its_kind_is_refused() {
         safe,
         &format!("{safe}\ntargets = [{{ lower = [1.3, 5.6], upper = [1.4, 5.7] }}]"),
     );
-    assert_says(&m, &["spec.targets", "no target", "reach_and_stay"]);
+    common::assert_says(&m, &["spec.targets", "no target", "reach_and_stay"]);
     let m = refused("kind = \"safety\"", "kind = \"reach_avoid\"");
-    assert_says(&m, &["spec.targets", "at least one target", "safety"]);
+    common::assert_says(&m, &["spec.targets", "at least one target", "safety"]);
     let m = refused(
         "kind = \"safety\"",
         "kind = \"reach_avoid\"\ntargets = [{ lower = [1.3, 5.6], upper = [1.4, 5.7] }]",
     );
-    assert_says(&m, &["spec.safe", "only a safety specification"]);
+    common::assert_says(&m, &["spec.safe", "only a safety specification"]);
     let m = refused("horizon = 60", "horizon = 0");
-    assert_says(&m, &["simulation.horizon", "at least 1"]);
+    common::assert_says(&m, &["simulation.horizon", "at least 1"]);
 }
 
 #[test]
@@ -215,7 +209,7 @@ fn a_safe_box_with_where_is_refused_under_avoid_and_read_at_samples_under_ignore
         "between_samples = \"avoid\"\ninitial",
     );
     let m = common::refusal("dcdc.toml", &avoid);
-    assert_says(&m, &["spec.safe[0].where", "avoid", "obstacle"]);
+    common::assert_says(&m, &["spec.safe[0].where", "avoid", "obstacle"]);
     let dir = common::scratch("safety-where");
     let ignore_rows_only = |text: &str| {
         let avoid_row = "[[rows]]\nlabel = \"0.5, 1, 2 (avoid)\"";

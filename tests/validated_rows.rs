@@ -49,12 +49,6 @@ fn refused(from: &str, to: &str) -> String {
     m
 }
 
-fn assert_says(message: &str, words: &[&str]) {
-    for w in words {
-        assert!(message.contains(w), "`{w}` missing from: {message}");
-    }
-}
-
 #[test]
 fn a_validated_file_is_accepted() {
     let exp = Experiment::parse(Path::new("drift.toml"), DRIFT).unwrap();
@@ -67,7 +61,7 @@ fn a_local_or_given_scope_is_refused() {
         "input_step = [0.5]\n",
         "input_step = [0.5]\ngrowth_bound = \"local\"\n",
     );
-    assert_says(&m, &["rows[0].growth_bound", "local", "enclosure"]);
+    common::assert_says(&m, &["rows[0].growth_bound", "local", "enclosure"]);
 }
 
 #[test]
@@ -83,7 +77,7 @@ fn a_disturbance_is_accepted() {
 #[test]
 fn a_function_without_a_series_is_refused_by_name() {
     let m = refused("\"-y + u\"", "\"-y + sinc(u)\"");
-    assert_says(&m, &["system.f", "sinc(u)", "sin(z) / z"]);
+    common::assert_says(&m, &["system.f", "sinc(u)", "sin(z) / z"]);
 }
 
 #[test]
@@ -95,7 +89,7 @@ fn a_sampled_row_cannot_ask_for_it() {
         )
         .replace("[cost]", "[sampling]\nsamples = 10\nseed = 1\n[cost]");
     let m = common::refusal("drift.toml", &text);
-    assert_says(&m, &["rows[0].integration.method", "sampled"]);
+    common::assert_says(&m, &["rows[0].integration.method", "sampled"]);
 }
 
 #[test]

@@ -7,6 +7,7 @@ pub mod experiment;
 pub mod merge;
 mod options;
 mod progress;
+mod recorded_runs;
 pub mod row_setup;
 pub mod search;
 pub mod shards;

@@ -246,6 +246,13 @@ pub fn edited_refusal(base: &str, name: &str, from: &str, to: &str) -> String {
     refusal(name, &base.replacen(from, to, 1))
 }
 
+/// `message` says every word of `words`.
+pub fn assert_says(message: &str, words: &[&str]) {
+    for w in words {
+        assert!(message.contains(w), "`{w}` missing from: {message}");
+    }
+}
+
 /// `message` names `experiments/<name>` and every word of `words`.
 pub fn assert_names(message: &str, name: &str, words: &[&str]) {
     assert!(
