@@ -248,41 +248,7 @@ where
                     });
                 }
             };
-            // Relative slack for the summation's rounding only.
-            let within_bound = |run: &Run| run.cost <= run.bound * (1.0 + 1e-12) + 1e-12;
-            let ended = match self.options.goal {
-                Goal::Reach => self.spec.in_target(&x).then(|| {
-                    if within_bound(&run) {
-                        Outcome::Reached
-                    } else {
-                        Outcome::OverBound
-                    }
-                }),
-                Goal::Stay { horizon } => {
-                    if !self.spec.in_safe(&x) {
-                        Some(Outcome::LeftSet)
-                    } else {
-                        (run.steps >= horizon).then_some(Outcome::Held)
-                    }
-                }
-                Goal::ReachAndStay { horizon } => {
-                    let held = self
-                        .grid
-                        .cell_of(&measured)
-                        .is_some_and(|c| self.value[c.index()] == 0.0);
-                    if arrived.is_none() && held {
-                        arrived = Some(run.steps);
-                    }
-                    match arrived {
-                        None => None,
-                        Some(at) if at == run.steps && !within_bound(&run) => {
-                            Some(Outcome::OverBound)
-                        }
-                        Some(_) if !self.spec.in_target(&x) => Some(Outcome::LeftSet),
-                        Some(at) => (run.steps - at >= horizon).then_some(Outcome::Held),
-                    }
-                }
-            };
+            let ended = self.goal_reached(&x, &measured, &run, &mut arrived);
             if let Some(outcome) = ended {
                 run.outcome = outcome;
                 push_final(&mut run, &x);
@@ -413,6 +379,51 @@ where
                     });
                     push_final(&mut run, &x);
                     return run;
+                }
+            }
+        }
+    }
+
+    /// How the run ends at this sampling instant by its goal, if it does: in the target
+    /// (reach-avoid), out of the safe set or through the horizon (safety), arrived over its
+    /// bound, out of the target after arriving, or through the horizon there
+    /// (reach-and-stay). `arrived` is the step a reach-and-stay run arrived in the held set,
+    /// set here when it does.
+    fn goal_reached(
+        &self,
+        x: &State<N>,
+        measured: &State<N>,
+        run: &Run,
+        arrived: &mut Option<u32>,
+    ) -> Option<Outcome> {
+        // Relative slack for the summation's rounding only.
+        let within_bound = run.cost <= run.bound * (1.0 + 1e-12) + 1e-12;
+        match self.options.goal {
+            Goal::Reach => self.spec.in_target(x).then_some(if within_bound {
+                Outcome::Reached
+            } else {
+                Outcome::OverBound
+            }),
+            Goal::Stay { horizon } => {
+                if !self.spec.in_safe(x) {
+                    Some(Outcome::LeftSet)
+                } else {
+                    (run.steps >= horizon).then_some(Outcome::Held)
+                }
+            }
+            Goal::ReachAndStay { horizon } => {
+                let held = self
+                    .grid
+                    .cell_of(measured)
+                    .is_some_and(|c| self.value[c.index()] == 0.0);
+                if arrived.is_none() && held {
+                    *arrived = Some(run.steps);
+                }
+                match *arrived {
+                    None => None,
+                    Some(at) if at == run.steps && !within_bound => Some(Outcome::OverBound),
+                    Some(_) if !self.spec.in_target(x) => Some(Outcome::LeftSet),
+                    Some(at) => (run.steps - at >= horizon).then_some(Outcome::Held),
                 }
             }
         }

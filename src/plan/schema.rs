@@ -337,8 +337,11 @@ fn default_max_steps() -> u32 {
     100_000
 }
 
+/// Sampling instants a safety or reach-and-stay run stays in its set, unless the file says.
+pub const DEFAULT_HORIZON: u32 = 100;
+
 fn default_horizon() -> u32 {
-    100
+    DEFAULT_HORIZON
 }
 
 /// Overrides for `--quick`: coarser settings that exercise every stage fast.

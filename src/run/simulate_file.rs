@@ -60,9 +60,6 @@ pub fn simulate_controller_file(
     )
 }
 
-/// The horizon of a safety controller whose file does not record one.
-const DEFAULT_HORIZON: u32 = 100;
-
 fn simulate_typed<S, const N: usize, const M: usize>(
     path: &Path,
     system: &S,
@@ -99,7 +96,7 @@ where
                     .header
                     .simulation
                     .and_then(|s| s.horizon)
-                    .unwrap_or(DEFAULT_HORIZON),
+                    .unwrap_or(crate::plan::schema::DEFAULT_HORIZON),
             ),
         },
     };

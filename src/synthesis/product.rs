@@ -43,9 +43,11 @@ pub struct Product {
     pub sets: Vec<Knowledge>,
     /// The set after reading a cell's letters, from each set.
     after: HashMap<(usize, CellLetters), usize>,
-    /// The set a run starts with, before reading its first cell.
-    start: usize,
 }
+
+/// The index of the set before any cell is read: the automaton's initial state alone, the
+/// first set the closure lists.
+const START_SET: usize = 0;
 
 /// Every state a letter of `letters` leads to from a state of `set`.
 fn read(dfa: &Dfa, set: Knowledge, letters: CellLetters) -> Knowledge {
@@ -123,7 +125,7 @@ impl Product {
             Abstraction::from_counts(cells * n_sets, actions, timesteps, counts, successors);
         let mut starts: Vec<CellId> = initial
             .iter()
-            .map(|&c| CellId((c.index() * n_sets + after[&(0, letters[c.index()])]) as u32))
+            .map(|&c| CellId((c.index() * n_sets + after[&(START_SET, letters[c.index()])]) as u32))
             .collect();
         starts.sort_unstable();
         starts.dedup();
@@ -141,7 +143,6 @@ impl Product {
             spec,
             sets,
             after,
-            start: 0,
         })
     }
 
@@ -158,7 +159,7 @@ impl Product {
 
     /// The index of the set before any cell is read.
     pub fn start_set(&self) -> usize {
-        self.start
+        START_SET
     }
 
     /// The worst-case value and controller on the product, at cost `cost(cell, action)`.
