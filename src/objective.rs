@@ -16,6 +16,9 @@ pub enum SpecKind {
     /// Reach a target, then stay in it forever: reach-avoid to the target's maximal
     /// controlled-invariant subset, the safety controller inside it.
     ReachAndStay,
+    /// Satisfy a co-safe temporal-logic formula over named regions, at the least worst-case
+    /// cost: reach-avoid on the product with the formula's automaton.
+    Ltl,
 }
 
 impl SpecKind {
@@ -24,13 +27,14 @@ impl SpecKind {
             SpecKind::ReachAvoid => "reach_avoid",
             SpecKind::Safety => "safety",
             SpecKind::ReachAndStay => "reach_and_stay",
+            SpecKind::Ltl => "ltl",
         }
     }
 
     /// Whether the specification holds the state in a set (a controlled-invariant set is
     /// part of its solution).
     pub fn holds_a_set(self) -> bool {
-        self != SpecKind::ReachAvoid
+        matches!(self, SpecKind::Safety | SpecKind::ReachAndStay)
     }
 }
 

@@ -91,6 +91,12 @@ pub struct RowResult {
     /// holds (safety: its whole domain; reach-and-stay: the target's invariant part).
     #[serde(default)]
     pub held_cells: Option<usize>,
+    /// Temporal logic: the states of the formula's minimal automaton, and the sets of them
+    /// the controller's memory takes.
+    #[serde(default)]
+    pub automaton_states: Option<usize>,
+    #[serde(default)]
+    pub knowledge_sets: Option<usize>,
 }
 
 fn global_bound() -> String {

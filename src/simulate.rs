@@ -14,10 +14,12 @@ use crate::audit::{Witness, WitnessSource};
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::rk4_step;
+use crate::ltl::LtlSpec;
 use crate::objective::SpecKind;
 use crate::safe_set::SafeSet;
 use crate::signal::RunNoise;
 use crate::spec::{BetweenSamples, ReachAvoid};
+use crate::synthesis::product::MemoryController;
 use crate::system::{ControlSystem, Disturbed, State};
 mod summary;
 pub use summary::{FAILING_RUNS_KEPT, MonteCarlo, RecordedRun, RunOrigin, summarize};
@@ -54,6 +56,10 @@ pub enum Outcome {
     /// Safety: left the safe set at a sampling instant; reach-and-stay: left the target
     /// after arriving in the set the controller holds.
     LeftSet,
+    /// Temporal logic: the word read so far can no longer be extended to satisfy the
+    /// formula (a region entered out of turn), other than by entering a region under `G !`
+    /// (counted as an obstacle).
+    Violated,
 }
 
 /// What a run must do to succeed.
@@ -66,6 +72,9 @@ pub enum Goal {
     /// Reach the set the controller holds (its cells of value 0) within the bound, then stay
     /// in the target for `horizon` sampling instants.
     ReachAndStay { horizon: u32 },
+    /// Satisfy the formula, as its automaton reads the true states at sampling instants,
+    /// within the bound (temporal logic; the closed loop carries the controller's memory).
+    Satisfy,
 }
 
 impl Goal {
@@ -74,13 +83,14 @@ impl Goal {
             SpecKind::ReachAvoid => Goal::Reach,
             SpecKind::Safety => Goal::Stay { horizon },
             SpecKind::ReachAndStay => Goal::ReachAndStay { horizon },
+            SpecKind::Ltl => Goal::Satisfy,
         }
     }
 
     /// The horizon of a goal that holds a set.
     pub fn horizon(self) -> Option<u32> {
         match self {
-            Goal::Reach => None,
+            Goal::Reach | Goal::Satisfy => None,
             Goal::Stay { horizon } | Goal::ReachAndStay { horizon } => Some(horizon),
         }
     }
@@ -150,6 +160,39 @@ pub struct ClosedLoop<'a, S, const N: usize, const M: usize> {
     /// When given, every transition is checked against the abstraction's successors.
     pub abstraction: Option<&'a Abstraction>,
     pub options: SimulationOptions,
+    /// Temporal logic: the controller with memory that `controller` and `value` are the
+    /// start of, and the formula the runs are judged by.
+    pub memory: Option<LtlMemory<'a, N>>,
+}
+
+/// A temporal-logic closed loop's controller with memory and its formula.
+pub struct LtlMemory<'a, const N: usize> {
+    pub spec: &'a LtlSpec<N>,
+    pub controller: &'a MemoryController,
+    /// The automaton states from which the formula can no longer hold.
+    dead: Vec<bool>,
+}
+
+impl<'a, const N: usize> LtlMemory<'a, N> {
+    pub fn new(spec: &'a LtlSpec<N>, controller: &'a MemoryController) -> Self {
+        Self {
+            spec,
+            controller,
+            dead: spec.dfa.dead(),
+        }
+    }
+}
+
+/// What a run carries from one sampling instant to the next besides its state.
+#[derive(Default)]
+struct RunMemory {
+    /// Reach-and-stay: the step at which the run arrived in the held set.
+    arrived: Option<u32>,
+    /// Temporal logic: the automaton state of the true word read so far.
+    truth: usize,
+    /// Temporal logic: the controller's set of automaton states (by index), once it has
+    /// read a cell.
+    knowledge: Option<usize>,
 }
 
 /// Where Monte Carlo runs start.
@@ -233,8 +276,10 @@ where
         };
         let mut x = *x0;
         let mut fine: Vec<State<N>> = Vec::new();
-        // Reach-and-stay: the step at which the run arrived in the held set.
-        let mut arrived: Option<u32> = None;
+        let mut memory = RunMemory {
+            truth: self.memory.as_ref().map_or(0, |m| m.spec.dfa.initial),
+            ..RunMemory::default()
+        };
         loop {
             let push_final = |run: &mut Run, x: &State<N>| {
                 if record {
@@ -248,7 +293,7 @@ where
                     });
                 }
             };
-            let ended = self.goal_reached(&x, &measured, &run, &mut arrived);
+            let ended = self.goal_reached(&x, &measured, &run, &mut memory);
             if let Some(outcome) = ended {
                 run.outcome = outcome;
                 push_final(&mut run, &x);
@@ -268,7 +313,11 @@ where
                 push_final(&mut run, &x);
                 return run;
             };
-            let Some(action) = self.controller[cell.index()] else {
+            let action = match &self.memory {
+                Some(m) => memory.knowledge.and_then(|k| m.controller.action(cell, k)),
+                None => self.controller[cell.index()],
+            };
+            let Some(action) = action else {
                 run.outcome = Outcome::Undefined;
                 push_final(&mut run, &x);
                 return run;
@@ -340,7 +389,7 @@ where
             // field repeats, so the trajectory is the same, and the state stays bounded.
             x = self.grid.wrap(&x);
             // A reach-and-stay run's cost is its cost of arriving.
-            if arrived.is_none() {
+            if memory.arrived.is_none() {
                 run.cost += step_cost;
             }
             run.steps += 1;
@@ -387,14 +436,15 @@ where
     /// How the run ends at this sampling instant by its goal, if it does: in the target
     /// (reach-avoid), out of the safe set or through the horizon (safety), arrived over its
     /// bound, out of the target after arriving, or through the horizon there
-    /// (reach-and-stay). `arrived` is the step a reach-and-stay run arrived in the held set,
-    /// set here when it does.
+    /// (reach-and-stay), or the formula decided (temporal logic). `memory` is updated here:
+    /// the step a reach-and-stay run arrived in the held set, and a temporal-logic run's
+    /// automaton state and the controller's set after reading this instant.
     fn goal_reached(
         &self,
         x: &State<N>,
         measured: &State<N>,
         run: &Run,
-        arrived: &mut Option<u32>,
+        memory: &mut RunMemory,
     ) -> Option<Outcome> {
         // Relative slack for the summation's rounding only.
         let within_bound = run.cost <= run.bound * (1.0 + 1e-12) + 1e-12;
@@ -416,14 +466,45 @@ where
                     .grid
                     .cell_of(measured)
                     .is_some_and(|c| self.value[c.index()] == 0.0);
-                if arrived.is_none() && held {
-                    *arrived = Some(run.steps);
+                if memory.arrived.is_none() && held {
+                    memory.arrived = Some(run.steps);
                 }
-                match *arrived {
+                match memory.arrived {
                     None => None,
                     Some(at) if at == run.steps && !within_bound => Some(Outcome::OverBound),
                     Some(_) if !self.spec.in_target(x) => Some(Outcome::LeftSet),
                     Some(at) => (run.steps - at >= horizon).then_some(Outcome::Held),
+                }
+            }
+            Goal::Satisfy => {
+                let m = self
+                    .memory
+                    .as_ref()
+                    .expect("a temporal-logic closed loop carries its memory");
+                memory.truth = m.spec.dfa.step(memory.truth, m.spec.letter_at(x));
+                if let Some(cell) = self.grid.cell_of(measured) {
+                    let known = m.controller.read(memory.knowledge, cell);
+                    memory.knowledge = Some(known);
+                    // The cell's letters rule out what the true state read: the labelled
+                    // abstraction did not predict this instant.
+                    if !m.controller.knows(known, memory.truth) {
+                        return Some(Outcome::Unpredicted);
+                    }
+                }
+                if m.spec.dfa.accepting[memory.truth] {
+                    Some(if within_bound {
+                        Outcome::Reached
+                    } else {
+                        Outcome::OverBound
+                    })
+                } else if m.dead[memory.truth] {
+                    Some(if self.spec.in_obstacle(x) {
+                        Outcome::Obstacle
+                    } else {
+                        Outcome::Violated
+                    })
+                } else {
+                    None
                 }
             }
         }
@@ -543,6 +624,7 @@ impl Outcome {
             Outcome::BetweenSamples => "met an obstacle or left X between samples",
             Outcome::Held => "stayed in the set for the horizon",
             Outcome::LeftSet => "left the set it must stay in",
+            Outcome::Violated => "made the formula false",
         }
     }
 }

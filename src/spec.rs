@@ -225,6 +225,53 @@ pub fn safe_cells<const N: usize>(
     safe
 }
 
+/// The cells of a grid a region (a union of boxes, each with its inequalities) holds and
+/// meets, under a measurement error `z`.
+pub struct RegionCells {
+    /// The cell grown by `z` lies inside one of the boxes, its inequalities proved over it:
+    /// the test a target cell passes.
+    pub inside: Vec<bool>,
+    /// The cell grown by `z` meets a box where its inequalities may hold: the test an
+    /// obstacle cell passes.
+    pub meets: Vec<bool>,
+}
+
+/// [`RegionCells`] of the region `boxes` (with `conditions`, indexed like them) on `grid`;
+/// with `exact`, as [`AbstractSpec::exactly`] tests.
+pub fn region_cells<const N: usize>(
+    grid: &Grid<N>,
+    boxes: &[Hyperbox<N>],
+    conditions: &[Condition],
+    z: &[f64; N],
+    exact: bool,
+) -> RegionCells {
+    // The region read as a target and as an obstacle: the same two tests.
+    let spec = ReachAvoid {
+        initial: *grid.domain(),
+        targets: boxes.to_vec(),
+        obstacles: boxes.to_vec(),
+        safe: Vec::new(),
+        conditions: SetConditions {
+            targets: conditions.to_vec(),
+            obstacles: conditions.to_vec(),
+            ..SetConditions::default()
+        },
+    };
+    let sets = SetCells {
+        grid,
+        spec: &spec,
+        z,
+        exact,
+    };
+    let n = grid.num_cells();
+    let (mut inside, mut meets) = (vec![false; n], vec![false; n]);
+    for k in 0..boxes.len() {
+        sets.each_target_cell(k, &mut |c| inside[c.index()] = true);
+        sets.each_obstacle_cell(k, &mut |c| meets[c.index()] = true);
+    }
+    RegionCells { inside, meets }
+}
+
 /// How many cells each set of a specification gives on a grid, counted set by set as
 /// [`AbstractSpec::under`] labels them: what `tempo check` warns about before a run.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -89,6 +89,7 @@ fn loop_of<'a>(
         spec: &c.spec,
         cost: effort,
         abstraction: Some(&c.abs),
+        memory: None,
         options: SimulationOptions {
             substep: 0.003,
             max_steps: 10_000,
@@ -222,6 +223,7 @@ fn sampled_controllers_are_caught_failing() {
         spec: &spec,
         cost: &Time,
         abstraction: Some(&abs),
+        memory: None,
         options: SimulationOptions {
             substep: 0.01,
             max_steps: 10_000,
@@ -334,6 +336,7 @@ fn stress_runs_start_all_over_the_domain() {
         spec: &spec,
         cost: &Time,
         abstraction: None,
+        memory: None,
         options: SimulationOptions {
             substep: 0.01,
             max_steps: 10,

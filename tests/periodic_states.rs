@@ -190,6 +190,7 @@ fn the_periodic_controller_is_as_good_everywhere_and_its_loop_crosses_the_seam_s
         spec: &plan.spec,
         cost: &Time,
         abstraction: Some(&abs),
+        memory: None,
         options: SimulationOptions {
             substep: plan.max_substep / 10.0,
             max_steps: 1000,

@@ -262,6 +262,7 @@ fn an_avoid_controller_does_not_cross_a_wall_an_ignore_controller_crosses() {
             spec: &spec,
             cost: &Time,
             abstraction: Some(abs),
+            memory: None,
             options: SimulationOptions {
                 substep: 0.005,
                 max_steps: 10_000,

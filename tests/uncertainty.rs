@@ -259,6 +259,7 @@ fn measured_loop_outcome(abstraction_error: f64) -> tempo::simulate::MonteCarlo 
         spec: &spec,
         cost: &Time,
         abstraction: Some(&abs),
+        memory: None,
         options: SimulationOptions {
             substep: 0.01,
             max_steps: 1000,

@@ -113,6 +113,7 @@ pub fn vehicle_closed_loop<'a>(
         &problem.simulation,
         &Time,
         solution,
+        None,
         Some(abs),
     );
     closed_loop.options.substep = substep;

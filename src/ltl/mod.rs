@@ -4,9 +4,11 @@
 
 pub mod dfa;
 pub mod formula;
+pub mod labels;
 
 pub use dfa::Dfa;
 pub use formula::{Formula, FormulaError, Letter};
+pub use labels::{LtlSpec, Region};
 
 /// What a cell reads of the regions: the atoms that surely hold there, and those that may
 /// hold or not (the cell lies across the region's boundary).

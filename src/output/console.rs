@@ -15,7 +15,8 @@ pub fn render_guarantee(g: Option<f64>) -> String {
 /// What a row found, as its tables print it: the guarantee of a reach-avoid row; a safety
 /// row's invariant set (cells and share of X) and whether I lies in it; a reach-and-stay
 /// row's guarantee (the cost of reaching the part of the target it can stay in) and the size
-/// of that part.
+/// of that part; a temporal-logic row's guarantee (the cost of satisfying the formula) and
+/// the size of its automaton and of the controller's memory.
 pub fn render_outcome(r: &RowResult) -> String {
     let held = r.held_cells.unwrap_or(0);
     match r.spec {
@@ -32,6 +33,12 @@ pub fn render_outcome(r: &RowResult) -> String {
         SpecKind::ReachAndStay => {
             format!("{} (stays in {held} cells)", render_guarantee(r.guarantee))
         }
+        SpecKind::Ltl => format!(
+            "{} (automaton {} states, memory {} sets)",
+            render_guarantee(r.guarantee),
+            r.automaton_states.unwrap_or(0),
+            r.knowledge_sets.unwrap_or(0)
+        ),
     }
 }
 
@@ -215,6 +222,8 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
     // Rows that hold a set count the runs that left it (safety: the safe set at a sampling
     // instant; reach-and-stay: the target after arriving).
     let holds = rows.iter().any(|r| r.spec.holds_a_set());
+    // Temporal-logic rows count the runs whose word made the formula false.
+    let temporal = rows.iter().any(|r| r.spec == SpecKind::Ltl);
     let body: Vec<Vec<String>> = rows
         .iter()
         .filter(|r| r.mc.is_some() || r.stress.is_some())
@@ -260,6 +269,11 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
                     line.push(m.as_ref().map_or("-".into(), |m| m.left_set.to_string()));
                 }
             }
+            if temporal {
+                for m in [&r.mc, &r.stress] {
+                    line.push(m.as_ref().map_or("-".into(), |m| m.violated.to_string()));
+                }
+            }
             line
         })
         .collect();
@@ -269,6 +283,9 @@ pub fn render_closed_loop_table(rows: &[RowResult]) -> Option<String> {
     let mut head: Vec<String> = header.iter().map(|h| h.to_string()).collect();
     if holds {
         head.extend(["left set".to_string(), "stress left set".to_string()]);
+    }
+    if temporal {
+        head.extend(["violated".to_string(), "stress violated".to_string()]);
     }
     Some(format!(
         "Soundness and closed loop: sampled trajectories escaping the growth-bound successors \

@@ -96,7 +96,10 @@ fn rigor_line(rows: &[RowResult]) -> String {
 
 /// What the outcome column means for rows that hold a set, and what their runs must do.
 fn specification_line(rows: &[RowResult]) -> Option<String> {
-    let kind = rows.iter().map(|r| r.spec).find(|k| k.holds_a_set())?;
+    let kind = rows
+        .iter()
+        .map(|r| r.spec)
+        .find(|&k| k != SpecKind::ReachAvoid)?;
     Some(match kind {
         SpecKind::Safety => "Specification: safety. The outcome column gives the maximal \
              controlled-invariant set of each row's abstraction (the cells from which some \
@@ -112,6 +115,15 @@ fn specification_line(rows: &[RowResult]) -> Option<String> {
              and that part's size; a closed-loop run succeeds when it arrives there within \
              its bound and then stays in the target for the horizon; \"left set\" counts \
              the runs that arrived and left."
+            .to_string(),
+        SpecKind::Ltl => "Specification: co-safe temporal logic. The outcome column gives \
+             the worst-case cost of satisfying the formula from I, the states of its minimal \
+             automaton, and how many sets of automaton states the controller's memory takes \
+             (a cell across a region's boundary may read it or not, so the controller \
+             remembers every state the run may be in). A closed-loop run succeeds when the \
+             automaton, reading the true state at each sampling instant, accepts within the \
+             bound; \"violated\" counts the runs whose word can no longer satisfy it, an \
+             unpredicted run is one whose true reading the cell's labels rule out."
             .to_string(),
         SpecKind::ReachAvoid => return None,
     })

@@ -125,6 +125,10 @@ pub const CSV_COLUMNS: &[&str] = &[
     "held_cells",
     "mc_left_set",
     "stress_left_set",
+    "automaton_states",
+    "knowledge_sets",
+    "mc_violated",
+    "stress_violated",
 ];
 
 /// Columns of one Monte Carlo batch.
@@ -329,6 +333,11 @@ impl RowResult {
         fields.push(count(self.held_cells));
         for m in [&self.mc, &self.stress] {
             fields.push(m.as_ref().map_or(String::new(), |m| m.left_set.to_string()));
+        }
+        fields.push(count(self.automaton_states));
+        fields.push(count(self.knowledge_sets));
+        for m in [&self.mc, &self.stress] {
+            fields.push(m.as_ref().map_or(String::new(), |m| m.violated.to_string()));
         }
         fields
     }

@@ -3,10 +3,11 @@
 //! file and the key.
 
 use super::load::Experiment;
-use super::schema::{BoxConfig, ConfigError};
+use super::schema::{BoxConfig, ConfigError, LabelConfig};
 use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
+use crate::ltl::{Dfa, Formula, LtlSpec, Region};
 use crate::objective::SpecKind;
 use crate::spec::{Condition, ReachAvoid, SetConditions};
 use std::sync::Arc;
@@ -32,6 +33,9 @@ pub(super) struct SpecParts<'a> {
     pub(super) obstacles: &'a [BoxConfig],
     pub(super) safe: &'a [BoxConfig],
     pub(super) kind: SpecKind,
+    /// A temporal-logic specification's formula and regions (the file's: rows keep them).
+    pub(super) formula: Option<&'a str>,
+    pub(super) labels: &'a [LabelConfig],
 }
 
 impl<'a> SpecParts<'a> {
@@ -44,6 +48,8 @@ impl<'a> SpecParts<'a> {
             obstacles: &s.obstacles,
             safe: &s.safe,
             kind: s.kind,
+            formula: s.formula.as_deref(),
+            labels: &s.labels,
         }
     }
 }
@@ -85,6 +91,13 @@ pub(super) fn boxed<const K: usize>(
     Hyperbox::new(lo, hi).map_err(|e| exp.invalid(format!("{key}.lower"), e.to_string()))
 }
 
+/// A specification as read from a file: its sets, and for a temporal-logic one its formula
+/// and regions (whose regions under `G !` are among the obstacles).
+pub(super) struct SpecRead<const N: usize> {
+    pub(super) spec: ReachAvoid<N>,
+    pub(super) ltl: Option<Arc<LtlSpec<N>>>,
+}
+
 /// The specification lifted to full boxes: dimensions outside `spec.constrains` span the
 /// whole state range.
 pub(super) fn spec<const N: usize>(
@@ -93,7 +106,7 @@ pub(super) fn spec<const N: usize>(
     system: &str,
     s: &SpecParts<'_>,
     prefix: &str,
-) -> Result<ReachAvoid<N>, ConfigError> {
+) -> Result<SpecRead<N>, ConfigError> {
     let dims: Vec<usize> = s
         .constrains
         .map(<[usize]>::to_vec)
@@ -186,7 +199,20 @@ pub(super) fn spec<const N: usize>(
                 ),
             ));
         }
-        SpecKind::ReachAvoid | SpecKind::ReachAndStay if !s.safe.is_empty() => {
+        SpecKind::Ltl if !s.targets.is_empty() || !s.obstacles.is_empty() => {
+            let which = if s.targets.is_empty() {
+                "obstacles"
+            } else {
+                "targets"
+            };
+            return Err(exp.invalid(
+                format!("{prefix}.{which}"),
+                "a temporal-logic specification names its regions in `labels` and says what \
+                 to do with them in `formula` (a region to reach is `F name`, one to keep out \
+                 of `G(!name)`)",
+            ));
+        }
+        SpecKind::ReachAvoid | SpecKind::ReachAndStay | SpecKind::Ltl if !s.safe.is_empty() => {
             return Err(exp.invalid(
                 format!("{prefix}.safe"),
                 format!(
@@ -236,11 +262,134 @@ pub(super) fn spec<const N: usize>(
         safe.push(b);
         conditions.safe.push(condition);
     }
-    Ok(ReachAvoid {
-        initial,
-        targets,
-        obstacles,
-        safe,
-        conditions,
+    let ltl = match s.kind {
+        SpecKind::Ltl => {
+            let mut regions = Vec::new();
+            for (i, label) in s.labels.iter().enumerate() {
+                let key = format!("spec.labels[{i}]");
+                let mut region = Region {
+                    name: label.name.clone(),
+                    boxes: Vec::new(),
+                    conditions: Vec::new(),
+                };
+                for (j, b) in label.boxes.iter().enumerate() {
+                    let key = format!("{key}.boxes[{j}]");
+                    let condition = conditions_of(&key, b)?;
+                    let b = lift(&key, b)?;
+                    if !domain.meets(&b) {
+                        return Err(exp.invalid(key, format!("the box {b} misses the state box")));
+                    }
+                    region.boxes.push(b);
+                    region.conditions.push(condition);
+                }
+                regions.push(region);
+            }
+            let ltl = ltl_spec(exp, s.formula, regions)?;
+            // Regions under `G !` are obstacles at sampling instants (the automaton fails
+            // there) and, under `avoid`, between them.
+            for region in ltl.avoided_regions() {
+                obstacles.extend(region.boxes.iter().copied());
+                conditions
+                    .obstacles
+                    .extend(region.conditions.iter().cloned());
+            }
+            Some(Arc::new(ltl))
+        }
+        _ => {
+            if s.formula.is_some() || !s.labels.is_empty() {
+                let key = if s.formula.is_some() {
+                    "formula"
+                } else {
+                    "labels"
+                };
+                return Err(exp.invalid(
+                    format!("spec.{key}"),
+                    format!(
+                        "only kind = \"ltl\" reads a formula and its labels, this \
+                         specification is kind = \"{}\"",
+                        s.kind.name()
+                    ),
+                ));
+            }
+            None
+        }
+    };
+    Ok(SpecRead {
+        spec: ReachAvoid {
+            initial,
+            targets,
+            obstacles,
+            safe,
+            conditions,
+        },
+        ltl,
     })
+}
+
+/// The formula of a temporal-logic specification, parsed over the regions' names and
+/// translated to its automaton; every way it can be unusable is refused here.
+fn ltl_spec<const N: usize>(
+    exp: &Experiment,
+    formula: Option<&str>,
+    regions: Vec<Region<N>>,
+) -> Result<LtlSpec<N>, ConfigError> {
+    let Some(text) = formula else {
+        return Err(exp.invalid(
+            "spec.formula",
+            "kind = \"ltl\" needs a formula over the labels, e.g. \"G(!wall) & F(a & F(b))\"",
+        ));
+    };
+    if regions.len() > crate::ltl::dfa::MAX_ATOMS {
+        return Err(exp.invalid(
+            "spec.labels",
+            format!(
+                "{} labels: at most {} (the automaton reads 2^labels letters)",
+                regions.len(),
+                crate::ltl::dfa::MAX_ATOMS
+            ),
+        ));
+    }
+    let names: Vec<String> = regions.iter().map(|r| r.name.clone()).collect();
+    for (i, name) in names.iter().enumerate() {
+        let word = name
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !word || matches!(name.as_str(), "F" | "G" | "X" | "U" | "true" | "false") {
+            return Err(exp.invalid(
+                format!("spec.labels[{i}].name"),
+                format!(
+                    "`{name}` cannot be an atom: a name is letters, digits and `_`, not \
+                     starting with a digit, and not an operator (F, G, X, U) or true/false"
+                ),
+            ));
+        }
+        if let Some(j) = names[..i].iter().position(|n| n == name) {
+            return Err(exp.invalid(
+                format!("spec.labels[{i}].name"),
+                format!("`{name}` is also the name of label {j}"),
+            ));
+        }
+        if regions[i].boxes.is_empty() {
+            return Err(exp.invalid(
+                format!("spec.labels[{i}].boxes"),
+                format!("the label `{name}` has no box"),
+            ));
+        }
+    }
+    let parsed =
+        Formula::parse(text, &names).map_err(|e| exp.invalid("spec.formula", e.to_string()))?;
+    let states = Dfa::of(&parsed, names.len()).states();
+    let most = crate::synthesis::product::MAX_DFA_STATES;
+    if states > most {
+        return Err(exp.invalid(
+            "spec.formula",
+            format!(
+                "its automaton has {states} states; the controller's memory tracks sets of at \
+                 most {most}"
+            ),
+        ));
+    }
+    Ok(LtlSpec::new(text, &parsed, regions))
 }

@@ -98,7 +98,7 @@ impl<const N: usize, const M: usize> Problem<N, M> {
         check_over(&domain)?;
         let periodic = periodic_dims(exp, &domain, &input_box, &model)?;
         let file_spec = SpecParts::of_file(exp);
-        let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?;
+        let spec = spec::<N>(exp, &domain, system, &file_spec, "spec")?.spec;
         check_periods(exp, &periodic, &domain, "state", &domain, "spec", &spec)?;
         if c.rows.is_empty() {
             return Err(exp.invalid("rows", "the experiment has no rows"));
@@ -314,13 +314,15 @@ fn row_plan<const N: usize, const M: usize>(
         safe: spec_override.safe.as_deref().unwrap_or(file_spec.safe),
         kind: file_spec.kind,
         constrains: file_spec.constrains,
+        formula: file_spec.formula,
+        labels: file_spec.labels,
     };
     let spec_key = if overrides_spec || state_key != "state" {
         key("spec")
     } else {
         "spec".to_string()
     };
-    let spec = spec::<N>(exp, &domain, system, &parts, &spec_key)?;
+    let super::fields::SpecRead { spec, ltl } = spec::<N>(exp, &domain, system, &parts, &spec_key)?;
     check_safe_between_samples(exp, &spec, &domain, between_samples, &spec_key)?;
     let method = match row.method.unwrap_or(c.method.kind) {
         MethodKind::GrowthBound => RowMethod::GrowthBound,
@@ -368,6 +370,7 @@ fn row_plan<const N: usize, const M: usize>(
         cell_size,
         spec,
         kind: c.spec.kind,
+        ltl,
         prefer: c.spec.prefer.unwrap_or_default(),
         measurement_error: c.system.uncertainty::<N>().measurement_error,
         // Set by the caller, which checks the file's periods once.

@@ -8,6 +8,7 @@ use crate::audit::ValidationOptions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
 use crate::integrate::IntegrationMethod;
+use crate::ltl::{CellLetters, LtlSpec};
 use crate::objective::{Preference, SpecKind};
 use crate::spec::{AbstractSpec, BetweenSamples, ReachAvoid};
 use std::sync::Arc;
@@ -38,6 +39,8 @@ pub struct RowPlan<const N: usize, const M: usize> {
     pub spec: ReachAvoid<N>,
     /// What the controller is asked to do with the specification's sets.
     pub kind: SpecKind,
+    /// A temporal-logic row's formula, automaton and regions.
+    pub ltl: Option<Arc<LtlSpec<N>>>,
     /// Which safe action a safety controller takes.
     pub prefer: Preference,
     /// The system's measurement error bound `z` (zero without one): the abstract
@@ -74,6 +77,18 @@ impl<const N: usize, const M: usize> RowPlan<N, M> {
                 &self.measurement_error,
                 self.integration == IntegrationMethod::Validated,
                 &spec.obstacle,
+            )
+        })
+    }
+
+    /// What each cell of `grid` reads of a temporal-logic row's regions, with every test
+    /// exact for a validated row; `None` for the other kinds.
+    pub fn cell_letters(&self, grid: &Grid<N>) -> Option<Vec<CellLetters>> {
+        self.ltl.as_ref().map(|ltl| {
+            ltl.cell_letters(
+                grid,
+                &self.measurement_error,
+                self.integration == IntegrationMethod::Validated,
             )
         })
     }

@@ -133,6 +133,14 @@ pub struct BoxConfig {
     pub conditions: Vec<String>,
 }
 
+/// A named region of a temporal-logic specification: a union of boxes.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelConfig {
+    pub name: String,
+    pub boxes: Vec<BoxConfig>,
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpecConfig {
@@ -140,7 +148,8 @@ pub struct SpecConfig {
     /// whole state range). Defaults to every dimension.
     pub constrains: Option<Vec<usize>>,
     /// What the controller is asked to do: `"reach_avoid"` (the default), `"safety"` (stay
-    /// in `safe` forever) or `"reach_and_stay"` (reach a target, then stay in it).
+    /// in `safe` forever), `"reach_and_stay"` (reach a target, then stay in it) or `"ltl"`
+    /// (satisfy `formula` over the `labels`).
     #[serde(default)]
     pub kind: crate::objective::SpecKind,
     pub initial: BoxConfig,
@@ -154,6 +163,11 @@ pub struct SpecConfig {
     /// Which safe action a safety controller takes where several keep the state safe:
     /// `"longest"` timestep (the default) or `"shortest"`.
     pub prefer: Option<crate::objective::Preference>,
+    /// A co-safe formula over the labels' names: `"G(!wall) & F(a & F(b))"`.
+    pub formula: Option<String>,
+    /// The named regions the formula speaks of.
+    #[serde(default)]
+    pub labels: Vec<LabelConfig>,
     /// What holds between sampling instants: `"avoid"` (the default: no trajectory meets an
     /// obstacle or leaves X at any time) or `"ignore"` (sampling instants only, the paper's
     /// text). A row may override it.

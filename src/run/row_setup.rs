@@ -9,14 +9,17 @@ use crate::abstraction::{
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::IntegrationMethod;
+use crate::ltl::{CellLetters, LtlSpec};
 use crate::objective::{Preference, SpecKind};
 use crate::plan::{RowPlan, SimulationPlan};
 use crate::safe_set::SafeSet;
-use crate::simulate::{ClosedLoop, Goal, SimulationOptions};
+use crate::simulate::{ClosedLoop, Goal, LtlMemory, SimulationOptions};
 use crate::spec::{AbstractSpec, BetweenSamples};
+use crate::synthesis::product::{MemoryController, Product};
 use crate::synthesis::safety::{Invariance, reach_and_stay};
 use crate::synthesis::{Solution, SynthesisOptions, worst_case_value_with_progress};
 use crate::system::ControlSystem;
+use std::sync::Arc;
 
 /// A row's growth-bound abstraction, and for a validated build the (cell, input) pairs whose
 /// trajectories it could not enclose (unavailable in the abstraction).
@@ -37,6 +40,9 @@ pub struct RowSetup<const N: usize, const M: usize> {
     pub kind: SpecKind,
     pub prefer: Preference,
     pub safe_cells: Option<Vec<bool>>,
+    /// Temporal logic: the formula and its regions, and what each cell reads of them.
+    pub ltl: Option<Arc<LtlSpec<N>>>,
+    pub letters: Option<Vec<CellLetters>>,
 }
 
 /// A solved specification: the value and controller, and for the kinds that hold a set, the
@@ -45,6 +51,9 @@ pub struct RowSetup<const N: usize, const M: usize> {
 pub struct Solved {
     pub solution: Solution,
     pub held_cells: Option<usize>,
+    /// Temporal logic: the controller with memory, of which `solution` is the start in each
+    /// cell.
+    pub memory: Option<MemoryController>,
 }
 
 impl<const N: usize, const M: usize> RowSetup<N, M> {
@@ -63,6 +72,8 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
             kind: plan.kind,
             prefer: plan.prefer,
             safe_cells: plan.safe_cells(&grid, &spec),
+            letters: plan.cell_letters(&grid),
+            ltl: plan.ltl.clone(),
             spec,
             grid,
         }
@@ -215,7 +226,27 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
             SpecKind::ReachAvoid => Solved {
                 solution: self.solve(abs, cost, progress),
                 held_cells: None,
+                memory: None,
             },
+            SpecKind::Ltl => {
+                let (ltl, letters) = self
+                    .ltl
+                    .as_ref()
+                    .zip(self.letters.as_ref())
+                    .expect("a temporal-logic row's setup has its formula and cell letters");
+                let product = Product::new(abs, &ltl.dfa, letters, &self.spec.initial)
+                    .expect("the plan refuses automata with more states than the product tracks");
+                // The bar counts cells; the product settles cells times sets.
+                let solution =
+                    product.solve_with_progress(|c, a| self.transition_cost(cost, c, a), &|_| {});
+                progress(self.grid.num_cells() as u64);
+                let memory = product.into_controller(solution, letters.clone());
+                Solved {
+                    solution: memory.from_start(),
+                    held_cells: None,
+                    memory: Some(memory),
+                }
+            }
             SpecKind::Safety => {
                 let safe = self
                     .safe_cells
@@ -232,6 +263,7 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
                 Solved {
                     held_cells: Some(invariant.size()),
                     solution: Solution { value, controller },
+                    memory: None,
                 }
             }
             SpecKind::ReachAndStay => {
@@ -249,13 +281,15 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
                         value: solved.reach.value,
                         controller: solved.controller,
                     },
+                    memory: None,
                 }
             }
         }
     }
 
-    /// The closed loop of `solution` on the concrete system, its transitions checked
-    /// against `abs` where given, integrated as the simulation plan says for this row.
+    /// The closed loop of `solution` (and for temporal logic its controller with `memory`)
+    /// on the concrete system, its transitions checked against `abs` where given,
+    /// integrated as the simulation plan says for this row.
     #[allow(clippy::too_many_arguments)]
     pub fn closed_loop<'a, S>(
         &'a self,
@@ -264,6 +298,7 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
         simulation: &SimulationPlan,
         cost: &'a dyn CostModel<N, M>,
         solution: &'a Solution,
+        memory: Option<&'a MemoryController>,
         abs: Option<&'a Abstraction>,
     ) -> ClosedLoop<'a, S, N, M>
     where
@@ -279,6 +314,11 @@ impl<const N: usize, const M: usize> RowSetup<N, M> {
             cost,
             abstraction: abs,
             options: simulation_options(plan, simulation),
+            memory: self
+                .ltl
+                .as_deref()
+                .zip(memory)
+                .map(|(spec, controller)| LtlMemory::new(spec, controller)),
         }
     }
 }

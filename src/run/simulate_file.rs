@@ -86,6 +86,7 @@ where
         spec: &loaded.spec,
         cost: cost.as_ref(),
         abstraction: None,
+        memory: None,
         options: crate::simulate::SimulationOptions {
             substep,
             max_steps,

@@ -19,6 +19,7 @@ use crate::plan::{Experiment, Problem, RowMethod, RowPlan};
 use crate::row_result::{RowResult, SampledSummary};
 use crate::simulate::{MonteCarlo, RecordedRun, SimulationOptions, Starts};
 use crate::synthesis::Solution;
+use crate::synthesis::product::MemoryController;
 use crate::synthesis::uncovered::{InitialCoverage, initial_coverage};
 use crate::system::ControlSystem;
 use indicatif::ProgressBar;
@@ -65,6 +66,8 @@ struct Synthesized {
     solution: Solution,
     /// Safety and reach-and-stay: the cells of the invariant set the controller holds.
     held_cells: Option<usize>,
+    /// Temporal logic: the controller with memory `solution` is the start of.
+    memory: Option<MemoryController>,
     synth_s: f64,
     /// The initial cells the domain covers, and why the others have no value.
     coverage: InitialCoverage,
@@ -204,6 +207,7 @@ where
             built,
             solution,
             held_cells: solved.held_cells,
+            memory: solved.memory,
             synth_s,
             coverage,
         }
@@ -298,6 +302,7 @@ where
             sim,
             self.cost,
             &s.solution,
+            s.memory.as_ref(),
             Some(&s.built.abstraction),
         );
         let bar = &self.bar;
@@ -349,6 +354,7 @@ where
             built,
             solution,
             held_cells,
+            memory,
             synth_s,
             coverage,
         } = synthesized;
@@ -461,6 +467,8 @@ where
                 .as_ref()
                 .map(|s| s.iter().filter(|&&s| s).count()),
             held_cells,
+            automaton_states: self.plan.ltl.as_ref().map(|l| l.dfa.states()),
+            knowledge_sets: memory.as_ref().map(|m| m.sets.len()),
         };
         Ok(RowOutput {
             result,

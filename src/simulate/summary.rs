@@ -28,6 +28,9 @@ pub struct MonteCarlo {
     /// Safety and reach-and-stay: runs that left the set they had to stay in.
     #[serde(default)]
     pub left_set: u64,
+    /// Temporal logic: runs whose word made the formula false (other than by an obstacle).
+    #[serde(default)]
+    pub violated: u64,
     /// Over the runs that reached the target (within the bound or not) or held their set.
     pub mean_cost: f64,
     pub max_cost: f64,
@@ -106,6 +109,7 @@ pub fn summarize(results: &[Run]) -> MonteCarlo {
         match r.outcome {
             Outcome::Reached | Outcome::Held => mc.reached += 1,
             Outcome::LeftSet => mc.left_set += 1,
+            Outcome::Violated => mc.violated += 1,
             Outcome::Obstacle => mc.obstacle += 1,
             Outcome::LeftDomain => mc.left_domain += 1,
             Outcome::Undefined => mc.undefined += 1,

@@ -13,8 +13,8 @@
 //! run may have failed for good). The min-max sweep then gives the worst-case cost of
 //! satisfying the formula, and a controller whose memory is the set.
 
-use super::{Solution, SynthesisOptions, worst_case_value};
-use crate::abstraction::{Abstraction, ActionId};
+use super::{Solution, SynthesisOptions, worst_case_value_with_progress};
+use crate::abstraction::{Abstraction, ActionId, Progress};
 use crate::grid::CellId;
 use crate::ltl::{CellLetters, Dfa};
 use crate::spec::AbstractSpec;
@@ -164,12 +164,92 @@ impl Product {
 
     /// The worst-case value and controller on the product, at cost `cost(cell, action)`.
     pub fn solve(&self, cost: impl Fn(CellId, ActionId) -> f64) -> Solution {
+        self.solve_with_progress(cost, &|_| {})
+    }
+
+    /// [`Product::solve`], reporting settled product states to `progress`.
+    pub fn solve_with_progress(
+        &self,
+        cost: impl Fn(CellId, ActionId) -> f64,
+        progress: Progress<'_>,
+    ) -> Solution {
         let n = self.sets.len() as u32;
-        worst_case_value(
+        worst_case_value_with_progress(
             &self.abstraction,
             &self.spec,
             |p, a| cost(CellId(p.0 / n), a),
             SynthesisOptions::default(),
+            progress,
         )
+    }
+
+    /// The controller with memory that `solution` (of [`Product::solve`]) gives, for cells
+    /// that read `letters`; the product's transitions are not kept.
+    pub fn into_controller(
+        self,
+        solution: Solution,
+        letters: Vec<CellLetters>,
+    ) -> MemoryController {
+        MemoryController {
+            sets: self.sets,
+            after: self.after,
+            letters,
+            product: solution,
+        }
+    }
+}
+
+/// A controller whose memory is the set of automaton states a run may be in: it reads the
+/// cell, updates the set, and takes the product controller's action at the pair.
+#[derive(Clone, Debug)]
+pub struct MemoryController {
+    /// The sets that occur, by index.
+    pub sets: Vec<Knowledge>,
+    after: HashMap<(usize, CellLetters), usize>,
+    /// What each cell reads of the regions.
+    pub letters: Vec<CellLetters>,
+    /// The value and controller over product states `cell * sets.len() + set`.
+    pub product: Solution,
+}
+
+impl MemoryController {
+    /// The index of the set a run knows after reading `cell`, from the set of index `set`
+    /// (`None`: before any cell).
+    pub fn read(&self, set: Option<usize>, cell: CellId) -> usize {
+        self.after[&(set.unwrap_or(START_SET), self.letters[cell.index()])]
+    }
+
+    fn state(&self, cell: CellId, set: usize) -> usize {
+        cell.index() * self.sets.len() + set
+    }
+
+    /// The action at `cell` with the set of index `set`.
+    pub fn action(&self, cell: CellId, set: usize) -> Option<ActionId> {
+        self.product.controller[self.state(cell, set)]
+    }
+
+    /// The worst-case cost to acceptance from `cell` with the set of index `set`.
+    pub fn value(&self, cell: CellId, set: usize) -> f64 {
+        self.product.value[self.state(cell, set)]
+    }
+
+    /// Whether the automaton state `q` is in the set of index `set`.
+    pub fn knows(&self, set: usize, q: usize) -> bool {
+        self.sets[set] & (1 << q) != 0
+    }
+
+    /// The value and controller of a run that starts in each cell: at the cell and the set
+    /// its first reading gives. This is what a row reports of the product (its domain, its
+    /// guarantee from I, the value over the plane).
+    pub fn from_start(&self) -> Solution {
+        let cells = self.letters.len();
+        let (value, controller) = (0..cells)
+            .map(|c| {
+                let cell = CellId(c as u32);
+                let set = self.read(None, cell);
+                (self.value(cell, set), self.action(cell, set))
+            })
+            .unzip();
+        Solution { value, controller }
     }
 }
