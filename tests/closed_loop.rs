@@ -271,6 +271,7 @@ fn an_exported_controller_reads_back_with_the_same_actions() {
             horizon: None,
         },
         &case.solution,
+        None,
         Some(1.0),
     )
     .unwrap();

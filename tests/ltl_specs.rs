@@ -230,3 +230,61 @@ fn temporal_logic_files_that_cannot_be_posed_are_refused() {
         &["spec.formula", "only kind"],
     );
 }
+
+/// A temporal-logic controller file carries its memory: loaded back, its start in each cell
+/// is the row's controller, and `tempo simulate` follows the memory to a run the formula
+/// accepts.
+#[test]
+fn a_temporal_logic_controller_file_carries_its_memory() {
+    let dir = common::scratch("ltl-controller-file");
+    let text = std::fs::read_to_string(FILE).unwrap();
+    let out = dir.join("out");
+    let file = dir.join("integrator_ltl.toml");
+    std::fs::write(&file, &text).unwrap();
+    let (ok, _, stderr) = common::tempo(&[
+        "run",
+        file.to_str().unwrap(),
+        "--quick",
+        "--rows",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let header = out.join("integrator_ltl/controllers/row04.json");
+    let loaded = tempo::output::controller_file::load_controller::<2, 2>(&header).unwrap();
+    let (ltl, memory) = loaded.memory.as_ref().expect("the file has its memory");
+    assert_eq!(ltl.dfa.states(), 4);
+    assert_eq!(ltl.regions.len(), 4);
+    // The same row solved here gives the same controller with memory.
+    let row = row("0.3, 0.6, 0.9");
+    let setup = row.setup();
+    let (_, solved) = row.build(&setup);
+    let fresh = solved.memory.unwrap();
+    assert_eq!(memory.sets, fresh.sets);
+    assert_eq!(memory.product.controller, fresh.product.controller);
+    assert_eq!(loaded.controller, solved.solution.controller);
+    let (ok, stdout, stderr) = common::tempo(&[
+        "simulate",
+        "--controller",
+        header.to_str().unwrap(),
+        "--from=-1.65,-1.65",
+    ]);
+    assert!(ok, "{stderr}");
+    assert!(
+        stdout.contains("outcome: satisfied the formula"),
+        "{stdout}"
+    );
+    // A header whose memory is gone is refused with the reason.
+    let json = std::fs::read_to_string(&header).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value.as_object_mut().unwrap().remove("memory");
+    std::fs::write(&header, value.to_string()).unwrap();
+    let message = common::cli_error(&[
+        "simulate",
+        "--controller",
+        header.to_str().unwrap(),
+        "--from=-1.65,-1.65",
+    ]);
+    common::assert_says(&message, &["temporal-logic controller needs its memory"]);
+}

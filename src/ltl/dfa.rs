@@ -182,6 +182,58 @@ impl Dfa {
         self.accepting.len()
     }
 
+    /// The automaton of a transition table: `next[q][letter]` for each state `q` and each
+    /// of the `2^atoms` letters. Refused with the reason where the table is not one.
+    pub fn from_table(
+        atoms: usize,
+        initial: usize,
+        accepting: Vec<bool>,
+        next: &[Vec<usize>],
+    ) -> Result<Self, String> {
+        if atoms > MAX_ATOMS {
+            return Err(format!("{atoms} atoms: at most {MAX_ATOMS}"));
+        }
+        let (states, letters) = (accepting.len(), 1usize << atoms);
+        if states == 0 || initial >= states {
+            return Err(format!(
+                "the initial state {initial} is not one of {states} states"
+            ));
+        }
+        if next.len() != states {
+            return Err(format!(
+                "{} rows of transitions for {states} states",
+                next.len()
+            ));
+        }
+        for (q, row) in next.iter().enumerate() {
+            if row.len() != letters {
+                return Err(format!(
+                    "state {q} has {} transitions, expected one per letter ({letters})",
+                    row.len()
+                ));
+            }
+            if let Some(&t) = row.iter().find(|&&t| t >= states) {
+                return Err(format!(
+                    "state {q} leads to {t}, not one of {states} states"
+                ));
+            }
+        }
+        Ok(Dfa {
+            atoms,
+            initial,
+            accepting,
+            next: next.concat(),
+        })
+    }
+
+    /// The transition table: `table()[q][letter]`.
+    pub fn table(&self) -> Vec<Vec<usize>> {
+        self.next
+            .chunks(self.letters())
+            .map(<[usize]>::to_vec)
+            .collect()
+    }
+
     pub fn letters(&self) -> usize {
         1 << self.atoms
     }

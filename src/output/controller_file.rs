@@ -2,15 +2,18 @@
 //! (system, grid, actions, specification, cost) beside a CSV table with one line per cell of
 //! the controller's domain (cell id, cell centre, value, input, timestep).
 
+use super::memory_file::{MemoryHeader, load_memory, write_memory};
 use crate::abstraction::{ActionId, ActionSet};
 use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::{CellId, Grid};
+use crate::ltl::LtlSpec;
 use crate::objective::SpecKind;
 use crate::plan::schema::{CostConfig, SystemConfig};
 use crate::signal::SIGNAL_DESCRIPTION;
 use crate::spec::{AbstractSpec, BetweenSamples, Condition, ReachAvoid, SetConditions};
 use crate::synthesis::Solution;
+use crate::synthesis::product::MemoryController;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -38,7 +41,7 @@ impl<const N: usize> From<&Hyperbox<N>> for BoxJson {
 }
 
 impl BoxJson {
-    fn with(b: &BoxJson, condition: &Condition) -> Self {
+    pub(super) fn with(b: &BoxJson, condition: &Condition) -> Self {
         Self {
             conditions: condition
                 .as_ref()
@@ -103,6 +106,10 @@ pub struct ControllerHeader {
     /// The table's file name, beside the header.
     pub table: String,
     pub columns: Vec<String>,
+    /// Temporal logic: the controller's memory (the table holds each cell's action at the
+    /// start of a run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub memory: Option<MemoryHeader>,
 }
 
 /// The Monte Carlo settings of a row, as its controller file records them.
@@ -199,9 +206,14 @@ pub fn write_controller<const N: usize, const M: usize>(
     between_samples: BetweenSamples,
     simulation: SimulationHeader,
     solution: &Solution,
+    memory: Option<(&LtlSpec<N>, &MemoryController)>,
     guarantee: Option<f64>,
 ) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
+    let memory = match memory {
+        Some((ltl, m)) => Some(write_memory(dir, stem, ltl, m, grid, actions)?),
+        None => None,
+    };
     let columns = table_columns(system, N, M);
     let table = format!("{stem}.csv");
     let header = ControllerHeader {
@@ -227,6 +239,7 @@ pub fn write_controller<const N: usize, const M: usize>(
         guarantee,
         table: table.clone(),
         columns: columns.clone(),
+        memory,
     };
     let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join(&table))?);
     writeln!(f, "{}", columns.join(","))?;
@@ -258,6 +271,8 @@ pub struct LoadedController<const N: usize, const M: usize> {
     /// `v(q)`, infinite outside the controller's domain except on target cells (0).
     pub value: Vec<f64>,
     pub spec: ReachAvoid<N>,
+    /// Temporal logic: the formula with its regions, and the controller with memory.
+    pub memory: Option<(LtlSpec<N>, MemoryController)>,
 }
 
 /// Reads the header only (to learn the system before choosing dimensions).
@@ -288,7 +303,7 @@ fn has_uncertainty(system: &SystemConfig) -> bool {
 }
 
 /// The inequalities of a box of the header, parsed over the header's system.
-fn conditions_of(
+pub(super) fn conditions_of(
     path: &Path,
     system: &SystemConfig,
     what: &str,
@@ -306,7 +321,7 @@ fn conditions_of(
         })
 }
 
-fn to_box<const K: usize>(
+pub(super) fn to_box<const K: usize>(
     path: &Path,
     what: &str,
     b: &BoxJson,
@@ -457,6 +472,23 @@ pub fn load_controller<const N: usize, const M: usize>(
         controller[cell as usize] = Some(actions.action(i, t));
         value[cell as usize] = num(N + 1)?;
     }
+    let memory = match (&header.memory, header.kind) {
+        (Some(m), _) => Some(load_memory(path, m, &header.system, &grid, &actions)?),
+        (None, SpecKind::Ltl) => {
+            return Err(bad(
+                "a temporal-logic controller needs its memory (`memory`), and the header \
+                 has none"
+                    .into(),
+            ));
+        }
+        (None, _) => None,
+    };
+    if let Some((_, m)) = &memory {
+        // The start of a run in each cell, as the synthesis reported it.
+        let start = m.from_start();
+        controller = start.controller;
+        value = start.value;
+    }
     Ok(LoadedController {
         header,
         grid,
@@ -464,6 +496,7 @@ pub fn load_controller<const N: usize, const M: usize>(
         controller,
         value,
         spec,
+        memory,
     })
 }
 
@@ -498,6 +531,11 @@ pub fn remove_orphan_controllers(
             continue;
         };
         let stem = stem.to_string_lossy();
+        // A temporal-logic controller's tables: `rowNN.letters.csv`, `rowNN.memory.csv`.
+        let stem = stem
+            .strip_suffix(".letters")
+            .or_else(|| stem.strip_suffix(".memory"))
+            .unwrap_or(&stem);
         let ours = stem
             .strip_prefix("row")
             .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))

@@ -11,6 +11,7 @@ pub mod figures;
 mod findings;
 pub mod finished;
 pub mod given_bound;
+pub mod memory_file;
 pub mod provenance;
 pub mod report;
 pub mod results;

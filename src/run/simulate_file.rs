@@ -1,8 +1,10 @@
 //! `tempo simulate`: one closed loop of an exported controller, printed step by step.
 
+use crate::objective::SpecKind;
 use crate::output::controller_file::{ControllerFileError, load_controller, read_header};
 use crate::plan::models::cost_model;
 use crate::plan::{SystemTask, with_system};
+use crate::simulate::Outcome;
 use crate::system::ControlSystem;
 use std::path::Path;
 
@@ -86,7 +88,10 @@ where
         spec: &loaded.spec,
         cost: cost.as_ref(),
         abstraction: None,
-        memory: None,
+        memory: loaded
+            .memory
+            .as_ref()
+            .map(|(spec, controller)| crate::simulate::LtlMemory::new(spec, controller)),
         options: crate::simulate::SimulationOptions {
             substep,
             max_steps,
@@ -142,7 +147,10 @@ where
     }
     out += &format!(
         "outcome: {} after {} steps, cost {}{}\n",
-        run.outcome.describe(),
+        match (run.outcome, loaded.header.kind) {
+            (Outcome::Reached, SpecKind::Ltl) => "satisfied the formula",
+            (outcome, _) => outcome.describe(),
+        },
         run.steps,
         number(run.cost),
         if run.intersample {

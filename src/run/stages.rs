@@ -391,6 +391,7 @@ where
                     horizon: sim.goal.horizon(),
                 },
                 &solution,
+                self.setup.ltl.as_deref().zip(memory.as_ref()),
                 guarantee,
             )
             .map_err(|source| RunError::Io {

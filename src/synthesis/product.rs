@@ -213,6 +213,50 @@ pub struct MemoryController {
 }
 
 impl MemoryController {
+    /// A controller with memory from its parts as a file stores them: the automaton, the
+    /// sets (the first the initial state alone), each cell's letters, and the value and
+    /// controller over product states. Refused where the sets are not closed under reading
+    /// the cells.
+    pub fn from_parts(
+        dfa: &Dfa,
+        sets: Vec<Knowledge>,
+        letters: Vec<CellLetters>,
+        product: Solution,
+    ) -> Result<Self, String> {
+        if sets.first() != Some(&(1 << dfa.initial)) {
+            return Err("the first set is not the automaton's initial state alone".into());
+        }
+        if product.value.len() != letters.len() * sets.len() {
+            return Err(format!(
+                "{} product states for {} cells and {} sets",
+                product.value.len(),
+                letters.len(),
+                sets.len()
+            ));
+        }
+        let index: HashMap<Knowledge, usize> =
+            sets.iter().enumerate().map(|(k, &s)| (s, k)).collect();
+        let mut kinds = letters.clone();
+        kinds.sort_unstable_by_key(|l| (l.must, l.may));
+        kinds.dedup();
+        let mut after = HashMap::new();
+        for (k, &set) in sets.iter().enumerate() {
+            for &kind in &kinds {
+                let next = read(dfa, set, kind);
+                let j = index.get(&next).ok_or_else(|| {
+                    format!("reading a cell from set {k} gives a set that is not listed")
+                })?;
+                after.insert((k, kind), *j);
+            }
+        }
+        Ok(Self {
+            sets,
+            after,
+            letters,
+            product,
+        })
+    }
+
     /// The index of the set a run knows after reading `cell`, from the set of index `set`
     /// (`None`: before any cell).
     pub fn read(&self, set: Option<usize>, cell: CellId) -> usize {
