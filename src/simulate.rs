@@ -611,6 +611,15 @@ where
 }
 
 impl Outcome {
+    /// [`Outcome::describe`] for a run of a specification of `kind`: a temporal-logic run
+    /// that succeeds has satisfied its formula.
+    pub fn describe_for(self, kind: SpecKind) -> &'static str {
+        match (self, kind) {
+            (Outcome::Reached, SpecKind::Ltl) => "satisfied the formula",
+            (outcome, _) => outcome.describe(),
+        }
+    }
+
     /// How the outcome reads in a legend or a table.
     pub fn describe(self) -> &'static str {
         match self {

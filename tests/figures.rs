@@ -29,6 +29,7 @@ fn scene() -> Scene {
             lower: [4.0, 0.0],
             upper: [4.5, 5.0],
         }],
+        regions: Vec::new(),
         axes: ["x [m]".into(), "y [m]".into()],
         cost: "time [s]".into(),
         periods: [None, None],

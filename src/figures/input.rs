@@ -37,6 +37,8 @@ pub struct Scene {
     pub initial: Rect,
     pub targets: Vec<Rect>,
     pub obstacles: Vec<Rect>,
+    /// A temporal-logic specification's named regions (their boxes in the plane).
+    pub regions: Vec<(String, Vec<Rect>)>,
     /// Axis labels with units, for dimensions 0 and 1.
     pub axes: [String; 2],
     /// The value function's name and unit, for colour bars and guarantee axes.

@@ -12,7 +12,7 @@ use super::style::{
 use crate::simulate::{RecordedRun, RunOrigin};
 use plotters::prelude::*;
 
-fn describe(run: &RecordedRun) -> String {
+fn describe(run: &RecordedRun, kind: crate::objective::SpecKind) -> String {
     let from = match run.origin {
         RunOrigin::Initial => "closed loop from I",
         RunOrigin::FailedFromInitial => "failed run from I",
@@ -21,7 +21,7 @@ fn describe(run: &RecordedRun) -> String {
     format!(
         "{from} (run {}): {} after {} steps",
         run.index,
-        run.outcome.describe(),
+        run.outcome.describe_for(kind),
         run.trajectory.len().saturating_sub(1)
     )
 }
@@ -54,7 +54,7 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
         )
     }));
     if let Some(r) = main {
-        legend.push((Mark::Line(PATH), describe(r)));
+        legend.push((Mark::Line(PATH), describe(r, row.result.spec)));
         if crossings > 0 {
             legend.push((
                 Mark::Cross(CROSSING),
@@ -67,7 +67,10 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
             0 => String::new(),
             n => format!(" and {n} more"),
         };
-        legend.push((Mark::Line(FAILED), format!("{}{more}", describe(f))));
+        legend.push((
+            Mark::Line(FAILED),
+            format!("{}{more}", describe(f, row.result.spec)),
+        ));
     }
     render_svg((900, 960), |root| {
         let (plot, legend_area) = with_legend(root, &legend);

@@ -77,7 +77,12 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
             )
         })
         .collect();
-    legend.push((Mark::Outline(TARGET), "target F".into()));
+    if !scene.targets.is_empty() {
+        legend.push((Mark::Outline(TARGET), "target F".into()));
+    }
+    for (k, (name, _)) in scene.regions.iter().enumerate() {
+        legend.push((Mark::Outline(region_colour(k)), format!("region {name}")));
+    }
     legend.push((Mark::Outline(INITIAL), "initial set I".into()));
     if set_only {
         legend.push((
@@ -94,7 +99,7 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
             Mark::Line(PATH),
             format!(
                 "closed loop from I: {}, cost {:.2} (bound {})",
-                r.outcome.describe(),
+                r.outcome.describe_for(row.result.spec),
                 r.cost,
                 r.bound.map_or("none".into(), |b| format!("{b:.2}"))
             ),
@@ -109,6 +114,18 @@ pub fn render(scene: &Scene, row: &FigureRow, title: &str) -> Result<String, Fig
         }
         draw_legend(&legend_area, &legend)
     })
+}
+
+/// The outline colour of the `k`-th named region: the target's red first, then colours
+/// that no timestep's arrows use.
+fn region_colour(k: usize) -> RGBColor {
+    const COLOURS: [RGBColor; 4] = [
+        TARGET,
+        RGBColor(23, 190, 207),
+        RGBColor(0, 0, 0),
+        RGBColor(227, 119, 194),
+    ];
+    COLOURS[k % COLOURS.len()]
 }
 
 fn outline(r: &Rect, colour: RGBColor) -> Rectangle<(f64, f64)> {
@@ -135,6 +152,11 @@ fn draw_map(
     chart
         .draw_series(scene.targets.iter().map(|t| outline(t, TARGET)))
         .map_err(fail)?;
+    for (k, (_, boxes)) in scene.regions.iter().enumerate() {
+        chart
+            .draw_series(boxes.iter().map(|b| outline(b, region_colour(k))))
+            .map_err(fail)?;
+    }
     chart
         .draw_series(std::iter::once(outline(&scene.initial, INITIAL)))
         .map_err(fail)?;

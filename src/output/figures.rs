@@ -10,6 +10,7 @@ use crate::figures::{
     ValueGrid, draw_all,
 };
 use crate::geometry::Hyperbox;
+use crate::ltl::LtlSpec;
 use crate::plan::schema::CostConfig;
 use crate::plan::{Experiment, Problem, SystemTask, with_system};
 use crate::row_result::RowResult;
@@ -76,6 +77,7 @@ fn scene<const N: usize>(
     exp: &Experiment,
     domain: &Hyperbox<N>,
     spec: &ReachAvoid<N>,
+    ltl: Option<&LtlSpec<N>>,
     periodic: &[bool; N],
 ) -> Scene {
     let (axes, effort_unit) = exp.config.system.plane_axes();
@@ -88,6 +90,12 @@ fn scene<const N: usize>(
         initial: plane(&spec.initial),
         targets: spec.targets.iter().map(plane).collect(),
         obstacles: spec.obstacles.iter().map(plane).collect(),
+        regions: ltl.map_or_else(Vec::new, |l| {
+            l.regions
+                .iter()
+                .map(|r| (r.name.clone(), r.boxes.iter().map(plane).collect()))
+                .collect()
+        }),
         axes,
         cost,
         // The period of each plane axis whose state wraps.
@@ -166,12 +174,32 @@ pub fn draw_figures<const N: usize, const M: usize>(
             .iter()
             .any(|f| f.kind.reads_controller() && f.row.as_deref() == Some(label))
     };
+    // The regions are the file's, the same in every row.
+    let file_ltl = problem.rows.first().and_then(|r| r.ltl.as_deref());
     let row_scene = |label: &str| match problem.rows.iter().find(|p| p.label == label) {
-        Some(plan) => scene(exp, &plan.domain, &plan.spec, &plan.periodic),
-        None => scene(exp, &problem.domain, &problem.spec, &problem.periodic),
+        Some(plan) => scene(
+            exp,
+            &plan.domain,
+            &plan.spec,
+            plan.ltl.as_deref(),
+            &plan.periodic,
+        ),
+        None => scene(
+            exp,
+            &problem.domain,
+            &problem.spec,
+            file_ltl,
+            &problem.periodic,
+        ),
     };
     let input = FigureInput {
-        scene: scene(exp, &problem.domain, &problem.spec, &problem.periodic),
+        scene: scene(
+            exp,
+            &problem.domain,
+            &problem.spec,
+            file_ltl,
+            &problem.periodic,
+        ),
         rows: finished
             .iter()
             .map(|f| FigureRow {

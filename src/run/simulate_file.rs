@@ -1,10 +1,8 @@
 //! `tempo simulate`: one closed loop of an exported controller, printed step by step.
 
-use crate::objective::SpecKind;
 use crate::output::controller_file::{ControllerFileError, load_controller, read_header};
 use crate::plan::models::cost_model;
 use crate::plan::{SystemTask, with_system};
-use crate::simulate::Outcome;
 use crate::system::ControlSystem;
 use std::path::Path;
 
@@ -147,10 +145,7 @@ where
     }
     out += &format!(
         "outcome: {} after {} steps, cost {}{}\n",
-        match (run.outcome, loaded.header.kind) {
-            (Outcome::Reached, SpecKind::Ltl) => "satisfied the formula",
-            (outcome, _) => outcome.describe(),
-        },
+        run.outcome.describe_for(loaded.header.kind),
         run.steps,
         number(run.cost),
         if run.intersample {
