@@ -288,3 +288,96 @@ fn a_temporal_logic_controller_file_carries_its_memory() {
     ]);
     common::assert_says(&message, &["temporal-logic controller needs its memory"]);
 }
+
+/// Dionysos's own monitor of the example (its `mon_next`), written as an automaton table,
+/// poses the same problem as the formula here: every row gets the same guarantee.
+const MONITOR: &str = r#"[spec.automaton]
+states = 4
+initial = 1
+accepting = [3]
+never = ["obs"]
+transitions = [
+  { from = 0, on = "true", to = 0 },
+  { from = 3, on = "true", to = 3 },
+  { from = 1, on = "obs", to = 0 },
+  { from = 1, on = "g1 & g2", to = 3 },
+  { from = 1, on = "g1", to = 2 },
+  { from = 1, on = "true", to = 1 },
+  { from = 2, on = "obs", to = 0 },
+  { from = 2, on = "g2", to = 3 },
+  { from = 2, on = "danger", to = 0 },
+  { from = 2, on = "true", to = 2 },
+]
+
+[[spec.labels]]
+name = "g1""#;
+
+#[test]
+fn an_automaton_table_poses_the_same_problem_as_its_formula() {
+    let base = std::fs::read_to_string(FILE).unwrap();
+    let formula = "formula = \"G(!obs) & F(g1 & ((!danger) U g2))\"\n";
+    let table =
+        base.replacen(formula, "", 1)
+            .replacen("[[spec.labels]]\nname = \"g1\"", MONITOR, 1);
+    assert_ne!(table, base);
+    let dir = common::scratch("ltl-automaton-table");
+    let quick = |name: &str, text: &str| {
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out = dir.join(format!("out-{name}"));
+        let (ok, _, stderr) = common::tempo(&[
+            "run",
+            file.to_str().unwrap(),
+            "--quick",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{stderr}");
+        std::fs::read_to_string(out.join(name).join("rows.csv")).unwrap()
+    };
+    let column = |csv: &str, key: &str| -> Vec<String> {
+        let mut lines = csv.lines();
+        let header = common::split_csv(lines.next().unwrap());
+        let at = header.iter().position(|h| h == key).unwrap();
+        lines.map(|l| common::split_csv(l)[at].clone()).collect()
+    };
+    let (from_formula, from_table) = (quick("formula", &base), quick("table", &table));
+    assert_eq!(
+        column(&from_formula, "guarantee"),
+        column(&from_table, "guarantee")
+    );
+    assert_eq!(column(&from_table, "automaton_states"), vec!["4"; 7]);
+    // Under `never`, obs is an obstacle between samples: the avoid rows agree too.
+    assert_eq!(
+        column(&from_formula, "mc_intersample"),
+        column(&from_table, "mc_intersample")
+    );
+    // A table that lets a letter through, or a `never` label the automaton survives, is
+    // refused.
+    let gap = common::edited_refusal(
+        &table,
+        "integrator_ltl.toml",
+        "  { from = 1, on = \"true\", to = 1 },\n",
+        "",
+    );
+    common::assert_names(
+        &gap,
+        "integrator_ltl.toml",
+        &["state 1 has no transition on the letter"],
+    );
+    let survives = common::edited_refusal(
+        &table,
+        "integrator_ltl.toml",
+        "{ from = 1, on = \"obs\", to = 0 }",
+        "{ from = 1, on = \"obs\", to = 1 }",
+    );
+    common::assert_names(
+        &survives,
+        "integrator_ltl.toml",
+        &[
+            "spec.automaton.never[0]",
+            "from state 1",
+            "can still accept",
+        ],
+    );
+}

@@ -91,6 +91,19 @@ impl Formula {
         }
     }
 
+    /// Whether the formula speaks of one instant only (no temporal operator): a guard on a
+    /// letter.
+    pub fn is_propositional(&self) -> bool {
+        match self {
+            Formula::True | Formula::False | Formula::Atom(_) | Formula::NotAtom(_) => true,
+            Formula::And(a, b) | Formula::Or(a, b) => a.is_propositional() && b.is_propositional(),
+            Formula::Next(_)
+            | Formula::Eventually(_)
+            | Formula::Until(..)
+            | Formula::AlwaysNot(_) => false,
+        }
+    }
+
     /// The atoms that appear under `G !`: regions the run must never be in.
     pub fn avoided(&self) -> Letter {
         match self {

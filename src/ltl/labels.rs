@@ -52,6 +52,22 @@ impl<const N: usize> LtlSpec<N> {
         }
     }
 
+    /// The specification of an automaton given as a table (described by `description`),
+    /// with the regions of `avoided` never to be entered.
+    pub fn of_automaton(
+        description: &str,
+        dfa: Dfa,
+        regions: Vec<Region<N>>,
+        avoided: Letter,
+    ) -> Self {
+        Self {
+            formula: description.to_string(),
+            dfa,
+            regions,
+            avoided,
+        }
+    }
+
     /// The letter the point `x` reads: the regions it lies in.
     pub fn letter_at(&self, x: &[f64; N]) -> Letter {
         self.regions

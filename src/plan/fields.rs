@@ -3,11 +3,12 @@
 //! file and the key.
 
 use super::load::Experiment;
-use super::schema::{BoxConfig, ConfigError, LabelConfig};
+use super::schema::{AutomatonConfig, BoxConfig, ConfigError, LabelConfig};
+use super::temporal_spec::ltl_spec;
 use crate::equations::inequality::Conditions;
 use crate::geometry::Hyperbox;
 use crate::grid::Grid;
-use crate::ltl::{Dfa, Formula, LtlSpec, Region};
+use crate::ltl::{LtlSpec, Region};
 use crate::objective::SpecKind;
 use crate::spec::{Condition, ReachAvoid, SetConditions};
 use std::sync::Arc;
@@ -35,6 +36,7 @@ pub(super) struct SpecParts<'a> {
     pub(super) kind: SpecKind,
     /// A temporal-logic specification's formula and regions (the file's: rows keep them).
     pub(super) formula: Option<&'a str>,
+    pub(super) automaton: Option<&'a AutomatonConfig>,
     pub(super) labels: &'a [LabelConfig],
 }
 
@@ -49,6 +51,7 @@ impl<'a> SpecParts<'a> {
             safe: &s.safe,
             kind: s.kind,
             formula: s.formula.as_deref(),
+            automaton: s.automaton.as_ref(),
             labels: &s.labels,
         }
     }
@@ -284,7 +287,7 @@ pub(super) fn spec<const N: usize>(
                 }
                 regions.push(region);
             }
-            let ltl = ltl_spec(exp, s.formula, regions)?;
+            let ltl = ltl_spec(exp, s.formula, s.automaton, regions)?;
             // Regions under `G !` are obstacles at sampling instants (the automaton fails
             // there) and, under `avoid`, between them.
             for region in ltl.avoided_regions() {
@@ -324,72 +327,4 @@ pub(super) fn spec<const N: usize>(
         },
         ltl,
     })
-}
-
-/// The formula of a temporal-logic specification, parsed over the regions' names and
-/// translated to its automaton; every way it can be unusable is refused here.
-fn ltl_spec<const N: usize>(
-    exp: &Experiment,
-    formula: Option<&str>,
-    regions: Vec<Region<N>>,
-) -> Result<LtlSpec<N>, ConfigError> {
-    let Some(text) = formula else {
-        return Err(exp.invalid(
-            "spec.formula",
-            "kind = \"ltl\" needs a formula over the labels, e.g. \"G(!wall) & F(a & F(b))\"",
-        ));
-    };
-    if regions.len() > crate::ltl::dfa::MAX_ATOMS {
-        return Err(exp.invalid(
-            "spec.labels",
-            format!(
-                "{} labels: at most {} (the automaton reads 2^labels letters)",
-                regions.len(),
-                crate::ltl::dfa::MAX_ATOMS
-            ),
-        ));
-    }
-    let names: Vec<String> = regions.iter().map(|r| r.name.clone()).collect();
-    for (i, name) in names.iter().enumerate() {
-        let word = name
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-            && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-        if !word || matches!(name.as_str(), "F" | "G" | "X" | "U" | "true" | "false") {
-            return Err(exp.invalid(
-                format!("spec.labels[{i}].name"),
-                format!(
-                    "`{name}` cannot be an atom: a name is letters, digits and `_`, not \
-                     starting with a digit, and not an operator (F, G, X, U) or true/false"
-                ),
-            ));
-        }
-        if let Some(j) = names[..i].iter().position(|n| n == name) {
-            return Err(exp.invalid(
-                format!("spec.labels[{i}].name"),
-                format!("`{name}` is also the name of label {j}"),
-            ));
-        }
-        if regions[i].boxes.is_empty() {
-            return Err(exp.invalid(
-                format!("spec.labels[{i}].boxes"),
-                format!("the label `{name}` has no box"),
-            ));
-        }
-    }
-    let parsed =
-        Formula::parse(text, &names).map_err(|e| exp.invalid("spec.formula", e.to_string()))?;
-    let states = Dfa::of(&parsed, names.len()).states();
-    let most = crate::synthesis::product::MAX_DFA_STATES;
-    if states > most {
-        return Err(exp.invalid(
-            "spec.formula",
-            format!(
-                "its automaton has {states} states; the controller's memory tracks sets of at \
-                 most {most}"
-            ),
-        ));
-    }
-    Ok(LtlSpec::new(text, &parsed, regions))
 }

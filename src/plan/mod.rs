@@ -22,6 +22,7 @@ pub mod shards;
 pub mod sharing;
 pub mod sweep;
 mod system_config;
+mod temporal_spec;
 mod validate;
 mod validated_rows;
 

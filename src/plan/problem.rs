@@ -315,6 +315,7 @@ fn row_plan<const N: usize, const M: usize>(
         kind: file_spec.kind,
         constrains: file_spec.constrains,
         formula: file_spec.formula,
+        automaton: file_spec.automaton,
         labels: file_spec.labels,
     };
     let spec_key = if overrides_spec || state_key != "state" {

@@ -133,6 +133,32 @@ pub struct BoxConfig {
     pub conditions: Vec<String>,
 }
 
+/// A deterministic automaton over the labels, as a table: state `q` reading a letter takes
+/// the first transition from `q` whose guard the letter satisfies.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AutomatonConfig {
+    pub states: usize,
+    #[serde(default)]
+    pub initial: usize,
+    pub accepting: Vec<usize>,
+    pub transitions: Vec<TransitionConfig>,
+    /// Labels no trajectory may enter: every transition on them must fail for good (and
+    /// under `avoid` they are obstacles between samples).
+    #[serde(default)]
+    pub never: Vec<String>,
+}
+
+/// One transition of an [`AutomatonConfig`]: `on` is a guard over the labels (`&`, `|`, `!`
+/// on names, `true`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransitionConfig {
+    pub from: usize,
+    pub on: String,
+    pub to: usize,
+}
+
 /// A named region of a temporal-logic specification: a union of boxes.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -165,6 +191,9 @@ pub struct SpecConfig {
     pub prefer: Option<crate::objective::Preference>,
     /// A co-safe formula over the labels' names: `"G(!wall) & F(a & F(b))"`.
     pub formula: Option<String>,
+    /// An automaton given as a table, for what the formula's fragment cannot say (instead
+    /// of `formula`).
+    pub automaton: Option<AutomatonConfig>,
     /// The named regions the formula speaks of.
     #[serde(default)]
     pub labels: Vec<LabelConfig>,
