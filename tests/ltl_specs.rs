@@ -381,3 +381,28 @@ fn an_automaton_table_poses_the_same_problem_as_its_formula() {
         ],
     );
 }
+
+/// `tempo check` names the automaton and each label's cells, and warns about a label that
+/// holds no whole cell.
+#[test]
+fn tempo_check_counts_each_labels_cells() {
+    let base = std::fs::read_to_string(FILE).unwrap();
+    let dir = common::scratch("ltl-check");
+    let check = |text: &str| {
+        let file = dir.join("integrator_ltl.toml");
+        std::fs::write(&file, text).unwrap();
+        let (ok, stdout, stderr) = common::tempo(&["check", file.to_str().unwrap()]);
+        assert!(ok, "{stderr}");
+        stdout
+    };
+    let out = check(&base);
+    common::assert_says(&out, &["automaton of 4 states", "`g1` 9 inside, 16 across"]);
+    assert!(!out.contains("warning"), "{out}");
+    let tiny = base.replacen(
+        "boxes = [{ lower = [1.0, 1.0], upper = [1.7, 1.7] }]",
+        "boxes = [{ lower = [1.0, 1.0], upper = [1.1, 1.1] }]",
+        1,
+    );
+    let out = check(&tiny);
+    common::assert_says(&out, &["warning: row 1", "label `g1` holds no whole cell"]);
+}

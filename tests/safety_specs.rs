@@ -274,3 +274,20 @@ fn the_preferred_timestep_is_the_longest_safe_one_or_the_shortest() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `tempo check` warns when the safe set holds no whole cell.
+#[test]
+fn tempo_check_warns_of_a_safe_set_without_cells() {
+    let dir = common::scratch("safety-check");
+    let file = dir.join("dcdc.toml");
+    let text = DCDC.replacen(
+        "safe = [{ lower = [1.15, 5.45], upper = [1.55, 5.85] }]",
+        "safe = [{ lower = [1.2, 5.6], upper = [1.201, 5.601] }]",
+        1,
+    );
+    assert_ne!(text, DCDC);
+    std::fs::write(&file, &text).unwrap();
+    let (ok, stdout, stderr) = common::tempo(&["check", file.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    common::assert_says(&stdout, &["the safe set holds no whole cell"]);
+}

@@ -123,6 +123,13 @@ pub fn check(
         if let Some(flow) = &flow_checks[e] {
             outln!(out, "{flow}");
         }
+        // The labels are the file's: one line for its rows.
+        if let Some((row, line)) = rows
+            .first()
+            .and_then(|r| Some((r, r.kind_cells.summary()?)))
+        {
+            outln!(out, "row 1 `{}`: {line}", row.label);
+        }
         for (r, row) in rows.iter().enumerate() {
             for w in row.warnings() {
                 outln!(out, "warning: row {} `{}`: {w}", r + 1, row.label);

@@ -2,6 +2,7 @@
 //! its work (what shards are balanced by).
 
 use super::dispatch::{SystemTask, with_system};
+use super::kind_cells::KindCells;
 use super::load::Experiment;
 use super::problem::{Problem, RowMethod, RowPlan};
 use super::sampled_pairs::sampled_pairs;
@@ -349,6 +350,8 @@ pub struct RowSummary {
     pub seconds: StageSeconds,
     /// The row whose build pass this row shares ([`shared_builds`]), 0-based.
     pub shares_build_with: Option<usize>,
+    /// A safety row's safe cells, a temporal-logic row's label cells.
+    pub kind_cells: KindCells,
 }
 
 impl RowSummary {
@@ -404,6 +407,7 @@ impl RowSummary {
             cost: row_cost(plan),
             seconds: estimate_seconds(system, plan, simulation, audit),
             shares_build_with: None,
+            kind_cells: KindCells::of(plan, &grid),
         }
     }
 }
@@ -412,7 +416,7 @@ impl RowSummary {
     /// What is likely wrong with the row before it runs: a set that covers no cell, a
     /// target far smaller than I, a grid whose cells differ from the size asked for.
     pub fn warnings(&self) -> Vec<String> {
-        let mut out = Vec::new();
+        let mut out = self.kind_cells.warnings();
         let sets = &self.set_cells;
         if sets.initial == 0 {
             out.push("I covers no cell: there is nothing to start from".to_string());

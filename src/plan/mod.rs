@@ -8,6 +8,7 @@ pub mod estimate;
 mod fields;
 pub mod given_bound;
 pub mod key_path;
+pub mod kind_cells;
 pub mod load;
 pub mod models;
 pub mod periodic;
