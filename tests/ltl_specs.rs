@@ -406,3 +406,48 @@ fn tempo_check_counts_each_labels_cells() {
     let out = check(&tiny);
     common::assert_says(&out, &["warning: row 1", "label `g1` holds no whole cell"]);
 }
+
+/// `tempo tune` searches timestep sets on the product: its best set's guarantee is the one
+/// the tuned row then gets through the whole pipeline, and no worse than the file's 0.3 s.
+#[test]
+fn a_timestep_search_runs_on_the_product() {
+    let base = std::fs::read_to_string(FILE).unwrap();
+    let text = format!(
+        "{base}\n[tune]\nrow = \"0.3 (Dionysos)\"\nbudget = 75\ncandidates = [0.3, 0.6, 0.9, 1.2]\nsearch = \"exhaustive\"\n"
+    );
+    let dir = common::scratch("ltl-tune");
+    let rows = common::run_rows(&dir, "integrator_ltl", &text);
+    let last = rows.rows.len() - 1;
+    assert!(rows.field(last, "row").starts_with("tuned:"));
+    let tuned: f64 = rows.field(last, "guarantee").parse().unwrap();
+    let single: f64 = rows.field(0, "guarantee").parse().unwrap();
+    assert!(tuned <= single, "{tuned} > {single}");
+    let csv =
+        std::fs::read_to_string(dir.join("out-integrator_ltl/integrator_ltl/tune.csv")).unwrap();
+    let best = csv
+        .lines()
+        .find(|l| l.ends_with(",true"))
+        .expect("the search marks its best set");
+    let fields = common::split_csv(best);
+    let searched: f64 = fields[5].parse().unwrap();
+    assert!(
+        (searched - tuned).abs() < 1e-9,
+        "search {searched}, row {tuned}"
+    );
+}
+
+/// A reach-and-stay file refuses a timestep search: the search compares reach-avoid
+/// guarantees, which a reach-and-stay row does not have.
+#[test]
+fn a_reach_and_stay_file_refuses_a_timestep_search() {
+    let base = std::fs::read_to_string("experiments/dcdc_reach_stay.toml").unwrap();
+    let text = format!(
+        "{base}\n[tune]\nrow = \"0.5\"\nbudget = 4\ncandidates = [0.5, 1.0]\nsearch = \"exhaustive\"\n"
+    );
+    let message = common::refusal("dcdc_reach_stay.toml", &text);
+    common::assert_names(
+        &message,
+        "dcdc_reach_stay.toml",
+        &["`tune`", "reach-and-stay"],
+    );
+}

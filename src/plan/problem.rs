@@ -495,6 +495,14 @@ fn check_tune<const N: usize, const M: usize>(
              invariant sets as rows instead",
         ));
     }
+    if exp.config.spec.kind == crate::objective::SpecKind::ReachAndStay {
+        return Err(exp.invalid(
+            "tune",
+            "the search compares reach-avoid guarantees, and a reach-and-stay guarantee is \
+             the cost of reaching the target's invariant part, which differs with each \
+             timestep set: compare timestep sets as rows instead",
+        ));
+    }
     if !rows.iter().any(|r| r.label == t.row) {
         let labels: Vec<&str> = rows.iter().map(|r| r.label.as_str()).collect();
         return Err(exp.invalid(

@@ -31,6 +31,7 @@ use crate::cost::CostModel;
 use crate::geometry::Hyperbox;
 use crate::grid::CellId;
 use crate::spec::BetweenSamples;
+use crate::synthesis::product::Product;
 use crate::synthesis::{SynthesisOptions, worst_case_value_restricted};
 use crate::system::ControlSystem;
 use std::time::Instant;
@@ -58,6 +59,8 @@ struct Pass<const M: usize> {
     /// Transitions per candidate timestep.
     transitions: Vec<u64>,
     build_s: f64,
+    /// Temporal logic: the product of the pass's abstraction with the automaton.
+    product: Option<Product>,
 }
 
 /// Runs the search on `plan`'s system, grid, specification and growth bound.
@@ -76,6 +79,7 @@ where
     let candidates = &settings.candidates;
     let grid = plan.grid();
     let spec = plan.abstract_spec(&grid);
+    let letters = plan.cell_letters(&grid);
     let safe = (plan.between_samples == BetweenSamples::Avoid).then(|| plan.spec.safe_set(&grid));
     let builder = GrowthBound {
         bound: plan.growth_bound,
@@ -100,12 +104,20 @@ where
             .iter()
             .map(|t| t.transitions)
             .collect();
+        let product = match (&plan.ltl, &letters) {
+            (Some(ltl), Some(letters)) => Some(
+                Product::new(&abstraction, &ltl.dfa, letters, &spec.initial)
+                    .expect("the plan refuses automata with more states than the product tracks"),
+            ),
+            _ => None,
+        };
         Ok(Pass {
             inputs_per_dim: k,
             actions,
             abstraction,
             transitions,
             build_s,
+            product,
         })
     };
     let evaluate = |pass: &Pass<M>, chosen: &[usize], step: usize| -> Evaluation {
@@ -117,14 +129,42 @@ where
         let transition_cost = |cell: CellId, a: ActionId| {
             cost.abstract_cost(&grid.cell_box(cell), actions.input(a), actions.timestep(a))
         };
+        let allowed = |_: CellId, a: ActionId| in_set[actions.split(a).1];
         let started = Instant::now();
-        let solution = worst_case_value_restricted(
-            &pass.abstraction,
-            &spec,
-            transition_cost,
-            |_, a| in_set[actions.split(a).1],
-            SynthesisOptions::default(),
-        );
+        // Temporal logic: the same search on the product, a run's start in each cell its
+        // value there.
+        let (guarantee, domain) = match (&pass.product, &letters) {
+            (Some(product), Some(letters)) => {
+                let n = product.sets.len() as u32;
+                let solution = worst_case_value_restricted(
+                    &product.abstraction,
+                    &product.spec,
+                    |p, a| transition_cost(CellId(p.0 / n), a),
+                    allowed,
+                    SynthesisOptions::default(),
+                );
+                let domain = grid
+                    .cells()
+                    .filter(|&c| {
+                        let set = product
+                            .next_set(product.start_set(), letters[c.index()])
+                            .expect("every cell's letters are read from the start");
+                        solution.value(product.state(c, set)).is_finite()
+                    })
+                    .count();
+                (solution.guarantee(&product.spec), domain)
+            }
+            _ => {
+                let solution = worst_case_value_restricted(
+                    &pass.abstraction,
+                    &spec,
+                    transition_cost,
+                    allowed,
+                    SynthesisOptions::default(),
+                );
+                (solution.guarantee(&spec), solution.domain_size())
+            }
+        };
         let solve_s = started.elapsed().as_secs_f64();
         let mut timesteps: Vec<f64> = chosen.iter().map(|&c| candidates[c]).collect();
         timesteps.sort_by(f64::total_cmp);
@@ -134,8 +174,8 @@ where
             inputs_per_dim: pass.inputs_per_dim,
             actions: actions.inputs().len() * chosen.len(),
             transitions: chosen.iter().map(|&c| pass.transitions[c]).sum(),
-            guarantee: solution.guarantee(&spec),
-            domain: solution.domain_size(),
+            guarantee,
+            domain,
             pass_build_s: pass.build_s,
             solve_s,
         }
