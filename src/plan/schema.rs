@@ -17,7 +17,8 @@ pub struct ExperimentConfig {
     /// Short name, used for the results folder. Defaults to the file stem.
     pub name: Option<String>,
     pub title: String,
-    /// Whether `reproduce` runs this experiment (it regenerates a table of the paper).
+    /// Whether `reproduce` runs this experiment (a table of the paper, or a benchmark of the
+    /// field it puts beside them).
     #[serde(default)]
     pub paper: bool,
     /// Text for the report, after the experiment's tables: what the numbers mean.
