@@ -31,6 +31,13 @@ impl SpecKind {
         }
     }
 
+    /// Whether a sampled row of this kind gets the certificate and the certification: both
+    /// follow a controller's values down to a target cell by cell, which only reach-avoid
+    /// values do (a temporal-logic value belongs to a cell and a memory).
+    pub fn certifiable(self) -> bool {
+        self == SpecKind::ReachAvoid
+    }
+
     /// Whether the specification holds the state in a set (a controlled-invariant set is
     /// part of its solution).
     pub fn holds_a_set(self) -> bool {

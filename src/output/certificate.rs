@@ -39,7 +39,7 @@ fn bound(c: &PacCertificate) -> String {
 /// values that fall to the target, which a controller holding a set does not have).
 fn certified_rows(rows: &[RowResult]) -> Vec<&RowResult> {
     rows.iter()
-        .filter(|r| r.sampled.is_some() && !r.spec.holds_a_set())
+        .filter(|r| r.sampled.is_some() && r.spec.certifiable())
         .collect()
 }
 

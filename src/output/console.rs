@@ -173,7 +173,7 @@ pub fn render_sampled_table(rows: &[RowResult]) -> Option<String> {
                 render_guarantee(r.guarantee),
                 match a.certified_guarantee {
                     Some(g) => format!("{g:.2}"),
-                    None if r.spec.holds_a_set() => "not applicable".into(),
+                    None if !r.spec.certifiable() => "not applicable".into(),
                     None => "not certified".into(),
                 },
                 format!("{:.1}%", 100.0 * a.certified_share),

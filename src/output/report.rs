@@ -261,7 +261,7 @@ fn sampled_table(rows: &[RowResult]) -> Option<String> {
             match a.certified_guarantee {
                 Some(g) => format!("{g:.2}"),
                 // The certification evaluates a controller's worst-case cost to a target.
-                None if r.spec.holds_a_set() => "not applicable".into(),
+                None if !r.spec.certifiable() => "not applicable".into(),
                 None => format!("not certified ({:.1}% of cells)", 100.0 * a.certified_share),
             },
             format!("{:.2}", r.build_s),

@@ -47,7 +47,7 @@ pub(super) fn sampled_method(
         pac_confidence: s.pac_confidence,
         pac_samples: s.pac_samples,
         pac_target: s.pac_target,
-        certify: c.spec.kind == crate::objective::SpecKind::ReachAvoid,
+        certify: c.spec.kind.certifiable(),
     };
     if !(s.pac_confidence > 0.0 && s.pac_confidence < 1.0) {
         return Err(exp.invalid("sampling.pac_confidence", "must be in (0, 1)"));
