@@ -208,6 +208,7 @@ fn derived_bounds_dominate_sampled_jacobians_over_random_boxes_for_every_system_
         }
         match exp.dimensions() {
             (2, 1) => check!(2, 1),
+            (2, 2) => check!(2, 2),
             (3, 2) => check!(3, 2),
             (4, 2) => check!(4, 2),
             other => panic!("{}: add {other:?} to this test", file.display()),
