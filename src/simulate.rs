@@ -14,14 +14,15 @@ use crate::audit::{Witness, WitnessSource};
 use crate::cost::CostModel;
 use crate::grid::{CellId, Grid};
 use crate::integrate::rk4_step;
-use crate::ltl::LtlSpec;
 use crate::objective::SpecKind;
 use crate::safe_set::SafeSet;
 use crate::signal::RunNoise;
 use crate::spec::{BetweenSamples, ReachAvoid};
-use crate::synthesis::product::MemoryController;
 use crate::system::{ControlSystem, Disturbed, State};
+mod goal;
 mod summary;
+use goal::RunMemory;
+pub use goal::{Goal, LtlMemory};
 pub use summary::{FAILING_RUNS_KEPT, MonteCarlo, RecordedRun, RunOrigin, summarize};
 
 use rand::rngs::Xoshiro256PlusPlus;
@@ -60,40 +61,6 @@ pub enum Outcome {
     /// formula (a region entered out of turn), other than by entering a region under `G !`
     /// (counted as an obstacle).
     Violated,
-}
-
-/// What a run must do to succeed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Goal {
-    /// Reach the target within the bound (reach-avoid).
-    Reach,
-    /// Stay in the safe set at every sampling instant for `horizon` of them.
-    Stay { horizon: u32 },
-    /// Reach the set the controller holds (its cells of value 0) within the bound, then stay
-    /// in the target for `horizon` sampling instants.
-    ReachAndStay { horizon: u32 },
-    /// Satisfy the formula, as its automaton reads the true states at sampling instants,
-    /// within the bound (temporal logic; the closed loop carries the controller's memory).
-    Satisfy,
-}
-
-impl Goal {
-    pub fn of(kind: SpecKind, horizon: u32) -> Self {
-        match kind {
-            SpecKind::ReachAvoid => Goal::Reach,
-            SpecKind::Safety => Goal::Stay { horizon },
-            SpecKind::ReachAndStay => Goal::ReachAndStay { horizon },
-            SpecKind::Ltl => Goal::Satisfy,
-        }
-    }
-
-    /// The horizon of a goal that holds a set.
-    pub fn horizon(self) -> Option<u32> {
-        match self {
-            Goal::Reach | Goal::Satisfy => None,
-            Goal::Stay { horizon } | Goal::ReachAndStay { horizon } => Some(horizon),
-        }
-    }
 }
 
 /// One sampling instant of a run: the state, then the input and timestep applied from it
@@ -163,36 +130,6 @@ pub struct ClosedLoop<'a, S, const N: usize, const M: usize> {
     /// Temporal logic: the controller with memory that `controller` and `value` are the
     /// start of, and the formula the runs are judged by.
     pub memory: Option<LtlMemory<'a, N>>,
-}
-
-/// A temporal-logic closed loop's controller with memory and its formula.
-pub struct LtlMemory<'a, const N: usize> {
-    pub spec: &'a LtlSpec<N>,
-    pub controller: &'a MemoryController,
-    /// The automaton states from which the formula can no longer hold.
-    dead: Vec<bool>,
-}
-
-impl<'a, const N: usize> LtlMemory<'a, N> {
-    pub fn new(spec: &'a LtlSpec<N>, controller: &'a MemoryController) -> Self {
-        Self {
-            spec,
-            controller,
-            dead: spec.dfa.dead(),
-        }
-    }
-}
-
-/// What a run carries from one sampling instant to the next besides its state.
-#[derive(Default)]
-struct RunMemory {
-    /// Reach-and-stay: the step at which the run arrived in the held set.
-    arrived: Option<u32>,
-    /// Temporal logic: the automaton state of the true word read so far.
-    truth: usize,
-    /// Temporal logic: the controller's set of automaton states (by index), once it has
-    /// read a cell.
-    knowledge: Option<usize>,
 }
 
 /// Where Monte Carlo runs start.
@@ -428,83 +365,6 @@ where
                     });
                     push_final(&mut run, &x);
                     return run;
-                }
-            }
-        }
-    }
-
-    /// How the run ends at this sampling instant by its goal, if it does: in the target
-    /// (reach-avoid), out of the safe set or through the horizon (safety), arrived over its
-    /// bound, out of the target after arriving, or through the horizon there
-    /// (reach-and-stay), or the formula decided (temporal logic). `memory` is updated here:
-    /// the step a reach-and-stay run arrived in the held set, and a temporal-logic run's
-    /// automaton state and the controller's set after reading this instant.
-    fn goal_reached(
-        &self,
-        x: &State<N>,
-        measured: &State<N>,
-        run: &Run,
-        memory: &mut RunMemory,
-    ) -> Option<Outcome> {
-        // Relative slack for the summation's rounding only.
-        let within_bound = run.cost <= run.bound * (1.0 + 1e-12) + 1e-12;
-        match self.options.goal {
-            Goal::Reach => self.spec.in_target(x).then_some(if within_bound {
-                Outcome::Reached
-            } else {
-                Outcome::OverBound
-            }),
-            Goal::Stay { horizon } => {
-                if !self.spec.in_safe(x) {
-                    Some(Outcome::LeftSet)
-                } else {
-                    (run.steps >= horizon).then_some(Outcome::Held)
-                }
-            }
-            Goal::ReachAndStay { horizon } => {
-                let held = self
-                    .grid
-                    .cell_of(measured)
-                    .is_some_and(|c| self.value[c.index()] == 0.0);
-                if memory.arrived.is_none() && held {
-                    memory.arrived = Some(run.steps);
-                }
-                match memory.arrived {
-                    None => None,
-                    Some(at) if at == run.steps && !within_bound => Some(Outcome::OverBound),
-                    Some(_) if !self.spec.in_target(x) => Some(Outcome::LeftSet),
-                    Some(at) => (run.steps - at >= horizon).then_some(Outcome::Held),
-                }
-            }
-            Goal::Satisfy => {
-                let m = self
-                    .memory
-                    .as_ref()
-                    .expect("a temporal-logic closed loop carries its memory");
-                memory.truth = m.spec.dfa.step(memory.truth, m.spec.letter_at(x));
-                if let Some(cell) = self.grid.cell_of(measured) {
-                    let known = m.controller.read(memory.knowledge, cell);
-                    memory.knowledge = Some(known);
-                    // The cell's letters rule out what the true state read: the labelled
-                    // abstraction did not predict this instant.
-                    if !m.controller.knows(known, memory.truth) {
-                        return Some(Outcome::Unpredicted);
-                    }
-                }
-                if m.spec.dfa.accepting[memory.truth] {
-                    Some(if within_bound {
-                        Outcome::Reached
-                    } else {
-                        Outcome::OverBound
-                    })
-                } else if m.dead[memory.truth] {
-                    Some(if self.spec.in_obstacle(x) {
-                        Outcome::Obstacle
-                    } else {
-                        Outcome::Violated
-                    })
-                } else {
-                    None
                 }
             }
         }
