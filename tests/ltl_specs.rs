@@ -263,6 +263,8 @@ fn a_temporal_logic_controller_file_carries_its_memory() {
     let fresh = solved.memory.unwrap();
     assert_eq!(memory.sets, fresh.sets);
     assert_eq!(memory.product.controller, fresh.product.controller);
+    // Accepted sets have no action in the table; loading gives them their value 0 back.
+    assert_eq!(memory.product.value, fresh.product.value);
     assert_eq!(loaded.controller, solved.solution.controller);
     let (ok, stdout, stderr) = common::tempo(&[
         "simulate",

@@ -343,6 +343,25 @@ pub(super) fn to_box<const K: usize>(
     Hyperbox::new(lo, hi).map_err(|e| bad(format!("{what}: {e}")))
 }
 
+/// The action of a table line: its input and timestep, each one the header lists.
+pub(super) fn action_of<const M: usize>(
+    actions: &ActionSet<M>,
+    input: &[f64],
+    tau: f64,
+) -> Result<ActionId, String> {
+    let i = actions
+        .inputs()
+        .iter()
+        .position(|u| u.as_slice() == input)
+        .ok_or_else(|| format!("input {input:?} is not in the header"))?;
+    let t = actions
+        .timesteps()
+        .iter()
+        .position(|&x| x == tau)
+        .ok_or_else(|| format!("timestep {tau} is not in the header"))?;
+    Ok(actions.action(i, t))
+}
+
 pub fn load_controller<const N: usize, const M: usize>(
     path: &Path,
 ) -> Result<LoadedController<N, M>, ControllerFileError> {
@@ -459,17 +478,7 @@ pub fn load_controller<const N: usize, const M: usize>(
         }
         let input: Vec<f64> = (0..M).map(|i| num(N + 2 + i)).collect::<Result<_, _>>()?;
         let tau = num(N + 2 + M)?;
-        let i = actions
-            .inputs()
-            .iter()
-            .position(|u| u.as_slice() == input.as_slice())
-            .ok_or_else(|| table_error(format!("input {input:?} is not in the header")))?;
-        let t = actions
-            .timesteps()
-            .iter()
-            .position(|&x| x == tau)
-            .ok_or_else(|| table_error(format!("timestep {tau} is not in the header")))?;
-        controller[cell as usize] = Some(actions.action(i, t));
+        controller[cell as usize] = Some(action_of(&actions, &input, tau).map_err(table_error)?);
         value[cell as usize] = num(N + 1)?;
     }
     let memory = match (&header.memory, header.kind) {

@@ -4,7 +4,7 @@
 //! (`<stem>.memory.csv`). The table of the controller itself holds each cell's action at the
 //! start of a run; a run that goes on reads the memory's.
 
-use super::controller_file::{BoxJson, ControllerFileError, conditions_of, to_box};
+use super::controller_file::{BoxJson, ControllerFileError, action_of, conditions_of, to_box};
 use crate::abstraction::ActionSet;
 use crate::grid::Grid;
 use crate::ltl::{CellLetters, Dfa, LtlSpec, Region};
@@ -213,28 +213,12 @@ pub fn load_memory<const N: usize, const M: usize>(
         };
         let input: Vec<f64> = (0..M).map(|i| num(3 + i)).collect::<Result<_, _>>()?;
         let tau = num(3 + M)?;
-        let action = actions
-            .ids()
-            .find(|&a| {
-                actions.input(a).as_slice() == input.as_slice() && actions.timestep(a) == tau
-            })
-            .ok_or_else(|| format!("input {input:?} held for {tau} is not an action"))?;
+        let action = action_of(actions, &input, tau)?;
         let p = cell * n_sets + set;
         product.controller[p] = Some(action);
         product.value[p] = num(2)?;
         Ok(())
     })?;
-    // Accepting sets have no action and cost nothing more.
-    let accepting: Knowledge = (0..dfa.states())
-        .filter(|&q| dfa.accepting[q])
-        .fold(0, |m, q| m | 1 << q);
-    for (k, &set) in sets.iter().enumerate() {
-        if set != 0 && set & !accepting == 0 {
-            for c in 0..cells {
-                product.value[c * n_sets + k] = 0.0;
-            }
-        }
-    }
     let memory = MemoryController::from_parts(&dfa, sets, letters, product)
         .map_err(|e| bad(format!("memory: {e}")))?;
     let spec = LtlSpec {

@@ -4,6 +4,7 @@
 
 use super::row_plan::RowPlan;
 use crate::grid::Grid;
+use crate::objective::SpecKind;
 
 /// The cells a label holds (the cell, grown by the measurement error, inside the region)
 /// and those across its boundary (the adversary picks whether they read it).
@@ -26,8 +27,11 @@ pub struct KindCells {
 
 impl KindCells {
     pub(super) fn of<const N: usize, const M: usize>(plan: &RowPlan<N, M>, grid: &Grid<N>) -> Self {
-        let safe = plan
-            .safe_cells(grid, &plan.abstract_spec(grid))
+        // The abstract specification only where a safe set needs its obstacle cells: a
+        // reach-avoid row's check does not label the grid twice.
+        let safe = (plan.kind == SpecKind::Safety)
+            .then(|| plan.safe_cells(grid, &plan.abstract_spec(grid)))
+            .flatten()
             .map(|s| s.iter().filter(|&&s| s).count());
         let (labels, automaton_states) = match (&plan.ltl, plan.cell_letters(grid)) {
             (Some(ltl), Some(letters)) => {

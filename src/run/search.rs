@@ -129,29 +129,14 @@ where
         let transition_cost = |cell: CellId, a: ActionId| {
             cost.abstract_cost(&grid.cell_box(cell), actions.input(a), actions.timestep(a))
         };
-        let allowed = |_: CellId, a: ActionId| in_set[actions.split(a).1];
+        let allowed = |a: ActionId| in_set[actions.split(a).1];
         let started = Instant::now();
         // Temporal logic: the same search on the product, a run's start in each cell its
         // value there.
         let (guarantee, domain) = match (&pass.product, &letters) {
             (Some(product), Some(letters)) => {
-                let n = product.sets.len() as u32;
-                let solution = worst_case_value_restricted(
-                    &product.abstraction,
-                    &product.spec,
-                    |p, a| transition_cost(CellId(p.0 / n), a),
-                    allowed,
-                    SynthesisOptions::default(),
-                );
-                let domain = grid
-                    .cells()
-                    .filter(|&c| {
-                        let set = product
-                            .next_set(product.start_set(), letters[c.index()])
-                            .expect("every cell's letters are read from the start");
-                        solution.value(product.state(c, set)).is_finite()
-                    })
-                    .count();
+                let solution = product.solve_restricted(transition_cost, allowed);
+                let domain = product.from_start(&solution, letters).domain_size();
                 (solution.guarantee(&product.spec), domain)
             }
             _ => {
@@ -159,7 +144,7 @@ where
                     &pass.abstraction,
                     &spec,
                     transition_cost,
-                    allowed,
+                    |_, a| allowed(a),
                     SynthesisOptions::default(),
                 );
                 (solution.guarantee(&spec), solution.domain_size())

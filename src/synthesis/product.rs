@@ -13,7 +13,9 @@
 //! run may have failed for good). The min-max sweep then gives the worst-case cost of
 //! satisfying the formula, and a controller whose memory is the set.
 
-use super::{Solution, SynthesisOptions, worst_case_value_with_progress};
+use super::{
+    Solution, SynthesisOptions, worst_case_value_restricted, worst_case_value_with_progress,
+};
 use crate::abstraction::{Abstraction, ActionId, Progress};
 use crate::grid::CellId;
 use crate::ltl::{CellLetters, Dfa};
@@ -49,6 +51,39 @@ pub struct Product {
 /// first set the closure lists.
 const START_SET: usize = 0;
 
+/// The distinct letter sets among the cells': the kinds of cell a set is read under.
+fn letter_kinds(letters: &[CellLetters]) -> Vec<CellLetters> {
+    let mut kinds = letters.to_vec();
+    kinds.sort_unstable_by_key(|l| (l.must, l.may));
+    kinds.dedup();
+    kinds
+}
+
+/// Whether `set` holds accepting states only: whatever the true letters were, the formula
+/// holds (a target of the product).
+fn accepted(dfa: &Dfa, set: Knowledge) -> bool {
+    set != 0 && (0..dfa.states()).all(|s| set & (1 << s) == 0 || dfa.accepting[s])
+}
+
+/// The value and controller of a run that starts in each cell: at the cell and the set its
+/// first reading gives, on a `solution` over product states with `n_sets` sets.
+fn from_start(
+    after: &HashMap<(usize, CellLetters), usize>,
+    n_sets: usize,
+    letters: &[CellLetters],
+    solution: &Solution,
+) -> Solution {
+    let (value, controller) = letters
+        .iter()
+        .enumerate()
+        .map(|(c, l)| {
+            let p = c * n_sets + after[&(START_SET, *l)];
+            (solution.value[p], solution.controller[p])
+        })
+        .unzip();
+    Solution { value, controller }
+}
+
 /// Every state a letter of `letters` leads to from a state of `set`.
 fn read(dfa: &Dfa, set: Knowledge, letters: CellLetters) -> Knowledge {
     let mut out = 0;
@@ -71,9 +106,7 @@ impl Product {
         }
         let (cells, actions) = (abs.num_cells(), abs.num_actions());
         // The sets that occur: closed under reading each kind of cell.
-        let mut kinds: Vec<CellLetters> = letters.to_vec();
-        kinds.sort_unstable_by_key(|l| (l.must, l.may));
-        kinds.dedup();
+        let kinds = letter_kinds(letters);
         let mut sets: Vec<Knowledge> = vec![1 << dfa.initial];
         let mut index: HashMap<Knowledge, usize> = HashMap::from([(1 << dfa.initial, 0)]);
         let mut after = HashMap::new();
@@ -94,10 +127,7 @@ impl Product {
         let dead_set: Knowledge = (0..dfa.states())
             .filter(|&s| dead[s])
             .fold(0, |m, s| m | 1 << s);
-        let accepting_set: Knowledge = (0..dfa.states())
-            .filter(|&s| dfa.accepting[s])
-            .fold(0, |m, s| m | 1 << s);
-        let is_target = |set: Knowledge| set != 0 && set & !accepting_set == 0;
+        let is_target = |set: Knowledge| accepted(dfa, set);
         let is_obstacle = |set: Knowledge| set & dead_set != 0;
         let n_sets = sets.len();
         let mut counts = Vec::with_capacity(cells * n_sets * actions);
@@ -183,6 +213,28 @@ impl Product {
         )
     }
 
+    /// [`Product::solve`] with only the actions `allowed` (a timestep search's set).
+    pub fn solve_restricted(
+        &self,
+        cost: impl Fn(CellId, ActionId) -> f64,
+        allowed: impl Fn(ActionId) -> bool + Sync,
+    ) -> Solution {
+        let n = self.sets.len() as u32;
+        worst_case_value_restricted(
+            &self.abstraction,
+            &self.spec,
+            |p, a| cost(CellId(p.0 / n), a),
+            |_, a| allowed(a),
+            SynthesisOptions::default(),
+        )
+    }
+
+    /// [`MemoryController::from_start`] of a `solution` on this product, for cells that
+    /// read `letters`.
+    pub fn from_start(&self, solution: &Solution, letters: &[CellLetters]) -> Solution {
+        from_start(&self.after, self.sets.len(), letters, solution)
+    }
+
     /// The controller with memory that `solution` (of [`Product::solve`]) gives, for cells
     /// that read `letters`; the product's transitions are not kept.
     pub fn into_controller(
@@ -215,13 +267,14 @@ pub struct MemoryController {
 impl MemoryController {
     /// A controller with memory from its parts as a file stores them: the automaton, the
     /// sets (the first the initial state alone), each cell's letters, and the value and
-    /// controller over product states. Refused where the sets are not closed under reading
-    /// the cells.
+    /// controller over product states (every action a file lists; accepted sets, which have
+    /// none, get the value 0 they have on the product). Refused where the sets are not
+    /// closed under reading the cells.
     pub fn from_parts(
         dfa: &Dfa,
         sets: Vec<Knowledge>,
         letters: Vec<CellLetters>,
-        product: Solution,
+        mut product: Solution,
     ) -> Result<Self, String> {
         if sets.first() != Some(&(1 << dfa.initial)) {
             return Err("the first set is not the automaton's initial state alone".into());
@@ -236,11 +289,14 @@ impl MemoryController {
         }
         let index: HashMap<Knowledge, usize> =
             sets.iter().enumerate().map(|(k, &s)| (s, k)).collect();
-        let mut kinds = letters.clone();
-        kinds.sort_unstable_by_key(|l| (l.must, l.may));
-        kinds.dedup();
+        let kinds = letter_kinds(&letters);
         let mut after = HashMap::new();
         for (k, &set) in sets.iter().enumerate() {
+            if accepted(dfa, set) {
+                for c in 0..letters.len() {
+                    product.value[c * sets.len() + k] = 0.0;
+                }
+            }
             for &kind in &kinds {
                 let next = read(dfa, set, kind);
                 let j = index.get(&next).ok_or_else(|| {
@@ -286,14 +342,6 @@ impl MemoryController {
     /// its first reading gives. This is what a row reports of the product (its domain, its
     /// guarantee from I, the value over the plane).
     pub fn from_start(&self) -> Solution {
-        let cells = self.letters.len();
-        let (value, controller) = (0..cells)
-            .map(|c| {
-                let cell = CellId(c as u32);
-                let set = self.read(None, cell);
-                (self.value(cell, set), self.action(cell, set))
-            })
-            .unzip();
-        Solution { value, controller }
+        from_start(&self.after, self.sets.len(), &self.letters, &self.product)
     }
 }
